@@ -1,0 +1,33 @@
+cmake_minimum_required(VERSION 3.25)
+project(ttvision VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(ARAVIS_ENABLED "Build the Aravis (GenICam) camera source" ON)
+option(TESTS_ENABLED "Build unit and end-to-end tests" ON)
+option(BENCHMARKS_ENABLED "Build Google Benchmark executables" OFF)
+option(ASAN_ENABLED "Build with AddressSanitizer" OFF)
+option(UBSAN_ENABLED "Build with UndefinedBehaviorSanitizer" OFF)
+option(TSAN_ENABLED "Build with ThreadSanitizer" OFF)
+option(WERROR_ENABLED "Treat compiler warnings as errors" OFF)
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(Toolchain)
+include(Dependencies)
+include(TtvHelpers)
+
+if(TESTS_ENABLED)
+  enable_testing()
+endif()
+
+add_subdirectory(proto)
+add_subdirectory(server)
+if(TESTS_ENABLED)
+  add_subdirectory(tests)
+endif()

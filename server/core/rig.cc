@@ -1,0 +1,426 @@
+#include "core/rig.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <cstdio>
+#include <opencv2/core.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <set>
+
+#include "core/file_util.h"
+
+namespace ttv {
+namespace {
+
+// Reading context: "rig.yaml: cameras[1] (cam1)" and so on.
+class Reader {
+ public:
+  explicit Reader(std::string context) : context_(std::move(context)) {}
+
+  Status Error(std::string_view key, std::string_view reason) const {
+    return Status::Invalid(StrCat(context_, ": ", key, ": ", reason));
+  }
+
+  Status Number(const cv::FileNode& parent, const char* key, double* value,
+                bool required = true) const {
+    const cv::FileNode node = parent[key];
+    if (node.empty() || node.isNone()) {
+      return required ? Error(key, "missing") : Status::Ok();
+    }
+    if (!node.isInt() && !node.isReal()) return Error(key, "expected a number");
+    *value = static_cast<double>(node);
+    if (!std::isfinite(*value)) return Error(key, "not a finite number");
+    return Status::Ok();
+  }
+
+  Status Integer(const cv::FileNode& parent, const char* key, int* value) const {
+    const cv::FileNode node = parent[key];
+    if (node.empty() || node.isNone()) return Error(key, "missing");
+    if (!node.isInt()) return Error(key, "expected an integer");
+    *value = static_cast<int>(node);
+    return Status::Ok();
+  }
+
+  Status String(const cv::FileNode& parent, const char* key, std::string* value,
+                bool required = true) const {
+    const cv::FileNode node = parent[key];
+    if (node.empty() || node.isNone()) {
+      return required ? Error(key, "missing") : Status::Ok();
+    }
+    if (!node.isString()) return Error(key, "expected a string");
+    *value = static_cast<std::string>(node);
+    return Status::Ok();
+  }
+
+  // Reads an !!opencv-matrix with rows x cols elements (any of the layouts listed).
+  Status Matrix(const cv::FileNode& parent, const char* key, int rows, int cols, cv::Mat* out,
+                bool allow_transposed = false) const {
+    const cv::FileNode node = parent[key];
+    if (node.empty() || node.isNone()) return Error(key, "missing");
+    cv::Mat mat;
+    try {
+      node >> mat;
+    } catch (const cv::Exception& e) {
+      return Error(key, "expected an !!opencv-matrix");
+    }
+    if (mat.empty()) return Error(key, "expected an !!opencv-matrix");
+    const bool matches = (mat.rows == rows && mat.cols == cols) ||
+                         (allow_transposed && mat.rows == cols && mat.cols == rows);
+    if (!matches) {
+      return Error(key, StrCat("expected a ", rows, "x", cols, " matrix, got ", mat.rows, "x",
+                               mat.cols));
+    }
+    mat.convertTo(*out, CV_64F);
+    if (!cv::checkRange(*out)) return Error(key, "contains a non-finite value");
+    return Status::Ok();
+  }
+
+  const std::string& context() const { return context_; }
+
+ private:
+  std::string context_;
+};
+
+cv::Mat ToMat(const Eigen::MatrixXd& m) {
+  cv::Mat mat;
+  cv::eigen2cv(m, mat);
+  return mat;
+}
+
+Status ReadDistortion(const Reader& reader, const cv::FileNode& parent, const char* key,
+                      std::array<double, 5>* distortion) {
+  const cv::FileNode node = parent[key];
+  if (node.empty() || node.isNone()) return reader.Error(key, "missing");
+  cv::Mat mat;
+  try {
+    node >> mat;
+  } catch (const cv::Exception&) {
+    return reader.Error(key, "expected an !!opencv-matrix");
+  }
+  if (mat.empty() || (mat.rows != 1 && mat.cols != 1)) {
+    return reader.Error(key, "expected a 1xN matrix of distortion coefficients");
+  }
+  mat = mat.reshape(1, 1);
+  mat.convertTo(mat, CV_64F);
+  const int n = mat.cols;
+  if (n != 4 && n != 5 && n != 8 && n != 12 && n != 14) {
+    return reader.Error(key, StrCat("expected 4, 5, 8, 12 or 14 coefficients, got ", n));
+  }
+  distortion->fill(0.0);
+  for (int i = 0; i < std::min(n, 5); ++i) (*distortion)[static_cast<size_t>(i)] = mat.at<double>(0, i);
+  for (int i = 5; i < n; ++i) {
+    if (mat.at<double>(0, i) != 0.0) {
+      return reader.Error(key, StrCat("coefficient ", i, " is ", mat.at<double>(0, i),
+                                      ": only k1 k2 p1 p2 k3 are supported (no rational or "
+                                      "thin-prism model)"));
+    }
+  }
+  for (double c : *distortion) {
+    if (!std::isfinite(c)) return reader.Error(key, "contains a non-finite value");
+  }
+  return Status::Ok();
+}
+
+Status ReadIntrinsics(const Reader& reader, const cv::Mat& k, CameraModel* camera,
+                      const char* key) {
+  if (k.at<double>(0, 1) != 0.0 || k.at<double>(1, 0) != 0.0 || k.at<double>(2, 0) != 0.0 ||
+      k.at<double>(2, 1) != 0.0 || k.at<double>(2, 2) != 1.0) {
+    return reader.Error(key, "expected [fx 0 cx; 0 fy cy; 0 0 1] (no skew)");
+  }
+  camera->fx = k.at<double>(0, 0);
+  camera->fy = k.at<double>(1, 1);
+  camera->cx = k.at<double>(0, 2);
+  camera->cy = k.at<double>(1, 2);
+  if (!(camera->fx > 0.0) || !(camera->fy > 0.0)) {
+    return reader.Error(key, "focal lengths must be positive");
+  }
+  return Status::Ok();
+}
+
+Status CheckRotation(const Eigen::Matrix3d& r, std::string_view what) {
+  const double orthogonality = (r.transpose() * r - Eigen::Matrix3d::Identity()).norm();
+  if (!(orthogonality < 1e-6) || !(r.determinant() > 0.0)) {
+    return Status::Invalid(StrCat(what, ": not a rotation matrix (|R^T R - I| = ", orthogonality,
+                                  ", det = ", r.determinant(), ")"));
+  }
+  return Status::Ok();
+}
+
+Status ReadCamera(const Reader& reader, const cv::FileNode& node, RigCamera* camera) {
+  CameraModel& model = camera->model;
+  TTV_RETURN_IF_ERROR(reader.Integer(node, "image_width", &model.image_width));
+  TTV_RETURN_IF_ERROR(reader.Integer(node, "image_height", &model.image_height));
+  std::string text = "both";
+  TTV_RETURN_IF_ERROR(reader.String(node, "role", &text, /*required=*/false));
+  if (!ParseCameraRole(text, &camera->role)) {
+    return reader.Error("role", StrCat("unknown role \"", text, "\" (ball | racket | both)"));
+  }
+  TTV_RETURN_IF_ERROR(reader.String(node, "source", &camera->source, /*required=*/false));
+  TTV_RETURN_IF_ERROR(reader.Number(node, "exposure_s", &camera->exposure_s, false));
+  text = "bgr8";
+  TTV_RETURN_IF_ERROR(reader.String(node, "pixel_format", &text, /*required=*/false));
+  if (!ParsePixelFormat(text, &camera->pixel_format)) {
+    return reader.Error("pixel_format",
+                        StrCat("unknown pixel format \"", text, "\" (bgr8 | mono8 | bayer_rg8)"));
+  }
+  cv::Mat k, r, t;
+  TTV_RETURN_IF_ERROR(reader.Matrix(node, "camera_matrix", 3, 3, &k));
+  TTV_RETURN_IF_ERROR(ReadIntrinsics(reader, k, &model, "camera_matrix"));
+  TTV_RETURN_IF_ERROR(ReadDistortion(reader, node, "distortion_coefficients", &model.distortion));
+  TTV_RETURN_IF_ERROR(reader.Matrix(node, "rotation", 3, 3, &r));
+  TTV_RETURN_IF_ERROR(reader.Matrix(node, "translation", 3, 1, &t, /*allow_transposed=*/true));
+  cv::cv2eigen(r, model.rotation_cam_from_table);
+  cv::cv2eigen(t.reshape(1, 3), model.translation_cam_from_table);
+  return Status::Ok();
+}
+
+void WriteCamera(cv::FileStorage& fs, const RigCamera& camera) {
+  const CameraModel& model = camera.model;
+  fs << "{";
+  fs << "name" << model.name;
+  fs << "role" << std::string(CameraRoleName(camera.role));
+  fs << "source" << camera.source;
+  fs << "image_width" << model.image_width;
+  fs << "image_height" << model.image_height;
+  fs << "exposure_s" << camera.exposure_s;
+  fs << "pixel_format" << std::string(PixelFormatName(camera.pixel_format));
+  fs << "camera_matrix" << ToMat(model.CameraMatrix());
+  cv::Mat distortion(1, 5, CV_64F);
+  for (int i = 0; i < 5; ++i) distortion.at<double>(0, i) = model.distortion[static_cast<size_t>(i)];
+  fs << "distortion_coefficients" << distortion;
+  fs << "rotation" << ToMat(model.rotation_cam_from_table);
+  fs << "translation" << ToMat(model.translation_cam_from_table);
+  fs << "}";
+}
+
+}  // namespace
+
+std::string_view CameraRoleName(CameraRole role) {
+  switch (role) {
+    case CameraRole::kBall: return "ball";
+    case CameraRole::kRacket: return "racket";
+    case CameraRole::kBoth: return "both";
+  }
+  return "both";
+}
+
+std::string_view PixelFormatName(PixelFormat format) {
+  switch (format) {
+    case PixelFormat::kBgr8: return "bgr8";
+    case PixelFormat::kMono8: return "mono8";
+    case PixelFormat::kBayerRg8: return "bayer_rg8";
+  }
+  return "bgr8";
+}
+
+bool ParseCameraRole(std::string_view text, CameraRole* role) {
+  for (CameraRole r : {CameraRole::kBall, CameraRole::kRacket, CameraRole::kBoth}) {
+    if (CameraRoleName(r) == text) {
+      *role = r;
+      return true;
+    }
+  }
+  return false;
+}
+
+bool ParsePixelFormat(std::string_view text, PixelFormat* format) {
+  for (PixelFormat f : {PixelFormat::kBgr8, PixelFormat::kMono8, PixelFormat::kBayerRg8}) {
+    if (PixelFormatName(f) == text) {
+      *format = f;
+      return true;
+    }
+  }
+  return false;
+}
+
+const RigCamera* Rig::Find(std::string_view name) const {
+  for (const RigCamera& camera : cameras) {
+    if (camera.model.name == name) return &camera;
+  }
+  return nullptr;
+}
+
+Status Rig::Check() const {
+  if (!(frame_rate > 0.0)) return Status::BadField("frame_rate", "must be > 0");
+  if (cameras.empty()) return Status::BadField("cameras", "the rig has no camera");
+  std::set<std::string, std::less<>> names;
+  for (size_t i = 0; i < cameras.size(); ++i) {
+    const CameraModel& m = cameras[i].model;
+    const std::string where = StrCat("cameras[", i, "]");
+    if (m.name.empty()) return Status::BadField(where + ".name", "missing or empty");
+    if (!names.insert(m.name).second) {
+      return Status::BadField(where + ".name", StrCat("duplicate camera name \"", m.name, "\""));
+    }
+    if (m.image_width <= 0 || m.image_height <= 0) {
+      return Status::BadField(where + ".image_width",
+                              StrCat("image size must be positive, got ", m.image_width, "x",
+                                     m.image_height));
+    }
+    if (!(cameras[i].exposure_s > 0.0) || !(cameras[i].exposure_s < 1.0)) {
+      return Status::BadField(where + ".exposure_s",
+                              StrCat("must be in (0, 1) s, got ", cameras[i].exposure_s));
+    }
+    if (!(m.fx > 0.0) || !(m.fy > 0.0)) {
+      return Status::BadField(where + ".camera_matrix", "focal lengths must be positive");
+    }
+    if (!m.translation_cam_from_table.allFinite()) {
+      return Status::BadField(where + ".translation", "not finite");
+    }
+    TTV_RETURN_IF_ERROR(CheckRotation(m.rotation_cam_from_table, where + ".rotation"));
+  }
+  return Status::Ok();
+}
+
+Result<Rig> ParseRig(const std::string& yaml_text, const std::string& name) {
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(yaml_text, cv::FileStorage::READ | cv::FileStorage::MEMORY |
+                                cv::FileStorage::FORMAT_YAML)) {
+      return Status::Invalid(StrCat(name, ": not an OpenCV FileStorage YAML file"));
+    }
+  } catch (const cv::Exception& e) {
+    return Status::Invalid(StrCat(name, ": YAML parse error: ", e.msg));
+  }
+  const cv::FileNode root = fs.root();
+  Rig rig;
+  const Reader top(name);
+  TTV_RETURN_IF_ERROR(top.Number(root, "frame_rate", &rig.frame_rate));
+  const cv::FileNode cameras = root["cameras"];
+  if (cameras.empty() || !cameras.isSeq()) {
+    return top.Error("cameras", "missing or not a list");
+  }
+  for (int i = 0; i < static_cast<int>(cameras.size()); ++i) {
+    const cv::FileNode node = cameras[i];
+    RigCamera camera;
+    const Reader named(StrCat(name, ": cameras[", i, "]"));
+    if (!node.isMap()) return named.Error("camera", "expected a map");
+    TTV_RETURN_IF_ERROR(named.String(node, "name", &camera.model.name));
+    const Reader reader(StrCat(name, ": cameras[", i, "] (", camera.model.name, ")"));
+    TTV_RETURN_IF_ERROR(ReadCamera(reader, node, &camera));
+    rig.cameras.push_back(std::move(camera));
+  }
+  const Status check = rig.Check();
+  if (!check.ok()) return check.WithPrefix(name);
+  return rig;
+}
+
+Result<Rig> ReadRig(const std::string& path) {
+  Result<std::string> text = ReadFileToString(path);
+  if (!text.ok()) return text.status();
+  return ParseRig(*text, path);
+}
+
+std::string FormatRig(const Rig& rig) {
+  cv::FileStorage fs(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY |
+                                 cv::FileStorage::FORMAT_YAML);
+  fs << "frame_rate" << rig.frame_rate;
+  fs << "cameras" << "[";
+  for (const RigCamera& camera : rig.cameras) WriteCamera(fs, camera);
+  fs << "]";
+  return fs.releaseAndGetString();
+}
+
+Status WriteRig(const Rig& rig, const std::string& path) {
+  TTV_RETURN_IF_ERROR(rig.Check());
+  return WriteFileAtomically(path, FormatRig(rig));
+}
+
+Status StereoCalibImportOptions::Check() const {
+  TTV_OPTION_GT(image_width, 0);
+  TTV_OPTION_GT(image_height, 0);
+  TTV_OPTION_GT(metres_per_unit, 0.0);
+  TTV_OPTION_GT(frame_rate, 0.0);
+  if (name1.empty() || name2.empty() || name1 == name2) {
+    return Status::BadField("name1", "camera names must be non-empty and different");
+  }
+  return CheckRotation(rotation_cam1_from_table, "rotation_cam1_from_table");
+}
+
+Result<Rig> ImportStereoCalib(const std::string& intrinsics_path,
+                              const std::string& extrinsics_path,
+                              const StereoCalibImportOptions& options) {
+  TTV_RETURN_IF_ERROR(options.Check());
+  auto open = [](const std::string& path, cv::FileStorage* fs) -> Status {
+    Result<std::string> text = ReadFileToString(path);
+    if (!text.ok()) return text.status();
+    try {
+      if (!fs->open(*text, cv::FileStorage::READ | cv::FileStorage::MEMORY)) {
+        return Status::Invalid(StrCat(path, ": not an OpenCV FileStorage file"));
+      }
+    } catch (const cv::Exception& e) {
+      return Status::Invalid(StrCat(path, ": parse error: ", e.msg));
+    }
+    return Status::Ok();
+  };
+  cv::FileStorage intrinsics, extrinsics;
+  TTV_RETURN_IF_ERROR(open(intrinsics_path, &intrinsics));
+  TTV_RETURN_IF_ERROR(open(extrinsics_path, &extrinsics));
+  const Reader in(intrinsics_path);
+  const Reader ex(extrinsics_path);
+
+  Rig rig;
+  rig.frame_rate = options.frame_rate;
+  rig.cameras.resize(2);
+  const char* k_keys[2] = {"M1", "M2"};
+  const char* d_keys[2] = {"D1", "D2"};
+  for (int i = 0; i < 2; ++i) {
+    CameraModel& model = rig.cameras[static_cast<size_t>(i)].model;
+    model.name = i == 0 ? options.name1 : options.name2;
+    model.image_width = options.image_width;
+    model.image_height = options.image_height;
+    cv::Mat k;
+    TTV_RETURN_IF_ERROR(in.Matrix(intrinsics.root(), k_keys[i], 3, 3, &k));
+    TTV_RETURN_IF_ERROR(ReadIntrinsics(in, k, &model, k_keys[i]));
+    TTV_RETURN_IF_ERROR(ReadDistortion(in, intrinsics.root(), d_keys[i], &model.distortion));
+  }
+  cv::Mat r_mat, t_mat;
+  TTV_RETURN_IF_ERROR(ex.Matrix(extrinsics.root(), "R", 3, 3, &r_mat));
+  TTV_RETURN_IF_ERROR(ex.Matrix(extrinsics.root(), "T", 3, 1, &t_mat, /*allow_transposed=*/true));
+  Eigen::Matrix3d cam2_from_cam1;
+  Eigen::Vector3d t_cam2_from_cam1;
+  cv::cv2eigen(r_mat, cam2_from_cam1);
+  cv::cv2eigen(t_mat.reshape(1, 3), t_cam2_from_cam1);
+  t_cam2_from_cam1 *= options.metres_per_unit;
+  TTV_RETURN_IF_ERROR(CheckRotation(cam2_from_cam1, extrinsics_path + ": R"));
+
+  CameraModel& cam1 = rig.cameras[0].model;
+  CameraModel& cam2 = rig.cameras[1].model;
+  cam1.rotation_cam_from_table = options.rotation_cam1_from_table;
+  cam1.translation_cam_from_table = options.translation_cam1_from_table;
+  cam2.rotation_cam_from_table = cam2_from_cam1 * cam1.rotation_cam_from_table;
+  cam2.translation_cam_from_table =
+      cam2_from_cam1 * cam1.translation_cam_from_table + t_cam2_from_cam1;
+  TTV_RETURN_IF_ERROR(rig.Check());
+  return rig;
+}
+
+std::string FormatRosCameraInfo(const CameraModel& camera) {
+  auto list = [](std::initializer_list<double> values) {
+    std::string out = "[";
+    bool first = true;
+    for (double v : values) {
+      char buffer[32];
+      std::snprintf(buffer, sizeof(buffer), "%.17g", v);
+      out += (first ? "" : ", ") + std::string(buffer);
+      first = false;
+    }
+    return out + "]";
+  };
+  const double fx = camera.fx, fy = camera.fy, cx = camera.cx, cy = camera.cy;
+  const auto& d = camera.distortion;
+  // P keeps the camera's own intrinsics for the rectified (undistorted) image.
+  return StrCat("image_width: ", camera.image_width, "\n",                                //
+                "image_height: ", camera.image_height, "\n",                              //
+                "camera_name: ", camera.name, "\n",                                       //
+                "camera_matrix:\n  rows: 3\n  cols: 3\n  data: ",                          //
+                list({fx, 0, cx, 0, fy, cy, 0, 0, 1}), "\n",                              //
+                "distortion_model: plumb_bob\n",                                          //
+                "distortion_coefficients:\n  rows: 1\n  cols: 5\n  data: ",               //
+                list({d[0], d[1], d[2], d[3], d[4]}), "\n",                               //
+                "rectification_matrix:\n  rows: 3\n  cols: 3\n  data: ",                  //
+                list({1, 0, 0, 0, 1, 0, 0, 0, 1}), "\n",                                  //
+                "projection_matrix:\n  rows: 3\n  cols: 4\n  data: ",                     //
+                list({fx, 0, cx, 0, 0, fy, cy, 0, 0, 0, 1, 0}), "\n");
+}
+
+}  // namespace ttv

@@ -1,0 +1,50 @@
+#include "msg/json.h"
+
+#include <google/protobuf/util/json_util.h>
+
+#include "ttvision/v1/envelope.pb.h"
+
+namespace ttv {
+
+std::string EnvelopeToJson(const ttvision::v1::Envelope& envelope) {
+  google::protobuf::util::JsonPrintOptions options;
+  options.add_whitespace = false;
+  options.always_print_primitive_fields = true;
+  options.always_print_enums_as_ints = false;
+  options.preserve_proto_field_names = false;
+  std::string json;
+  const auto status = google::protobuf::util::MessageToJsonString(envelope, &json, options);
+  TTV_CHECK(status.ok()) << "Envelope to JSON: " << status.ToString();
+  return json;
+}
+
+Status EnvelopeFromJson(std::string_view json, ttvision::v1::Envelope* envelope) {
+  google::protobuf::util::JsonParseOptions options;
+  options.ignore_unknown_fields = false;
+  const auto status = google::protobuf::util::JsonStringToMessage(
+      google::protobuf::StringPiece(json.data(), json.size()), envelope, options);
+  if (!status.ok()) {
+    return Status::Invalid(StrCat("not a ttvision.v1.Envelope: ", status.message()));
+  }
+  return Status::Ok();
+}
+
+std::string TopicOf(const ttvision::v1::Envelope& envelope) {
+  using ttvision::v1::Envelope;
+  switch (envelope.payload_case()) {
+    case Envelope::kServerInfo: return "/server_info";
+    case Envelope::kBall: return "/ball";
+    case Envelope::kPrediction: return "/prediction";
+    case Envelope::kRacket: return "/racket";
+    case Envelope::kStroke: return "/stroke";
+    case Envelope::kStatus: return "/status";
+    case Envelope::kObservations: return "/" + envelope.observations().camera() + "/observations";
+    case Envelope::kImage: return "/" + envelope.image().camera() + "/image";
+    case Envelope::kCalibration: return "/calibration";
+    case Envelope::kRecording: return "/recording";
+    case Envelope::PAYLOAD_NOT_SET: break;
+  }
+  return {};
+}
+
+}  // namespace ttv
