@@ -7,6 +7,6 @@ ttv_add_library(NAME core
 ttv_add_test(NAME core_tests
   SRCS camera_test.cc config_reader_test.cc plane_fit_test.cc ransac_test.cc rig_test.cc
        status_test.cc triangulation_test.cc
-  DEPS ttv_core opencv_core opencv_calib3d)
+  DEPS ttv_core opencv_core opencv_calib3d yaml-cpp)
 
 ttv_add_benchmark(NAME core_benchmark SRCS core_benchmark.cc DEPS ttv_core)

@@ -3,6 +3,8 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <set>
@@ -87,8 +89,9 @@ cv::Mat ToMat(const Eigen::MatrixXd& m) {
   return mat;
 }
 
-Status ReadDistortion(const Reader& reader, const cv::FileNode& parent, const char* key,
-                      std::array<double, 5>* distortion) {
+// Reads OpenCV distortion coefficients (4, 5, 8, 12 or 14 of them) into `all`.
+Status ReadDistortionVector(const Reader& reader, const cv::FileNode& parent, const char* key,
+                            std::vector<double>* all) {
   const cv::FileNode node = parent[key];
   if (node.empty() || node.isNone()) return reader.Error(key, "missing");
   cv::Mat mat;
@@ -106,19 +109,86 @@ Status ReadDistortion(const Reader& reader, const cv::FileNode& parent, const ch
   if (n != 4 && n != 5 && n != 8 && n != 12 && n != 14) {
     return reader.Error(key, StrCat("expected 4, 5, 8, 12 or 14 coefficients, got ", n));
   }
-  distortion->fill(0.0);
-  for (int i = 0; i < std::min(n, 5); ++i) (*distortion)[static_cast<size_t>(i)] = mat.at<double>(0, i);
-  for (int i = 5; i < n; ++i) {
-    if (mat.at<double>(0, i) != 0.0) {
-      return reader.Error(key, StrCat("coefficient ", i, " is ", mat.at<double>(0, i),
+  all->assign(mat.begin<double>(), mat.end<double>());
+  for (double c : *all) {
+    if (!std::isfinite(c)) return reader.Error(key, "contains a non-finite value");
+  }
+  all->resize(std::max<size_t>(all->size(), 5), 0.0);
+  return Status::Ok();
+}
+
+// Strict form for rig.yaml: coefficients past k3 must be zero.
+Status ReadDistortion(const Reader& reader, const cv::FileNode& parent, const char* key,
+                      std::array<double, 5>* distortion) {
+  std::vector<double> all;
+  TTV_RETURN_IF_ERROR(ReadDistortionVector(reader, parent, key, &all));
+  for (size_t i = 5; i < all.size(); ++i) {
+    if (all[i] != 0.0) {
+      return reader.Error(key, StrCat("coefficient ", i, " is ", all[i],
                                       ": only k1 k2 p1 p2 k3 are supported (no rational or "
                                       "thin-prism model)"));
     }
   }
-  for (double c : *distortion) {
-    if (!std::isfinite(c)) return reader.Error(key, "contains a non-finite value");
-  }
+  std::copy_n(all.begin(), 5, distortion->begin());
   return Status::Ok();
+}
+
+// Fits k1 k2 p1 p2 k3 to OpenCV's full distortion model `all` over a grid spanning the image
+// (the model is linear in them for fixed ideal points) and returns the largest pixel error of the
+// fit; `camera` must hold the intrinsics and image size and receives the five coefficients.
+double RefitFiveCoefficients(const std::vector<double>& all, CameraModel* camera) {
+  const cv::Mat k = ToMat(camera->CameraMatrix());
+  const cv::Mat d = cv::Mat(all, true).reshape(1, 1);
+  std::vector<cv::Point2d> pixels;
+  constexpr int kGrid = 24;
+  for (int u = 0; u <= kGrid; ++u) {
+    for (int v = 0; v <= kGrid; ++v) {
+      pixels.emplace_back((camera->image_width - 1) * u / double(kGrid),
+                          (camera->image_height - 1) * v / double(kGrid));
+    }
+  }
+  std::vector<cv::Point2d> ideal;
+  cv::undistortPoints(pixels, ideal, k, d, cv::noArray(), cv::noArray(),
+                      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 200, 1e-14));
+  // Keep the points whose inversion converged (the full model maps them back).
+  std::vector<cv::Point3d> rays;
+  for (const cv::Point2d& p : ideal) rays.emplace_back(p.x, p.y, 1.0);
+  std::vector<cv::Point2d> reprojected;
+  cv::projectPoints(rays, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, d, reprojected);
+  Eigen::MatrixXd a(2 * static_cast<Eigen::Index>(pixels.size()), 5);
+  Eigen::VectorXd b(a.rows());
+  Eigen::Index rows = 0;
+  std::vector<size_t> kept;
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    const double inversion_px =
+        std::hypot(reprojected[i].x - pixels[i].x, reprojected[i].y - pixels[i].y);
+    if (!(inversion_px <= 1e-6)) continue;  // also skips NaN
+    const double x = ideal[i].x, y = ideal[i].y, r2 = x * x + y * y;
+    const double xd = (pixels[i].x - camera->cx) / camera->fx;
+    const double yd = (pixels[i].y - camera->cy) / camera->fy;
+    // xd - x = x (k1 r2 + k2 r4 + k3 r6) + 2 p1 x y + p2 (r2 + 2 x^2), and likewise for y.
+    a.row(rows) << x * r2, x * r2 * r2, 2 * x * y, r2 + 2 * x * x, x * r2 * r2 * r2;
+    b(rows++) = xd - x;
+    a.row(rows) << y * r2, y * r2 * r2, r2 + 2 * y * y, 2 * x * y, y * r2 * r2 * r2;
+    b(rows++) = yd - y;
+    kept.push_back(i);
+  }
+  // A model that cannot be inverted over most of the image is not a lens model to keep.
+  if (kept.size() < pixels.size() * 95 / 100) return std::numeric_limits<double>::infinity();
+  // Scale columns for conditioning, solve, unscale.
+  Eigen::MatrixXd used = a.topRows(rows);
+  const Eigen::VectorXd scale = used.colwise().norm().cwiseMax(1e-300).cwiseInverse().transpose();
+  const Eigen::VectorXd solution =
+      scale.asDiagonal() * (used * scale.asDiagonal()).colPivHouseholderQr().solve(b.head(rows));
+  camera->distortion = {solution(0), solution(1), solution(2), solution(3), solution(4)};
+  double worst = 0.0;
+  for (size_t i : kept) {
+    const Eigen::Vector2d pixel =
+        camera->NormalizedToPixel(camera->Distort(Eigen::Vector2d(ideal[i].x, ideal[i].y)));
+    const double error = std::hypot(pixel.x() - pixels[i].x, pixel.y() - pixels[i].y);
+    if (!(error <= worst)) worst = error;  // NaN propagates
+  }
+  return worst;
 }
 
 Status ReadIntrinsics(const Reader& reader, const cv::Mat& k, CameraModel* camera,
@@ -330,6 +400,7 @@ Status StereoCalibImportOptions::Check() const {
   TTV_OPTION_GT(image_height, 0);
   TTV_OPTION_GT(metres_per_unit, 0.0);
   TTV_OPTION_GT(frame_rate, 0.0);
+  TTV_OPTION_GE(max_refit_error_px, 0.0);
   if (name1.empty() || name2.empty() || name1 == name2) {
     return Status::BadField("name1", "camera names must be non-empty and different");
   }
@@ -371,7 +442,23 @@ Result<Rig> ImportStereoCalib(const std::string& intrinsics_path,
     cv::Mat k;
     TTV_RETURN_IF_ERROR(in.Matrix(intrinsics.root(), k_keys[i], 3, 3, &k));
     TTV_RETURN_IF_ERROR(ReadIntrinsics(in, k, &model, k_keys[i]));
-    TTV_RETURN_IF_ERROR(ReadDistortion(in, intrinsics.root(), d_keys[i], &model.distortion));
+    std::vector<double> all;
+    TTV_RETURN_IF_ERROR(ReadDistortionVector(in, intrinsics.root(), d_keys[i], &all));
+    std::copy_n(all.begin(), 5, model.distortion.begin());
+    // The sample calibrates with CALIB_RATIONAL_MODEL: approximate it by the five-coefficient
+    // model over the image, and refuse when the approximation is not good enough.
+    if (std::any_of(all.begin() + 5, all.end(), [](double c) { return c != 0.0; })) {
+      const double refit_px = RefitFiveCoefficients(all, &model);
+      if (!(refit_px <= options.max_refit_error_px)) {
+        return in.Error(d_keys[i], StrCat("the rational/thin-prism distortion cannot be "
+                                          "approximated by k1 k2 p1 p2 k3 (error up to ",
+                                          refit_px, " px over the image, limit ",
+                                          options.max_refit_error_px, " px)"));
+      }
+      TTV_LOG(INFO) << intrinsics_path << ": " << d_keys[i]
+                    << ": rational model approximated by k1 k2 p1 p2 k3 within " << refit_px
+                    << " px";
+    }
   }
   cv::Mat r_mat, t_mat;
   TTV_RETURN_IF_ERROR(ex.Matrix(extrinsics.root(), "R", 3, 3, &r_mat));

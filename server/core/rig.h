@@ -60,6 +60,9 @@ struct StereoCalibImportOptions {
   std::string name2 = "cam1";
   double metres_per_unit = 1.0;  // the square size's unit in metres (e.g. 0.001 for mm)
   double frame_rate = 150.0;
+  // The sample calibrates with CALIB_RATIONAL_MODEL; such a D is refitted with k1 k2 p1 p2 k3
+  // over the image, and refused when the fit is off by more than this anywhere, pixels.
+  double max_refit_error_px = 0.1;
   // Pose of the first camera relative to the table; identity puts the table frame at cam1.
   Eigen::Matrix3d rotation_cam1_from_table = Eigen::Matrix3d::Identity();
   Eigen::Vector3d translation_cam1_from_table = Eigen::Vector3d::Zero();
@@ -67,8 +70,8 @@ struct StereoCalibImportOptions {
   Status Check() const;
 };
 
-// Fails if a file is missing or malformed, or if D1/D2 carry non-zero coefficients beyond
-// k1 k2 p1 p2 k3 (the rational or thin-prism models), which this camera model cannot hold.
+// Fails if a file is missing or malformed, or if D1/D2 use a richer model (rational, thin
+// prism) that k1 k2 p1 p2 k3 cannot approximate within max_refit_error_px.
 Result<Rig> ImportStereoCalib(const std::string& intrinsics_path,
                               const std::string& extrinsics_path,
                               const StereoCalibImportOptions& options);
