@@ -1,1 +1,6 @@
+# End-to-end tests: the real binary, the published schema.
+ttv_add_test(NAME cli_tests SRCS cli_test.cc DEPS yaml-cpp LABELS e2e)
+target_compile_definitions(cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>")
+add_dependencies(cli_tests ttvision)
 
+ttv_add_test(NAME proto_compat_tests SRCS proto_compat_test.cc DEPS ttv_proto LABELS unit)

@@ -12,6 +12,7 @@ namespace internal {
 
 struct ConfigNode {
   YAML::Node node;
+  YAML::Node key;  // the key this map is the value of (for line numbers); undefined at the root
   std::string path;
   std::set<std::string, std::less<>> used;
 };
@@ -87,8 +88,10 @@ bool ConfigSection::Has(std::string_view key) const {
 }
 
 void ConfigSection::Fail(std::string_view key, std::string_view reason) {
+  // Point at the key; an absent key at its section's own key line.
   const YAML::Node near = KeyNode(*node_, key);
-  state_->Record(near.IsDefined() ? near : node_->node, KeyPath(key), reason);
+  const YAML::Node& fallback = node_->key.IsDefined() ? node_->key : node_->node;
+  state_->Record(near.IsDefined() ? near : fallback, KeyPath(key), reason);
 }
 
 void ConfigSection::Check(const Status& status) {
@@ -184,6 +187,7 @@ ConfigSection ConfigSection::Section(std::string_view key) {
   auto child = std::make_shared<internal::ConfigNode>();
   child->path = KeyPath(key);
   const YAML::Node found = Lookup(*node_, key);
+  child->key = KeyNode(*node_, key);
   if (found.IsDefined() && !found.IsNull()) {
     if (found.IsMap()) {
       child->node = found;

@@ -1,0 +1,12 @@
+ttv_add_library(NAME app
+  SRCS app_config.cc cli.cc commands.cc rig_command.cc
+  DEPS ttv_core ttv_msg
+  PRIVATE_DEPS yaml-cpp)
+target_compile_definitions(ttv_app PRIVATE TTV_VERSION="${PROJECT_VERSION}")
+
+add_executable(ttvision main.cc)
+target_compile_options(ttvision PRIVATE ${TTV_WARNING_FLAGS})
+target_link_libraries(ttvision PRIVATE ttv_app)
+set_target_properties(ttvision PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+ttv_add_test(NAME app_tests SRCS app_config_test.cc DEPS ttv_app)

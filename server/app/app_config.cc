@@ -1,0 +1,105 @@
+#include "app/app_config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include "core/config_reader.h"
+
+namespace ttv {
+
+Status ServerOptions::Check() const {
+  if (host.empty()) return Status::BadField("host", "must not be empty");
+  TTV_OPTION_GE(port, 1);
+  TTV_OPTION_LE(port, 65535);
+  return Status::Ok();
+}
+
+std::string_view SourceTypeName(SourceType type) {
+  switch (type) {
+    case SourceType::kSim: return "sim";
+    case SourceType::kDataset: return "dataset";
+    case SourceType::kAravis: return "aravis";
+    case SourceType::kVideo: return "video";
+    case SourceType::kImages: return "images";
+    case SourceType::kReplay: return "replay";
+  }
+  return "sim";
+}
+
+Status SourceOptions::Check() const {
+  if (type == SourceType::kSim) {
+    if (scenario.empty()) return Status::BadField("scenario", "must not be empty for type sim");
+    if (rig.empty()) return Status::BadField("rig", "must not be empty for type sim");
+  } else if (type != SourceType::kAravis && path.empty()) {
+    return Status::BadField("path", StrCat("is required for type ", SourceTypeName(type)));
+  }
+  TTV_OPTION_GE(seed, 0);
+  return Status::Ok();
+}
+
+Result<AppConfig> LoadAppConfig(const std::string& path) {
+  Result<ConfigReader> reader = ConfigReader::FromFile(path);
+  if (!reader.ok()) return reader.status();
+  AppConfig config;
+  config.file = path;
+  ConfigSection root = reader->Root();
+
+  root.GetEnum("log_level",
+               {{"trace", LogLevel::kTrace},
+                {"debug", LogLevel::kDebug},
+                {"info", LogLevel::kInfo},
+                {"warning", LogLevel::kWarning},
+                {"error", LogLevel::kError},
+                {"off", LogLevel::kOff}},
+               &config.log_level);
+
+  ConfigSection server = root.Section("server");
+  server.Get("host", &config.server.host);
+  server.Get("port", &config.server.port);
+  server.Get("web_root", &config.server.web_root);
+  server.Get("token", &config.server.token);
+  server.Check(config.server.Check());
+
+  ConfigSection source = root.Section("source");
+  source.GetEnum("type",
+                 {{"sim", SourceType::kSim},
+                  {"dataset", SourceType::kDataset},
+                  {"aravis", SourceType::kAravis},
+                  {"video", SourceType::kVideo},
+                  {"images", SourceType::kImages},
+                  {"replay", SourceType::kReplay}},
+                 &config.source.type);
+  source.Get("scenario", &config.source.scenario);
+  source.Get("rig", &config.source.rig);
+  source.Get("path", &config.source.path);
+  source.Get("seed", &config.source.seed);
+  source.Check(config.source.Check());
+
+  TTV_RETURN_IF_ERROR(reader->Finish());
+  return config;
+}
+
+std::string FormatAppConfig(const AppConfig& config) {
+  static constexpr const char* kLevels[] = {"trace", "debug", "info", "warning", "error", "off"};
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  out << YAML::Key << "log_level" << YAML::Value
+      << kLevels[static_cast<int>(config.log_level)];
+  out << YAML::Key << "server" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "host" << YAML::Value << config.server.host;
+  out << YAML::Key << "port" << YAML::Value << config.server.port;
+  out << YAML::Key << "web_root" << YAML::Value << config.server.web_root;
+  out << YAML::Key << "token" << YAML::Value
+      << (config.server.token.empty() ? "" : "<redacted>");
+  out << YAML::EndMap;
+  out << YAML::Key << "source" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "type" << YAML::Value << std::string(SourceTypeName(config.source.type));
+  out << YAML::Key << "scenario" << YAML::Value << config.source.scenario;
+  out << YAML::Key << "rig" << YAML::Value << config.source.rig;
+  out << YAML::Key << "path" << YAML::Value << config.source.path;
+  out << YAML::Key << "seed" << YAML::Value << config.source.seed;
+  out << YAML::EndMap;
+  out << YAML::EndMap;
+  return std::string(out.c_str()) + "\n";
+}
+
+}  // namespace ttv

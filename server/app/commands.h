@@ -1,0 +1,14 @@
+// The subcommands; each takes the arguments after its name and returns the exit code.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace ttv {
+
+int RunServe(const std::vector<std::string>& args);
+int RunConfig(const std::vector<std::string>& args);
+int RunRig(const std::vector<std::string>& args);
+int RunVersion(const std::vector<std::string>& args);
+
+}  // namespace ttv

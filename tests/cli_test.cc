@@ -1,0 +1,144 @@
+// Runs the real ttvision binary and checks what a user sees: exit codes, one-line errors,
+// help texts and files written.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+std::string Slurp(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("ttv_cli_test_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  RunResult Ttvision(const std::string& args) {
+    const fs::path out = dir_ / "stdout", err = dir_ / "stderr";
+    const std::string command = std::string(TTV_BINARY) + " " + args + " >" + out.string() +
+                                " 2>" + err.string() + " </dev/null";
+    const int status = std::system(command.c_str());
+    RunResult run;
+    run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    run.out = Slurp(out);
+    run.err = Slurp(err);
+    return run;
+  }
+
+  fs::path dir_;
+};
+
+size_t Lines(const std::string& text) {
+  return static_cast<size_t>(std::count(text.begin(), text.end(), '\n'));
+}
+
+TEST_F(Cli, HelpListsTheSubcommands) {
+  const RunResult run = Ttvision("--help");
+  EXPECT_EQ(run.exit_code, 0);
+  for (const char* command : {"serve", "config", "rig", "version"}) {
+    EXPECT_NE(run.out.find(std::string("  ") + command), std::string::npos) << command;
+  }
+  EXPECT_EQ(Ttvision("serve --help").exit_code, 0);
+  EXPECT_NE(Ttvision("rig import-stereo-calib --help").out.find("--image-size"), std::string::npos);
+}
+
+TEST_F(Cli, BadUsageExitsTwoWithOneLine) {
+  for (const char* args : {"", "frobnicate", "config check --config", "rig show",
+                           "rig show --bogus x", "--log-level loud version",
+                           "rig import-stereo-calib --image-size 12x"}) {
+    const RunResult run = Ttvision(args);
+    EXPECT_EQ(run.exit_code, 2) << args;
+    if (std::string(args).empty()) continue;  // prints the usage
+    EXPECT_EQ(Lines(run.err), 1u) << args << ": " << run.err;
+  }
+}
+
+TEST_F(Cli, BadConfigsExitTwoNamingFileKeyAndReason) {
+  int checked = 0;
+  for (const fs::directory_entry& entry : fs::directory_iterator("tests/fixtures/config")) {
+    const std::string path = entry.path().string();
+    if (entry.path().filename().string().rfind("bad_", 0) != 0) continue;
+    std::ifstream in(entry.path());
+    std::string first_line;
+    std::getline(in, first_line);
+    const std::string expected = first_line.substr(10);
+    for (const std::string command : {"config check --config ", "serve --config "}) {
+      const RunResult run = Ttvision(command + path);
+      EXPECT_EQ(run.exit_code, 2) << command << path;
+      EXPECT_EQ(Lines(run.err), 1u) << run.err;
+      EXPECT_NE(run.err.find(path), std::string::npos) << run.err;
+      EXPECT_NE(run.err.find(expected), std::string::npos) << run.err << "want: " << expected;
+    }
+    ++checked;
+  }
+  EXPECT_GE(checked, 5);
+}
+
+TEST_F(Cli, ConfigCheckAndShow) {
+  RunResult run = Ttvision("config check --config config/ttvision.yaml");
+  EXPECT_EQ(run.exit_code, 0) << run.err;
+  run = Ttvision("config show --config config/ttvision.yaml");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const YAML::Node shown = YAML::Load(run.out);
+  EXPECT_EQ(shown["server"]["port"].as<int>(), 8080);
+  EXPECT_EQ(shown["source"]["type"].as<std::string>(), "sim");
+}
+
+TEST_F(Cli, RigShowAndCameraInfo) {
+  RunResult run = Ttvision("rig show tests/fixtures/rig/two_cameras.yaml");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("2 cameras"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("(4.370, 0.200, 0.500)"), std::string::npos) << run.out;
+  const fs::path out = dir_ / "right.yaml";
+  run = Ttvision("rig camera-info tests/fixtures/rig/two_cameras.yaml --camera right --out " +
+                 out.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const YAML::Node info = YAML::LoadFile(out.string());
+  EXPECT_EQ(info["camera_name"].as<std::string>(), "right");
+  EXPECT_EQ(info["camera_matrix"]["data"][0].as<double>(), 1200.0);
+  run = Ttvision("rig camera-info tests/fixtures/rig/two_cameras.yaml --camera middle");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("no camera named \"middle\""), std::string::npos) << run.err;
+}
+
+TEST_F(Cli, ImportStereoCalibNeverLeavesAHalfWrittenFile) {
+  const fs::path out = dir_ / "rig.yaml";
+  const RunResult run = Ttvision("rig import-stereo-calib --intrinsics " + (dir_ / "none.yml").string() +
+                           " --extrinsics " + (dir_ / "none.yml").string() +
+                           " --image-size 1280x1024 --out " + out.string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_FALSE(fs::exists(out));
+  for (const fs::directory_entry& entry : fs::directory_iterator(dir_)) {
+    EXPECT_EQ(entry.path().filename().string().find(".tmp"), std::string::npos);
+  }
+}
+
+TEST_F(Cli, VersionNamesTheSchema) {
+  const RunResult run = Ttvision("version");
+  EXPECT_EQ(run.exit_code, 0);
+  EXPECT_NE(run.out.find("ttvision.v1"), std::string::npos);
+}
+
+}  // namespace
