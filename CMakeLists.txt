@@ -24,6 +24,8 @@ include(TtvHelpers)
 
 if(TESTS_ENABLED)
   enable_testing()
+  # Every test labelled "unit"; .ci/run builds this target again under the sanitizers.
+  add_custom_target(unit_tests)
 endif()
 
 add_subdirectory(proto)

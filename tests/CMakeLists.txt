@@ -4,3 +4,5 @@ target_compile_definitions(cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>
 add_dependencies(cli_tests ttvision)
 
 ttv_add_test(NAME proto_compat_tests SRCS proto_compat_test.cc DEPS ttv_proto LABELS unit)
+
+ttv_add_test(NAME packages_tests SRCS packages_test.cc LABELS unit)
