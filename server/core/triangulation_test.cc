@@ -41,7 +41,7 @@ TEST(Triangulate, ExactRoundTripOverRandomRigs) {
     ASSERT_EQ(result->residuals_px.size(), static_cast<size_t>(views));
     EXPECT_LT(result->rms_px, 1e-6);
   }
-  RecordProperty("worst_error_m", std::to_string(worst));
+  RecordProperty("worst_error_m", StrCat(worst));
 }
 
 // With Gaussian pixel noise the error follows the first-order covariance: the Mahalanobis
@@ -85,6 +85,9 @@ TEST(Triangulate, NoisyErrorsMatchTheirCovariance) {
   EXPECT_NEAR(fraction_beyond, 0.05, 0.015);
   EXPECT_NEAR(mean_residual_ratio, 1.0, 0.1);
   RecordProperty("mean_error_mm", std::to_string(sum_error_mm / trials));
+  RecordProperty("mean_mahalanobis", std::to_string(mean_mahalanobis));
+  RecordProperty("fraction_beyond_95", std::to_string(fraction_beyond));
+  RecordProperty("mean_residual_ratio", std::to_string(mean_residual_ratio));
 }
 
 TEST(Triangulate, RefusesDegenerateInput) {
