@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
-#include <regex>
 #include <set>
 #include <sstream>
 
@@ -42,12 +41,13 @@ TEST(Packages, SetupAndDockerReadTheSameList) {
   const std::string dockerfile = Slurp("docker/Dockerfile");
   EXPECT_NE(dockerfile.find("COPY scripts/packages.txt"), std::string::npos);
   // Every apt-get install in the Dockerfile takes its names from the list (through xargs).
-  const std::regex install(R"(apt-get install[^\n]*)");
   int installs = 0;
-  for (std::sregex_iterator it(dockerfile.begin(), dockerfile.end(), install), end; it != end;
-       ++it) {
-    const std::string line = it->str();
-    EXPECT_NE(dockerfile.rfind("xargs", static_cast<size_t>(it->position())), std::string::npos);
+  for (size_t at = dockerfile.find("apt-get install"); at != std::string::npos;
+       at = dockerfile.find("apt-get install", at + 1)) {
+    const std::string line = dockerfile.substr(at, dockerfile.find('\n', at) - at);
+    const size_t line_start = dockerfile.rfind('\n', at);
+    EXPECT_NE(dockerfile.substr(line_start, at - line_start).find("xargs"), std::string::npos)
+        << "apt-get install without the list: " << line;
     EXPECT_EQ(line.find("lib"), std::string::npos) << "a package named outside the list: " << line;
     ++installs;
   }
