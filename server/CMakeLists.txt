@@ -1,4 +1,5 @@
 add_subdirectory(core)
 add_subdirectory(msg)
+add_subdirectory(eval)
 add_subdirectory(sim)
 add_subdirectory(app)

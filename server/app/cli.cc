@@ -116,6 +116,7 @@ const std::vector<Command>& Commands() {
       {"serve", "run the live server (cameras, pipeline, dashboard, WebSocket, REST)", RunServe},
       {"config", "check or print a configuration file", RunConfig},
       {"rig", "show a rig, import OpenCV stereo_calib output, export ROS camera_info", RunRig},
+      {"eval", "score results against a dataset's truth.jsonl; prints JSON", RunEval},
       {"version", "print the version and the schema version", RunVersion},
   };
   return kCommands;

@@ -188,6 +188,9 @@ void BallWorld::Step(double dt, std::vector<FlightEvent>* events) {
                ? Collide(options_.table, at, Eigen::Vector3d::UnitZ())
                : LinearBounce(options_.linear, at);
       event.type = FlightEventType::kBounce;
+      // A ball that no longer bounces (it would roll) is dead; this also ends the Zeno sequence
+      // of ever smaller bounces.
+      if (at.velocity.z() < 0.1) in_play_ = false;
       break;
     case Contact::kNet: {
       const double side = start.velocity.x() > 0.0 ? -1.0 : 1.0;

@@ -110,7 +110,8 @@ class BallWorld {
 
   void Reset(double time_s, const BallState& state);
   // Advances to `time_s` (>= time()); events that happened on the way are appended to `events`.
-  // After the ball reaches the floor it stays there and `in_play()` is false.
+  // After the ball reaches the floor, or stops bouncing on the table (vertical speed after a
+  // bounce below 0.1 m/s), it stays where it is and `in_play()` is false.
   void AdvanceTo(double time_s, std::vector<FlightEvent>* events = nullptr);
 
   double time() const { return time_; }

@@ -1,0 +1,98 @@
+// ttvision eval DATASET --results FILE.jsonl [--out FILE] [--plots DIR]
+#include <cstdlib>
+#include <iostream>
+#include <sstream>
+
+#include "app/cli.h"
+#include "app/commands.h"
+#include "core/file_util.h"
+#include "eval/plots.h"
+#include "eval/results.h"
+#include "eval/scoring.h"
+#include "eval/truth.h"
+
+namespace ttv {
+namespace {
+
+std::string ShortNumber(double value) {
+  std::ostringstream out;
+  out << value;
+  return out.str();
+}
+
+bool ParseNumber(const std::string& text, double* value) {
+  char* end = nullptr;
+  *value = std::strtod(text.c_str(), &end);
+  return !text.empty() && end != text.c_str() && *end == '\0';
+}
+
+}  // namespace
+
+int RunEval(const std::vector<std::string>& args) {
+  const EvalOptions defaults;
+  ArgParser parser("eval",
+                   "Score pipeline results (one ttvision.v1.Envelope per line, as `process` "
+                   "writes) against a dataset's truth.jsonl: ball and racket recall, false "
+                   "positives and 3D error, stroke detection and confusion. Each result is "
+                   "compared with the truth at its own timestamp. Prints one JSON object.");
+  parser.Positional("DATASET", "dataset folder with rig.yaml and truth.jsonl");
+  parser.Option("results", "FILE.jsonl", "pipeline results, one Envelope per line");
+  parser.Option("ball-gate-m", "METRES",
+                "a measured ball farther than this from the truth is a false positive",
+                ShortNumber(defaults.ball_gate_m));
+  parser.Option("racket-gate-m", "METRES",
+                "a measured racket farther than this from the truth is a false positive",
+                ShortNumber(defaults.racket_gate_m));
+  parser.Option("stroke-window-frames", "FRAMES",
+                "a detected stroke matches a truth hit at most this many frames away",
+                ShortNumber(defaults.stroke_window_frames));
+  parser.Option("out", "FILE", "also write the JSON to FILE");
+  parser.Option("plots", "DIR",
+                "write PNG plots (stroke confusion matrix, error histograms) into DIR");
+  if (auto exit = parser.Parse(args)) return *exit;
+  if (!parser.Has("results")) return parser.BadInput("--results FILE.jsonl is required");
+
+  EvalOptions options;
+  const std::pair<const char*, double*> numbers[] = {
+      {"ball-gate-m", &options.ball_gate_m},
+      {"racket-gate-m", &options.racket_gate_m},
+      {"stroke-window-frames", &options.stroke_window_frames},
+  };
+  for (const auto& [name, value] : numbers) {
+    if (!ParseNumber(parser.Get(name), value)) {
+      return parser.BadInput(
+          StrCat("--", name, ": expected a number, got \"", parser.Get(name), "\""));
+    }
+  }
+  if (const Status checked = options.Check(); !checked.ok()) {
+    std::string flag = checked.field();
+    for (char& c : flag) c = c == '_' ? '-' : c;
+    return parser.BadInput(StrCat("--", flag, ": ", checked.message()));
+  }
+
+  const Result<Truth> truth = ReadTruth(parser.Get("DATASET"));
+  if (!truth.ok()) return parser.BadInput(truth.status().ToString());
+  const Result<std::vector<ResultRecord>> results = ReadResults(parser.Get("results"));
+  if (!results.ok()) return parser.BadInput(results.status().ToString());
+  Result<EvalReport> report = Evaluate(options, *truth, *results);
+  if (!report.ok()) return parser.BadInput(report.status().ToString());
+  report->dataset = parser.Get("DATASET");
+  report->results = parser.Get("results");
+  TTV_LOG(DEBUG) << "scored " << results->size() << " results against " << truth->frames.size()
+                 << " truth frames";
+
+  const std::string json = FormatReportJson(*report);
+  std::cout << json << std::flush;
+  if (parser.Has("out")) {
+    const Status written = WriteFileAtomically(parser.Get("out"), json);
+    if (!written.ok()) return parser.Failure(written.message());
+  }
+  if (parser.Has("plots")) {
+    const Result<std::vector<std::string>> plots = WritePlots(*report, parser.Get("plots"));
+    if (!plots.ok()) return parser.Failure(plots.status().message());
+    for (const std::string& path : *plots) TTV_LOG(INFO) << "wrote " << path;
+  }
+  return kExitOk;
+}
+
+}  // namespace ttv

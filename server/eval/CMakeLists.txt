@@ -1,0 +1,6 @@
+ttv_add_library(NAME eval
+  SRCS plots.cc results.cc scoring.cc truth.cc
+  DEPS ttv_core ttv_msg
+  PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_imgproc opencv_imgcodecs)
+
+ttv_add_test(NAME eval_tests SRCS eval_test.cc DEPS ttv_eval nlohmann_json::nlohmann_json)

@@ -1,0 +1,619 @@
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "core/file_util.h"
+#include "eval/plots.h"
+#include "eval/results.h"
+#include "eval/scoring.h"
+#include "eval/truth.h"
+#include "msg/json.h"
+#include "ttvision/v1/envelope.pb.h"
+
+namespace ttv {
+namespace {
+
+namespace fs = std::filesystem;
+using Eigen::Vector3d;
+using nlohmann::json;
+
+constexpr int64_t kStart = 1'700'000'000'000'000'000;  // ns
+constexpr double kRate = 100.0;                        // fps: a 10 ms period
+constexpr int64_t kPeriod = 10'000'000;                // ns
+
+Rig MakeRig(std::vector<CameraRole> roles = {CameraRole::kBoth, CameraRole::kBoth,
+                                             CameraRole::kBoth}) {
+  Rig rig;
+  rig.frame_rate = kRate;
+  for (size_t i = 0; i < roles.size(); ++i) {
+    RigCamera camera;
+    camera.model.name = "cam" + std::to_string(i);
+    camera.model.image_width = 1280;
+    camera.model.image_height = 1024;
+    camera.model.fx = camera.model.fy = 1200.0;
+    camera.model.cx = 640.0;
+    camera.model.cy = 512.0;
+    camera.model.translation_cam_from_table = Vector3d(0.2 * static_cast<double>(i), 0.0, 3.0);
+    camera.role = roles[i];
+    rig.cameras.push_back(camera);
+  }
+  return rig;
+}
+
+int64_t FrameTime(int frame) { return kStart + frame * kPeriod; }
+double Seconds(int64_t t) { return static_cast<double>(t - kStart) * 1e-9; }
+
+// A ball thrown from `p0` with `v0` under constant acceleration `a`, seen by cam0 and cam1.
+struct Throw {
+  Vector3d p0{-1.2, 0.1, 0.3};
+  Vector3d v0{6.0, -0.5, 1.5};
+  Vector3d a = Vector3d::Zero();
+  Vector3d At(double t) const { return p0 + v0 * t + 0.5 * a * t * t; }
+  Vector3d VelocityAt(double t) const { return v0 + a * t; }
+};
+
+Truth MakeBallTruth(const Throw& flight, int frames, bool with_velocity = true) {
+  Truth truth;
+  truth.rig = MakeRig();
+  for (int i = 0; i < frames; ++i) {
+    TruthFrame frame;
+    frame.frame = i;
+    frame.timestamp_ns = FrameTime(i);
+    TruthBall ball;
+    ball.position = flight.At(Seconds(frame.timestamp_ns));
+    if (with_velocity) ball.velocity = flight.VelocityAt(Seconds(frame.timestamp_ns));
+    ball.visible_in = {"cam0", "cam1"};
+    frame.ball = ball;
+    truth.frames.push_back(frame);
+  }
+  return truth;
+}
+
+ResultRecord BallResult(int64_t t, const Vector3d& position, bool measured = true) {
+  ResultRecord result;
+  result.kind = ResultKind::kBall;
+  result.timestamp_ns = t;
+  result.position = position;
+  result.measured = measured;
+  return result;
+}
+
+ResultRecord StrokeResult(int64_t t, int type) {
+  ResultRecord result;
+  result.kind = ResultKind::kStroke;
+  result.timestamp_ns = t;
+  result.stroke_type = type;
+  result.measured = true;
+  return result;
+}
+
+EvalReport MustEvaluate(const Truth& truth,
+                        const std::vector<ResultRecord>& results,
+                        const EvalOptions& options = {}) {
+  Result<EvalReport> report = Evaluate(options, truth, results);
+  EXPECT_TRUE(report.ok()) << report.status().ToString();
+  return report.ok() ? std::move(report).value() : EvalReport{};
+}
+
+class TempDir {
+ public:
+  TempDir() {
+    path_ = fs::temp_directory_path() / ("ttv_eval_test_" + std::to_string(::getpid()));
+    fs::create_directories(path_);
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  std::string File(const std::string& name) const { return (path_ / name).string(); }
+  std::string path() const { return path_.string(); }
+
+ private:
+  fs::path path_;
+};
+
+void WriteText(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+}
+
+TEST(Eval, ResultsOffsetByOneCentimetreHaveExactlyThatError) {
+  const Throw flight;
+  const Truth truth = MakeBallTruth(flight, 20);
+  std::vector<ResultRecord> results;
+  for (const TruthFrame& frame : truth.frames) {
+    results.push_back(BallResult(frame.timestamp_ns, frame.ball->position + Vector3d(0.01, 0, 0)));
+  }
+  const EvalReport report = MustEvaluate(truth, results);
+  const DetectionScore& ball = report.ball;
+  EXPECT_EQ(ball.results, 20u);
+  EXPECT_EQ(ball.frames_visible, 20u);
+  EXPECT_EQ(ball.frames_measured, 20u);
+  EXPECT_EQ(ball.false_positives, 0u);
+  EXPECT_EQ(ball.unmatched, 0u);
+  ASSERT_TRUE(ball.recall.has_value());
+  EXPECT_EQ(*ball.recall, 1.0);
+  ASSERT_EQ(ball.position_error_m.count, 20u);
+  EXPECT_NEAR(*ball.position_error_m.mean, 0.01, 1e-12);
+  EXPECT_NEAR(*ball.position_error_m.median, 0.01, 1e-12);
+  EXPECT_NEAR(*ball.position_error_m.p95, 0.01, 1e-12);
+  EXPECT_NEAR(*ball.position_error_m.max, 0.01, 1e-12);
+  EXPECT_EQ(report.frames, 20u);
+  EXPECT_EQ(report.frame_rate, kRate);
+}
+
+TEST(Eval, ResultsBetweenFramesAreComparedWithTheTruthAtTheirInstant) {
+  // Constant velocity (cubic Hermite and linear both exact) and gravity (Hermite exact).
+  Throw constant;
+  Throw gravity;
+  gravity.a = Vector3d(0.0, 0.0, -9.81);
+  for (const auto& [flight, with_velocity] :
+       {std::pair{constant, true}, std::pair{constant, false}, std::pair{gravity, true}}) {
+    const Truth truth = MakeBallTruth(flight, 10, with_velocity);
+    std::vector<ResultRecord> results;
+    for (int i = 0; i + 1 < 10; ++i) {
+      for (int64_t offset : {kPeriod / 2, kPeriod / 5, 9 * kPeriod / 10}) {
+        const int64_t t = FrameTime(i) + offset;
+        results.push_back(BallResult(t, flight.At(Seconds(t))));
+      }
+    }
+    const EvalReport report = MustEvaluate(truth, results);
+    EXPECT_EQ(report.ball.false_positives, 0u);
+    EXPECT_EQ(report.ball.frames_measured, 10u);
+    ASSERT_EQ(report.ball.position_error_m.count, results.size());
+    EXPECT_LT(*report.ball.position_error_m.max, 1e-9) << "with velocity " << with_velocity;
+  }
+  // Linear interpolation of a parabola is not exact: the fallback is really linear.
+  const Truth no_velocity = MakeBallTruth(gravity, 3, false);
+  const int64_t t = FrameTime(0) + kPeriod / 2;
+  const std::optional<Vector3d> p = BallPositionAt(no_velocity, t);
+  ASSERT_TRUE(p.has_value());
+  EXPECT_NEAR(p->z(), 0.5 * (gravity.At(0.0).z() + gravity.At(0.01).z()), 1e-12);
+}
+
+TEST(Eval, DoesNotInterpolateAcrossABounce) {
+  // Straight flight into the table, reflected at t_b, 3 ms after frame 4.
+  const int64_t t_bounce = FrameTime(4) + 3'000'000;
+  const Vector3d at_bounce(0.5, 0.1, 0.02);
+  const Vector3d v_in(5.0, 0.2, -3.0);
+  const Vector3d v_out(4.5, 0.2, 2.4);
+  const auto ball_at = [&](int64_t t) -> std::pair<Vector3d, Vector3d> {
+    const double dt = static_cast<double>(t - t_bounce) * 1e-9;
+    return t < t_bounce ? std::pair{at_bounce + v_in * dt, v_in}
+                        : std::pair{at_bounce + v_out * dt, v_out};
+  };
+  Truth truth;
+  truth.rig = MakeRig();
+  for (int i = 0; i < 10; ++i) {
+    TruthFrame frame;
+    frame.frame = i;
+    frame.timestamp_ns = FrameTime(i);
+    TruthBall ball;
+    std::tie(ball.position, ball.velocity) = ball_at(frame.timestamp_ns);
+    ball.visible_in = {"cam1", "cam2"};
+    frame.ball = ball;
+    if (i == 5) frame.events.push_back({TruthEventType::kBounce, t_bounce, at_bounce});
+    truth.frames.push_back(frame);
+  }
+  // Both sides of the bounce; 1 ms after it is nearer frame 4 but must come from frame 5.
+  for (int64_t t : {t_bounce - 1'000'000, t_bounce + 1'000'000, t_bounce - 2'500'000,
+                    t_bounce + 5'000'000, t_bounce}) {
+    const std::optional<Vector3d> p = BallPositionAt(truth, t);
+    ASSERT_TRUE(p.has_value());
+    EXPECT_LT((*p - ball_at(t).first).norm(), 1e-12) << "t - t_bounce = " << t - t_bounce;
+  }
+  // Without the event, the Hermite curve through the corner is off by millimetres.
+  Truth no_event = truth;
+  no_event.frames[5].events.clear();
+  const int64_t t = t_bounce + 1'000'000;
+  EXPECT_GT((*BallPositionAt(no_event, t) - ball_at(t).first).norm(), 1e-3);
+}
+
+TEST(Eval, FalsePositivesUnmatchedAndVisibility) {
+  Throw flight;
+  Truth truth = MakeBallTruth(flight, 10);
+  truth.rig = MakeRig({CameraRole::kBall, CameraRole::kBall, CameraRole::kRacket});
+  truth.frames[2].ball->visible_in = {"cam0"};          // one camera
+  truth.frames[3].ball->visible_in = {"cam0", "cam2"};  // cam2 sees only the racket
+  truth.frames[4].ball->visible_in = {"cam0", "cam0"};  // the same camera twice
+  truth.frames[5].ball.reset();                         // out of view
+  const auto at = [&](int frame, const Vector3d& offset = Vector3d::Zero()) {
+    const TruthFrame& truth_frame = truth.frames[static_cast<size_t>(frame)];
+    return BallResult(truth_frame.timestamp_ns,
+                      truth_frame.ball ? Vector3d(truth_frame.ball->position + offset) : offset);
+  };
+  std::vector<ResultRecord> results = {
+      at(0),                           // true positive
+      at(1, Vector3d(0.0, 0.2, 0.0)),  // beyond the 0.10 m gate
+      at(2),
+      at(3),
+      at(4),
+      at(5),                            // no visible truth ball
+      at(6, Vector3d(0.0, 0.0, 0.05)),  // true positive
+      at(6),                            // a second one for the same frame
+      BallResult(FrameTime(7), flight.At(Seconds(FrameTime(7))), false),  // predicted only
+      BallResult(FrameTime(9) + kPeriod + 1, Vector3d::Zero()),           // after the truth
+      BallResult(FrameTime(0) - kPeriod, flight.At(Seconds(FrameTime(0) - kPeriod))),  // edge
+  };
+  EvalReport report = MustEvaluate(truth, results);
+  EXPECT_EQ(report.ball.results, 10u);
+  EXPECT_EQ(report.ball.unmatched, 1u);
+  EXPECT_EQ(report.ball.frames_visible, 6u);   // 0, 1, 6, 7, 8, 9
+  EXPECT_EQ(report.ball.frames_measured, 2u);  // 0 (twice, with the edge one) and 6
+  EXPECT_EQ(report.ball.false_positives, 5u);
+  EXPECT_NEAR(*report.ball.recall, 2.0 / 6.0, 1e-15);
+  ASSERT_EQ(report.ball.position_error_m.count, 4u);
+  EXPECT_NEAR(*report.ball.position_error_m.max, 0.05, 1e-12);
+  EXPECT_NEAR(*report.ball.position_error_m.mean, 0.0125, 1e-12);
+
+  EvalOptions wide;
+  wide.ball_gate_m = 0.3;
+  report = MustEvaluate(truth, results, wide);
+  EXPECT_EQ(report.ball.false_positives, 4u);
+  EXPECT_EQ(report.ball.frames_measured, 3u);
+}
+
+TEST(Eval, RacketPositionAndNormalErrors) {
+  Truth truth;
+  truth.rig = MakeRig();
+  const auto normal_at = [](double degrees) {
+    return Vector3d(Eigen::AngleAxisd(degrees * M_PI / 180.0, Vector3d::UnitX()) *
+                    Vector3d::UnitZ());
+  };
+  for (int i = 0; i < 6; ++i) {
+    TruthFrame frame;
+    frame.frame = i;
+    frame.timestamp_ns = FrameTime(i);
+    TruthRacket racket;
+    racket.position = Vector3d(-1.4 + 0.02 * i, 0.1, 0.2);
+    racket.normal = normal_at(10.0 * i);
+    racket.visible_in = {"cam0", "cam1"};
+    frame.racket = racket;
+    truth.frames.push_back(frame);
+  }
+  std::vector<ResultRecord> results;
+  for (int i = 0; i + 1 < 6; ++i) {
+    ResultRecord result;
+    result.kind = ResultKind::kRacket;
+    result.measured = true;
+    result.timestamp_ns = FrameTime(i) + kPeriod / 2;
+    result.position = Vector3d(-1.4 + 0.02 * (i + 0.5), 0.1, 0.2 + 0.02);
+    result.normal = 2.0 * normal_at(10.0 * (i + 0.5) + 3.0);  // length does not matter
+    results.push_back(result);
+  }
+  const EvalReport report = MustEvaluate(truth, results);
+  const RacketScore& racket = report.racket;
+  EXPECT_EQ(racket.frames_visible, 6u);
+  EXPECT_EQ(racket.frames_measured, 5u);  // the earlier frame on each tie
+  EXPECT_EQ(racket.false_positives, 0u);
+  ASSERT_EQ(racket.position_error_m.count, 5u);
+  EXPECT_NEAR(*racket.position_error_m.mean, 0.02, 1e-12);
+  EXPECT_NEAR(*racket.position_error_m.max, 0.02, 1e-12);
+  ASSERT_EQ(racket.normal_error_deg.count, 5u);
+  EXPECT_NEAR(*racket.normal_error_deg.mean, 3.0, 1e-9);
+  EXPECT_NEAR(*racket.normal_error_deg.max, 3.0, 1e-9);
+  EXPECT_EQ(report.ball.position_error_m.count, 0u);
+}
+
+TEST(Eval, StrokeMatchingAndConfusion) {
+  using ttvision::v1::StrokeType;
+  Truth truth;
+  truth.rig = MakeRig();
+  const std::map<int, StrokeType> hits = {{10, ttvision::v1::STROKE_TYPE_TOP_SPIN},
+                                          {30, ttvision::v1::STROKE_TYPE_BACK_SPIN},
+                                          {50, ttvision::v1::STROKE_TYPE_COUNTER_HIT},
+                                          {70, ttvision::v1::STROKE_TYPE_LEFT_SPIN}};
+  for (int i = 0; i < 100; ++i) {
+    TruthFrame frame;
+    frame.frame = i;
+    frame.timestamp_ns = FrameTime(i);
+    for (const auto& [hit_frame, type] : hits) {
+      if (std::abs(i - hit_frame) <= 4) frame.stroke = TruthStroke{type, i == hit_frame};
+    }
+    truth.frames.push_back(frame);
+  }
+  const std::vector<ResultRecord> results = {
+      StrokeResult(FrameTime(12), ttvision::v1::STROKE_TYPE_TOP_SPIN),    // right, 20 ms late
+      StrokeResult(FrameTime(29), ttvision::v1::STROKE_TYPE_BACK_SPIN),   // right, 10 ms early
+      StrokeResult(FrameTime(33), ttvision::v1::STROKE_TYPE_BACK_SPIN),   // second: extra
+      StrokeResult(FrameTime(50), ttvision::v1::STROKE_TYPE_LEFT_SPIN),   // wrong label
+      StrokeResult(FrameTime(76), ttvision::v1::STROKE_TYPE_LEFT_SPIN),   // 6 frames: extra
+      StrokeResult(FrameTime(90), ttvision::v1::STROKE_TYPE_RIGHT_SPIN),  // no stroke: extra
+  };
+  const EvalReport report = MustEvaluate(truth, results);
+  const StrokeScore& strokes = report.strokes;
+  EXPECT_EQ(strokes.truth, 4u);
+  EXPECT_EQ(strokes.detected, 6u);
+  EXPECT_EQ(strokes.matched, 3u);
+  EXPECT_EQ(strokes.missed, 1u);
+  EXPECT_EQ(strokes.extra, 3u);
+  ASSERT_TRUE(strokes.accuracy.has_value());
+  EXPECT_EQ(*strokes.accuracy, 0.5);
+  std::array<std::array<size_t, 5>, 5> expected{};
+  expected[3][3] = 1;  // top spin
+  expected[4][4] = 1;  // back spin
+  expected[0][1] = 1;  // counter hit taken for left spin
+  EXPECT_EQ(strokes.confusion, expected);
+  EXPECT_NEAR(*strokes.time_error_ms.max, 20.0, 1e-9);
+  EXPECT_NEAR(*strokes.time_error_ms.mean, 10.0, 1e-9);
+
+  EvalOptions wide;
+  wide.stroke_window_frames = 6.0;
+  EXPECT_EQ(MustEvaluate(truth, results, wide).strokes.matched, 4u);
+}
+
+TEST(Eval, StatsInterpolateBetweenOrderStatistics) {
+  std::vector<double> samples;
+  for (int i = 20; i >= 0; --i) samples.push_back(0.1 * i);  // 0 .. 2, unsorted
+  const ErrorStats stats = ComputeStats(samples);
+  EXPECT_EQ(stats.count, 21u);
+  EXPECT_NEAR(*stats.mean, 1.0, 1e-12);
+  EXPECT_NEAR(*stats.median, 1.0, 1e-12);
+  EXPECT_NEAR(*stats.p95, 1.9, 1e-12);
+  EXPECT_NEAR(*stats.max, 2.0, 1e-12);
+  const ErrorStats empty = ComputeStats({});
+  EXPECT_EQ(empty.count, 0u);
+  EXPECT_FALSE(empty.mean || empty.median || empty.p95 || empty.max);
+}
+
+TEST(Eval, OptionsCheckNamesTheField) {
+  EvalOptions options;
+  EXPECT_TRUE(options.Check().ok());
+  options.racket_gate_m = 0.0;
+  const Status status = options.Check();
+  EXPECT_EQ(status.field(), "racket_gate_m");
+  Truth truth;
+  truth.rig = MakeRig();
+  EXPECT_FALSE(Evaluate(options, truth, {}).ok());
+  truth.rig.frame_rate = 0.0;
+  EXPECT_FALSE(Evaluate(EvalOptions{}, truth, {}).ok());
+}
+
+TEST(Eval, JsonHasTheDocumentedShapeAndNullsForEmptyStats) {
+  Truth truth = MakeBallTruth(Throw{}, 3);
+  EvalReport report = MustEvaluate(truth, {});
+  report.dataset = "data/rally";
+  report.results = "out.jsonl";
+  const std::string text = FormatReportJson(report);
+  ASSERT_FALSE(text.empty());
+  EXPECT_EQ(text.back(), '\n');
+  EXPECT_NE(text.find("\n      [0, 0, 0, 0, 0],\n"), std::string::npos) << text;  // a matrix
+  std::vector<std::string> keys;
+  const nlohmann::ordered_json ordered = nlohmann::ordered_json::parse(text);
+  for (const auto& item : ordered.items()) keys.push_back(item.key());
+  EXPECT_EQ(keys, (std::vector<std::string>{"dataset", "results", "frames", "frame_rate", "ball",
+                                            "racket", "strokes"}));
+  const json parsed = json::parse(text);
+  EXPECT_EQ(parsed["dataset"], "data/rally");
+  EXPECT_EQ(parsed["frames"], 3);
+  EXPECT_EQ(parsed["ball"]["frames_visible"], 3);
+  EXPECT_EQ(parsed["ball"]["recall"], 0.0);
+  EXPECT_EQ(parsed["ball"]["error_m"]["count"], 0);
+  for (const char* key : {"mean", "median", "p95", "max"}) {
+    EXPECT_TRUE(parsed["ball"]["error_m"][key].is_null()) << key;
+    EXPECT_TRUE(parsed["racket"]["position_error_m"][key].is_null()) << key;
+    EXPECT_TRUE(parsed["racket"]["normal_error_deg"][key].is_null()) << key;
+  }
+  EXPECT_TRUE(parsed["racket"]["recall"].is_null());
+  EXPECT_TRUE(parsed["strokes"]["accuracy"].is_null());
+  EXPECT_EQ(parsed["strokes"]["labels"],
+            (json{"STROKE_TYPE_COUNTER_HIT", "STROKE_TYPE_LEFT_SPIN", "STROKE_TYPE_RIGHT_SPIN",
+                  "STROKE_TYPE_TOP_SPIN", "STROKE_TYPE_BACK_SPIN"}));
+  ASSERT_EQ(parsed["strokes"]["confusion"].size(), 5u);
+  for (const json& row : parsed["strokes"]["confusion"]) EXPECT_EQ(row, json({0, 0, 0, 0, 0}));
+}
+
+TEST(Truth, ParsesTheContractExample) {
+  const std::string text =
+      R"({"frame": 0, "timestamp_ns": 0,)"
+      R"( "ball": {"position": [1, 2, 3], "velocity": [4, 5, 6], "spin": [7, 8, 9],)"
+      R"( "visible_in": ["cam0", "cam2"]},)"
+      R"( "racket": {"position": [0.1, 0.2, 0.3], "normal": [0, 0, 2], "speed": 1.2,)"
+      R"( "visible_in": ["cam0", "cam1"]},)"
+      R"( "stroke": {"type": "STROKE_TYPE_TOP_SPIN", "hit": false},)"
+      R"( "events": [{"type": "bounce", "timestamp_ns": 0, "position": [1, 2, 0.02]}]})"
+      "\n\n"
+      R"({"frame": 1, "timestamp_ns": "1700000000006666667", "ball": {"position": [1, 2, 3],)"
+      R"( "visible_in": []}, "racket": null, "stroke": null, "events": [], "future_key": 1})"
+      "\r\n";
+  const Result<std::vector<TruthFrame>> frames = ParseTruthFrames(text, "truth.jsonl", MakeRig());
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  ASSERT_EQ(frames->size(), 2u);
+  const TruthFrame& first = (*frames)[0];
+  EXPECT_EQ(first.line, 1);
+  EXPECT_EQ(first.ball->position, Vector3d(1, 2, 3));
+  EXPECT_EQ(*first.ball->velocity, Vector3d(4, 5, 6));
+  EXPECT_EQ(*first.ball->spin, Vector3d(7, 8, 9));
+  EXPECT_EQ(first.ball->visible_in, (std::vector<std::string>{"cam0", "cam2"}));
+  EXPECT_EQ(first.racket->normal, Vector3d(0, 0, 1));
+  EXPECT_EQ(*first.racket->speed, 1.2);
+  EXPECT_EQ(first.stroke->type, ttvision::v1::STROKE_TYPE_TOP_SPIN);
+  EXPECT_FALSE(first.stroke->hit);
+  ASSERT_EQ(first.events.size(), 1u);
+  EXPECT_EQ(first.events[0].type, TruthEventType::kBounce);
+  const TruthFrame& second = (*frames)[1];
+  EXPECT_EQ(second.line, 3);
+  EXPECT_EQ(second.timestamp_ns, 1'700'000'000'006'666'667);
+  EXPECT_FALSE(second.ball->velocity.has_value());
+  EXPECT_FALSE(second.racket || second.stroke);
+}
+
+TEST(Truth, MalformedLinesNameTheFileLineAndKey) {
+  const std::string good = R"({"frame": 0, "timestamp_ns": 0, "ball": null})";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {R"({"frame": 1, "timestamp_ns": 10, "ball": {"position": [1, 2]}})",
+       "truth.jsonl:3: ball.position: expected an array of 3 numbers"},
+      {R"({"frame": 1, "timestamp_ns": 10)", "truth.jsonl:3: not JSON"},
+      {R"({"frame": 1})", "truth.jsonl:3: timestamp_ns: missing"},
+      {R"({"frame": 1, "timestamp_ns": "12x"})", "truth.jsonl:3: timestamp_ns: expected"},
+      {R"({"frame": 1, "timestamp_ns": 0})", "truth.jsonl:3: timestamp_ns: must increase"},
+      {R"({"frame": 1, "timestamp_ns": 10, "ball": {"position": [1, 2, 3],)"
+       R"( "visible_in": ["cam9"]}})",
+       "truth.jsonl:3: ball.visible_in: no camera named \"cam9\""},
+      {R"({"frame": 1, "timestamp_ns": 10, "ball": {"position": [1, 2, 3]}})",
+       "truth.jsonl:3: ball.visible_in: missing"},
+      {R"({"frame": 1, "timestamp_ns": 10, "stroke": {"type": "STROKE_TYPE_LOB"}})",
+       "truth.jsonl:3: stroke.type: expected"},
+      {R"({"frame": 1, "timestamp_ns": 10, "events": [{"type": "edge", "timestamp_ns": 5}]})",
+       "truth.jsonl:3: events[0].type: expected bounce | net | hit"},
+      {R"({"frame": 1, "timestamp_ns": 10, "racket": {"position": [0, 0, 0],)"
+       R"( "normal": [0, 0, 0], "visible_in": []}})",
+       "truth.jsonl:3: racket.normal: zero vector"},
+      {"[1, 2]", "truth.jsonl:3: expected a JSON object"},
+  };
+  for (const auto& [line, expected] : cases) {
+    const Result<std::vector<TruthFrame>> frames =
+        ParseTruthFrames(good + "\n\n" + line + "\n", "truth.jsonl", MakeRig());
+    ASSERT_FALSE(frames.ok()) << line;
+    EXPECT_EQ(frames.status().message().rfind(expected, 0), 0u)
+        << "got: " << frames.status().message();
+  }
+}
+
+TEST(Results, ParsesEnvelopesSkipsBlankLinesAndOtherPayloads) {
+  ttvision::v1::Envelope ball;
+  ball.set_seq(1);
+  ball.mutable_ball()->set_frame(12);
+  ball.mutable_ball()->set_timestamp_ns(1'700'000'000'000'000'123ULL);
+  ball.mutable_ball()->set_measured(true);
+  ball.mutable_ball()->mutable_position()->set_x(0.25);
+  ttvision::v1::Envelope prediction;
+  prediction.mutable_prediction()->set_frame(12);
+  ttvision::v1::Envelope racket;
+  racket.mutable_racket()->set_timestamp_ns(5);
+  racket.mutable_racket()->mutable_normal()->set_z(1.0);
+  ttvision::v1::Envelope stroke;
+  stroke.mutable_stroke()->set_type(ttvision::v1::STROKE_TYPE_BACK_SPIN);
+  stroke.mutable_stroke()->add_probabilities(0.5f);
+  const std::string text = EnvelopeToJson(ball) + "\n\n" + EnvelopeToJson(prediction) + "\n" +
+                           EnvelopeToJson(racket) + "\n   \n" + EnvelopeToJson(stroke);
+  const Result<std::vector<ResultRecord>> records = ParseResults(text, "out.jsonl");
+  ASSERT_TRUE(records.ok()) << records.status().ToString();
+  ASSERT_EQ(records->size(), 3u);
+  EXPECT_EQ((*records)[0].kind, ResultKind::kBall);
+  EXPECT_EQ((*records)[0].timestamp_ns, 1'700'000'000'000'000'123);
+  EXPECT_EQ((*records)[0].frame, 12u);
+  EXPECT_TRUE((*records)[0].measured);
+  EXPECT_EQ((*records)[0].position, Vector3d(0.25, 0, 0));
+  EXPECT_EQ((*records)[1].kind, ResultKind::kRacket);
+  EXPECT_EQ((*records)[1].line, 4);
+  EXPECT_FALSE((*records)[1].measured);
+  EXPECT_EQ((*records)[1].normal, Vector3d(0, 0, 1));
+  EXPECT_EQ((*records)[2].kind, ResultKind::kStroke);
+  EXPECT_EQ((*records)[2].stroke_type, ttvision::v1::STROKE_TYPE_BACK_SPIN);
+  EXPECT_EQ((*records)[2].probabilities, std::vector<double>{0.5});
+
+  const Result<std::vector<ResultRecord>> bad =
+      ParseResults(EnvelopeToJson(ball) + "\n\n{\"ball\": {\"bogus\": 1}}\n", "out.jsonl");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().message().rfind("out.jsonl:3: not a ttvision.v1.Envelope", 0), 0u)
+      << bad.status().message();
+  EXPECT_FALSE(ParseResults("not json\n", "out.jsonl").ok());
+}
+
+TEST(Eval, ScoresADatasetFolderAndWritesPlots) {
+  TempDir dir;
+  const Rig rig = MakeRig();
+  ASSERT_TRUE(WriteRig(rig, dir.File("rig.yaml")).ok());
+  Throw flight;
+  flight.a = Vector3d(0.0, 0.0, -9.81);
+  std::string truth_text;
+  std::string results_text;
+  for (int i = 0; i < 30; ++i) {
+    const int64_t t = FrameTime(i);
+    json frame = {{"frame", i}, {"timestamp_ns", std::to_string(t)}};
+    const Vector3d p = flight.At(Seconds(t));
+    const Vector3d v = flight.VelocityAt(Seconds(t));
+    frame["ball"] = {{"position", {p.x(), p.y(), p.z()}},
+                     {"velocity", {v.x(), v.y(), v.z()}},
+                     {"visible_in", {"cam0", "cam1"}}};
+    frame["racket"] = {{"position", {-1.3, 0.0, 0.1}},
+                       {"normal", {1.0, 0.0, 0.0}},
+                       {"speed", 0.5},
+                       {"visible_in", {"cam1", "cam2"}}};
+    frame["stroke"] = i == 15 ? json{{"type", "STROKE_TYPE_COUNTER_HIT"}, {"hit", true}} : json();
+    frame["events"] = json::array();
+    truth_text += frame.dump() + "\n";
+
+    ttvision::v1::Envelope envelope;
+    envelope.set_seq(static_cast<uint64_t>(2 * i));
+    auto* ball = envelope.mutable_ball();
+    // A camera 3 ms behind cam0 (ahead on the last frame, where the truth would extrapolate).
+    const int64_t t_ball = i < 29 ? t + 3'000'000 : t - 3'000'000;
+    const Vector3d q = flight.At(Seconds(t_ball)) + Vector3d(0.0, 0.003, 0.004);
+    ball->set_timestamp_ns(static_cast<uint64_t>(t_ball));
+    ball->set_measured(true);
+    ball->mutable_position()->set_x(q.x());
+    ball->mutable_position()->set_y(q.y());
+    ball->mutable_position()->set_z(q.z());
+    results_text += EnvelopeToJson(envelope) + "\n";
+    ttvision::v1::Envelope racket;
+    racket.set_seq(static_cast<uint64_t>(2 * i + 1));
+    racket.mutable_racket()->set_timestamp_ns(static_cast<uint64_t>(t));
+    racket.mutable_racket()->set_measured(i % 2 == 0);
+    racket.mutable_racket()->mutable_position()->set_x(-1.3);
+    racket.mutable_racket()->mutable_position()->set_z(0.11);
+    racket.mutable_racket()->mutable_normal()->set_x(1.0);
+    results_text += EnvelopeToJson(racket) + "\n";
+  }
+  ttvision::v1::Envelope stroke;
+  stroke.mutable_stroke()->set_timestamp_ns(static_cast<uint64_t>(FrameTime(16)));
+  stroke.mutable_stroke()->set_type(ttvision::v1::STROKE_TYPE_COUNTER_HIT);
+  results_text += EnvelopeToJson(stroke) + "\n";
+  WriteText(dir.File("truth.jsonl"), truth_text);
+  WriteText(dir.File("results.jsonl"), results_text);
+
+  const Result<Truth> truth = ReadTruth(dir.path());
+  ASSERT_TRUE(truth.ok()) << truth.status().ToString();
+  EXPECT_EQ(truth->frames.size(), 30u);
+  EXPECT_EQ(truth->rig.frame_rate, kRate);
+  const Result<std::vector<ResultRecord>> results = ReadResults(dir.File("results.jsonl"));
+  ASSERT_TRUE(results.ok()) << results.status().ToString();
+  EvalReport report = MustEvaluate(*truth, *results);
+  report.dataset = dir.path();
+  report.results = dir.File("results.jsonl");
+  EXPECT_EQ(report.ball.frames_measured, 30u);
+  EXPECT_NEAR(*report.ball.position_error_m.max, 0.005, 1e-9);
+  EXPECT_NEAR(*report.ball.position_error_m.mean, 0.005, 1e-9);
+  EXPECT_EQ(report.racket.results, 15u);
+  EXPECT_EQ(report.racket.frames_measured, 15u);
+  EXPECT_NEAR(*report.racket.recall, 0.5, 1e-15);
+  EXPECT_NEAR(*report.racket.position_error_m.mean, 0.01, 1e-12);
+  EXPECT_NEAR(*report.racket.normal_error_deg.max, 0.0, 1e-12);
+  EXPECT_EQ(report.strokes.matched, 1u);
+  EXPECT_EQ(*report.strokes.accuracy, 1.0);
+
+  const json parsed = json::parse(FormatReportJson(report));
+  EXPECT_EQ(parsed["results"], dir.File("results.jsonl"));
+  EXPECT_EQ(parsed["strokes"]["confusion"][0][0], 1);
+
+  const Result<std::vector<std::string>> plots = WritePlots(report, dir.File("plots"));
+  ASSERT_TRUE(plots.ok()) << plots.status().ToString();
+  EXPECT_EQ(plots->size(), 4u);
+  for (const std::string& path : *plots) {
+    const Result<std::string> png = ReadFileToString(path);
+    ASSERT_TRUE(png.ok()) << path;
+    EXPECT_EQ(png->substr(0, 4), "\x89PNG") << path;
+  }
+
+  // A line of results.jsonl that is not an Envelope, a missing truth.jsonl, a missing rig.yaml.
+  WriteText(dir.File("bad.jsonl"), results_text + "{\"seq\": \"x\"}\n");
+  const Result<std::vector<ResultRecord>> bad = ReadResults(dir.File("bad.jsonl"));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("bad.jsonl:62:"), std::string::npos)
+      << bad.status().message();
+  fs::remove(dir.File("truth.jsonl"));
+  Result<Truth> missing = ReadTruth(dir.path());
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.status().message().find("truth.jsonl: missing"), std::string::npos);
+  WriteText(dir.File("truth.jsonl"), truth_text);
+  fs::remove(dir.File("rig.yaml"));
+  missing = ReadTruth(dir.path());
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.status().message().find("rig.yaml: missing"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace ttv

@@ -1,0 +1,186 @@
+#include "eval/plots.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/file_util.h"
+
+namespace ttv {
+namespace {
+
+const cv::Scalar kBlack(0, 0, 0);
+const cv::Scalar kWhite(255, 255, 255);
+const cv::Scalar kGrey(160, 160, 160);
+const cv::Scalar kBar(180, 110, 40);
+constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
+
+std::string Format(const char* format, double value) {
+  char text[64];
+  std::snprintf(text, sizeof(text), format, value);
+  return text;
+}
+
+// Draws `text` with its anchor at `x`: align -1 left, 0 centre, 1 right; `y` is the baseline.
+void Text(cv::Mat* image,
+          const std::string& text,
+          int x,
+          int y,
+          int align,
+          double scale,
+          const cv::Scalar& color = kBlack) {
+  int baseline = 0;
+  const cv::Size size = cv::getTextSize(text, kFont, scale, 1, &baseline);
+  const int left = align < 0 ? x : align == 0 ? x - size.width / 2 : x - size.width;
+  cv::putText(*image, text, {left, y}, kFont, scale, color, 1, cv::LINE_AA);
+}
+
+Status WritePng(const cv::Mat& image, const std::string& path) {
+  std::vector<uchar> png;
+  if (!cv::imencode(".png", image, png))
+    return Status::Internal(StrCat(path, ": PNG encoding failed"));
+  return WriteFileAtomically(path, std::string(png.begin(), png.end()));
+}
+
+cv::Mat ConfusionImage(const StrokeScore& strokes) {
+  static const char* const kNames[StrokeScore::kTypes] = {"counter hit", "left spin", "right spin",
+                                                          "top spin", "back spin"};
+  constexpr int kLeft = 130;
+  constexpr int kTop = 110;
+  constexpr int kCell = 90;
+  constexpr int kSize = StrokeScore::kTypes * kCell;
+  cv::Mat image(kTop + kSize + 20, kLeft + kSize + 30, CV_8UC3, kWhite);
+  Text(&image, "strokes: rows truth, columns detected", 10, 28, -1, 0.6);
+  std::string summary =
+      StrCat("truth ", strokes.truth, ", detected ", strokes.detected, ", matched ",
+             strokes.matched, ", missed ", strokes.missed, ", extra ", strokes.extra);
+  if (strokes.accuracy) summary += ", accuracy " + Format("%.1f%%", 100.0 * *strokes.accuracy);
+  Text(&image, summary, 10, 54, -1, 0.45);
+  Text(&image, "detected", kLeft + kSize / 2, kTop - 32, 0, 0.5, kGrey);
+  Text(&image, "truth", kLeft - 8, kTop - 32, 1, 0.5, kGrey);
+  for (int col = 0; col < StrokeScore::kTypes; ++col) {
+    Text(&image, kNames[col], kLeft + col * kCell + kCell / 2, kTop - 10, 0, 0.42);
+  }
+  for (int row = 0; row < StrokeScore::kTypes; ++row) {
+    const auto& counts = strokes.confusion[static_cast<size_t>(row)];
+    size_t total = 0;
+    for (size_t count : counts) total += count;
+    const int y = kTop + row * kCell;
+    Text(&image, kNames[row], kLeft - 8, y + kCell / 2 + 5, 1, 0.42);
+    for (int col = 0; col < StrokeScore::kTypes; ++col) {
+      const size_t count = counts[static_cast<size_t>(col)];
+      const double fraction =
+          total == 0 ? 0.0 : static_cast<double>(count) / static_cast<double>(total);
+      const cv::Scalar fill = kWhite * (1.0 - fraction) + kBar * fraction;
+      const cv::Rect cell(kLeft + col * kCell, y, kCell, kCell);
+      cv::rectangle(image, cell, fill, cv::FILLED);
+      cv::rectangle(image, cell, kGrey, 1);
+      Text(&image, std::to_string(count), cell.x + kCell / 2, y + kCell / 2 + 8, 0, 0.7,
+           fraction > 0.5 ? kWhite : kBlack);
+    }
+  }
+  return image;
+}
+
+// 1, 2, 2.5 or 5 times a power of ten, at least `value`.
+double NiceCeil(double value) {
+  if (!(value > 0.0)) return 1.0;
+  const double magnitude = std::pow(10.0, std::floor(std::log10(value)));
+  for (double m : {1.0, 2.0, 2.5, 5.0, 10.0}) {
+    if (m * magnitude >= value * (1.0 - 1e-12)) return m * magnitude;
+  }
+  return 10.0 * magnitude;
+}
+
+// `samples` are shown multiplied by `scale` (e.g. metres as millimetres).
+cv::Mat HistogramImage(const std::vector<double>& samples,
+                       const ErrorStats& stats,
+                       double scale,
+                       const std::string& title,
+                       const std::string& unit) {
+  constexpr int kWidth = 720;
+  constexpr int kHeight = 420;
+  constexpr int kLeft = 60;
+  constexpr int kRight = 20;
+  constexpr int kTop = 60;
+  constexpr int kBottom = 50;
+  constexpr int kBins = 20;
+  cv::Mat image(kHeight, kWidth, CV_8UC3, kWhite);
+  double largest = 0.0;
+  for (double sample : samples) largest = std::max(largest, sample * scale);
+  const double range = NiceCeil(largest);
+  std::vector<int> bins(kBins, 0);
+  for (double sample : samples) {
+    const int bin = static_cast<int>(std::floor(sample * scale / range * kBins));
+    ++bins[static_cast<size_t>(std::clamp(bin, 0, kBins - 1))];
+  }
+  const int highest = std::max(1, *std::max_element(bins.begin(), bins.end()));
+  const int plot_width = kWidth - kLeft - kRight;
+  const int plot_height = kHeight - kTop - kBottom;
+  const int base = kTop + plot_height;
+  for (int b = 0; b < kBins; ++b) {
+    const int x0 = kLeft + b * plot_width / kBins;
+    const int x1 = kLeft + (b + 1) * plot_width / kBins;
+    const int h = bins[static_cast<size_t>(b)] * plot_height / highest;
+    if (h > 0) cv::rectangle(image, cv::Rect(x0 + 1, base - h, x1 - x0 - 2, h), kBar, cv::FILLED);
+  }
+  cv::line(image, {kLeft, base}, {kLeft + plot_width, base}, kBlack);
+  cv::line(image, {kLeft, kTop}, {kLeft, base}, kBlack);
+  for (int tick = 0; tick <= 5; ++tick) {
+    const int x = kLeft + tick * plot_width / 5;
+    cv::line(image, {x, base}, {x, base + 5}, kBlack);
+    Text(&image, Format("%g", range * tick / 5.0), x, base + 20, 0, 0.42);
+  }
+  Text(&image, std::to_string(highest), kLeft - 6, kTop + 5, 1, 0.42);
+  Text(&image, "0", kLeft - 6, base, 1, 0.42);
+  Text(&image, unit, kLeft + plot_width / 2, kHeight - 8, 0, 0.45);
+  Text(&image, title, 10, 24, -1, 0.6);
+  std::string summary = StrCat("n = ", stats.count);
+  if (stats.mean) {
+    summary += ", mean " + Format("%.3g", *stats.mean * scale) + ", median " +
+               Format("%.3g", *stats.median * scale) + ", p95 " +
+               Format("%.3g", *stats.p95 * scale) + ", max " + Format("%.3g", *stats.max * scale);
+  }
+  Text(&image, summary, 10, 46, -1, 0.45);
+  return image;
+}
+
+}  // namespace
+
+Result<std::vector<std::string>> WritePlots(const EvalReport& report, const std::string& dir) {
+  std::error_code error;
+  std::filesystem::create_directories(dir, error);
+  if (error) return Status::Internal(StrCat(dir, ": cannot create: ", error.message()));
+  std::vector<std::string> written;
+  const auto write = [&](const cv::Mat& image, const std::string& name) {
+    const std::string path = (std::filesystem::path(dir) / name).string();
+    TTV_RETURN_IF_ERROR(WritePng(image, path));
+    written.push_back(path);
+    return Status::Ok();
+  };
+  TTV_RETURN_IF_ERROR(write(ConfusionImage(report.strokes), "stroke_confusion.png"));
+  if (!report.ball.position_errors_m.empty()) {
+    TTV_RETURN_IF_ERROR(
+        write(HistogramImage(report.ball.position_errors_m, report.ball.position_error_m, 1e3,
+                             "ball 3D error", "error (mm)"),
+              "ball_error.png"));
+  }
+  if (!report.racket.position_errors_m.empty()) {
+    TTV_RETURN_IF_ERROR(
+        write(HistogramImage(report.racket.position_errors_m, report.racket.position_error_m, 1e3,
+                             "racket 3D position error", "error (mm)"),
+              "racket_position_error.png"));
+  }
+  if (!report.racket.normal_errors_deg.empty()) {
+    TTV_RETURN_IF_ERROR(
+        write(HistogramImage(report.racket.normal_errors_deg, report.racket.normal_error_deg, 1.0,
+                             "racket normal error", "angle (deg)"),
+              "racket_normal_error.png"));
+  }
+  return written;
+}
+
+}  // namespace ttv

@@ -1,0 +1,20 @@
+// PNG pictures of an evaluation (`ttvision eval --plots DIR`). OpenCV stays out of this header.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/status.h"
+#include "eval/scoring.h"
+
+namespace ttv {
+
+// Writes into `dir` (created if missing), each file atomically:
+//   stroke_confusion.png         the 5x5 stroke confusion matrix with counts and class names
+//   ball_error.png               histogram of the ball's 3D error      (if it has samples)
+//   racket_position_error.png    histogram of the racket's 3D error    (if it has samples)
+//   racket_normal_error.png      histogram of the racket normal's error (if it has samples)
+// Returns the paths written, in that order.
+Result<std::vector<std::string>> WritePlots(const EvalReport& report, const std::string& dir);
+
+}  // namespace ttv

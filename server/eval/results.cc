@@ -1,0 +1,85 @@
+#include "eval/results.h"
+
+#include <limits>
+
+#include "core/file_util.h"
+#include "msg/json.h"
+#include "ttvision/v1/envelope.pb.h"
+
+namespace ttv {
+namespace {
+
+Eigen::Vector3d ToVector(const ttvision::v1::Vec3& v) { return {v.x(), v.y(), v.z()}; }
+
+Status ToTimestamp(uint64_t value, const std::string& name, int line, int64_t* out) {
+  if (value > static_cast<uint64_t>(std::numeric_limits<int64_t>::max())) {
+    return Status::Invalid(StrCat(name, ":", line, ": timestampNs: out of range, got ", value));
+  }
+  *out = static_cast<int64_t>(value);
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<std::vector<ResultRecord>> ParseResults(std::string_view text, const std::string& name) {
+  using ttvision::v1::Envelope;
+  std::vector<ResultRecord> records;
+  int line = 0;
+  size_t start = 0;
+  while (start < text.size()) {
+    size_t end = text.find('\n', start);
+    if (end == std::string_view::npos) end = text.size();
+    const std::string_view content = text.substr(start, end - start);
+    start = end + 1;
+    ++line;
+    if (content.find_first_not_of(" \t\r") == std::string_view::npos) continue;
+    Envelope envelope;
+    const Status parsed = EnvelopeFromJson(content, &envelope);
+    if (!parsed.ok()) return Status::Invalid(StrCat(name, ":", line, ": ", parsed.message()));
+    ResultRecord record;
+    record.line = line;
+    switch (envelope.payload_case()) {
+      case Envelope::kBall: {
+        const auto& ball = envelope.ball();
+        record.kind = ResultKind::kBall;
+        record.frame = ball.frame();
+        record.measured = ball.measured();
+        record.position = ToVector(ball.position());
+        TTV_RETURN_IF_ERROR(ToTimestamp(ball.timestamp_ns(), name, line, &record.timestamp_ns));
+        break;
+      }
+      case Envelope::kRacket: {
+        const auto& racket = envelope.racket();
+        record.kind = ResultKind::kRacket;
+        record.frame = racket.frame();
+        record.measured = racket.measured();
+        record.position = ToVector(racket.position());
+        record.normal = ToVector(racket.normal());
+        TTV_RETURN_IF_ERROR(ToTimestamp(racket.timestamp_ns(), name, line, &record.timestamp_ns));
+        break;
+      }
+      case Envelope::kStroke: {
+        const auto& stroke = envelope.stroke();
+        record.kind = ResultKind::kStroke;
+        record.frame = stroke.frame();
+        record.measured = true;
+        record.stroke_type = static_cast<int>(stroke.type());
+        record.probabilities.assign(stroke.probabilities().begin(), stroke.probabilities().end());
+        TTV_RETURN_IF_ERROR(ToTimestamp(stroke.timestamp_ns(), name, line, &record.timestamp_ns));
+        break;
+      }
+      default:
+        continue;
+    }
+    records.push_back(std::move(record));
+  }
+  return records;
+}
+
+Result<std::vector<ResultRecord>> ReadResults(const std::string& path) {
+  const Result<std::string> text = ReadFileToString(path);
+  if (!text.ok()) return text.status();
+  return ParseResults(*text, path);
+}
+
+}  // namespace ttv

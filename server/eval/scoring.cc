@@ -1,0 +1,288 @@
+#include "eval/scoring.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <numeric>
+#include <tuple>
+
+#include "ttvision/v1/stroke.pb.h"
+
+namespace ttv {
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+// Linear interpolation between order statistics (numpy's default) of sorted samples.
+double Quantile(const std::vector<double>& sorted, double q) {
+  const double rank = q * static_cast<double>(sorted.size() - 1);
+  const size_t below = static_cast<size_t>(std::floor(rank));
+  const size_t above = std::min(below + 1, sorted.size() - 1);
+  const double fraction = rank - static_cast<double>(below);
+  return sorted[below] + fraction * (sorted[above] - sorted[below]);
+}
+
+std::optional<double> Ratio(size_t numerator, size_t denominator) {
+  if (denominator == 0) return std::nullopt;
+  return static_cast<double>(numerator) / static_cast<double>(denominator);
+}
+
+double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b)) * 180.0 / M_PI;
+}
+
+// The measured results of one kind: matched in time to the nearest truth frame, then a true
+// positive when that frame is visible and `truth_at` (which records the errors) accepts it.
+template <typename TruthAt, typename Score>
+void ScoreDetections(const Truth& truth,
+                     const std::vector<ResultRecord>& results,
+                     ResultKind kind,
+                     bool (*visible)(const Truth&, const TruthFrame&),
+                     const TruthAt& truth_at,
+                     Score* score) {
+  const double period_ns = truth.FramePeriodNs();
+  for (const TruthFrame& frame : truth.frames) {
+    if (visible(truth, frame)) ++score->frames_visible;
+  }
+  std::vector<bool> measured(truth.frames.size(), false);
+  for (const ResultRecord& result : results) {
+    if (result.kind != kind || !result.measured) continue;
+    ++score->results;
+    const std::optional<size_t> nearest = NearestFrame(truth, result.timestamp_ns, period_ns);
+    if (!nearest) {
+      ++score->unmatched;
+      continue;
+    }
+    if (!visible(truth, truth.frames[*nearest]) || !truth_at(result, score)) {
+      ++score->false_positives;
+      continue;
+    }
+    measured[*nearest] = true;
+  }
+  score->frames_measured = static_cast<size_t>(std::count(measured.begin(), measured.end(), true));
+  score->recall = Ratio(score->frames_measured, score->frames_visible);
+  score->position_error_m = ComputeStats(score->position_errors_m);
+}
+
+void ScoreStrokes(const Truth& truth,
+                  const std::vector<ResultRecord>& results,
+                  double window_frames,
+                  StrokeScore* score) {
+  score->window_frames = window_frames;
+  struct Hit {
+    int64_t timestamp_ns;
+    int type;
+  };
+  std::vector<Hit> hits;
+  for (const TruthFrame& frame : truth.frames) {
+    if (frame.stroke && frame.stroke->hit) hits.push_back({frame.timestamp_ns, frame.stroke->type});
+  }
+  std::vector<const ResultRecord*> detections;
+  for (const ResultRecord& result : results) {
+    if (result.kind == ResultKind::kStroke) detections.push_back(&result);
+  }
+  score->truth = hits.size();
+  score->detected = detections.size();
+
+  const double window_ns = window_frames * truth.FramePeriodNs();
+  std::vector<std::tuple<double, size_t, size_t>> pairs;  // |dt|, detection, hit
+  for (size_t d = 0; d < detections.size(); ++d) {
+    for (size_t h = 0; h < hits.size(); ++h) {
+      const double dt =
+          std::abs(static_cast<double>(detections[d]->timestamp_ns - hits[h].timestamp_ns));
+      if (dt <= window_ns) pairs.emplace_back(dt, d, h);
+    }
+  }
+  std::sort(pairs.begin(), pairs.end());
+  std::vector<bool> detection_used(detections.size(), false);
+  std::vector<bool> hit_used(hits.size(), false);
+  size_t correct = 0;
+  for (const auto& [dt, d, h] : pairs) {
+    if (detection_used[d] || hit_used[h]) continue;
+    detection_used[d] = hit_used[h] = true;
+    ++score->matched;
+    score->time_errors_ms.push_back(dt * 1e-6);
+    const int truth_type = hits[h].type;
+    const int detected_type = detections[d]->stroke_type;
+    if (detected_type == truth_type) ++correct;
+    if (truth_type >= 1 && truth_type <= StrokeScore::kTypes && detected_type >= 1 &&
+        detected_type <= StrokeScore::kTypes) {
+      ++score->confusion[static_cast<size_t>(truth_type - 1)]
+                        [static_cast<size_t>(detected_type - 1)];
+    }
+  }
+  score->missed = score->truth - score->matched;
+  score->extra = score->detected - score->matched;
+  score->accuracy = Ratio(correct, score->truth);
+  score->time_error_ms = ComputeStats(score->time_errors_ms);
+}
+
+Json OptionalNumber(const std::optional<double>& value) {
+  return value ? Json(*value) : Json(nullptr);
+}
+
+Json StatsJson(const ErrorStats& stats) {
+  Json json;
+  json["count"] = stats.count;
+  json["mean"] = OptionalNumber(stats.mean);
+  json["median"] = OptionalNumber(stats.median);
+  json["p95"] = OptionalNumber(stats.p95);
+  json["max"] = OptionalNumber(stats.max);
+  return json;
+}
+
+Json DetectionJson(const DetectionScore& score, const char* error_key) {
+  Json json;
+  json["frames_visible"] = score.frames_visible;
+  json["frames_measured"] = score.frames_measured;
+  json["recall"] = OptionalNumber(score.recall);
+  json["false_positives"] = score.false_positives;
+  json[error_key] = StatsJson(score.position_error_m);
+  return json;
+}
+
+void AddCounts(const DetectionScore& score, Json* json) {
+  (*json)["results"] = score.results;
+  (*json)["unmatched"] = score.unmatched;
+  (*json)["gate_m"] = score.gate_m;
+}
+
+// Like dump(2), but an array of numbers or strings stays on one line ("confusion" reads as a
+// matrix).
+void AppendPretty(const Json& value, int indent, std::string* out) {
+  const std::string pad(static_cast<size_t>(indent) + 2, ' ');
+  if (value.is_object() && !value.empty()) {
+    *out += "{\n";
+    size_t i = 0;
+    for (const auto& [key, item] : value.items()) {
+      *out += pad + Json(key).dump() + ": ";
+      AppendPretty(item, indent + 2, out);
+      *out += ++i < value.size() ? ",\n" : "\n";
+    }
+    *out += std::string(static_cast<size_t>(indent), ' ') + "}";
+    return;
+  }
+  if (value.is_array() && !value.empty()) {
+    const bool flat = std::all_of(value.begin(), value.end(),
+                                  [](const Json& item) { return item.is_primitive(); });
+    *out += flat ? "[" : "[\n";
+    for (size_t i = 0; i < value.size(); ++i) {
+      if (!flat) *out += pad;
+      AppendPretty(value[i], indent + 2, out);
+      if (i + 1 < value.size()) *out += flat ? ", " : ",\n";
+    }
+    *out += flat ? "]" : "\n" + std::string(static_cast<size_t>(indent), ' ') + "]";
+    return;
+  }
+  *out += value.dump();
+}
+
+}  // namespace
+
+Status EvalOptions::Check() const {
+  TTV_OPTION_GT(ball_gate_m, 0.0);
+  TTV_OPTION_GT(racket_gate_m, 0.0);
+  TTV_OPTION_GE(stroke_window_frames, 0.0);
+  return Status::Ok();
+}
+
+ErrorStats ComputeStats(std::vector<double> samples) {
+  ErrorStats stats;
+  stats.count = samples.size();
+  if (samples.empty()) return stats;
+  std::sort(samples.begin(), samples.end());
+  stats.mean =
+      std::accumulate(samples.begin(), samples.end(), 0.0) / static_cast<double>(samples.size());
+  stats.median = Quantile(samples, 0.5);
+  stats.p95 = Quantile(samples, 0.95);
+  stats.max = samples.back();
+  return stats;
+}
+
+std::string StrokeTypeLabel(int type) {
+  return ttvision::v1::StrokeType_IsValid(type)
+             ? ttvision::v1::StrokeType_Name(static_cast<ttvision::v1::StrokeType>(type))
+             : StrCat("STROKE_TYPE_", type);
+}
+
+Result<EvalReport> Evaluate(const EvalOptions& options,
+                            const Truth& truth,
+                            const std::vector<ResultRecord>& results) {
+  TTV_RETURN_IF_ERROR(options.Check());
+  if (!(truth.rig.frame_rate > 0.0)) {
+    return Status::BadField("frame_rate", StrCat("must be > 0, got ", truth.rig.frame_rate));
+  }
+  EvalReport report;
+  report.frames = truth.frames.size();
+  report.frame_rate = truth.rig.frame_rate;
+
+  report.ball.gate_m = options.ball_gate_m;
+  const auto ball_at = [&](const ResultRecord& result, DetectionScore* score) {
+    const std::optional<Eigen::Vector3d> ball = BallPositionAt(truth, result.timestamp_ns);
+    if (!ball) return false;
+    const double error = (result.position - *ball).norm();
+    if (!(error <= options.ball_gate_m)) return false;
+    score->position_errors_m.push_back(error);
+    return true;
+  };
+  ScoreDetections(truth, results, ResultKind::kBall, &BallVisible, ball_at, &report.ball);
+
+  report.racket.gate_m = options.racket_gate_m;
+  const auto racket_at = [&](const ResultRecord& result, RacketScore* score) {
+    const std::optional<RacketPoseTruth> pose = RacketPoseAt(truth, result.timestamp_ns);
+    if (!pose) return false;
+    const double error = (result.position - pose->position).norm();
+    if (!(error <= options.racket_gate_m)) return false;
+    score->position_errors_m.push_back(error);
+    if (result.normal.norm() > 0.0) {
+      score->normal_errors_deg.push_back(AngleDeg(result.normal, pose->normal));
+    }
+    return true;
+  };
+  ScoreDetections(truth, results, ResultKind::kRacket, &RacketVisible, racket_at, &report.racket);
+  report.racket.normal_error_deg = ComputeStats(report.racket.normal_errors_deg);
+
+  ScoreStrokes(truth, results, options.stroke_window_frames, &report.strokes);
+  return report;
+}
+
+std::string FormatReportJson(const EvalReport& report) {
+  Json json;
+  json["dataset"] = report.dataset;
+  json["results"] = report.results;
+  json["frames"] = report.frames;
+  json["frame_rate"] = report.frame_rate;
+
+  Json ball = DetectionJson(report.ball, "error_m");
+  AddCounts(report.ball, &ball);
+  json["ball"] = std::move(ball);
+
+  Json racket = DetectionJson(report.racket, "position_error_m");
+  racket["normal_error_deg"] = StatsJson(report.racket.normal_error_deg);
+  AddCounts(report.racket, &racket);
+  json["racket"] = std::move(racket);
+
+  const StrokeScore& s = report.strokes;
+  Json strokes;
+  strokes["truth"] = s.truth;
+  strokes["detected"] = s.detected;
+  strokes["matched"] = s.matched;
+  strokes["missed"] = s.missed;
+  strokes["extra"] = s.extra;
+  strokes["accuracy"] = OptionalNumber(s.accuracy);
+  Json labels = Json::array();
+  for (int type = 1; type <= StrokeScore::kTypes; ++type) labels.push_back(StrokeTypeLabel(type));
+  strokes["labels"] = std::move(labels);
+  Json confusion = Json::array();
+  for (const auto& row : s.confusion) confusion.push_back(row);
+  strokes["confusion"] = std::move(confusion);
+  strokes["time_error_ms"] = StatsJson(s.time_error_ms);
+  strokes["window_frames"] = s.window_frames;
+  json["strokes"] = std::move(strokes);
+  std::string text;
+  AppendPretty(json, 0, &text);
+  return text + "\n";
+}
+
+}  // namespace ttv
