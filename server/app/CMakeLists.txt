@@ -1,6 +1,6 @@
 ttv_add_library(NAME app
-  SRCS app_config.cc cli.cc commands.cc eval_command.cc rig_command.cc
-  DEPS ttv_core ttv_msg ttv_eval
+  SRCS app_config.cc cli.cc commands.cc eval_command.cc rig_command.cc simulate_command.cc
+  DEPS ttv_core ttv_msg ttv_eval ttv_sim
   PRIVATE_DEPS yaml-cpp)
 target_compile_definitions(ttv_app PRIVATE TTV_VERSION="${PROJECT_VERSION}")
 

@@ -114,6 +114,7 @@ bool ArgParser::IsSet(const std::string& flag) const { return Has(flag); }
 const std::vector<Command>& Commands() {
   static const std::vector<Command> kCommands = {
       {"serve", "run the live server (cameras, pipeline, dashboard, WebSocket, REST)", RunServe},
+      {"simulate", "render a simulated scenario into a dataset with ground truth", RunSimulate},
       {"config", "check or print a configuration file", RunConfig},
       {"rig", "show a rig, import OpenCV stereo_calib output, export ROS camera_info", RunRig},
       {"eval", "score results against a dataset's truth.jsonl; prints JSON", RunEval},

@@ -10,6 +10,7 @@ int RunServe(const std::vector<std::string>& args);
 int RunConfig(const std::vector<std::string>& args);
 int RunRig(const std::vector<std::string>& args);
 int RunEval(const std::vector<std::string>& args);
+int RunSimulate(const std::vector<std::string>& args);
 int RunVersion(const std::vector<std::string>& args);
 
 }  // namespace ttv

@@ -1,5 +1,10 @@
 ttv_add_library(NAME sim
-  SRCS ball_physics.cc rig_presets.cc scene.cc stroke.cc
-  DEPS ttv_core)
+  SRCS ball_physics.cc renderer.cc rig_presets.cc scene.cc simulator.cc stroke.cc
+  DEPS ttv_core opencv_core
+  PRIVATE_DEPS opencv_imgproc opencv_imgcodecs opencv_aruco)
 
 ttv_add_test(NAME sim_tests SRCS ball_physics_test.cc scene_test.cc DEPS ttv_sim)
+
+ttv_add_benchmark(NAME sim_benchmark SRCS sim_benchmark.cc DEPS ttv_sim opencv_core)
+# The per-pixel loops of the renderer want the vectoriser.
+set_source_files_properties(renderer.cc PROPERTIES COMPILE_OPTIONS "-O3")

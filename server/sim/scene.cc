@@ -213,11 +213,20 @@ void Scene::BuildRally(bool with_ball, bool with_strokes) {
     launch.position = {1.55, Uniform(rng, -0.35, 0.35), Uniform(rng, 0.1, 0.3)};
     const Eigen::Vector3d target(Uniform(rng, -1.1, -0.45), Uniform(rng, -0.55, 0.55), r);
     const double speed = Uniform(rng, options_.launch_speed_min_mps, options_.launch_speed_max_mps);
-    const double flight_s = (target - launch.position).head<2>().norm() / speed;
+    double flight_s = (target - launch.position).head<2>().norm() / speed;
     const double w = options_.launch_spin_max_rad_s;
     launch.spin = {Uniform(rng, -0.3 * w, 0.3 * w), Uniform(rng, -w, w), Uniform(rng, -0.5 * w, 0.5 * w)};
-    launch.velocity =
-        SolveLaunch(options_.physics.aero, launch.position, launch.spin, target, flight_s);
+    // A robot aims over the net: loft the ball (longer flight) until it clears by 3 cm.
+    for (int attempt = 0; attempt < 12; ++attempt) {
+      launch.velocity =
+          SolveLaunch(options_.physics.aero, launch.position, launch.spin, target, flight_s);
+      BallState probe = launch;
+      while (probe.position.x() > 0.0 && probe.position.z() > -0.5) {
+        probe = Rk4Step(options_.physics.aero, probe, kSampleStep);
+      }
+      if (probe.position.z() > kNetHeight + kBallRadius + 0.03) break;
+      flight_s *= 1.1;
+    }
     if (!with_strokes) {
       Fly(t, launch, t + 2.5, -1.0);
       t += Uniform(rng, 1.0, 1.6);

@@ -1,0 +1,610 @@
+#include "sim/renderer.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <opencv2/aruco/charuco.hpp>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
+#include <cstring>
+#include <random>
+
+#include "sim/ball_physics.h"
+
+namespace ttv::sim {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+using Vec3 = Eigen::Vector3d;
+
+// Deterministic value noise in [-1, 1] for texturing (no flat colours anywhere).
+float Hash(int x, int y, int z = 0) {
+  uint32_t h = static_cast<uint32_t>(x) * 374761393u + static_cast<uint32_t>(y) * 668265263u +
+               static_cast<uint32_t>(z) * 2246822519u;
+  h = (h ^ (h >> 13)) * 1274126177u;
+  return static_cast<float>((h ^ (h >> 16)) & 0xffff) / 32767.5f - 1.0f;
+}
+float SmoothNoise(double x, double y, int octave_seed = 0) {
+  const int ix = static_cast<int>(std::floor(x)), iy = static_cast<int>(std::floor(y));
+  const double fx = x - ix, fy = y - iy;
+  const double sx = fx * fx * (3 - 2 * fx), sy = fy * fy * (3 - 2 * fy);
+  const double a = Hash(ix, iy, octave_seed), b = Hash(ix + 1, iy, octave_seed);
+  const double c = Hash(ix, iy + 1, octave_seed), d = Hash(ix + 1, iy + 1, octave_seed);
+  return static_cast<float>((a + (b - a) * sx) + ((c + (d - c) * sx) - (a + (b - a) * sx)) * sy);
+}
+
+const Vec3 kLight = Vec3(0.25, 0.1, 1.0).normalized();  // overhead lights, slightly to +x
+
+// Ray-plane: distance along d to the plane through p with normal n, or inf.
+double RayPlane(const Vec3& o, const Vec3& d, const Vec3& p, const Vec3& n) {
+  const double denom = d.dot(n);
+  if (std::abs(denom) < 1e-12) return kInf;
+  const double t = (p - o).dot(n) / denom;
+  return t > 1e-6 ? t : kInf;
+}
+
+double RaySphere(const Vec3& o, const Vec3& d, const Vec3& c, double r) {
+  const Vec3 oc = o - c;
+  const double b = oc.dot(d);
+  const double disc = b * b - (oc.squaredNorm() - r * r);
+  if (disc < 0.0) return kInf;
+  const double t = -b - std::sqrt(disc);
+  return t > 1e-6 ? t : kInf;
+}
+
+// Ray-capsule (segment a-b, radius r): nearest hit distance, or inf.
+double RayCapsule(const Vec3& o, const Vec3& d, const Vec3& a, const Vec3& b, double r) {
+  const Vec3 ba = b - a, oa = o - a;
+  const double baba = ba.dot(ba), bard = ba.dot(d), baoa = ba.dot(oa), rdoa = d.dot(oa),
+               oaoa = oa.dot(oa);
+  if (baba < 1e-12) return RaySphere(o, d, a, r);
+  const double qa = baba - bard * bard;
+  const double qb = baba * rdoa - baoa * bard;
+  const double qc = baba * oaoa - baoa * baoa - r * r * baba;
+  const double h = qb * qb - qa * qc;
+  if (h >= 0.0 && qa > 1e-12) {
+    const double t = (-qb - std::sqrt(h)) / qa;
+    const double y = baoa + t * bard;
+    if (y > 0.0 && y < baba && t > 1e-6) return t;
+  }
+  return std::min(RaySphere(o, d, a, r), RaySphere(o, d, b, r));
+}
+
+// The axis-aligned box [lo, hi]: nearest hit distance and the face normal.
+double RayBox(const Vec3& o, const Vec3& d, const Vec3& lo, const Vec3& hi, Vec3* normal) {
+  double t0 = -kInf, t1 = kInf;
+  int axis = 0;
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(d[k]) < 1e-12) {
+      if (o[k] < lo[k] || o[k] > hi[k]) return kInf;
+      continue;
+    }
+    double a = (lo[k] - o[k]) / d[k], b = (hi[k] - o[k]) / d[k];
+    if (a > b) std::swap(a, b);
+    if (a > t0) {
+      t0 = a;
+      axis = k;
+    }
+    t1 = std::min(t1, b);
+  }
+  if (t0 > t1 || t0 < 1e-6) return kInf;
+  *normal = Vec3::Zero();
+  (*normal)[axis] = d[axis] > 0 ? -1.0 : 1.0;
+  return t0;
+}
+
+struct Distractor {
+  Vec3 lo, hi;
+  Eigen::Vector3f bgr;
+};
+const Distractor kDistractors[] = {
+    {{-0.45, 1.35, -0.76}, {-0.05, 1.75, -0.42}, {20.f, 110.f, 235.f}},  // orange ball basket
+    {{1.7, -1.75, -0.76}, {2.15, -1.3, -0.25}, {30.f, 25.f, 175.f}},      // red chair
+};
+
+Eigen::Vector3f Lit(const Eigen::Vector3f& bgr, const Vec3& normal, double ambient = 0.45) {
+  const double diffuse = std::max(0.0, normal.dot(kLight));
+  return bgr * static_cast<float>(ambient + (1.0 - ambient) * diffuse);
+}
+
+// The static scene along one ray: colour and distance.
+Eigen::Vector3f StaticColour(const Vec3& o, const Vec3& d, bool distractors, float* depth) {
+  const double half_l = 0.5 * kTableLength, half_w = 0.5 * kTableWidth;
+  double best = kInf;
+  Eigen::Vector3f colour(16.f, 15.f, 17.f);
+  // Table top.
+  const double t_table = RayPlane(o, d, Vec3::Zero(), Vec3::UnitZ());
+  if (t_table < best) {
+    const Vec3 p = o + t_table * d;
+    if (std::abs(p.x()) <= half_l && std::abs(p.y()) <= half_w && d.z() < 0) {
+      best = t_table;
+      const bool line = std::abs(p.x()) > half_l - 0.02 || std::abs(p.y()) > half_w - 0.02 ||
+                        std::abs(p.y()) < 0.0015;
+      const float grain = 6.f * SmoothNoise(p.x() * 40, p.y() * 40) + 3.f * Hash(int(p.x() * 900), int(p.y() * 900));
+      const float spot = static_cast<float>(1.0 - 0.12 * (p.x() * p.x() + p.y() * p.y()));
+      colour = line ? Eigen::Vector3f(222.f, 224.f, 226.f) : Eigen::Vector3f(112.f, 62.f, 28.f);
+      colour = (colour + Eigen::Vector3f::Constant(grain)) * spot;
+    }
+  }
+  // Net (with mesh holes, so what is behind shows through).
+  const double t_net = RayPlane(o, d, Vec3::Zero(), Vec3::UnitX());
+  if (t_net < best) {
+    const Vec3 p = o + t_net * d;
+    if (std::abs(p.y()) <= half_w + kNetOverhang && p.z() >= 0.0 && p.z() <= kNetHeight) {
+      const bool band = p.z() > kNetHeight - 0.015;
+      const double gy = std::fmod(std::abs(p.y()) / 0.012, 1.0), gz = std::fmod(p.z() / 0.012, 1.0);
+      const bool hole = !band && gy > 0.25 && gz > 0.25;
+      if (!hole) {
+        best = t_net;
+        colour = band ? Eigen::Vector3f(215.f, 218.f, 220.f) : Eigen::Vector3f(48.f, 46.f, 44.f);
+      }
+    }
+  }
+  if (distractors) {
+    for (const Distractor& box : kDistractors) {
+      Vec3 normal;
+      const double t = RayBox(o, d, box.lo, box.hi, &normal);
+      if (t < best) {
+        best = t;
+        const Vec3 p = o + t * d;
+        colour = Lit(box.bgr, normal, 0.5) * (1.f + 0.05f * SmoothNoise(p.x() * 30, p.y() * 30 + p.z() * 30));
+      }
+    }
+  }
+  // Floor and a dark enclosure (curtains with folds).
+  const double t_floor = RayPlane(o, d, Vec3(0, 0, -kTableHeight), Vec3::UnitZ());
+  if (t_floor < best && d.z() < 0) {
+    const Vec3 p = o + t_floor * d;
+    if (std::abs(p.x()) < 6.0 && std::abs(p.y()) < 4.0) {
+      best = t_floor;
+      const float g = 5.f * SmoothNoise(p.x() * 6, p.y() * 6, 1) + 2.f * Hash(int(p.x() * 300), int(p.y() * 300), 2);
+      const float shade = static_cast<float>(std::exp(-0.04 * (p.x() * p.x() + p.y() * p.y())));
+      colour = Eigen::Vector3f(40.f + g, 37.f + g, 42.f + g) * (0.5f + 0.5f * shade);
+      // The table's shadow under it.
+      if (std::abs(p.x()) < 1.37 && std::abs(p.y()) < 0.76) colour *= 0.55f;
+    }
+  }
+  if (best == kInf) {
+    // Walls at |x| = 6, |y| = 4 and a ceiling at 2.4 m: dark curtains.
+    double t_wall = kInf;
+    Vec3 p;
+    for (const auto& [point, normal] : {std::pair{Vec3(6, 0, 0), Vec3::UnitX()},
+                                        std::pair{Vec3(-6, 0, 0), Vec3::UnitX()},
+                                        std::pair{Vec3(0, 4, 0), Vec3::UnitY()},
+                                        std::pair{Vec3(0, -4, 0), Vec3::UnitY()},
+                                        std::pair{Vec3(0, 0, 2.4), Vec3::UnitZ()}}) {
+      const double t = RayPlane(o, d, point, normal);
+      if (t < t_wall) {
+        t_wall = t;
+        p = o + t * d;
+      }
+    }
+    if (t_wall < kInf) {
+      best = t_wall;
+      const float folds = static_cast<float>(4.0 * std::sin((p.x() + p.y()) * 9.0) + 3.0 * SmoothNoise(p.x() * 3, p.z() * 3 + p.y() * 3, 3));
+      colour = Eigen::Vector3f(20.f + folds, 19.f + folds, 22.f + folds);
+    }
+  }
+  *depth = static_cast<float>(best);
+  return colour;
+}
+
+Eigen::Vector3f BallColour(BallColor colour) {
+  return colour == BallColor::kOrange ? Eigen::Vector3f(28.f, 128.f, 246.f)
+                                      : Eigen::Vector3f(232.f, 234.f, 236.f);
+}
+
+}  // namespace
+
+Status RenderOptions::Check() const {
+  TTV_OPTION_GE(motion_samples, 1);
+  TTV_OPTION_LE(motion_samples, 64);
+  TTV_OPTION_GE(noise_sigma, 0.0);
+  TTV_OPTION_LE(noise_sigma, 30.0);
+  TTV_OPTION_GE(exposure_drift, 0.0);
+  TTV_OPTION_LE(exposure_drift, 0.5);
+  TTV_OPTION_GE(white_balance_drift, 0.0);
+  TTV_OPTION_LE(white_balance_drift, 0.5);
+  return Status::Ok();
+}
+
+double NearestDynamicHit(const Vec3& o, const Vec3& d, const SceneSample& sample,
+                         bool include_ball, bool include_racket) {
+  double best = kInf;
+  if (include_ball && sample.ball) {
+    best = std::min(best, RaySphere(o, d, sample.ball->position, kBallRadius));
+  }
+  if (include_racket && sample.racket) {
+    const RacketState& racket = *sample.racket;
+    const Vec3 n = racket.normal(), x = racket.tip_direction(), y = n.cross(x);
+    const double t = RayPlane(o, d, racket.position, n);
+    if (t < best) {
+      const Vec3 q = o + t * d - racket.position;
+      const double a = q.dot(x) / kBladeSemiAlong, b = q.dot(y) / kBladeSemiAcross;
+      if (a * a + b * b <= 1.0) best = t;
+    }
+    best = std::min(best, RayCapsule(o, d, racket.position - 0.085 * x,
+                                     racket.position - 0.19 * x, 0.014));
+  }
+  if (sample.body) {
+    for (const Capsule& part : sample.body->parts) {
+      best = std::min(best, RayCapsule(o, d, part.a, part.b, part.radius));
+    }
+  }
+  return best;
+}
+
+CameraRenderer::CameraRenderer(const RigCamera& camera, const RenderOptions& options,
+                               uint64_t seed)
+    : camera_(camera), options_(options), seed_(seed) {
+  TTV_CHECK(options_.Check().ok()) << options_.Check().ToString();
+  const CameraModel& m = camera_.model;
+  const int w = m.image_width, h = m.image_height;
+  center_ = m.CenterInTable().cast<float>();
+  rays_.resize(static_cast<size_t>(w) * h);
+  background_.create(h, w, CV_8UC3);
+  depth_.create(h, w, CV_32F);
+  const Vec3 o = m.CenterInTable();
+  cv::parallel_for_(cv::Range(0, h), [&](const cv::Range& rows) {
+    for (int v = rows.start; v < rows.end; ++v) {
+      for (int u = 0; u < w; ++u) {
+        const std::optional<Eigen::Vector3d> ray = m.RayInTable(Eigen::Vector2d(u, v));
+        const Vec3 d = ray ? *ray : Vec3(m.rotation_cam_from_table.row(2).transpose());
+        rays_[static_cast<size_t>(v) * w + u] = d.cast<float>();
+        float depth = kInf;
+        Eigen::Vector3f c = StaticColour(o, d, options_.distractors, &depth);
+        // Lens vignetting.
+        const double rx = (u - m.cx) / m.fx, ry = (v - m.cy) / m.fy;
+        c *= static_cast<float>(1.0 / std::pow(1.0 + 0.35 * (rx * rx + ry * ry), 2));
+        cv::Vec3b& px = background_.at<cv::Vec3b>(v, u);
+        for (int k = 0; k < 3; ++k) px[k] = cv::saturate_cast<uint8_t>(c[k]);
+        depth_.at<float>(v, u) = depth;
+      }
+    }
+  });
+  std::mt19937_64 rng(seed ^ 0x5eedULL);
+  std::normal_distribution<double> gauss(0.0, options_.noise_sigma);
+  noise_.resize(static_cast<size_t>(w) * h * 3 + 65536);
+  for (int8_t& n : noise_) n = static_cast<int8_t>(std::clamp(std::lround(gauss(rng)), -127L, 127L));
+  // Board textures at 4 px per mm: checkerboard 9x7 squares of 40 mm, ChArUco 7x5 of 50 mm.
+  const int px_per_m = 4000;
+  board_texture_[0].create(7 * 40 * 4, 9 * 40 * 4, CV_8U);
+  for (int r = 0; r < board_texture_[0].rows; ++r) {
+    for (int c = 0; c < board_texture_[0].cols; ++c) {
+      board_texture_[0].at<uint8_t>(r, c) = ((r / 160 + c / 160) % 2 == 0) ? 20 : 235;
+    }
+  }
+  (void)px_per_m;
+  const cv::Ptr<cv::aruco::Dictionary> dictionary =
+      cv::aruco::getPredefinedDictionary(cv::aruco::DICT_4X4_50);
+  const cv::Ptr<cv::aruco::CharucoBoard> charuco =
+      cv::aruco::CharucoBoard::create(7, 5, 0.05f, 0.037f, dictionary);
+  charuco->draw(cv::Size(7 * 50 * 4, 5 * 50 * 4), board_texture_[1], 0, 1);
+}
+
+bool CameraRenderer::Sees(const Eigen::Vector3d& point) const {
+  const std::optional<Eigen::Vector2d> pixel = camera_.model.Project(point);
+  if (!pixel || !camera_.model.InImage(*pixel)) return false;
+  const int u = std::clamp(static_cast<int>(std::lround(pixel->x())), 0, camera_.model.image_width - 1);
+  const int v = std::clamp(static_cast<int>(std::lround(pixel->y())), 0, camera_.model.image_height - 1);
+  const double distance = (point - camera_.model.CenterInTable()).norm();
+  return distance < depth_.at<float>(v, u) + 0.005;
+}
+
+Eigen::Vector3f CameraRenderer::Shade(int index, const SceneSample& sample, bool fast,
+                                      bool slow) const {
+  const Vec3 o = center_.cast<double>();
+  const Vec3 d = rays_[static_cast<size_t>(index)].cast<double>();
+  double best = depth_.at<float>(index);
+  Eigen::Vector3f colour(-1.f, 0.f, 0.f);  // negative: the background
+  if (fast && sample.ball) {
+    const double t = RaySphere(o, d, sample.ball->position, kBallRadius);
+    if (t < best) {
+      best = t;
+      const Vec3 n = (o + t * d - sample.ball->position) / kBallRadius;
+      const Vec3 reflected = d - 2.0 * d.dot(n) * n;
+      const float specular = static_cast<float>(60.0 * std::pow(std::max(0.0, reflected.dot(kLight)), 30));
+      colour = Lit(BallColour(options_.ball_color), n, 0.5) + Eigen::Vector3f::Constant(specular);
+    }
+  }
+  if (fast && sample.racket) {
+    const RacketState& racket = *sample.racket;
+    const Vec3 n = racket.normal(), x = racket.tip_direction(), y = n.cross(x);
+    const double t = RayPlane(o, d, racket.position, n);
+    if (t < best) {
+      const Vec3 q = o + t * d - racket.position;
+      const double a = q.dot(x) / kBladeSemiAlong, b = q.dot(y) / kBladeSemiAcross;
+      const double rr = a * a + b * b;
+      if (rr <= 1.0) {
+        best = t;
+        const bool red_side = d.dot(n) < 0.0;
+        const float pimples = 7.f * Hash(int(q.dot(x) * 600), int(q.dot(y) * 600), 5);
+        const float light = static_cast<float>(0.55 + 0.45 * std::abs(n.dot(kLight)));
+        if (rr > 0.955) {
+          colour = Eigen::Vector3f(62.f, 98.f, 138.f) * light;  // wooden edge of the blade
+        } else if (red_side) {
+          colour = (Eigen::Vector3f(38.f, 34.f, 196.f) + Eigen::Vector3f::Constant(pimples)) * light;
+        } else {
+          colour = Eigen::Vector3f(30.f + pimples, 28.f + pimples, 29.f + pimples) * light;
+        }
+      }
+    }
+    const Vec3 handle_a = racket.position - 0.085 * x, handle_b = racket.position - 0.19 * x;
+    const double th = RayCapsule(o, d, handle_a, handle_b, 0.014);
+    if (th < best) {
+      best = th;
+      const Vec3 p = o + th * d;
+      const Vec3 axis = (handle_b - handle_a).normalized();
+      const Vec3 n_h = (p - handle_a - (p - handle_a).dot(axis) * axis).normalized();
+      colour = Lit(Eigen::Vector3f(78.f, 128.f, 176.f), n_h, 0.5);
+    }
+  }
+  if ((fast || slow) && sample.body) {
+    for (const Capsule& part : sample.body->parts) {
+      const double t = RayCapsule(o, d, part.a, part.b, part.radius);
+      if (t < best) {
+        best = t;
+        const Vec3 p = o + t * d;
+        const Vec3 ab = part.b - part.a;
+        const double s = ab.squaredNorm() > 1e-12 ? std::clamp((p - part.a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+        const Vec3 n = (p - (part.a + s * ab)).normalized();
+        const Eigen::Vector3f base = part.material == 0 ? Eigen::Vector3f(92.f, 52.f, 34.f)
+                                                        : Eigen::Vector3f(128.f, 152.f, 184.f);
+        colour = Lit(base, n, 0.4) * (1.f + 0.06f * SmoothNoise(p.x() * 25, p.z() * 25 + p.y() * 25, 7));
+      }
+    }
+  }
+  if ((fast || slow) && sample.board) {
+    const BoardPose& board = *sample.board;
+    const Vec3 n = board.table_from_board * Vec3::UnitZ();
+    const double t = RayPlane(o, d, board.position, n);
+    if (t < best) {
+      const Vec3 q = board.table_from_board.conjugate() * (o + t * d - board.position);
+      const double width = board.cols * board.square_m, height = board.rows * board.square_m;
+      const double margin = 0.02;
+      if (q.x() > -margin && q.y() > -margin && q.x() < width + margin && q.y() < height + margin) {
+        best = t;
+        float value = 235.f;  // white margin
+        if (q.x() >= 0 && q.y() >= 0 && q.x() < width && q.y() < height) {
+          const cv::Mat& texture = board_texture_[board.type == BoardType::kCharuco ? 1 : 0];
+          const int c = std::min(texture.cols - 1, static_cast<int>(q.x() / width * texture.cols));
+          const int r = std::min(texture.rows - 1, static_cast<int>(q.y() / height * texture.rows));
+          value = texture.at<uint8_t>(r, c) < 128 ? 22.f : 232.f;
+        }
+        const float light = static_cast<float>(0.6 + 0.4 * std::abs(n.dot(kLight)));
+        colour = Eigen::Vector3f::Constant(value * light);
+      }
+    }
+  }
+  return colour;
+}
+
+namespace {
+
+// The pixel box a sphere (centre, radius, table frame) can cover in the camera's image.
+cv::Rect SphereBox(const CameraModel& m, const Vec3& centre, double radius) {
+  const Vec3 in_cam = m.CamFromTable(centre);
+  if (in_cam.z() < 0.05) return {};
+  const std::optional<Eigen::Vector2d> p = m.Project(centre);
+  if (!p) return {};
+  const double r = 1.25 * std::max(m.fx, m.fy) * radius / in_cam.z() + 3.0;
+  return cv::Rect(static_cast<int>(p->x() - r), static_cast<int>(p->y() - r),
+                  static_cast<int>(2 * r) + 1, static_cast<int>(2 * r) + 1) &
+         cv::Rect(0, 0, m.image_width, m.image_height);
+}
+
+cv::Rect Union(const cv::Rect& a, const cv::Rect& b) {
+  if (a.area() == 0) return b;
+  if (b.area() == 0) return a;
+  return a | b;
+}
+
+// dst = min(255, src * scale[channel] / 128) over n interleaved BGR bytes (vectorised in
+// blocks of 48 = lcm(3, 16) bytes).
+void ApplyGain(const uint8_t* src, uint8_t* dst, int n, const std::array<int16_t, 3>& scale) {
+  int16_t pattern[48];
+  for (int i = 0; i < 48; ++i) pattern[i] = scale[static_cast<size_t>(i % 3)];
+  int i = 0;
+  for (; i + 48 <= n; i += 48) {
+    for (int j = 0; j < 48; ++j) {
+      const int value = (src[i + j] * pattern[j]) >> 7;
+      dst[i + j] = static_cast<uint8_t>(value > 255 ? 255 : value);
+    }
+  }
+  for (; i < n; ++i) dst[i] = static_cast<uint8_t>(std::min(255, (src[i] * pattern[i % 3]) >> 7));
+}
+
+}  // namespace
+
+void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
+                            cv::Mat* image) const {
+  const CameraModel& m = camera_.model;
+  const int w = m.image_width;
+  const int samples = options_.motion_samples;
+  const double exposure = camera_.exposure_s;
+  std::vector<SceneSample> at(static_cast<size_t>(samples));
+  for (int k = 0; k < samples; ++k) {
+    const double t =
+        samples == 1 ? t_end_s : t_end_s - exposure * (1.0 - double(k) / (samples - 1));
+    at[static_cast<size_t>(k)] = scene.At(t);
+  }
+  SceneSample middle = at[static_cast<size_t>(samples / 2)];
+  middle.ball.reset();
+  middle.racket.reset();
+
+  // Boxes: per body part and board (slow: one sample), per sample for ball and racket (fast).
+  std::vector<cv::Rect> part_boxes;
+  if (middle.body) {
+    for (const Capsule& part : middle.body->parts) {
+      // The capsule lies within the hull of its end spheres.
+      part_boxes.push_back(Union(SphereBox(m, part.a, part.radius), SphereBox(m, part.b, part.radius)));
+    }
+  }
+  cv::Rect board_box;
+  if (middle.board) {
+    const BoardPose& b = *middle.board;
+    board_box = SphereBox(
+        m, b.position + b.table_from_board * Vec3(b.cols * b.square_m / 2, b.rows * b.square_m / 2, 0),
+        0.6 * std::hypot(b.cols * b.square_m, b.rows * b.square_m) + 0.03);
+  }
+  std::vector<cv::Rect> ball_boxes(at.size()), racket_boxes(at.size());
+  cv::Rect fast_roi, base_roi;
+  for (size_t k = 0; k < at.size(); ++k) {
+    if (at[k].ball) ball_boxes[k] = SphereBox(m, at[k].ball->position, kBallRadius);
+    if (at[k].racket) {
+      racket_boxes[k] =
+          SphereBox(m, at[k].racket->position - 0.05 * at[k].racket->tip_direction(), 0.15);
+    }
+    fast_roi = Union(fast_roi, Union(ball_boxes[k], racket_boxes[k]));
+  }
+  base_roi = Union(fast_roi, board_box);
+  for (const cv::Rect& box : part_boxes) base_roi = Union(base_roi, box);
+
+  // Base layer (background, body, board) with its depth, over base_roi.
+  cv::Mat base_colour = background_(base_roi).clone();
+  cv::Mat base_depth = depth_(base_roi).clone();
+  const Vec3 o = center_.cast<double>();
+  auto ray = [&](int u, int v) { return rays_[static_cast<size_t>(v) * w + u].cast<double>(); };
+  auto store = [](cv::Vec3b* px, const Eigen::Vector3f& c) {
+    for (int k = 0; k < 3; ++k) (*px)[k] = cv::saturate_cast<uint8_t>(c[k]);
+  };
+  for (size_t i = 0; i < part_boxes.size(); ++i) {
+    const Capsule& part = middle.body->parts[i];
+    const cv::Rect box = part_boxes[i];
+    for (int v = box.y; v < box.y + box.height; ++v) {
+      for (int u = box.x; u < box.x + box.width; ++u) {
+        const Vec3 d = ray(u, v);
+        const double t = RayCapsule(o, d, part.a, part.b, part.radius);
+        float& depth = base_depth.at<float>(v - base_roi.y, u - base_roi.x);
+        if (!(t < depth)) continue;
+        depth = static_cast<float>(t);
+        const Vec3 p = o + t * d;
+        const Vec3 ab = part.b - part.a;
+        const double s = ab.squaredNorm() > 1e-12
+                             ? std::clamp((p - part.a).dot(ab) / ab.squaredNorm(), 0.0, 1.0)
+                             : 0.0;
+        const Vec3 n = (p - (part.a + s * ab)).normalized();
+        const Eigen::Vector3f colour = part.material == 0 ? Eigen::Vector3f(92.f, 52.f, 34.f)
+                                                          : Eigen::Vector3f(128.f, 152.f, 184.f);
+        store(&base_colour.at<cv::Vec3b>(v - base_roi.y, u - base_roi.x),
+              Lit(colour, n, 0.4) *
+                  (1.f + 0.06f * SmoothNoise(p.x() * 25, p.z() * 25 + p.y() * 25, 7)));
+      }
+    }
+  }
+  if (board_box.area() > 0) {
+    SceneSample board_only;
+    board_only.board = middle.board;
+    for (int v = board_box.y; v < board_box.y + board_box.height; ++v) {
+      for (int u = board_box.x; u < board_box.x + board_box.width; ++u) {
+        const Eigen::Vector3f c = Shade(v * w + u, board_only, false, true);
+        if (c[0] >= 0.f) store(&base_colour.at<cv::Vec3b>(v - base_roi.y, u - base_roi.x), c);
+      }
+    }
+  }
+
+  // Fast layer: every sample of the ball and the racket, in front of the base layer.
+  cv::Mat composed = base_colour;
+  if (fast_roi.area() > 0) {
+    cv::Mat sum(fast_roi.size(), CV_32FC3, cv::Scalar::all(0));
+    cv::Mat hits(fast_roi.size(), CV_8U, cv::Scalar::all(0));
+    for (size_t k = 0; k < at.size(); ++k) {
+      SceneSample sample = at[k];
+      sample.body.reset();
+      sample.board.reset();
+      auto visit = [&](const cv::Rect& box, const cv::Rect& skip) {
+        for (int v = box.y; v < box.y + box.height; ++v) {
+          for (int u = box.x; u < box.x + box.width; ++u) {
+            if (skip.contains(cv::Point(u, v))) continue;
+            const Eigen::Vector3f c = Shade(v * w + u, sample, true, false);
+            if (c[0] < 0.f) continue;
+            // Shade() compared with the static depth only; the base layer may be nearer.
+            const double t = NearestDynamicHit(o, ray(u, v), sample, true, true);
+            if (!(t < base_depth.at<float>(v - base_roi.y, u - base_roi.x))) continue;
+            const int fy = v - fast_roi.y, fx = u - fast_roi.x;
+            cv::Vec3f& acc = sum.at<cv::Vec3f>(fy, fx);
+            for (int c3 = 0; c3 < 3; ++c3) acc[c3] += c[c3];
+            ++hits.at<uint8_t>(fy, fx);
+          }
+        }
+      };
+      visit(racket_boxes[k], cv::Rect());
+      visit(ball_boxes[k], racket_boxes[k]);
+    }
+    const float inv = 1.f / static_cast<float>(samples);
+    for (int y = 0; y < fast_roi.height; ++y) {
+      for (int x = 0; x < fast_roi.width; ++x) {
+        const int n = hits.at<uint8_t>(y, x);
+        if (n == 0) continue;
+        cv::Vec3b& px = composed.at<cv::Vec3b>(y + fast_roi.y - base_roi.y, x + fast_roi.x - base_roi.x);
+        const cv::Vec3f& acc = sum.at<cv::Vec3f>(y, x);
+        for (int c3 = 0; c3 < 3; ++c3) {
+          px[c3] = cv::saturate_cast<uint8_t>((acc[c3] + (samples - n) * px[c3]) * inv);
+        }
+      }
+    }
+  }
+  PostProcess(composed, base_roi, t_end_s, frame, image);
+}
+
+void CameraRenderer::PostProcess(const cv::Mat& roi_colour, const cv::Rect& roi, double t_end_s,
+                                 uint64_t frame, cv::Mat* out) const {
+  // Auto-exposure and white balance wander slowly, differently per camera; the gains are
+  // quantised to 1/128 so that the gained background can be cached between frames.
+  const double phase = static_cast<double>(seed_ % 1000) * 0.37;
+  const double gain = 1.0 + options_.exposure_drift * std::sin(2 * M_PI * t_end_s / 7.3 + phase);
+  std::array<int16_t, 3> scale;
+  for (int c = 0; c < 3; ++c) {
+    const double wb = 1.0 + options_.white_balance_drift *
+                                std::sin(2 * M_PI * t_end_s / (11.0 + 2.0 * c) + phase + c);
+    scale[static_cast<size_t>(c)] = static_cast<int16_t>(std::lround(128.0 * gain * wb));
+  }
+  const int w = background_.cols, h = background_.rows;
+  std::lock_guard<std::mutex> lock(cache_mutex_);
+  if (scale != cached_scale_ || cached_background_.empty()) {
+    cached_scale_ = scale;
+    cached_background_.create(h, w, CV_8UC3);
+    for (int v = 0; v < h; ++v) {
+      ApplyGain(background_.ptr<uint8_t>(v), cached_background_.ptr<uint8_t>(v), 3 * w, scale);
+    }
+  }
+  // The moving things' region, gained.
+  cv::Mat gained_roi(roi_colour.size(), CV_8UC3);
+  for (int y = 0; y < roi_colour.rows; ++y) {
+    const uint8_t* src = roi_colour.ptr<uint8_t>(y);
+    uint8_t* dst = gained_roi.ptr<uint8_t>(y);
+    ApplyGain(src, dst, 3 * roi_colour.cols, scale);
+  }
+  const size_t offset =
+      options_.noise ? static_cast<size_t>((frame * 2654435761ULL + seed_ * 40503ULL) % 65536) : 0;
+  out->create(h, w, options_.bayer ? CV_8UC1 : CV_8UC3);
+  // Sensor noise: one saturating add per byte (vectorised), read at a per-frame offset.
+  auto add_noise = [&](const uint8_t* src, int v, int u0, int n) {
+    const int8_t* noise = noise_.data() + offset + (static_cast<size_t>(v) * w + u0) * 3;
+    if (!options_.bayer) {
+      uint8_t* dst = out->ptr<uint8_t>(v) + 3 * u0;
+      if (!options_.noise) {
+        std::memcpy(dst, src, static_cast<size_t>(3 * n));
+        return;
+      }
+      for (int i = 0; i < 3 * n; ++i) {
+        const int value = src[i] + noise[i];
+        dst[i] = static_cast<uint8_t>(value < 0 ? 0 : (value > 255 ? 255 : value));
+      }
+    } else {
+      // BayerRG8: R G / G B. BGR channel index: R = 2, G = 1, B = 0.
+      uint8_t* dst = out->ptr<uint8_t>(v) + u0;
+      for (int x = 0; x < n; ++x) {
+        const int u = u0 + x;
+        const int c = (v % 2 == 0) ? (u % 2 == 0 ? 2 : 1) : (u % 2 == 0 ? 1 : 0);
+        const int value = src[3 * x + c] + (options_.noise ? noise[3 * x + c] : 0);
+        dst[x] = static_cast<uint8_t>(std::clamp(value, 0, 255));
+      }
+    }
+  };
+  for (int v = 0; v < h; ++v) add_noise(cached_background_.ptr<uint8_t>(v), v, 0, w);
+  for (int y = 0; y < roi.height; ++y) add_noise(gained_roi.ptr<uint8_t>(y), roi.y + y, roi.x, roi.width);
+}
+
+}  // namespace ttv::sim

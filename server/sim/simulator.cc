@@ -1,0 +1,346 @@
+#include "sim/simulator.h"
+
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <opencv2/imgcodecs.hpp>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "core/config_reader.h"
+#include "core/file_util.h"
+#include "core/time.h"
+
+namespace ttv::sim {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr double kFirstExposureEnd = 0.01;  // s: the first frame ends after its exposure
+
+// Uniform [0, 1) from a hash, so per-frame randomness does not depend on the rendering order.
+double HashUniform(uint64_t a, uint64_t b, uint64_t c) {
+  uint64_t h = a * 0x9E3779B97F4A7C15ULL ^ (b + 0x632BE59BD9B4E019ULL) * 0xBF58476D1CE4E5B9ULL ^
+               (c + 1) * 0x94D049BB133111EBULL;
+  h ^= h >> 31;
+  h *= 0xD6E8FEB86659FD93ULL;
+  h ^= h >> 32;
+  return static_cast<double>(h >> 11) * (1.0 / 9007199254740992.0);
+}
+
+std::string Json3(const Eigen::Vector3d& v) {
+  std::ostringstream out;
+  out << std::setprecision(9) << "[" << v.x() << ", " << v.y() << ", " << v.z() << "]";
+  return out.str();
+}
+
+std::string JsonList(const std::vector<std::string>& names) {
+  std::string out = "[";
+  for (size_t i = 0; i < names.size(); ++i) out += (i ? ", \"" : "\"") + names[i] + "\"";
+  return out + "]";
+}
+
+}  // namespace
+
+Status SimulatorOptions::Check() const {
+  TTV_RETURN_IF_ERROR(scene.Check());
+  TTV_RETURN_IF_ERROR(rig.Check());
+  TTV_RETURN_IF_ERROR(render.Check().WithPrefix("render"));
+  TTV_OPTION_GE(time_offset_max_s, 0.0);
+  TTV_OPTION_LE(time_offset_max_s, 0.1);
+  TTV_OPTION_GE(timestamp_jitter_s, 0.0);
+  TTV_OPTION_LE(timestamp_jitter_s, 0.001);
+  TTV_OPTION_GE(drop_probability, 0.0);
+  TTV_OPTION_LT(drop_probability, 0.5);
+  return Status::Ok();
+}
+
+Result<SimulatorOptions> LoadScenario(const std::string& name_or_file,
+                                      const std::string& scenarios_dir) {
+  std::string path = name_or_file;
+  if (!fs::exists(path) && name_or_file.find('/') == std::string::npos &&
+      name_or_file.find(".yaml") == std::string::npos) {
+    path = scenarios_dir + "/" + name_or_file + ".yaml";
+    if (!fs::exists(path)) {
+      std::string known;
+      if (fs::is_directory(scenarios_dir)) {
+        for (const auto& entry : fs::directory_iterator(scenarios_dir)) {
+          if (entry.path().extension() == ".yaml") {
+            known += (known.empty() ? "" : " | ") + entry.path().stem().string();
+          }
+        }
+      }
+      return Status::NotFound(StrCat("unknown scenario \"", name_or_file, "\" (", known,
+                                     ", or a .yaml file)"));
+    }
+  }
+  Result<ConfigReader> reader = ConfigReader::FromFile(path);
+  if (!reader.ok()) return reader.status();
+  SimulatorOptions options;
+  options.name = fs::path(path).stem().string();
+  ConfigSection root = reader->Root();
+  SceneOptions& scene = options.scene;
+  root.GetEnum("type",
+               {{"rally", ScenarioType::kRally},
+                {"strokes", ScenarioType::kStrokes},
+                {"ball_flights", ScenarioType::kBallFlights},
+                {"racket_poses", ScenarioType::kRacketPoses},
+                {"calibration_board", ScenarioType::kCalibrationBoard}},
+               &scene.type);
+  root.Get("duration_s", &scene.duration_s);
+  int64_t seed = static_cast<int64_t>(scene.seed);
+  root.Get("seed", &seed);
+  if (seed < 0) root.Fail("seed", "must be >= 0");
+  scene.seed = static_cast<uint64_t>(seed);
+  root.Get("player", &scene.player);
+  std::vector<std::string> strokes;
+  root.Get("strokes", &strokes);
+  for (const std::string& name : strokes) {
+    StrokeType type;
+    if (!ParseStrokeType(name, &type)) {
+      root.Fail("strokes", StrCat("unknown stroke type \"", name,
+                                  "\" (counter_hit | left_spin | right_spin | top_spin | "
+                                  "back_spin)"));
+      break;
+    }
+    scene.stroke_types.push_back(type);
+  }
+  root.Get("racket_poses", &scene.racket_poses);
+  root.Get("pose_hold_s", &scene.pose_hold_s);
+  root.GetEnum("board", {{"checkerboard", BoardType::kCheckerboard}, {"charuco", BoardType::kCharuco}},
+               &scene.board);
+  root.Get("board_hold_s", &scene.board_hold_s);
+  root.Get("launch_speed_min_mps", &scene.launch_speed_min_mps);
+  root.Get("launch_speed_max_mps", &scene.launch_speed_max_mps);
+  root.Get("launch_spin_max_rad_s", &scene.launch_spin_max_rad_s);
+  root.Check(scene.Check());
+
+  ConfigSection physics = root.Section("physics");
+  physics.GetEnum("bounce_model",
+                  {{"physical", BounceModel::kPhysical}, {"linear", BounceModel::kLinear}},
+                  &scene.physics.bounce_model);
+  physics.Get("table_restitution", &scene.physics.table.restitution);
+  physics.Get("table_friction", &scene.physics.table.friction);
+  physics.Get("rubber_restitution", &scene.rubber.restitution);
+  physics.Get("rubber_friction", &scene.rubber.friction);
+  physics.Get("drag_kd", &scene.physics.aero.drag_kd);
+  physics.Get("magnus_km", &scene.physics.aero.magnus_km);
+  physics.Check(scene.physics.Check());
+
+  ConfigSection rig = root.Section("rig");
+  rig.Get("preset", &options.rig.name);
+  rig.Get("image_width", &options.rig.image_width);
+  rig.Get("image_height", &options.rig.image_height);
+  rig.Get("frame_rate", &options.rig.frame_rate);
+  rig.Get("exposure_s", &options.rig.exposure_s);
+  rig.Get("time_offset_max_s", &options.time_offset_max_s);
+  rig.Get("timestamp_jitter_s", &options.timestamp_jitter_s);
+  rig.Get("drop_probability", &options.drop_probability);
+  rig.Check(options.rig.Check());
+
+  ConfigSection render = root.Section("render");
+  render.Get("motion_samples", &options.render.motion_samples);
+  render.Get("noise", &options.render.noise);
+  render.Get("noise_sigma", &options.render.noise_sigma);
+  render.Get("exposure_drift", &options.render.exposure_drift);
+  render.Get("white_balance_drift", &options.render.white_balance_drift);
+  render.Get("distractors", &options.render.distractors);
+  render.GetEnum("ball_color", {{"orange", BallColor::kOrange}, {"white", BallColor::kWhite}},
+                 &options.render.ball_color);
+  render.Get("bayer", &options.render.bayer);
+  render.Check(options.render.Check());
+
+  TTV_RETURN_IF_ERROR(reader->Finish());
+  const Status check = options.Check();
+  if (!check.ok()) return check.WithPrefix(path);
+  return options;
+}
+
+Result<std::unique_ptr<Simulator>> Simulator::Create(const SimulatorOptions& options) {
+  TTV_RETURN_IF_ERROR(options.Check());
+  std::unique_ptr<Simulator> sim(new Simulator());
+  sim->options_ = options;
+  Result<Rig> rig = MakePresetRig(options.rig);
+  if (!rig.ok()) return rig.status();
+  sim->rig_ = *rig;
+  for (RigCamera& camera : sim->rig_.cameras) {
+    if (options.render.bayer) camera.pixel_format = PixelFormat::kBayerRg8;
+  }
+  Result<Scene> scene = Scene::Build(options.scene);
+  if (!scene.ok()) return scene.status();
+  sim->scene_ = std::make_unique<Scene>(std::move(scene).value());
+  std::mt19937_64 rng(options.scene.seed * 7919 + 17);
+  for (size_t i = 0; i < sim->rig_.cameras.size(); ++i) {
+    sim->renderers_.push_back(std::make_unique<CameraRenderer>(
+        sim->rig_.cameras[i], options.render, options.scene.seed * 131 + i));
+    // cam0 is the reference clock; the others are offset.
+    sim->offsets_s_.push_back(
+        i == 0 ? 0.0
+               : std::uniform_real_distribution<double>(0.0, options.time_offset_max_s)(rng));
+  }
+  const double usable = sim->scene_->duration_s() - kFirstExposureEnd - options.time_offset_max_s;
+  sim->num_frames_ = static_cast<uint64_t>(std::max(0.0, usable) * options.rig.frame_rate);
+  return sim;
+}
+
+std::optional<double> Simulator::ExposureEnd(size_t camera, uint64_t frame) const {
+  const uint64_t seed = options_.scene.seed;
+  if (camera != 0 && HashUniform(seed, camera, frame * 2 + 1) < options_.drop_probability) {
+    return std::nullopt;
+  }
+  // Box-Muller from two hashed uniforms: trigger jitter.
+  const double u1 = std::max(1e-12, HashUniform(seed, camera, frame * 4 + 2));
+  const double u2 = HashUniform(seed, camera, frame * 4 + 3);
+  const double jitter =
+      options_.timestamp_jitter_s * std::sqrt(-2.0 * std::log(u1)) * std::cos(2 * M_PI * u2);
+  return kFirstExposureEnd + frame / options_.rig.frame_rate + offsets_s_[camera] + jitter;
+}
+
+FrameSet Simulator::Render(uint64_t frame) const {
+  FrameSet set;
+  set.frame = frame;
+  set.images.resize(renderers_.size());
+  set.timestamps_ns.assign(renderers_.size(), -1);
+  // Cameras render in parallel, two at a time (the machine's cores).
+  auto render = [&](size_t i) {
+    const std::optional<double> t = ExposureEnd(i, frame);
+    if (!t) return;
+    renderers_[i]->Render(*scene_, *t, frame, &set.images[i]);
+    set.timestamps_ns[i] = options_.start_time_ns + SecondsToNanos(*t);
+  };
+  const size_t n = renderers_.size();
+  std::thread helper([&] {
+    for (size_t i = 1; i < n; i += 2) render(i);
+  });
+  for (size_t i = 0; i < n; i += 2) render(i);
+  helper.join();
+  return set;
+}
+
+std::string Simulator::TruthJson(uint64_t frame) const {
+  const double t = kFirstExposureEnd + frame / options_.rig.frame_rate + offsets_s_[0];
+  const double previous = t - 1.0 / options_.rig.frame_rate;
+  const SceneSample sample = scene_->At(t);
+  std::ostringstream out;
+  out << std::setprecision(9);
+  out << "{\"frame\": " << frame << ", \"timestamp_ns\": "
+      << options_.start_time_ns + SecondsToNanos(t);
+  // Ball.
+  if (sample.ball) {
+    std::vector<std::string> seen;
+    for (const auto& renderer : renderers_) {
+      const Eigen::Vector3d centre = renderer->camera().model.CenterInTable();
+      const Eigen::Vector3d to_ball = sample.ball->position - centre;
+      if (!renderer->Sees(sample.ball->position)) continue;
+      const double blocker = NearestDynamicHit(centre, to_ball.normalized(), sample, false, true);
+      if (blocker < to_ball.norm() - kBallRadius) continue;
+      seen.push_back(renderer->camera().model.name);
+    }
+    out << ", \"ball\": {\"position\": " << Json3(sample.ball->position)
+        << ", \"velocity\": " << Json3(sample.ball->velocity)
+        << ", \"spin\": " << Json3(sample.ball->spin) << ", \"visible_in\": " << JsonList(seen)
+        << "}";
+  } else {
+    out << ", \"ball\": null";
+  }
+  // Racket: visible where its red face is towards the camera and nothing is in front.
+  if (sample.racket) {
+    const RacketState& racket = *sample.racket;
+    std::vector<std::string> seen;
+    for (const auto& renderer : renderers_) {
+      const Eigen::Vector3d centre = renderer->camera().model.CenterInTable();
+      const Eigen::Vector3d to_racket = racket.position - centre;
+      if (racket.normal().dot(-to_racket) <= 0.0 || !renderer->Sees(racket.position)) continue;
+      SceneSample blockers = sample;
+      blockers.racket.reset();
+      if (NearestDynamicHit(centre, to_racket.normalized(), blockers, true, false) <
+          to_racket.norm() - 0.005) {
+        continue;
+      }
+      seen.push_back(renderer->camera().model.name);
+    }
+    const Eigen::Quaterniond& q = racket.orientation;
+    out << ", \"racket\": {\"position\": " << Json3(racket.position)
+        << ", \"normal\": " << Json3(racket.normal())
+        << ", \"orientation\": [" << q.w() << ", " << q.x() << ", " << q.y() << ", " << q.z()
+        << "], \"speed\": " << racket.velocity.norm() << ", \"visible_in\": " << JsonList(seen)
+        << "}";
+  } else {
+    out << ", \"racket\": null";
+  }
+  // Stroke under way; `hit` on the frame nearest its contact (or peak speed).
+  if (sample.stroke != nullptr) {
+    const double half_frame = 0.5 / options_.rig.frame_rate;
+    const bool hit = std::abs(sample.stroke->contact_time_s - t) <= half_frame &&
+                     sample.stroke->contact_time_s - t < half_frame;
+    out << ", \"stroke\": {\"type\": \"" << StrokeTypeName(sample.stroke->type)
+        << "\", \"hit\": " << (hit ? "true" : "false") << "}";
+  } else {
+    out << ", \"stroke\": null";
+  }
+  out << ", \"events\": [";
+  bool first = true;
+  for (const SceneEvent& event : scene_->EventsBetween(previous, t)) {
+    out << (first ? "" : ", ") << "{\"type\": \"" << event.type
+        << "\", \"timestamp_ns\": " << options_.start_time_ns + SecondsToNanos(event.time_s)
+        << ", \"position\": " << Json3(event.position) << "}";
+    first = false;
+  }
+  out << "]}";
+  return out.str();
+}
+
+Status WriteDataset(const Simulator& simulator, const std::string& out_dir,
+                    const std::function<void(uint64_t, uint64_t)>& progress) {
+  const fs::path final_dir(out_dir);
+  if (fs::exists(final_dir) && !fs::is_empty(final_dir)) {
+    return Status::Invalid(StrCat(out_dir, ": exists and is not empty"));
+  }
+  const fs::path tmp = final_dir.string() + ".tmp";
+  std::error_code error;
+  fs::remove_all(tmp, error);
+  fs::create_directories(tmp, error);
+  if (error) return Status::Internal(StrCat(tmp.string(), ": ", error.message()));
+  const Rig& rig = simulator.rig();
+  for (const RigCamera& camera : rig.cameras) fs::create_directories(tmp / camera.model.name);
+  TTV_RETURN_IF_ERROR(WriteRig(rig, (tmp / "rig.yaml").string()));
+  std::ofstream frames(tmp / "frames.csv");
+  std::ofstream truth(tmp / "truth.jsonl");
+  frames << "frame";
+  for (const RigCamera& camera : rig.cameras) frames << "," << camera.model.name << "_ns";
+  frames << "\n";
+  const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 1};
+  const uint64_t total = simulator.num_frames();
+  for (uint64_t frame = 0; frame < total; ++frame) {
+    const FrameSet set = simulator.Render(frame);
+    frames << frame;
+    for (size_t c = 0; c < set.images.size(); ++c) {
+      frames << ",";
+      if (set.timestamps_ns[c] < 0) continue;
+      frames << set.timestamps_ns[c];
+      char name[32];
+      std::snprintf(name, sizeof(name), "%06llu.png", static_cast<unsigned long long>(frame));
+      const fs::path file = tmp / rig.cameras[c].model.name / name;
+      if (!cv::imwrite(file.string(), set.images[c], png)) {
+        fs::remove_all(tmp, error);
+        return Status::Internal(StrCat(file.string(), ": cannot write"));
+      }
+    }
+    frames << "\n";
+    truth << simulator.TruthJson(frame) << "\n";
+    if (progress) progress(frame + 1, total);
+  }
+  frames.close();
+  truth.close();
+  if (!frames || !truth) {
+    fs::remove_all(tmp, error);
+    return Status::Internal(StrCat(out_dir, ": cannot write frames.csv or truth.jsonl"));
+  }
+  fs::remove(final_dir, error);  // an empty folder may be in the way
+  fs::rename(tmp, final_dir, error);
+  if (error) return Status::Internal(StrCat(out_dir, ": ", error.message()));
+  return Status::Ok();
+}
+
+}  // namespace ttv::sim

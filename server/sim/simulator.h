@@ -1,0 +1,77 @@
+// The simulated rig end to end: a scenario (config/scenarios/*.yaml) -> a Scene, a preset rig,
+// one CameraRenderer per camera, per-camera timestamps (offsets, jitter, drops), and per frame
+// the images plus the truth.jsonl line. Writes CONTRACTS datasets; the server's live source
+// uses the same class.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "core/rig.h"
+#include "sim/renderer.h"
+#include "sim/rig_presets.h"
+#include "sim/scene.h"
+
+namespace ttv::sim {
+
+struct SimulatorOptions {
+  std::string name = "rally";     // scenario name, for messages
+  SceneOptions scene;
+  RigPresetOptions rig;
+  RenderOptions render;
+  double time_offset_max_s = 0.0;       // each camera's clock offset, uniform in [0, max]
+  double timestamp_jitter_s = 20e-6;    // per-frame trigger jitter (sigma)
+  double drop_probability = 0.0;        // chance that a camera drops a frame
+  int64_t start_time_ns = 1'750'000'000'000'000'000;  // epoch of scene time 0 (fixed: same
+                                                      // seed, same dataset)
+  Status Check() const;
+};
+
+// Reads a scenario: `name_or_file` is a YAML file path, or a name looked up as
+// `<scenarios_dir>/<name>.yaml`. Errors are one line naming the file, key and reason.
+Result<SimulatorOptions> LoadScenario(const std::string& name_or_file,
+                                      const std::string& scenarios_dir = "config/scenarios");
+
+struct FrameSet {
+  uint64_t frame = 0;
+  std::vector<cv::Mat> images;         // per camera; empty where the camera dropped the frame
+  std::vector<int64_t> timestamps_ns;  // end of exposure per camera; -1 where dropped
+};
+
+class Simulator {
+ public:
+  static Result<std::unique_ptr<Simulator>> Create(const SimulatorOptions& options);
+
+  const Rig& rig() const { return rig_; }
+  const Scene& scene() const { return *scene_; }
+  const SimulatorOptions& options() const { return options_; }
+  uint64_t num_frames() const { return num_frames_; }
+
+  // Deterministic: the same frame index gives the same images and timestamps.
+  FrameSet Render(uint64_t frame) const;
+  // The truth.jsonl line of a frame (no newline), at cam0's timestamp.
+  std::string TruthJson(uint64_t frame) const;
+  // End of exposure of `camera`'s frame, scene seconds; nullopt when dropped.
+  std::optional<double> ExposureEnd(size_t camera, uint64_t frame) const;
+
+ private:
+  Simulator() = default;
+  SimulatorOptions options_;
+  Rig rig_;
+  std::unique_ptr<Scene> scene_;
+  std::vector<std::unique_ptr<CameraRenderer>> renderers_;
+  std::vector<double> offsets_s_;
+  uint64_t num_frames_ = 0;
+};
+
+// Writes a dataset (rig.yaml, <camera>/NNNNNN.png, frames.csv, truth.jsonl) into `out_dir`,
+// via a temporary folder renamed at the end: no half-written dataset is left behind.
+// `progress(done, total)` is called after each frame.
+Status WriteDataset(const Simulator& simulator, const std::string& out_dir,
+                    const std::function<void(uint64_t, uint64_t)>& progress = {});
+
+}  // namespace ttv::sim
