@@ -3,7 +3,8 @@ ttv_add_library(NAME sim
   DEPS ttv_core opencv_core
   PRIVATE_DEPS opencv_imgproc opencv_imgcodecs opencv_aruco)
 
-ttv_add_test(NAME sim_tests SRCS ball_physics_test.cc scene_test.cc DEPS ttv_sim)
+ttv_add_test(NAME sim_tests SRCS ball_physics_test.cc renderer_test.cc scene_test.cc
+  DEPS ttv_sim opencv_imgproc)
 
 ttv_add_benchmark(NAME sim_benchmark SRCS sim_benchmark.cc DEPS ttv_sim opencv_core)
 # The per-pixel loops of the renderer want the vectoriser.

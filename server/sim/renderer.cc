@@ -168,7 +168,7 @@ Eigen::Vector3f StaticColour(const Vec3& o, const Vec3& d, bool distractors, flo
   if (best == kInf) {
     // Walls at |x| = 6, |y| = 4 and a ceiling at 2.4 m: dark curtains.
     double t_wall = kInf;
-    Vec3 p;
+    Vec3 p = Vec3::Zero();
     for (const auto& [point, normal] : {std::pair{Vec3(6, 0, 0), Vec3::UnitX()},
                                         std::pair{Vec3(-6, 0, 0), Vec3::UnitX()},
                                         std::pair{Vec3(0, 4, 0), Vec3::UnitY()},

@@ -229,7 +229,7 @@ void Scene::BuildRally(bool with_ball, bool with_strokes) {
     }
     if (!with_strokes) {
       Fly(t, launch, t + 2.5, -1.0);
-      t += Uniform(rng, 1.0, 1.6);
+      t = std::max(t + Uniform(rng, 1.0, 1.6), segments_.back().end_s + Uniform(rng, 0.2, 0.5));
       continue;
     }
     // Probe the flight to find where the player meets the ball.
@@ -239,7 +239,7 @@ void Scene::BuildRally(bool with_ball, bool with_strokes) {
     const std::optional<double> hit_s = probe.FindHitTime(t, hit_x);
     if (!hit_s) {
       Fly(t, launch, t + 2.5, -1.0);  // a ball the player lets go
-      t += 1.2;
+      t = segments_.back().end_s + Uniform(rng, 0.2, 0.5);
       continue;
     }
     const std::optional<BallState> ball_at_hit = probe.BallAt(*hit_s);
@@ -258,7 +258,8 @@ void Scene::BuildRally(bool with_ball, bool with_strokes) {
     strokes_.push_back(stroke);
     round.pop_back();
     previous_end = stroke.end_time_s();
-    t = std::max(previous_end - 0.3, *hit_s + 0.6) + Uniform(rng, 0.2, 0.5);
+    // One ball in play at a time: the next comes after this one is dead or gone.
+    t = std::max(previous_end - 0.3, segments_.back().end_s) + Uniform(rng, 0.2, 0.5);
   }
 }
 
