@@ -142,3 +142,51 @@ TEST_F(Cli, VersionNamesTheSchema) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(Cli, SimulateThenEvalATinyDataset) {
+  const fs::path out = dir_ / "ds";
+  RunResult run = Ttvision("simulate --scenario rally --duration 1.6 --size 320x256 --out " +
+                           out.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_TRUE(run.err.empty()) << "quiet when piped: " << run.err;
+  for (const char* file : {"rig.yaml", "frames.csv", "truth.jsonl", "cam0/000000.png",
+                           "cam3/000000.png"}) {
+    EXPECT_TRUE(fs::exists(out / file)) << file;
+  }
+  EXPECT_TRUE(Ttvision("rig show " + (out / "rig.yaml").string()).exit_code == 0);
+  // No results at all: eval still scores (zero recall) and prints its JSON.
+  const fs::path results = dir_ / "empty.jsonl";
+  std::ofstream(results).close();
+  run = Ttvision("eval " + out.string() + " --results " + results.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const YAML::Node report = YAML::Load(run.out);  // JSON is YAML
+  EXPECT_GT(report["frames"].as<int>(), 200);
+  EXPECT_GT(report["ball"]["frames_visible"].as<int>(), 0);
+  EXPECT_EQ(report["ball"]["frames_measured"].as<int>(), 0);
+  // Writing into the same, now non-empty, folder is refused as bad input.
+  EXPECT_EQ(Ttvision("simulate --scenario rally --duration 0.5 --size 320x256 --out " +
+                     out.string()).exit_code, 2);
+}
+
+TEST_F(Cli, BadScenarioFileGivesOneLine) {
+  const fs::path bad = dir_ / "bad.yaml";
+  std::ofstream(bad) << "type: rally\nrender:\n  motion_samples: 0\n";
+  RunResult run = Ttvision("simulate --scenario " + bad.string() + " --out " +
+                           (dir_ / "x").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_EQ(Lines(run.err), 1u) << run.err;
+  EXPECT_NE(run.err.find("bad.yaml:3: render.motion_samples: must be >= 1, got 0"),
+            std::string::npos) << run.err;
+  std::ofstream(bad) << "type: tennis\n";
+  run = Ttvision("simulate --scenario " + bad.string() + " --out " + (dir_ / "x").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("type: unknown value \"tennis\""), std::string::npos) << run.err;
+  run = Ttvision("simulate --scenario squash --out " + (dir_ / "x").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("unknown scenario \"squash\""), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(dir_ / "x"));
+}
+
+}  // namespace

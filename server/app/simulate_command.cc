@@ -63,7 +63,10 @@ int RunSimulate(const std::vector<std::string>& args) {
                      elapsed / done * (total - done));
         if (done == total) std::fprintf(stderr, "\n");
       });
-  if (!written.ok()) return parser.Failure(written.message());
+  if (!written.ok()) {
+    return written.code() == StatusCode::kInvalidArgument ? parser.BadInput(written.message())
+                                                          : parser.Failure(written.message());
+  }
   std::cout << "wrote " << parser.Get("out") << ": " << (*simulator)->num_frames() << " frames x "
             << (*simulator)->rig().cameras.size() << " cameras\n";
   return kExitOk;
