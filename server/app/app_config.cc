@@ -33,6 +33,12 @@ Status SourceOptions::Check() const {
     return Status::BadField("path", StrCat("is required for type ", SourceTypeName(type)));
   }
   TTV_OPTION_GE(seed, 0);
+  TTV_OPTION_GE(image_width, 64);
+  TTV_OPTION_GE(image_height, 48);
+  if (image_width * 4 != image_height * 5) {
+    return Status::BadField("image_width", StrCat("the simulated rig is 5:4, got ", image_width,
+                                                  "x", image_height));
+  }
   return Status::Ok();
 }
 
@@ -72,6 +78,8 @@ Result<AppConfig> LoadAppConfig(const std::string& path) {
   source.Get("rig", &config.source.rig);
   source.Get("path", &config.source.path);
   source.Get("seed", &config.source.seed);
+  source.Get("image_width", &config.source.image_width);
+  source.Get("image_height", &config.source.image_height);
   source.Check(config.source.Check());
 
   TTV_RETURN_IF_ERROR(reader->Finish());
@@ -97,6 +105,8 @@ std::string FormatAppConfig(const AppConfig& config) {
   out << YAML::Key << "rig" << YAML::Value << config.source.rig;
   out << YAML::Key << "path" << YAML::Value << config.source.path;
   out << YAML::Key << "seed" << YAML::Value << config.source.seed;
+  out << YAML::Key << "image_width" << YAML::Value << config.source.image_width;
+  out << YAML::Key << "image_height" << YAML::Value << config.source.image_height;
   out << YAML::EndMap;
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";

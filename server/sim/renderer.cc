@@ -472,8 +472,20 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
   for (size_t i = 0; i < part_boxes.size(); ++i) {
     const Capsule& part = middle.body->parts[i];
     const cv::Rect box = part_boxes[i];
+    // Cull in 2D first: only pixels near the projected axis can see the capsule.
+    const auto pa = m.Project(part.a), pb = m.Project(part.b);
+    const double za = m.CamFromTable(part.a).z(), zb = m.CamFromTable(part.b).z();
+    const bool cull = pa && pb && za > 0.1 && zb > 0.1;
+    const double reach = cull ? 1.3 * m.fx * part.radius / std::min(za, zb) + 2.0 : 0.0;
+    const Eigen::Vector2d axis = cull ? Eigen::Vector2d(*pb - *pa) : Eigen::Vector2d::Zero();
+    const double axis2 = std::max(1e-9, axis.squaredNorm());
     for (int v = box.y; v < box.y + box.height; ++v) {
       for (int u = box.x; u < box.x + box.width; ++u) {
+        if (cull) {
+          const Eigen::Vector2d q = Eigen::Vector2d(u, v) - *pa;
+          const double s2 = std::clamp(q.dot(axis) / axis2, 0.0, 1.0);
+          if ((q - s2 * axis).squaredNorm() > reach * reach) continue;
+        }
         const Vec3 d = ray(u, v);
         const double t = RayCapsule(o, d, part.a, part.b, part.radius);
         float& depth = base_depth.at<float>(v - base_roi.y, u - base_roi.x);
@@ -550,14 +562,16 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
 
 void CameraRenderer::PostProcess(const cv::Mat& roi_colour, const cv::Rect& roi, double t_end_s,
                                  uint64_t frame, cv::Mat* out) const {
-  // Auto-exposure and white balance wander slowly, differently per camera; the gains are
-  // quantised to 1/128 so that the gained background can be cached between frames.
+  // Auto-exposure and white balance wander slowly, differently per camera. The camera's control
+  // loop updates them ten times a second (and they are quantised to 1/128), so the gained
+  // background is cached between updates.
   const double phase = static_cast<double>(seed_ % 1000) * 0.37;
-  const double gain = 1.0 + options_.exposure_drift * std::sin(2 * M_PI * t_end_s / 7.3 + phase);
+  const double t_control = std::floor(t_end_s * 10.0) / 10.0;
+  const double gain = 1.0 + options_.exposure_drift * std::sin(2 * M_PI * t_control / 7.3 + phase);
   std::array<int16_t, 3> scale;
   for (int c = 0; c < 3; ++c) {
     const double wb = 1.0 + options_.white_balance_drift *
-                                std::sin(2 * M_PI * t_end_s / (11.0 + 2.0 * c) + phase + c);
+                                std::sin(2 * M_PI * t_control / (11.0 + 2.0 * c) + phase + c);
     scale[static_cast<size_t>(c)] = static_cast<int16_t>(std::lround(128.0 * gain * wb));
   }
   const int w = background_.cols, h = background_.rows;

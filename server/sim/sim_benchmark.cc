@@ -31,7 +31,7 @@ void BM_RenderFrameSet(benchmark::State& state) {
   }
   state.counters["cameras"] = static_cast<double>(simulator->rig().cameras.size());
 }
-BENCHMARK(BM_RenderFrameSet)->Arg(1280)->Arg(640)->Arg(320)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RenderFrameSet)->Arg(1280)->Arg(640)->Arg(480)->Arg(320)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace ttv::sim
