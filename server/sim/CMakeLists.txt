@@ -1,10 +1,12 @@
 ttv_add_library(NAME sim
-  SRCS ball_physics.cc renderer.cc rig_presets.cc scene.cc simulator.cc stroke.cc
+  SRCS ball_physics.cc live_simulator.cc renderer.cc rig_presets.cc scene.cc simulator.cc
+       stroke.cc
   DEPS ttv_core opencv_core
   PRIVATE_DEPS opencv_imgproc opencv_imgcodecs opencv_aruco)
 
-ttv_add_test(NAME sim_tests SRCS ball_physics_test.cc renderer_test.cc scene_test.cc
-  DEPS ttv_sim opencv_imgproc)
+ttv_add_test(NAME sim_tests SRCS ball_physics_test.cc live_simulator_test.cc renderer_test.cc
+       scene_test.cc
+  DEPS ttv_sim opencv_imgproc opencv_calib3d)
 
 ttv_add_benchmark(NAME sim_benchmark SRCS sim_benchmark.cc DEPS ttv_sim opencv_core)
 # The per-pixel loops of the renderer want the vectoriser.

@@ -1,0 +1,81 @@
+#include "sim/live_simulator.h"
+
+#include "core/time.h"
+
+namespace ttv::sim {
+
+Result<std::unique_ptr<LiveSimulator>> LiveSimulator::Create(const SimulatorOptions& options) {
+  Result<std::unique_ptr<Simulator>> simulator = Simulator::Create(options);
+  if (!simulator.ok()) return simulator.status();
+  if ((*simulator)->num_frames() == 0) {
+    return Status::BadField("duration_s", "the scenario is too short for one frame");
+  }
+  std::unique_ptr<LiveSimulator> live(new LiveSimulator());
+  live->current_ = std::move(simulator).value();
+  live->epoch_ns_ = NowRealtimeNs();
+  return live;
+}
+
+LiveSimulator::~LiveSimulator() {
+  if (builder_.joinable()) builder_.join();
+}
+
+FrameSet LiveSimulator::Next() {
+  std::shared_ptr<const Simulator> simulator;
+  uint64_t frame = 0;
+  int64_t epoch_ns = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (pending_) {
+      current_ = std::move(pending_);
+      frame_ = 0;
+      epoch_ns_ = NowRealtimeNs();
+    }
+    if (frame_ >= current_->num_frames()) {  // loop the scenario
+      frame_ = 0;
+      epoch_ns_ += SecondsToNanos(current_->num_frames() / current_->rig().frame_rate);
+    }
+    simulator = current_;
+    frame = frame_++;
+    epoch_ns = epoch_ns_;
+    ++published_;
+  }
+  FrameSet set = simulator->Render(frame);
+  const int64_t shift = epoch_ns - simulator->options().start_time_ns;
+  for (int64_t& t : set.timestamps_ns) {
+    if (t >= 0) t += shift;
+  }
+  return set;
+}
+
+Status LiveSimulator::SwitchScenario(const SimulatorOptions& options) {
+  TTV_RETURN_IF_ERROR(options.Check());
+  if (building_.exchange(true)) {
+    return Status(StatusCode::kFailedPrecondition, "a scenario switch is already in progress");
+  }
+  if (builder_.joinable()) builder_.join();
+  builder_ = std::thread([this, options] {
+    Result<std::unique_ptr<Simulator>> simulator = Simulator::Create(options);
+    if (simulator.ok() && (*simulator)->num_frames() > 0) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      pending_ = std::move(simulator).value();
+    } else {
+      TTV_LOG(ERROR) << "scenario " << options.name << ": "
+                     << (simulator.ok() ? "too short" : simulator.status().ToString());
+    }
+    building_.store(false);
+  });
+  return Status::Ok();
+}
+
+Rig LiveSimulator::rig() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return current_->rig();
+}
+
+std::string LiveSimulator::scenario() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return current_->options().name;
+}
+
+}  // namespace ttv::sim
