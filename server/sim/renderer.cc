@@ -15,6 +15,7 @@
 namespace ttv::sim {
 namespace {
 
+constexpr size_t kNoiseField = 256 * 1024;  // bytes of precomputed Gaussian noise
 constexpr float kInf = std::numeric_limits<float>::infinity();
 using Vec3 = Eigen::Vector3d;
 
@@ -265,7 +266,8 @@ CameraRenderer::CameraRenderer(const RigCamera& camera, const RenderOptions& opt
   });
   std::mt19937_64 rng(seed ^ 0x5eedULL);
   std::normal_distribution<double> gauss(0.0, options_.noise_sigma);
-  noise_.resize(static_cast<size_t>(w) * h * 3 + 65536);
+  // A noise field of 256 KiB (it stays in the cache) read at a per-frame, per-row offset.
+  noise_.resize(static_cast<size_t>(kNoiseField) + 3 * static_cast<size_t>(w));
   for (int8_t& n : noise_) n = static_cast<int8_t>(std::clamp(std::lround(gauss(rng)), -127L, 127L));
   // Board textures at 4 px per mm: checkerboard 9x7 squares of 40 mm, ChArUco 7x5 of 50 mm.
   const int px_per_m = 4000;
@@ -293,10 +295,10 @@ bool CameraRenderer::Sees(const Eigen::Vector3d& point) const {
 }
 
 Eigen::Vector3f CameraRenderer::Shade(int index, const SceneSample& sample, bool fast,
-                                      bool slow) const {
+                                      bool slow, float max_depth) const {
   const Vec3 o = center_.cast<double>();
   const Vec3 d = rays_[static_cast<size_t>(index)].cast<double>();
-  double best = depth_.at<float>(index);
+  double best = max_depth >= 0.f ? max_depth : depth_.at<float>(index);
   Eigen::Vector3f colour(-1.f, 0.f, 0.f);  // negative: the background
   if (fast && sample.ball) {
     const double t = RaySphere(o, d, sample.ball->position, kBallRadius);
@@ -394,6 +396,33 @@ cv::Rect SphereBox(const CameraModel& m, const Vec3& centre, double radius) {
          cv::Rect(0, 0, m.image_width, m.image_height);
 }
 
+// The pixel box of the blade (its ellipse's bounding rectangle in its plane) and handle.
+cv::Rect RacketBox(const CameraModel& m, const RacketState& racket) {
+  const Vec3 x = racket.tip_direction(), y = racket.normal().cross(x);
+  cv::Rect box;
+  double min_u = 1e9, min_v = 1e9, max_u = -1e9, max_v = -1e9;
+  for (const Vec3& corner : {Vec3(kBladeSemiAlong * x + kBladeSemiAcross * y),
+                             Vec3(kBladeSemiAlong * x - kBladeSemiAcross * y),
+                             Vec3(-kBladeSemiAlong * x + kBladeSemiAcross * y),
+                             Vec3(-kBladeSemiAlong * x - kBladeSemiAcross * y),
+                             Vec3(-0.19 * x + 0.015 * y), Vec3(-0.19 * x - 0.015 * y)}) {
+    const Vec3 p = racket.position + corner;
+    if (m.CamFromTable(p).z() < 0.05) return SphereBox(m, racket.position, 0.2);
+    const std::optional<Eigen::Vector2d> pixel = m.Project(p);
+    if (!pixel) return SphereBox(m, racket.position, 0.2);
+    min_u = std::min(min_u, pixel->x());
+    max_u = std::max(max_u, pixel->x());
+    min_v = std::min(min_v, pixel->y());
+    max_v = std::max(max_v, pixel->y());
+  }
+  // The handle's thickness and the distortion between corners: a few pixels of margin.
+  const double margin = 4.0 + m.fx * 0.015 / std::max(0.1, m.CamFromTable(racket.position).z());
+  box = cv::Rect(static_cast<int>(min_u - margin), static_cast<int>(min_v - margin),
+                 static_cast<int>(max_u - min_u + 2 * margin) + 1,
+                 static_cast<int>(max_v - min_v + 2 * margin) + 1);
+  return box & cv::Rect(0, 0, m.image_width, m.image_height);
+}
+
 cv::Rect Union(const cv::Rect& a, const cv::Rect& b) {
   if (a.area() == 0) return b;
   if (b.area() == 0) return a;
@@ -452,10 +481,7 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
   cv::Rect fast_roi, base_roi;
   for (size_t k = 0; k < at.size(); ++k) {
     if (at[k].ball) ball_boxes[k] = SphereBox(m, at[k].ball->position, kBallRadius);
-    if (at[k].racket) {
-      racket_boxes[k] =
-          SphereBox(m, at[k].racket->position - 0.05 * at[k].racket->tip_direction(), 0.15);
-    }
+    if (at[k].racket) racket_boxes[k] = RacketBox(m, *at[k].racket);
     fast_roi = Union(fast_roi, Union(ball_boxes[k], racket_boxes[k]));
   }
   base_roi = Union(fast_roi, board_box);
@@ -529,11 +555,10 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
         for (int v = box.y; v < box.y + box.height; ++v) {
           for (int u = box.x; u < box.x + box.width; ++u) {
             if (skip.contains(cv::Point(u, v))) continue;
-            const Eigen::Vector3f c = Shade(v * w + u, sample, true, false);
+            // In front of the base layer (static scene, body, board) only.
+            const Eigen::Vector3f c = Shade(v * w + u, sample, true, false,
+                                            base_depth.at<float>(v - base_roi.y, u - base_roi.x));
             if (c[0] < 0.f) continue;
-            // Shade() compared with the static depth only; the base layer may be nearer.
-            const double t = NearestDynamicHit(o, ray(u, v), sample, true, true);
-            if (!(t < base_depth.at<float>(v - base_roi.y, u - base_roi.x))) continue;
             const int fy = v - fast_roi.y, fx = u - fast_roi.x;
             cv::Vec3f& acc = sum.at<cv::Vec3f>(fy, fx);
             for (int c3 = 0; c3 < 3; ++c3) acc[c3] += c[c3];
@@ -590,12 +615,17 @@ void CameraRenderer::PostProcess(const cv::Mat& roi_colour, const cv::Rect& roi,
     uint8_t* dst = gained_roi.ptr<uint8_t>(y);
     ApplyGain(src, dst, 3 * roi_colour.cols, scale);
   }
-  const size_t offset =
-      options_.noise ? static_cast<size_t>((frame * 2654435761ULL + seed_ * 40503ULL) % 65536) : 0;
   out->create(h, w, options_.bayer ? CV_8UC1 : CV_8UC3);
-  // Sensor noise: one saturating add per byte (vectorised), read at a per-frame offset.
+  // Sensor noise: one saturating add per byte (vectorised), each row read at its own offset.
+  auto row_noise = [&](int v) {
+    uint64_t x = (frame + 1) * 0x9E3779B97F4A7C15ULL ^ (static_cast<uint64_t>(v) + 1) * 0xBF58476D1CE4E5B9ULL ^ seed_;
+    x ^= x >> 29;
+    x *= 0x94D049BB133111EBULL;
+    x ^= x >> 32;
+    return noise_.data() + x % static_cast<uint64_t>(kNoiseField);
+  };
   auto add_noise = [&](const uint8_t* src, int v, int u0, int n) {
-    const int8_t* noise = noise_.data() + offset + (static_cast<size_t>(v) * w + u0) * 3;
+    const int8_t* noise = row_noise(v) + static_cast<size_t>(u0) * 3;
     if (!options_.bayer) {
       uint8_t* dst = out->ptr<uint8_t>(v) + 3 * u0;
       if (!options_.noise) {

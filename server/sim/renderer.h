@@ -50,10 +50,10 @@ class CameraRenderer {
   const cv::Mat& background() const { return background_; }
 
  private:
-  struct Hit;
-  // Colour (B, G, R as floats 0..255) along pixel `index`'s ray at one instant.
+  // Colour (B, G, R as floats 0..255) of the nearest moving thing along pixel `index`'s ray at
+  // one instant that is nearer than `max_depth` (default: the static scene); x < 0 if none.
   Eigen::Vector3f Shade(int index, const SceneSample& sample, bool fast_objects,
-                        bool slow_objects) const;
+                        bool slow_objects, float max_depth = -1.f) const;
   // Exposure/white-balance gain and noise: the whole frame from the background, then `roi`
   // again from `roi_colour` (what the moving things changed).
   void PostProcess(const cv::Mat& roi_colour, const cv::Rect& roi, double t_end_s,

@@ -24,8 +24,9 @@ void BM_RenderFrameSet(benchmark::State& state) {
                                        static_cast<int>(state.range(0) * 4 / 5));
   // Consecutive frames from one second in (a live source renders them in order).
   uint64_t frame = 150;
+  FrameSet set;  // recycled, as a live source does
   for (auto _ : state) {
-    FrameSet set = simulator->Render(frame);
+    simulator->Render(frame, &set);
     benchmark::DoNotOptimize(set);
     frame = frame + 1 < 750 ? frame + 1 : 150;
   }

@@ -207,13 +207,22 @@ std::optional<double> Simulator::ExposureEnd(size_t camera, uint64_t frame) cons
 
 FrameSet Simulator::Render(uint64_t frame) const {
   FrameSet set;
+  Render(frame, &set);
+  return set;
+}
+
+void Simulator::Render(uint64_t frame, FrameSet* out) const {
+  FrameSet& set = *out;
   set.frame = frame;
   set.images.resize(renderers_.size());
   set.timestamps_ns.assign(renderers_.size(), -1);
   // Cameras render in parallel, two at a time (the machine's cores).
   auto render = [&](size_t i) {
     const std::optional<double> t = ExposureEnd(i, frame);
-    if (!t) return;
+    if (!t) {
+      set.images[i] = cv::Mat();
+      return;
+    }
     renderers_[i]->Render(*scene_, *t, frame, &set.images[i]);
     set.timestamps_ns[i] = options_.start_time_ns + SecondsToNanos(*t);
   };
@@ -223,7 +232,6 @@ FrameSet Simulator::Render(uint64_t frame) const {
   });
   for (size_t i = 0; i < n; i += 2) render(i);
   helper.join();
-  return set;
 }
 
 std::string Simulator::TruthJson(uint64_t frame) const {

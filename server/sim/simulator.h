@@ -53,6 +53,8 @@ class Simulator {
 
   // Deterministic: the same frame index gives the same images and timestamps.
   FrameSet Render(uint64_t frame) const;
+  // The same into `set`, reusing its image buffers (a live source recycles them).
+  void Render(uint64_t frame, FrameSet* set) const;
   // The truth.jsonl line of a frame (no newline), at cam0's timestamp.
   std::string TruthJson(uint64_t frame) const;
   // End of exposure of `camera`'s frame, scene seconds; nullopt when dropped.
