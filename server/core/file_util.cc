@@ -53,4 +53,20 @@ Status WriteFileAtomically(const std::string& path, const std::string& contents)
   return Status::Ok();
 }
 
+Status ForEachLine(std::string_view text,
+                   const std::function<Status(int line_number, std::string_view line)>& visit) {
+  int line_number = 0;
+  size_t start = 0;
+  while (start < text.size()) {
+    size_t end = text.find('\n', start);
+    if (end == std::string_view::npos) end = text.size();
+    const std::string_view line = text.substr(start, end - start);
+    start = end + 1;
+    ++line_number;
+    if (line.find_first_not_of(" \t\r") == std::string_view::npos) continue;
+    TTV_RETURN_IF_ERROR(visit(line_number, line));
+  }
+  return Status::Ok();
+}
+
 }  // namespace ttv

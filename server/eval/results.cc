@@ -24,15 +24,7 @@ Status ToTimestamp(uint64_t value, const std::string& name, int line, int64_t* o
 Result<std::vector<ResultRecord>> ParseResults(std::string_view text, const std::string& name) {
   using ttvision::v1::Envelope;
   std::vector<ResultRecord> records;
-  int line = 0;
-  size_t start = 0;
-  while (start < text.size()) {
-    size_t end = text.find('\n', start);
-    if (end == std::string_view::npos) end = text.size();
-    const std::string_view content = text.substr(start, end - start);
-    start = end + 1;
-    ++line;
-    if (content.find_first_not_of(" \t\r") == std::string_view::npos) continue;
+  const Status status = ForEachLine(text, [&](int line, std::string_view content) -> Status {
     Envelope envelope;
     const Status parsed = EnvelopeFromJson(content, &envelope);
     if (!parsed.ok()) return Status::Invalid(StrCat(name, ":", line, ": ", parsed.message()));
@@ -69,10 +61,12 @@ Result<std::vector<ResultRecord>> ParseResults(std::string_view text, const std:
         break;
       }
       default:
-        continue;
+        return Status::Ok();  // other topics are not scored
     }
     records.push_back(std::move(record));
-  }
+    return Status::Ok();
+  });
+  if (!status.ok()) return status;
   return records;
 }
 

@@ -303,15 +303,7 @@ Result<std::vector<TruthFrame>> ParseTruthFrames(std::string_view text,
                                                  const std::string& name,
                                                  const Rig& rig) {
   std::vector<TruthFrame> frames;
-  int line = 0;
-  size_t start = 0;
-  while (start < text.size()) {
-    size_t end = text.find('\n', start);
-    if (end == std::string_view::npos) end = text.size();
-    const std::string_view content = text.substr(start, end - start);
-    start = end + 1;
-    ++line;
-    if (content.find_first_not_of(" \t\r") == std::string_view::npos) continue;
+  const Status status = ForEachLine(text, [&](int line, std::string_view content) -> Status {
     const Where where{name, line};
     TruthFrame frame;
     TTV_RETURN_IF_ERROR(ParseFrame(content, where, rig, &frame));
@@ -321,7 +313,9 @@ Result<std::vector<TruthFrame>> ParseTruthFrames(std::string_view text,
                                frames.back().timestamp_ns, " (line ", frames.back().line, ")"));
     }
     frames.push_back(std::move(frame));
-  }
+    return Status::Ok();
+  });
+  if (!status.ok()) return status;
   return frames;
 }
 

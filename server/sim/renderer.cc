@@ -191,6 +191,38 @@ Eigen::Vector3f StaticColour(const Vec3& o, const Vec3& d, bool distractors, flo
   return colour;
 }
 
+// The racket blade (an ellipse in its plane) along a ray: distance, and the hit's squared
+// elliptic radius (1 at the rim) in `rim2`; +inf if missed.
+double RayBlade(const Vec3& o, const Vec3& d, const RacketState& racket, double* rim2 = nullptr,
+                Vec3* local = nullptr) {
+  const Vec3 n = racket.normal(), x = racket.tip_direction(), y = n.cross(x);
+  const double t = RayPlane(o, d, racket.position, n);
+  if (t == kInf) return kInf;
+  const Vec3 q = o + t * d - racket.position;
+  const double a = q.dot(x) / kBladeSemiAlong, b = q.dot(y) / kBladeSemiAcross;
+  if (a * a + b * b > 1.0) return kInf;
+  if (rim2 != nullptr) *rim2 = a * a + b * b;
+  if (local != nullptr) *local = Vec3(q.dot(x), q.dot(y), 0.0);
+  return t;
+}
+
+// The handle: a capsule from the blade's rim back along the racket's x.
+double RayHandle(const Vec3& o, const Vec3& d, const RacketState& racket) {
+  const Vec3 x = racket.tip_direction();
+  return RayCapsule(o, d, racket.position - 0.085 * x, racket.position - 0.19 * x, 0.014);
+}
+
+// A body part's shaded colour at point p on its surface.
+Eigen::Vector3f BodyColour(const Capsule& part, const Vec3& p) {
+  const Vec3 ab = part.b - part.a;
+  const double s =
+      ab.squaredNorm() > 1e-12 ? std::clamp((p - part.a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+  const Vec3 n = (p - (part.a + s * ab)).normalized();
+  const Eigen::Vector3f base = part.material == 0 ? Eigen::Vector3f(92.f, 52.f, 34.f)    // shirt
+                                                  : Eigen::Vector3f(128.f, 152.f, 184.f);  // skin
+  return Lit(base, n, 0.4) * (1.f + 0.06f * SmoothNoise(p.x() * 25, p.z() * 25 + p.y() * 25, 7));
+}
+
 Eigen::Vector3f BallColour(BallColor colour) {
   return colour == BallColor::kOrange ? Eigen::Vector3f(28.f, 128.f, 246.f)
                                       : Eigen::Vector3f(232.f, 234.f, 236.f);
@@ -217,16 +249,7 @@ double NearestDynamicHit(const Vec3& o, const Vec3& d, const SceneSample& sample
     best = std::min(best, RaySphere(o, d, sample.ball->position, kBallRadius));
   }
   if (include_racket && sample.racket) {
-    const RacketState& racket = *sample.racket;
-    const Vec3 n = racket.normal(), x = racket.tip_direction(), y = n.cross(x);
-    const double t = RayPlane(o, d, racket.position, n);
-    if (t < best) {
-      const Vec3 q = o + t * d - racket.position;
-      const double a = q.dot(x) / kBladeSemiAlong, b = q.dot(y) / kBladeSemiAcross;
-      if (a * a + b * b <= 1.0) best = t;
-    }
-    best = std::min(best, RayCapsule(o, d, racket.position - 0.085 * x,
-                                     racket.position - 0.19 * x, 0.014));
+    best = std::min({best, RayBlade(o, d, *sample.racket), RayHandle(o, d, *sample.racket)});
   }
   if (sample.body) {
     for (const Capsule& part : sample.body->parts) {
@@ -312,16 +335,15 @@ Eigen::Vector3f CameraRenderer::Shade(int index, const SceneSample& sample, bool
   }
   if (fast && sample.racket) {
     const RacketState& racket = *sample.racket;
-    const Vec3 n = racket.normal(), x = racket.tip_direction(), y = n.cross(x);
-    const double t = RayPlane(o, d, racket.position, n);
+    const Vec3 n = racket.normal();
+    double rr = 0.0;
+    Vec3 q;
+    const double t = RayBlade(o, d, racket, &rr, &q);
     if (t < best) {
-      const Vec3 q = o + t * d - racket.position;
-      const double a = q.dot(x) / kBladeSemiAlong, b = q.dot(y) / kBladeSemiAcross;
-      const double rr = a * a + b * b;
-      if (rr <= 1.0) {
+      {
         best = t;
         const bool red_side = d.dot(n) < 0.0;
-        const float pimples = 7.f * Hash(int(q.dot(x) * 600), int(q.dot(y) * 600), 5);
+        const float pimples = 7.f * Hash(int(q.x() * 600), int(q.y() * 600), 5);
         const float light = static_cast<float>(0.55 + 0.45 * std::abs(n.dot(kLight)));
         if (rr > 0.955) {
           colour = Eigen::Vector3f(62.f, 98.f, 138.f) * light;  // wooden edge of the blade
@@ -332,29 +354,15 @@ Eigen::Vector3f CameraRenderer::Shade(int index, const SceneSample& sample, bool
         }
       }
     }
+    const Vec3 x = racket.tip_direction();
     const Vec3 handle_a = racket.position - 0.085 * x, handle_b = racket.position - 0.19 * x;
-    const double th = RayCapsule(o, d, handle_a, handle_b, 0.014);
+    const double th = RayHandle(o, d, racket);
     if (th < best) {
       best = th;
       const Vec3 p = o + th * d;
       const Vec3 axis = (handle_b - handle_a).normalized();
       const Vec3 n_h = (p - handle_a - (p - handle_a).dot(axis) * axis).normalized();
       colour = Lit(Eigen::Vector3f(78.f, 128.f, 176.f), n_h, 0.5);
-    }
-  }
-  if ((fast || slow) && sample.body) {
-    for (const Capsule& part : sample.body->parts) {
-      const double t = RayCapsule(o, d, part.a, part.b, part.radius);
-      if (t < best) {
-        best = t;
-        const Vec3 p = o + t * d;
-        const Vec3 ab = part.b - part.a;
-        const double s = ab.squaredNorm() > 1e-12 ? std::clamp((p - part.a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
-        const Vec3 n = (p - (part.a + s * ab)).normalized();
-        const Eigen::Vector3f base = part.material == 0 ? Eigen::Vector3f(92.f, 52.f, 34.f)
-                                                        : Eigen::Vector3f(128.f, 152.f, 184.f);
-        colour = Lit(base, n, 0.4) * (1.f + 0.06f * SmoothNoise(p.x() * 25, p.z() * 25 + p.y() * 25, 7));
-      }
     }
   }
   if ((fast || slow) && sample.board) {
@@ -517,17 +525,8 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
         float& depth = base_depth.at<float>(v - base_roi.y, u - base_roi.x);
         if (!(t < depth)) continue;
         depth = static_cast<float>(t);
-        const Vec3 p = o + t * d;
-        const Vec3 ab = part.b - part.a;
-        const double s = ab.squaredNorm() > 1e-12
-                             ? std::clamp((p - part.a).dot(ab) / ab.squaredNorm(), 0.0, 1.0)
-                             : 0.0;
-        const Vec3 n = (p - (part.a + s * ab)).normalized();
-        const Eigen::Vector3f colour = part.material == 0 ? Eigen::Vector3f(92.f, 52.f, 34.f)
-                                                          : Eigen::Vector3f(128.f, 152.f, 184.f);
         store(&base_colour.at<cv::Vec3b>(v - base_roi.y, u - base_roi.x),
-              Lit(colour, n, 0.4) *
-                  (1.f + 0.06f * SmoothNoise(p.x() * 25, p.z() * 25 + p.y() * 25, 7)));
+              BodyColour(part, o + t * d));
       }
     }
   }

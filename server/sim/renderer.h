@@ -50,8 +50,9 @@ class CameraRenderer {
   const cv::Mat& background() const { return background_; }
 
  private:
-  // Colour (B, G, R as floats 0..255) of the nearest moving thing along pixel `index`'s ray at
-  // one instant that is nearer than `max_depth` (default: the static scene); x < 0 if none.
+  // Colour (B, G, R as floats 0..255) of the nearest of the ball and racket (`fast_objects`) or
+  // the board (`slow_objects`) along pixel `index`'s ray at one instant, if nearer than
+  // `max_depth` (default: the static scene); x < 0 if none. The body is drawn by Render().
   Eigen::Vector3f Shade(int index, const SceneSample& sample, bool fast_objects,
                         bool slow_objects, float max_depth = -1.f) const;
   // Exposure/white-balance gain and noise: the whole frame from the background, then `roi`
