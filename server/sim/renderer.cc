@@ -191,25 +191,31 @@ Eigen::Vector3f StaticColour(const Vec3& o, const Vec3& d, bool distractors, flo
   return colour;
 }
 
-// The racket blade (an ellipse in its plane) along a ray: distance, and the hit's squared
-// elliptic radius (1 at the rim) in `rim2`; +inf if missed.
-double RayBlade(const Vec3& o, const Vec3& d, const RacketState& racket, double* rim2 = nullptr,
-                Vec3* local = nullptr) {
-  const Vec3 n = racket.normal(), x = racket.tip_direction(), y = n.cross(x);
-  const double t = RayPlane(o, d, racket.position, n);
-  if (t == kInf) return kInf;
-  const Vec3 q = o + t * d - racket.position;
-  const double a = q.dot(x) / kBladeSemiAlong, b = q.dot(y) / kBladeSemiAcross;
+// The racket's axes, computed once per use.
+struct RacketAxes {
+  Vec3 centre, n, x, y;
+  explicit RacketAxes(const RacketState& racket)
+      : centre(racket.position), n(racket.normal()), x(racket.tip_direction()), y(n.cross(x)) {}
+};
+
+// The racket blade (an ellipse in its plane) along a ray, if nearer than `max_t`: distance, the
+// hit's squared elliptic radius (1 at the rim) and its blade coordinates; +inf if missed.
+double RayBlade(const Vec3& o, const Vec3& d, const RacketAxes& r, double max_t,
+                double* rim2 = nullptr, Eigen::Vector2d* local = nullptr) {
+  const double t = RayPlane(o, d, r.centre, r.n);
+  if (!(t < max_t)) return kInf;
+  const Vec3 q = o + t * d - r.centre;
+  const double along = q.dot(r.x), across = q.dot(r.y);
+  const double a = along / kBladeSemiAlong, b = across / kBladeSemiAcross;
   if (a * a + b * b > 1.0) return kInf;
   if (rim2 != nullptr) *rim2 = a * a + b * b;
-  if (local != nullptr) *local = Vec3(q.dot(x), q.dot(y), 0.0);
+  if (local != nullptr) *local = Eigen::Vector2d(along, across);
   return t;
 }
 
 // The handle: a capsule from the blade's rim back along the racket's x.
-double RayHandle(const Vec3& o, const Vec3& d, const RacketState& racket) {
-  const Vec3 x = racket.tip_direction();
-  return RayCapsule(o, d, racket.position - 0.085 * x, racket.position - 0.19 * x, 0.014);
+double RayHandle(const Vec3& o, const Vec3& d, const RacketAxes& r) {
+  return RayCapsule(o, d, r.centre - 0.085 * r.x, r.centre - 0.19 * r.x, 0.014);
 }
 
 // A body part's shaded colour at point p on its surface.
@@ -249,7 +255,8 @@ double NearestDynamicHit(const Vec3& o, const Vec3& d, const SceneSample& sample
     best = std::min(best, RaySphere(o, d, sample.ball->position, kBallRadius));
   }
   if (include_racket && sample.racket) {
-    best = std::min({best, RayBlade(o, d, *sample.racket), RayHandle(o, d, *sample.racket)});
+    const RacketAxes axes(*sample.racket);
+    best = std::min({best, RayBlade(o, d, axes, best), RayHandle(o, d, axes)});
   }
   if (sample.body) {
     for (const Capsule& part : sample.body->parts) {
@@ -334,11 +341,11 @@ Eigen::Vector3f CameraRenderer::Shade(int index, const SceneSample& sample, bool
     }
   }
   if (fast && sample.racket) {
-    const RacketState& racket = *sample.racket;
-    const Vec3 n = racket.normal();
+    const RacketAxes axes(*sample.racket);
+    const Vec3& n = axes.n;
     double rr = 0.0;
-    Vec3 q;
-    const double t = RayBlade(o, d, racket, &rr, &q);
+    Eigen::Vector2d q;
+    const double t = RayBlade(o, d, axes, best, &rr, &q);
     if (t < best) {
       {
         best = t;
@@ -354,9 +361,8 @@ Eigen::Vector3f CameraRenderer::Shade(int index, const SceneSample& sample, bool
         }
       }
     }
-    const Vec3 x = racket.tip_direction();
-    const Vec3 handle_a = racket.position - 0.085 * x, handle_b = racket.position - 0.19 * x;
-    const double th = RayHandle(o, d, racket);
+    const Vec3 handle_a = axes.centre - 0.085 * axes.x, handle_b = axes.centre - 0.19 * axes.x;
+    const double th = RayHandle(o, d, axes);
     if (th < best) {
       best = th;
       const Vec3 p = o + th * d;
