@@ -17,4 +17,4 @@ source:
   path: ""                 # dataset folder, video, image folder or recording (other types)
   seed: 1                  # simulator seed
   image_width: 480         # simulated rig image size (5:4). 480x384 renders a 4-camera frame
-  image_height: 384        # set in ~2 ms: ~30 % of two cores at 150 fps, the rest for the pipeline
+  image_height: 384        # set in ~1.2 ms: ~17 % of two cores at 150 fps, the rest for the pipeline

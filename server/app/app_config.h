@@ -27,8 +27,8 @@ struct SourceOptions {
   std::string rig = "corners4";    // simulated rig preset name, or a rig.yaml path
   std::string path;                // dataset folder, video, image folder or recording
   int64_t seed = 1;                // simulator seed
-  // Simulated rig image size. 480x384 keeps the live simulator at about 30 % of two cores at
-  // 150 fps (~2 ms per 4-camera frame set), leaving the rest to the pipeline.
+  // Simulated rig image size. 480x384 keeps the live simulator at about 17 % of two cores at
+  // 150 fps (~1.2 ms per 4-camera frame set), leaving the rest to the pipeline.
   int image_width = 480;
   int image_height = 384;
 

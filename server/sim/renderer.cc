@@ -547,38 +547,65 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
     }
   }
 
-  // Fast layer: every sample of the ball and the racket, in front of the base layer.
+  // Fast layer: the ball and the racket over the exposure, in front of the base layer. Pixels
+  // the ball can touch take every sample; elsewhere the racket takes as many samples as its
+  // image motion needs (about one per pixel it moves, at least the end of exposure), each
+  // weighted to stand for the ones skipped.
   cv::Mat composed = base_colour;
   if (fast_roi.area() > 0) {
+    const size_t count = at.size();
+    std::vector<char> racket_sample(count, 0);
+    size_t racket_samples = count;
+    if (at.front().racket && at.back().racket) {
+      double motion = 0.0;
+      const RacketAxes first(*at.front().racket), last(*at.back().racket);
+      for (const Eigen::Vector2d& corner : {Eigen::Vector2d(1, 1), Eigen::Vector2d(1, -1),
+                                            Eigen::Vector2d(-1, 1), Eigen::Vector2d(-2.1, 0)}) {
+        const auto corner_at = [&](const RacketAxes& r) {
+          return m.Project(r.centre + corner.x() * kBladeSemiAlong * r.x +
+                           corner.y() * kBladeSemiAcross * r.y);
+        };
+        const auto p0 = corner_at(first), p1 = corner_at(last);
+        motion = p0 && p1 ? std::max(motion, (*p1 - *p0).norm()) : 1e9;
+      }
+      racket_samples = std::clamp<size_t>(static_cast<size_t>(std::ceil(motion)), 1, count);
+    }
+    for (size_t j = 0; j < racket_samples; ++j) {
+      racket_sample[count - 1 - (racket_samples == 1 ? 0 : j * (count - 1) / (racket_samples - 1))] = 1;
+    }
+    const float racket_weight = static_cast<float>(count) / static_cast<float>(racket_samples);
+    cv::Rect ball_union;
+    for (const cv::Rect& box : ball_boxes) ball_union = Union(ball_union, box);
+
     cv::Mat sum(fast_roi.size(), CV_32FC3, cv::Scalar::all(0));
-    cv::Mat hits(fast_roi.size(), CV_8U, cv::Scalar::all(0));
-    for (size_t k = 0; k < at.size(); ++k) {
+    cv::Mat hits(fast_roi.size(), CV_32F, cv::Scalar::all(0));
+    for (size_t k = 0; k < count; ++k) {
       SceneSample sample = at[k];
       sample.body.reset();
       sample.board.reset();
-      auto visit = [&](const cv::Rect& box, const cv::Rect& skip) {
+      auto visit = [&](const cv::Rect& box, bool skip_ball_union, float weight) {
         for (int v = box.y; v < box.y + box.height; ++v) {
           for (int u = box.x; u < box.x + box.width; ++u) {
-            if (skip.contains(cv::Point(u, v))) continue;
+            if (skip_ball_union && ball_union.contains(cv::Point(u, v))) continue;
             // In front of the base layer (static scene, body, board) only.
             const Eigen::Vector3f c = Shade(v * w + u, sample, true, false,
                                             base_depth.at<float>(v - base_roi.y, u - base_roi.x));
             if (c[0] < 0.f) continue;
             const int fy = v - fast_roi.y, fx = u - fast_roi.x;
             cv::Vec3f& acc = sum.at<cv::Vec3f>(fy, fx);
-            for (int c3 = 0; c3 < 3; ++c3) acc[c3] += c[c3];
-            ++hits.at<uint8_t>(fy, fx);
+            for (int c3 = 0; c3 < 3; ++c3) acc[c3] += weight * c[c3];
+            hits.at<float>(fy, fx) += weight;
           }
         }
       };
-      visit(racket_boxes[k], cv::Rect());
-      visit(ball_boxes[k], racket_boxes[k]);
+      visit(ball_union, false, 1.f);
+      if (racket_sample[k]) visit(racket_boxes[k], true, racket_weight);
     }
     const float inv = 1.f / static_cast<float>(samples);
     for (int y = 0; y < fast_roi.height; ++y) {
       for (int x = 0; x < fast_roi.width; ++x) {
-        const int n = hits.at<uint8_t>(y, x);
-        if (n == 0) continue;
+        const float n = hits.at<float>(y, x);
+        if (n == 0.f) continue;
         cv::Vec3b& px = composed.at<cv::Vec3b>(y + fast_roi.y - base_roi.y, x + fast_roi.x - base_roi.x);
         const cv::Vec3f& acc = sum.at<cv::Vec3f>(y, x);
         for (int c3 = 0; c3 < 3; ++c3) {
