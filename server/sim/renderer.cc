@@ -300,14 +300,12 @@ CameraRenderer::CameraRenderer(const RigCamera& camera, const RenderOptions& opt
   noise_.resize(static_cast<size_t>(kNoiseField) + 3 * static_cast<size_t>(w));
   for (int8_t& n : noise_) n = static_cast<int8_t>(std::clamp(std::lround(gauss(rng)), -127L, 127L));
   // Board textures at 4 px per mm: checkerboard 9x7 squares of 40 mm, ChArUco 7x5 of 50 mm.
-  const int px_per_m = 4000;
   board_texture_[0].create(7 * 40 * 4, 9 * 40 * 4, CV_8U);
   for (int r = 0; r < board_texture_[0].rows; ++r) {
     for (int c = 0; c < board_texture_[0].cols; ++c) {
       board_texture_[0].at<uint8_t>(r, c) = ((r / 160 + c / 160) % 2 == 0) ? 20 : 235;
     }
   }
-  (void)px_per_m;
   const cv::Ptr<cv::aruco::Dictionary> dictionary =
       cv::aruco::getPredefinedDictionary(cv::aruco::DICT_4X4_50);
   const cv::Ptr<cv::aruco::CharucoBoard> charuco =

@@ -44,6 +44,8 @@ TEST(Renderer, BallStreakEndsAtTheTruePositionAtEndOfExposure) {
   const auto blurred = std::move(Simulator::Create(options)).value();
   options.render.motion_samples = 1;
   const auto sharp = std::move(Simulator::Create(options)).value();
+  // cam0's static background, as its renderer caches it (noise and drift are off).
+  const CameraRenderer reference(blurred->rig().cameras[0], options.render, 21 * 131);
   int checked = 0;
   for (uint64_t frame = 0; frame < blurred->num_frames() && checked < 12; frame += 3) {
     const double t = *blurred->ExposureEnd(0, frame);
@@ -56,15 +58,6 @@ TEST(Renderer, BallStreakEndsAtTheTruePositionAtEndOfExposure) {
     if (!end_px || !start_px || !camera.InImage(*end_px) || !camera.InImage(*start_px)) continue;
     if ((*end_px - *start_px).norm() < 4.0) continue;  // want a real streak
     const FrameSet streak_set = blurred->Render(frame), disk_set = sharp->Render(frame);
-    const cv::Mat background = [&] {
-      cv::Mat b;
-      blurred->Render(frame).images[0].copyTo(b);
-      return b;
-    }();
-    (void)background;
-    // The static background of cam0 is what the renderer caches; rebuild it from a frame
-    // without the ball: compare against the sharp render's surroundings instead.
-    CameraRenderer reference(blurred->rig().cameras[0], options.render, 21 * 131);
     const cv::Mat streak = Changed(streak_set.images[0], reference.background());
     const cv::Mat disk = Changed(disk_set.images[0], reference.background());
     // Keep what is near the ball (the racket and player are elsewhere in cam0 anyway).
