@@ -8,6 +8,9 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 #include <cstring>
+#if defined(__SSE2__)
+#include <emmintrin.h>  // every x86-64 has SSE2
+#endif
 #include <random>
 
 #include "sim/ball_physics.h"
@@ -191,12 +194,16 @@ Eigen::Vector3f StaticColour(const Vec3& o, const Vec3& d, bool distractors, flo
   return colour;
 }
 
-// The racket's axes, computed once per use.
+}  // namespace
+
+// The racket's axes, computed once per sample.
 struct RacketAxes {
   Vec3 centre, n, x, y;
   explicit RacketAxes(const RacketState& racket)
       : centre(racket.position), n(racket.normal()), x(racket.tip_direction()), y(n.cross(x)) {}
 };
+
+namespace {
 
 // The racket blade (an ellipse in its plane) along a ray, if nearer than `max_t`: distance, the
 // hit's squared elliptic radius (1 at the rim) and its blade coordinates; +inf if missed.
@@ -218,15 +225,15 @@ double RayHandle(const Vec3& o, const Vec3& d, const RacketAxes& r) {
   return RayCapsule(o, d, r.centre - 0.085 * r.x, r.centre - 0.19 * r.x, 0.014);
 }
 
-// A body part's shaded colour at point p on its surface.
-Eigen::Vector3f BodyColour(const Capsule& part, const Vec3& p) {
+// A body part's shaded colour at point p on its surface, with `grain` (about -1..1) of texture.
+Eigen::Vector3f BodyColour(const Capsule& part, const Vec3& p, float grain) {
   const Vec3 ab = part.b - part.a;
   const double s =
       ab.squaredNorm() > 1e-12 ? std::clamp((p - part.a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
   const Vec3 n = (p - (part.a + s * ab)).normalized();
   const Eigen::Vector3f base = part.material == 0 ? Eigen::Vector3f(92.f, 52.f, 34.f)    // shirt
                                                   : Eigen::Vector3f(128.f, 152.f, 184.f);  // skin
-  return Lit(base, n, 0.4) * (1.f + 0.06f * SmoothNoise(p.x() * 25, p.z() * 25 + p.y() * 25, 7));
+  return Lit(base, n, 0.4) * (1.f + 0.06f * grain);
 }
 
 Eigen::Vector3f BallColour(BallColor colour) {
@@ -297,8 +304,14 @@ CameraRenderer::CameraRenderer(const RigCamera& camera, const RenderOptions& opt
   std::mt19937_64 rng(seed ^ 0x5eedULL);
   std::normal_distribution<double> gauss(0.0, options_.noise_sigma);
   // A noise field of 256 KiB (it stays in the cache) read at a per-frame, per-row offset.
-  noise_.resize(static_cast<size_t>(kNoiseField) + 3 * static_cast<size_t>(w));
-  for (int8_t& n : noise_) n = static_cast<int8_t>(std::clamp(std::lround(gauss(rng)), -127L, 127L));
+  const size_t field = static_cast<size_t>(kNoiseField) + 3 * static_cast<size_t>(w);
+  noise_up_.resize(field);
+  noise_down_.resize(field);
+  for (size_t i = 0; i < field; ++i) {
+    const long n = std::clamp(std::lround(gauss(rng)), -127L, 127L);
+    noise_up_[i] = static_cast<uint8_t>(std::max(0L, n));
+    noise_down_[i] = static_cast<uint8_t>(std::max(0L, -n));
+  }
   // Board textures at 4 px per mm: checkerboard 9x7 squares of 40 mm, ChArUco 7x5 of 50 mm.
   board_texture_[0].create(7 * 40 * 4, 9 * 40 * 4, CV_8U);
   for (int r = 0; r < board_texture_[0].rows; ++r) {
@@ -322,8 +335,9 @@ bool CameraRenderer::Sees(const Eigen::Vector3d& point) const {
   return distance < depth_.at<float>(v, u) + 0.005;
 }
 
-Eigen::Vector3f CameraRenderer::Shade(int index, const SceneSample& sample, bool fast,
-                                      bool slow, float max_depth) const {
+Eigen::Vector3f CameraRenderer::Shade(int index, const SceneSample& sample,
+                                      const RacketAxes* racket, bool fast, bool slow,
+                                      float max_depth) const {
   const Vec3 o = center_.cast<double>();
   const Vec3 d = rays_[static_cast<size_t>(index)].cast<double>();
   double best = max_depth >= 0.f ? max_depth : depth_.at<float>(index);
@@ -338,8 +352,8 @@ Eigen::Vector3f CameraRenderer::Shade(int index, const SceneSample& sample, bool
       colour = Lit(BallColour(options_.ball_color), n, 0.5) + Eigen::Vector3f::Constant(specular);
     }
   }
-  if (fast && sample.racket) {
-    const RacketAxes axes(*sample.racket);
+  if (fast && racket != nullptr) {
+    const RacketAxes& axes = *racket;
     const Vec3& n = axes.n;
     double rr = 0.0;
     Eigen::Vector2d q;
@@ -502,44 +516,18 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
   // Base layer (background, body, board) with its depth, over base_roi.
   cv::Mat base_colour = background_(base_roi).clone();
   cv::Mat base_depth = depth_(base_roi).clone();
-  const Vec3 o = center_.cast<double>();
-  auto ray = [&](int u, int v) { return rays_[static_cast<size_t>(v) * w + u].cast<double>(); };
   auto store = [](cv::Vec3b* px, const Eigen::Vector3f& c) {
     for (int k = 0; k < 3; ++k) (*px)[k] = cv::saturate_cast<uint8_t>(c[k]);
   };
   for (size_t i = 0; i < part_boxes.size(); ++i) {
-    const Capsule& part = middle.body->parts[i];
-    const cv::Rect box = part_boxes[i];
-    // Cull in 2D first: only pixels near the projected axis can see the capsule.
-    const auto pa = m.Project(part.a), pb = m.Project(part.b);
-    const double za = m.CamFromTable(part.a).z(), zb = m.CamFromTable(part.b).z();
-    const bool cull = pa && pb && za > 0.1 && zb > 0.1;
-    const double reach = cull ? 1.3 * m.fx * part.radius / std::min(za, zb) + 2.0 : 0.0;
-    const Eigen::Vector2d axis = cull ? Eigen::Vector2d(*pb - *pa) : Eigen::Vector2d::Zero();
-    const double axis2 = std::max(1e-9, axis.squaredNorm());
-    for (int v = box.y; v < box.y + box.height; ++v) {
-      for (int u = box.x; u < box.x + box.width; ++u) {
-        if (cull) {
-          const Eigen::Vector2d q = Eigen::Vector2d(u, v) - *pa;
-          const double s2 = std::clamp(q.dot(axis) / axis2, 0.0, 1.0);
-          if ((q - s2 * axis).squaredNorm() > reach * reach) continue;
-        }
-        const Vec3 d = ray(u, v);
-        const double t = RayCapsule(o, d, part.a, part.b, part.radius);
-        float& depth = base_depth.at<float>(v - base_roi.y, u - base_roi.x);
-        if (!(t < depth)) continue;
-        depth = static_cast<float>(t);
-        store(&base_colour.at<cv::Vec3b>(v - base_roi.y, u - base_roi.x),
-              BodyColour(part, o + t * d));
-      }
-    }
+    DrawBodyPart(middle.body->parts[i], part_boxes[i], base_roi, &base_colour, &base_depth);
   }
   if (board_box.area() > 0) {
     SceneSample board_only;
     board_only.board = middle.board;
     for (int v = board_box.y; v < board_box.y + board_box.height; ++v) {
       for (int u = board_box.x; u < board_box.x + board_box.width; ++u) {
-        const Eigen::Vector3f c = Shade(v * w + u, board_only, false, true);
+        const Eigen::Vector3f c = Shade(v * w + u, board_only, nullptr, false, true);
         if (c[0] >= 0.f) store(&base_colour.at<cv::Vec3b>(v - base_roi.y, u - base_roi.x), c);
       }
     }
@@ -581,12 +569,14 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
       SceneSample sample = at[k];
       sample.body.reset();
       sample.board.reset();
+      std::optional<RacketAxes> axes;
+      if (sample.racket) axes.emplace(*sample.racket);
       auto visit = [&](const cv::Rect& box, bool skip_ball_union, float weight) {
         for (int v = box.y; v < box.y + box.height; ++v) {
           for (int u = box.x; u < box.x + box.width; ++u) {
             if (skip_ball_union && ball_union.contains(cv::Point(u, v))) continue;
             // In front of the base layer (static scene, body, board) only.
-            const Eigen::Vector3f c = Shade(v * w + u, sample, true, false,
+            const Eigen::Vector3f c = Shade(v * w + u, sample, axes ? &*axes : nullptr, true, false,
                                             base_depth.at<float>(v - base_roi.y, u - base_roi.x));
             if (c[0] < 0.f) continue;
             const int fy = v - fast_roi.y, fx = u - fast_roi.x;
@@ -613,6 +603,102 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
     }
   }
   PostProcess(composed, base_roi, t_end_s, frame, image);
+}
+
+void CameraRenderer::DrawBodyPart(const Capsule& part, const cv::Rect& box, const cv::Rect& roi,
+                                  cv::Mat* colour, cv::Mat* depth) const {
+  const CameraModel& m = camera_.model;
+  const int w = m.image_width;
+  const Vec3 o = center_.cast<double>();
+  auto ray = [&](int u, int v) { return rays_[static_cast<size_t>(v) * w + u].cast<double>(); };
+  auto plot = [&](int u, int v, double t, const Eigen::Vector3f& c) {
+    float& z = depth->at<float>(v - roi.y, u - roi.x);
+    if (!(t < z)) return;
+    z = static_cast<float>(t);
+    cv::Vec3b& px = colour->at<cv::Vec3b>(v - roi.y, u - roi.x);
+    for (int k = 0; k < 3; ++k) px[k] = cv::saturate_cast<uint8_t>(c[k]);
+  };
+  // Texture: stripes along the part (cloth folds), from a small table.
+  const Vec3 ab = part.b - part.a;
+  const double length = ab.norm();
+  std::array<float, 65> grain;
+  for (size_t k = 0; k < grain.size(); ++k) {
+    grain[k] = SmoothNoise(static_cast<double>(k) / 64.0 * length * 25.0, part.radius * 97.0, 7);
+  }
+  const auto pa = m.Project(part.a), pb = m.Project(part.b);
+  const double za = m.CamFromTable(part.a).z(), zb = m.CamFromTable(part.b).z();
+  if (!pa || !pb || za < 0.1 || zb < 0.1) {
+    // Ends behind or beside the camera: exact ray casting over the box.
+    for (int v = box.y; v < box.y + box.height; ++v) {
+      for (int u = box.x; u < box.x + box.width; ++u) {
+        const Vec3 d = ray(u, v);
+        const double t = RayCapsule(o, d, part.a, part.b, part.radius);
+        if (t < kInf) plot(u, v, t, BodyColour(part, o + t * d, 0.f));
+      }
+    }
+    return;
+  }
+  // Rasterised as its image: a tapered 2D capsule between the projected ends, radii f r / z;
+  // each covered pixel's surface point is its ray's at the axis point's distance less the depth
+  // of the surface over the axis there.
+  const Eigen::Vector2d axis = *pb - *pa;
+  const double inv_axis2 = 1.0 / std::max(1e-9, axis.squaredNorm());
+  const double ra = m.fx * part.radius / za, rb = m.fx * part.radius / zb;
+  const double reach = std::max(ra, rb) + 1.0;
+  // Shading varies slowly over the part, so it is computed once per 2x2 pixel block (at the
+  // block's centre) and shared; coverage is decided per pixel.
+  struct Shaded {
+    double t;
+    Eigen::Vector3f colour;
+  };
+  auto shade_at = [&](double x, double y) {
+    const Eigen::Vector2d q = Eigen::Vector2d(x, y) - *pa;
+    const double s = std::clamp(q.dot(axis) * inv_axis2, 0.0, 1.0);
+    const double radius = ra + s * (rb - ra);
+    const double lateral = std::min(1.0, (q - s * axis).squaredNorm() / (radius * radius));
+    const Vec3 centre = part.a + s * ab;
+    const double t = (centre - o).norm() - part.radius * std::sqrt(1.0 - lateral);
+    const int ix = std::clamp(static_cast<int>(x), 0, w - 1);
+    const int iy = std::clamp(static_cast<int>(y), 0, m.image_height - 1);
+    return Shaded{t, BodyColour(part, o + t * ray(ix, iy), grain[static_cast<size_t>(s * 64.0 + 0.5)])};
+  };
+  const int blocks = box.width / 2 + 2;
+  std::vector<Shaded> block(static_cast<size_t>(blocks));
+  std::vector<char> block_done(static_cast<size_t>(blocks));
+  int block_row = -1;
+  for (int v = box.y; v < box.y + box.height; ++v) {
+    // The row's span: where the segment comes within `reach` of the row.
+    double t0 = 0.0, t1 = 1.0;
+    if (std::abs(axis.y()) > 1e-9) {
+      t0 = (v - reach - pa->y()) / axis.y();
+      t1 = (v + reach - pa->y()) / axis.y();
+      if (t0 > t1) std::swap(t0, t1);
+      t0 = std::max(t0, 0.0);
+      t1 = std::min(t1, 1.0);
+      if (t0 > t1) continue;
+    } else if (std::abs(v - pa->y()) > reach) {
+      continue;
+    }
+    if ((v >> 1) != block_row) {
+      block_row = v >> 1;
+      std::fill(block_done.begin(), block_done.end(), 0);
+    }
+    const double x0 = pa->x() + t0 * axis.x(), x1 = pa->x() + t1 * axis.x();
+    const int u0 = std::max(box.x, static_cast<int>(std::floor(std::min(x0, x1) - reach)));
+    const int u1 = std::min(box.x + box.width - 1, static_cast<int>(std::ceil(std::max(x0, x1) + reach)));
+    for (int u = u0; u <= u1; ++u) {
+      const Eigen::Vector2d q = Eigen::Vector2d(u, v) - *pa;
+      const double s = std::clamp(q.dot(axis) * inv_axis2, 0.0, 1.0);
+      const double radius = ra + s * (rb - ra);
+      if ((q - s * axis).squaredNorm() >= radius * radius) continue;
+      const size_t k = static_cast<size_t>((u >> 1) - (box.x >> 1));
+      if (!block_done[k]) {
+        block[k] = shade_at((u & ~1) + 0.5, (v & ~1) + 0.5);
+        block_done[k] = 1;
+      }
+      plot(u, v, block[k].t, block[k].colour);
+    }
+  }
 }
 
 void CameraRenderer::PostProcess(const cv::Mat& roi_colour, const cv::Rect& roi, double t_end_s,
@@ -646,39 +732,58 @@ void CameraRenderer::PostProcess(const cv::Mat& roi_colour, const cv::Rect& roi,
     ApplyGain(src, dst, 3 * roi_colour.cols, scale);
   }
   out->create(h, w, options_.bayer ? CV_8UC1 : CV_8UC3);
-  // Sensor noise: one saturating add per byte (vectorised), each row read at its own offset.
-  auto row_noise = [&](int v) {
+  // Sensor noise: a saturating add and subtract per byte (16 at a time), each row read at its
+  // own offset.
+  auto row_noise = [&](int v) -> size_t {
     uint64_t x = (frame + 1) * 0x9E3779B97F4A7C15ULL ^ (static_cast<uint64_t>(v) + 1) * 0xBF58476D1CE4E5B9ULL ^ seed_;
     x ^= x >> 29;
     x *= 0x94D049BB133111EBULL;
     x ^= x >> 32;
-    return noise_.data() + x % static_cast<uint64_t>(kNoiseField);
+    return x % static_cast<uint64_t>(kNoiseField);
   };
   auto add_noise = [&](const uint8_t* src, int v, int u0, int n) {
-    const int8_t* noise = row_noise(v) + static_cast<size_t>(u0) * 3;
+    const size_t offset = row_noise(v) + static_cast<size_t>(u0) * 3;
+    const uint8_t* up = noise_up_.data() + offset;
+    const uint8_t* down = noise_down_.data() + offset;
     if (!options_.bayer) {
       uint8_t* dst = out->ptr<uint8_t>(v) + 3 * u0;
       if (!options_.noise) {
         std::memcpy(dst, src, static_cast<size_t>(3 * n));
         return;
       }
-      for (int i = 0; i < 3 * n; ++i) {
-        const int value = src[i] + noise[i];
-        dst[i] = static_cast<uint8_t>(value < 0 ? 0 : (value > 255 ? 255 : value));
+      int i = 0;
+#if defined(__SSE2__)
+      for (; i + 16 <= 3 * n; i += 16) {
+        const __m128i pixels = _mm_loadu_si128(reinterpret_cast<const __m128i*>(src + i));
+        const __m128i raised =
+            _mm_adds_epu8(pixels, _mm_loadu_si128(reinterpret_cast<const __m128i*>(up + i)));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + i),
+                         _mm_subs_epu8(raised, _mm_loadu_si128(reinterpret_cast<const __m128i*>(down + i))));
       }
+#endif
+      for (; i < 3 * n; ++i) dst[i] = static_cast<uint8_t>(std::clamp(src[i] + up[i] - down[i], 0, 255));
     } else {
       // BayerRG8: R G / G B. BGR channel index: R = 2, G = 1, B = 0.
       uint8_t* dst = out->ptr<uint8_t>(v) + u0;
       for (int x = 0; x < n; ++x) {
         const int u = u0 + x;
         const int c = (v % 2 == 0) ? (u % 2 == 0 ? 2 : 1) : (u % 2 == 0 ? 1 : 0);
-        const int value = src[3 * x + c] + (options_.noise ? noise[3 * x + c] : 0);
+        const int value = src[3 * x + c] + (options_.noise ? up[3 * x + c] - down[3 * x + c] : 0);
         dst[x] = static_cast<uint8_t>(std::clamp(value, 0, 255));
       }
     }
   };
-  for (int v = 0; v < h; ++v) add_noise(cached_background_.ptr<uint8_t>(v), v, 0, w);
-  for (int y = 0; y < roi.height; ++y) add_noise(gained_roi.ptr<uint8_t>(y), roi.y + y, roi.x, roi.width);
+  for (int v = 0; v < h; ++v) {
+    const uint8_t* background = cached_background_.ptr<uint8_t>(v);
+    if (v < roi.y || v >= roi.y + roi.height) {
+      add_noise(background, v, 0, w);
+      continue;
+    }
+    add_noise(background, v, 0, roi.x);
+    add_noise(gained_roi.ptr<uint8_t>(v - roi.y), v, roi.x, roi.width);
+    const int right = roi.x + roi.width;
+    add_noise(background + 3 * right, v, right, w - right);
+  }
 }
 
 }  // namespace ttv::sim

@@ -33,6 +33,8 @@ struct RenderOptions {
   Status Check() const;
 };
 
+struct RacketAxes;  // renderer.cc
+
 class CameraRenderer {
  public:
   // Precomputes rays, the static background and its depth (seconds at 1280x1024).
@@ -53,8 +55,12 @@ class CameraRenderer {
   // Colour (B, G, R as floats 0..255) of the nearest of the ball and racket (`fast_objects`) or
   // the board (`slow_objects`) along pixel `index`'s ray at one instant, if nearer than
   // `max_depth` (default: the static scene); x < 0 if none. The body is drawn by Render().
-  Eigen::Vector3f Shade(int index, const SceneSample& sample, bool fast_objects,
-                        bool slow_objects, float max_depth = -1.f) const;
+  // `racket` is the sample's racket's axes (computed once per sample), or null.
+  Eigen::Vector3f Shade(int index, const SceneSample& sample, const RacketAxes* racket,
+                        bool fast_objects, bool slow_objects, float max_depth = -1.f) const;
+  // Draws one body part into the base layer (`colour`, `depth` cover `roi`).
+  void DrawBodyPart(const Capsule& part, const cv::Rect& box, const cv::Rect& roi,
+                    cv::Mat* colour, cv::Mat* depth) const;
   // Exposure/white-balance gain and noise: the whole frame from the background, then `roi`
   // again from `roi_colour` (what the moving things changed).
   void PostProcess(const cv::Mat& roi_colour, const cv::Rect& roi, double t_end_s,
@@ -67,7 +73,8 @@ class CameraRenderer {
   std::vector<Eigen::Vector3f> rays_; // unit ray per pixel, table frame
   cv::Mat background_;                // CV_8UC3
   cv::Mat depth_;                     // CV_32F
-  std::vector<int8_t> noise_;         // Gaussian noise, read at a per-frame offset
+  // Gaussian noise as its positive and negative parts, read at a per-frame offset.
+  std::vector<uint8_t> noise_up_, noise_down_;
   cv::Mat board_texture_[2];          // checkerboard, ChArUco (CV_8U, 4 px per mm)
   // The background with the current exposure/white-balance gains (they change slowly).
   mutable std::mutex cache_mutex_;
