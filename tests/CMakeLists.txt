@@ -3,6 +3,10 @@ ttv_add_test(NAME cli_tests SRCS cli_test.cc DEPS yaml-cpp LABELS e2e)
 target_compile_definitions(cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>")
 add_dependencies(cli_tests ttvision)
 
+ttv_add_test(NAME predict_cli_tests SRCS predict_cli_test.cc LABELS e2e)
+target_compile_definitions(predict_cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>")
+add_dependencies(predict_cli_tests ttvision)
+
 ttv_add_test(NAME proto_compat_tests SRCS proto_compat_test.cc DEPS ttv_proto LABELS unit)
 
 ttv_add_test(NAME packages_tests SRCS packages_test.cc LABELS unit)

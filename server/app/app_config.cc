@@ -1,8 +1,11 @@
 #include "app/app_config.h"
 
+#include <filesystem>
+
 #include <yaml-cpp/yaml.h>
 
 #include "core/config_reader.h"
+#include "pipeline/pipeline_config.h"
 
 namespace ttv {
 
@@ -81,6 +84,8 @@ Result<AppConfig> LoadAppConfig(const std::string& path) {
   source.Get("image_width", &config.source.image_width);
   source.Get("image_height", &config.source.image_height);
   source.Check(config.source.Check());
+  ReadPipelineOptions(root.Section("ball"), std::filesystem::path(path).parent_path().string(),
+                      &config.pipeline);
 
   TTV_RETURN_IF_ERROR(reader->Finish());
   return config;

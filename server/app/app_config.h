@@ -6,6 +6,7 @@
 
 #include "core/logging.h"
 #include "core/status.h"
+#include "pipeline/pipeline.h"
 
 namespace ttv {
 
@@ -40,6 +41,7 @@ struct AppConfig {
   LogLevel log_level = LogLevel::kInfo;
   ServerOptions server;
   SourceOptions source;
+  PipelineOptions pipeline;  // the `ball` section (pipeline/pipeline_config.h)
 };
 
 // Reads and checks a config file. Errors are one line: "FILE:LINE: key.path: reason".

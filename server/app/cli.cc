@@ -115,9 +115,12 @@ const std::vector<Command>& Commands() {
   static const std::vector<Command> kCommands = {
       {"serve", "run the live server (cameras, pipeline, dashboard, WebSocket, REST)", RunServe},
       {"simulate", "render a simulated scenario into a dataset with ground truth", RunSimulate},
+      {"process", "run the pipeline over a dataset; one Envelope per line (JSONL)", RunProcess},
       {"config", "check or print a configuration file", RunConfig},
       {"rig", "show a rig, import OpenCV stereo_calib output, export ROS camera_info", RunRig},
       {"eval", "score results against a dataset's truth.jsonl; prints JSON", RunEval},
+      {"predict", "ball tracking and prediction from 3D observations (CSV t,x,y,z)", RunPredict},
+      {"fit-bounce", "fit the linear bounce coefficients to observed bounces", RunFitBounce},
       {"version", "print the version and the schema version", RunVersion},
   };
   return kCommands;

@@ -11,6 +11,9 @@ int RunConfig(const std::vector<std::string>& args);
 int RunRig(const std::vector<std::string>& args);
 int RunEval(const std::vector<std::string>& args);
 int RunSimulate(const std::vector<std::string>& args);
+int RunPredict(const std::vector<std::string>& args);
+int RunFitBounce(const std::vector<std::string>& args);
+int RunProcess(const std::vector<std::string>& args);
 int RunVersion(const std::vector<std::string>& args);
 
 }  // namespace ttv

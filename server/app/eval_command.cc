@@ -33,8 +33,10 @@ int RunEval(const std::vector<std::string>& args) {
   ArgParser parser("eval",
                    "Score pipeline results (one ttvision.v1.Envelope per line, as `process` "
                    "writes) against a dataset's truth.jsonl: ball and racket recall, false "
-                   "positives and 3D error, stroke detection and confusion. Each result is "
-                   "compared with the truth at its own timestamp. Prints one JSON object.");
+                   "positives and 3D error, stroke detection and confusion, and ball predictions "
+                   "(landing point, bounce time and path error of the prediction issued "
+                   "--prediction-lead-s before each truth bounce). Each result is compared with "
+                   "the truth at its own timestamp. Prints one JSON object.");
   parser.Positional("DATASET", "dataset folder with rig.yaml and truth.jsonl");
   parser.Option("results", "FILE.jsonl", "pipeline results, one Envelope per line");
   parser.Option("ball-gate-m", "METRES",
@@ -46,6 +48,12 @@ int RunEval(const std::vector<std::string>& args) {
   parser.Option("stroke-window-frames", "FRAMES",
                 "a detected stroke matches a truth hit at most this many frames away",
                 ShortNumber(defaults.stroke_window_frames));
+  parser.Option("prediction-lead-s", "SECONDS",
+                "score the prediction issued this long before each truth bounce",
+                ShortNumber(defaults.prediction_lead_s));
+  parser.Option("prediction-path-after-s", "SECONDS",
+                "score the predicted path this long after each truth bounce",
+                ShortNumber(defaults.prediction_path_after_s));
   parser.Option("out", "FILE", "also write the JSON to FILE");
   parser.Option("plots", "DIR",
                 "write PNG plots (stroke confusion matrix, error histograms) into DIR");
@@ -57,6 +65,8 @@ int RunEval(const std::vector<std::string>& args) {
       {"ball-gate-m", &options.ball_gate_m},
       {"racket-gate-m", &options.racket_gate_m},
       {"stroke-window-frames", &options.stroke_window_frames},
+      {"prediction-lead-s", &options.prediction_lead_s},
+      {"prediction-path-after-s", &options.prediction_path_after_s},
   };
   for (const auto& [name, value] : numbers) {
     if (!ParseNumber(parser.Get(name), value)) {
@@ -72,9 +82,11 @@ int RunEval(const std::vector<std::string>& args) {
 
   const Result<Truth> truth = ReadTruth(parser.Get("DATASET"));
   if (!truth.ok()) return parser.BadInput(truth.status().ToString());
-  const Result<std::vector<ResultRecord>> results = ReadResults(parser.Get("results"));
+  std::vector<PredictionRecord> predictions;
+  const Result<std::vector<ResultRecord>> results =
+      ReadResults(parser.Get("results"), &predictions);
   if (!results.ok()) return parser.BadInput(results.status().ToString());
-  Result<EvalReport> report = Evaluate(options, *truth, *results);
+  Result<EvalReport> report = Evaluate(options, *truth, *results, predictions);
   if (!report.ok()) return parser.BadInput(report.status().ToString());
   report->dataset = parser.Get("DATASET");
   report->results = parser.Get("results");

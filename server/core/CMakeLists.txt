@@ -1,12 +1,12 @@
 ttv_add_library(NAME core
-  SRCS camera.cc config_reader.cc file_util.cc logging.cc plane_fit.cc rig.cc status.cc time.cc
-       triangulation.cc
+  SRCS ball_physics.cc camera.cc config_reader.cc file_util.cc logging.cc plane_fit.cc rig.cc
+       status.cc time.cc triangulation.cc
   DEPS Eigen3::Eigen Threads::Threads
   PRIVATE_DEPS opencv_core opencv_calib3d yaml-cpp)
 
 ttv_add_test(NAME core_tests
-  SRCS camera_test.cc config_reader_test.cc plane_fit_test.cc ransac_test.cc rig_test.cc
-       status_test.cc triangulation_test.cc
+  SRCS ball_physics_test.cc camera_test.cc config_reader_test.cc plane_fit_test.cc ransac_test.cc
+       rig_test.cc status_test.cc triangulation_test.cc
   DEPS ttv_core opencv_core opencv_calib3d yaml-cpp)
 
 ttv_add_benchmark(NAME core_benchmark SRCS core_benchmark.cc DEPS ttv_core)

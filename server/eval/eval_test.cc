@@ -94,8 +94,9 @@ ResultRecord StrokeResult(int64_t t, int type) {
 
 EvalReport MustEvaluate(const Truth& truth,
                         const std::vector<ResultRecord>& results,
-                        const EvalOptions& options = {}) {
-  Result<EvalReport> report = Evaluate(options, truth, results);
+                        const EvalOptions& options = {},
+                        const std::vector<PredictionRecord>& predictions = {}) {
+  Result<EvalReport> report = Evaluate(options, truth, results, predictions);
   EXPECT_TRUE(report.ok()) << report.status().ToString();
   return report.ok() ? std::move(report).value() : EvalReport{};
 }
@@ -613,6 +614,106 @@ TEST(Eval, ScoresADatasetFolderAndWritesPlots) {
   missing = ReadTruth(dir.path());
   ASSERT_FALSE(missing.ok());
   EXPECT_NE(missing.status().message().find("rig.yaml: missing"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace ttv
+
+namespace ttv {
+namespace {
+
+TEST(Eval, ScoresThePredictionIssuedBeforeEachBounce) {
+  const int64_t t_bounce = FrameTime(25) + 3'000'000;
+  const Vector3d at_bounce(-0.5, 0.1, 0.02);
+  const Vector3d v_in(-5.0, 0.2, -3.0);
+  const Vector3d v_out(-4.5, 0.2, 2.4);
+  const auto ball_at = [&](int64_t t) {
+    const double dt = static_cast<double>(t - t_bounce) * 1e-9;
+    return t < t_bounce ? Vector3d(at_bounce + v_in * dt) : Vector3d(at_bounce + v_out * dt);
+  };
+  Truth truth;
+  truth.rig = MakeRig();
+  for (int i = 0; i < 70; ++i) {
+    TruthFrame frame;
+    frame.frame = i;
+    frame.timestamp_ns = FrameTime(i);
+    TruthBall ball;
+    ball.position = ball_at(frame.timestamp_ns);
+    ball.velocity = frame.timestamp_ns < t_bounce ? v_in : v_out;
+    ball.visible_in = {"cam1", "cam2"};
+    frame.ball = ball;
+    if (i == 26) frame.events.push_back({TruthEventType::kBounce, t_bounce, at_bounce});
+    truth.frames.push_back(frame);
+  }
+  std::vector<PredictionRecord> predictions;
+  std::vector<ResultRecord> results;
+  for (int i = 0; i < 30; ++i) {
+    PredictionRecord prediction;
+    prediction.timestamp_ns = FrameTime(i);
+    prediction.track_id = 1;
+    prediction.next_bounce =
+        PredictionRecord::Point{t_bounce + 2'000'000, at_bounce + Vector3d(0.01, 0.005, 0.0)};
+    for (int k = 1; k <= 60; ++k) {
+      const int64_t t = FrameTime(i) + k * kPeriod;
+      prediction.path.push_back({t, ball_at(t) + Vector3d(0.0, 0.0, 0.02)});
+    }
+    predictions.push_back(prediction);
+    ResultRecord ball = BallResult(FrameTime(i), ball_at(FrameTime(i)));
+    ball.track_id = 1;
+    results.push_back(ball);
+  }
+  EvalReport report = MustEvaluate(truth, results, {}, predictions);
+  PredictionScore& score = report.prediction;
+  EXPECT_EQ(score.predictions, 30u);
+  EXPECT_EQ(score.bounces, 1u);
+  EXPECT_EQ(score.scored, 1u);
+  ASSERT_EQ(score.landing_errors_m.size(), 1u);
+  EXPECT_NEAR(score.landing_errors_m[0], std::hypot(0.01, 0.005), 1e-12);
+  EXPECT_NEAR(score.bounce_time_errors_ms[0], 2.0, 1e-9);
+  ASSERT_EQ(score.path_errors_m.size(), 1u);
+  EXPECT_NEAR(score.path_errors_m[0], 0.02, 1e-9);  // 0.3 s after: interpolated between points
+  EXPECT_NEAR(*score.landing_error_m.median, std::hypot(0.01, 0.005), 1e-12);
+  const json parsed = json::parse(FormatReportJson(report));
+  EXPECT_EQ(parsed["prediction"]["scored"], 1);
+  EXPECT_NEAR(parsed["prediction"]["bounce_time_error_ms"]["median"].get<double>(), 2.0, 1e-9);
+
+  // The ball at the bounce belongs to another track: that track made no prediction.
+  for (ResultRecord& ball : results) ball.track_id = 2;
+  ResultRecord at = BallResult(t_bounce, at_bounce);
+  at.track_id = 2;
+  results.push_back(at);
+  EXPECT_EQ(MustEvaluate(truth, results, {}, predictions).prediction.scored, 0u);
+  // No prediction within a frame period of 200 ms before.
+  results.clear();
+  predictions.erase(predictions.begin() + 3, predictions.begin() + 8);
+  EXPECT_EQ(MustEvaluate(truth, results, {}, predictions).prediction.scored, 0u);
+}
+
+TEST(Results, CollectsPredictionsWhenAsked) {
+  ttvision::v1::Envelope prediction;
+  auto* p = prediction.mutable_prediction();
+  p->set_frame(12);
+  p->set_timestamp_ns(100);
+  p->set_track_id(3);
+  p->mutable_next_bounce()->set_timestamp_ns(150);
+  p->mutable_next_bounce()->mutable_position()->set_x(0.5);
+  p->add_path()->set_timestamp_ns(110);
+  ttvision::v1::Envelope ball;
+  ball.mutable_ball()->set_track_id(3);
+  const std::string text = EnvelopeToJson(ball) + "\n" + EnvelopeToJson(prediction) + "\n";
+  std::vector<PredictionRecord> predictions;
+  const Result<std::vector<ResultRecord>> records = ParseResults(text, "out.jsonl", &predictions);
+  ASSERT_TRUE(records.ok()) << records.status().ToString();
+  ASSERT_EQ(records->size(), 1u);
+  EXPECT_EQ((*records)[0].track_id, 3u);
+  ASSERT_EQ(predictions.size(), 1u);
+  EXPECT_EQ(predictions[0].line, 2);
+  EXPECT_EQ(predictions[0].track_id, 3u);
+  EXPECT_EQ(predictions[0].timestamp_ns, 100);
+  ASSERT_TRUE(predictions[0].next_bounce.has_value());
+  EXPECT_EQ(predictions[0].next_bounce->timestamp_ns, 150);
+  EXPECT_EQ(predictions[0].next_bounce->position.x(), 0.5);
+  ASSERT_EQ(predictions[0].path.size(), 1u);
 }
 
 }  // namespace

@@ -21,7 +21,9 @@ Status ToTimestamp(uint64_t value, const std::string& name, int line, int64_t* o
 
 }  // namespace
 
-Result<std::vector<ResultRecord>> ParseResults(std::string_view text, const std::string& name) {
+Result<std::vector<ResultRecord>> ParseResults(std::string_view text,
+                                               const std::string& name,
+                                               std::vector<PredictionRecord>* predictions) {
   using ttvision::v1::Envelope;
   std::vector<ResultRecord> records;
   const Status status = ForEachLine(text, [&](int line, std::string_view content) -> Status {
@@ -37,6 +39,7 @@ Result<std::vector<ResultRecord>> ParseResults(std::string_view text, const std:
         record.frame = ball.frame();
         record.measured = ball.measured();
         record.position = ToVector(ball.position());
+        record.track_id = ball.track_id();
         TTV_RETURN_IF_ERROR(ToTimestamp(ball.timestamp_ns(), name, line, &record.timestamp_ns));
         break;
       }
@@ -60,6 +63,30 @@ Result<std::vector<ResultRecord>> ParseResults(std::string_view text, const std:
         TTV_RETURN_IF_ERROR(ToTimestamp(stroke.timestamp_ns(), name, line, &record.timestamp_ns));
         break;
       }
+      case Envelope::kPrediction: {
+        if (predictions == nullptr) return Status::Ok();
+        const auto& prediction = envelope.prediction();
+        PredictionRecord out;
+        out.line = line;
+        out.frame = prediction.frame();
+        out.track_id = prediction.track_id();
+        TTV_RETURN_IF_ERROR(ToTimestamp(prediction.timestamp_ns(), name, line, &out.timestamp_ns));
+        if (prediction.has_next_bounce()) {
+          PredictionRecord::Point point;
+          point.position = ToVector(prediction.next_bounce().position());
+          TTV_RETURN_IF_ERROR(ToTimestamp(prediction.next_bounce().timestamp_ns(), name, line,
+                                          &point.timestamp_ns));
+          out.next_bounce = point;
+        }
+        for (const auto& item : prediction.path()) {
+          PredictionRecord::Point point;
+          point.position = ToVector(item.position());
+          TTV_RETURN_IF_ERROR(ToTimestamp(item.timestamp_ns(), name, line, &point.timestamp_ns));
+          out.path.push_back(point);
+        }
+        predictions->push_back(std::move(out));
+        return Status::Ok();
+      }
       default:
         return Status::Ok();  // other topics are not scored
     }
@@ -70,10 +97,11 @@ Result<std::vector<ResultRecord>> ParseResults(std::string_view text, const std:
   return records;
 }
 
-Result<std::vector<ResultRecord>> ReadResults(const std::string& path) {
+Result<std::vector<ResultRecord>> ReadResults(const std::string& path,
+                                              std::vector<PredictionRecord>* predictions) {
   const Result<std::string> text = ReadFileToString(path);
   if (!text.ok()) return text.status();
-  return ParseResults(*text, path);
+  return ParseResults(*text, path, predictions);
 }
 
 }  // namespace ttv

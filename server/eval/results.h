@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -24,13 +25,33 @@ struct ResultRecord {
   int stroke_type = 0;                // stroke only: ttvision.v1.StrokeType value, 0..5
   std::vector<double> probabilities;  // stroke only: [i] belongs to StrokeType i + 1
   int line = 0;                       // line in the results file (0 when built in code)
+  uint32_t track_id = 0;              // ball only
+};
+
+// A `prediction` payload (ttvision.v1.BallPrediction), for the prediction scores.
+struct PredictionRecord {
+  struct Point {
+    int64_t timestamp_ns = 0;
+    Eigen::Vector3d position = Eigen::Vector3d::Zero();  // ball centre, metres, table frame
+  };
+  int64_t timestamp_ns = 0;  // instant of the state the prediction starts from
+  uint64_t frame = 0;
+  uint32_t track_id = 0;
+  std::optional<Point> next_bounce;  // absent: the ball will not land on the table
+  std::vector<Point> path;
+  int line = 0;
 };
 
 // Parses JSONL text; blank lines are skipped and payloads other than ball, racket and stroke
-// (prediction, status, ...) are ignored. `name` stands for the file in errors, which name the
-// line: "results.jsonl:4: not a ttvision.v1.Envelope: ...".
-Result<std::vector<ResultRecord>> ParseResults(std::string_view text, const std::string& name);
+// (prediction, status, ...) are not returned as records; `prediction` payloads go to
+// `predictions` when it is given. `name` stands for the file in errors, which name the line:
+// "results.jsonl:4: not a ttvision.v1.Envelope: ...".
+Result<std::vector<ResultRecord>> ParseResults(
+    std::string_view text,
+    const std::string& name,
+    std::vector<PredictionRecord>* predictions = nullptr);
 // Reads and parses a results file.
-Result<std::vector<ResultRecord>> ReadResults(const std::string& path);
+Result<std::vector<ResultRecord>> ReadResults(const std::string& path,
+                                              std::vector<PredictionRecord>* predictions = nullptr);
 
 }  // namespace ttv

@@ -118,6 +118,83 @@ void ScoreStrokes(const Truth& truth,
   score->time_error_ms = ComputeStats(score->time_errors_ms);
 }
 
+// The path at `timestamp_ns`, linearly interpolated; nullopt outside it.
+std::optional<Eigen::Vector3d> PathAt(const PredictionRecord& prediction, int64_t timestamp_ns) {
+  const std::vector<PredictionRecord::Point>& path = prediction.path;
+  for (size_t i = 0; i + 1 < path.size(); ++i) {
+    const int64_t t0 = path[i].timestamp_ns, t1 = path[i + 1].timestamp_ns;
+    if (timestamp_ns < t0 || timestamp_ns > t1 || t1 <= t0) continue;
+    const double f = static_cast<double>(timestamp_ns - t0) / static_cast<double>(t1 - t0);
+    return path[i].position + f * (path[i + 1].position - path[i].position);
+  }
+  if (!path.empty() && path.back().timestamp_ns == timestamp_ns) return path.back().position;
+  return std::nullopt;
+}
+
+void ScorePredictions(const EvalOptions& options,
+                      const Truth& truth,
+                      const std::vector<ResultRecord>& results,
+                      const std::vector<PredictionRecord>& predictions,
+                      PredictionScore* score) {
+  score->lead_s = options.prediction_lead_s;
+  score->path_after_s = options.prediction_path_after_s;
+  score->predictions = predictions.size();
+  const double period_ns = truth.FramePeriodNs();
+  const int64_t lead_ns = static_cast<int64_t>(std::llround(options.prediction_lead_s * 1e9));
+  const int64_t after_ns =
+      static_cast<int64_t>(std::llround(options.prediction_path_after_s * 1e9));
+  for (const TruthFrame& frame : truth.frames) {
+    for (const TruthEvent& event : frame.events) {
+      if (event.type != TruthEventType::kBounce || !event.position) continue;
+      ++score->bounces;
+      // The track following the ball at the bounce: the nearest ball result's.
+      std::optional<uint32_t> track;
+      double track_dt = period_ns;
+      for (const ResultRecord& result : results) {
+        if (result.kind != ResultKind::kBall) continue;
+        const double dt = std::abs(static_cast<double>(result.timestamp_ns - event.timestamp_ns));
+        if (dt <= track_dt) {
+          track_dt = dt;
+          track = result.track_id;
+        }
+      }
+      const int64_t target = event.timestamp_ns - lead_ns;
+      const PredictionRecord* best = nullptr;
+      double best_dt = period_ns;
+      for (const PredictionRecord& prediction : predictions) {
+        if (track && prediction.track_id != *track) continue;
+        const double dt = std::abs(static_cast<double>(prediction.timestamp_ns - target));
+        if (dt <= best_dt) {
+          best_dt = dt;
+          best = &prediction;
+        }
+      }
+      if (best == nullptr) continue;
+      ++score->scored;
+      if (best->next_bounce) {
+        score->landing_errors_m.push_back(
+            (best->next_bounce->position.head<2>() - event.position->head<2>()).norm());
+        score->bounce_time_errors_ms.push_back(
+            std::abs(static_cast<double>(best->next_bounce->timestamp_ns - event.timestamp_ns)) *
+            1e-6);
+      } else {
+        ++score->no_next_bounce;
+      }
+      const int64_t later = event.timestamp_ns + after_ns;
+      const std::optional<Eigen::Vector3d> predicted = PathAt(*best, later);
+      const std::optional<Eigen::Vector3d> actual = BallPositionAt(truth, later);
+      if (!predicted) {
+        ++score->path_too_short;
+      } else if (actual) {
+        score->path_errors_m.push_back((*predicted - *actual).norm());
+      }
+    }
+  }
+  score->landing_error_m = ComputeStats(score->landing_errors_m);
+  score->bounce_time_error_ms = ComputeStats(score->bounce_time_errors_ms);
+  score->path_error_m = ComputeStats(score->path_errors_m);
+}
+
 Json OptionalNumber(const std::optional<double>& value) {
   return value ? Json(*value) : Json(nullptr);
 }
@@ -184,6 +261,8 @@ Status EvalOptions::Check() const {
   TTV_OPTION_GT(ball_gate_m, 0.0);
   TTV_OPTION_GT(racket_gate_m, 0.0);
   TTV_OPTION_GE(stroke_window_frames, 0.0);
+  TTV_OPTION_GT(prediction_lead_s, 0.0);
+  TTV_OPTION_GE(prediction_path_after_s, 0.0);
   return Status::Ok();
 }
 
@@ -208,7 +287,8 @@ std::string StrokeTypeLabel(int type) {
 
 Result<EvalReport> Evaluate(const EvalOptions& options,
                             const Truth& truth,
-                            const std::vector<ResultRecord>& results) {
+                            const std::vector<ResultRecord>& results,
+                            const std::vector<PredictionRecord>& predictions) {
   TTV_RETURN_IF_ERROR(options.Check());
   if (!(truth.rig.frame_rate > 0.0)) {
     return Status::BadField("frame_rate", StrCat("must be > 0, got ", truth.rig.frame_rate));
@@ -244,6 +324,7 @@ Result<EvalReport> Evaluate(const EvalOptions& options,
   report.racket.normal_error_deg = ComputeStats(report.racket.normal_errors_deg);
 
   ScoreStrokes(truth, results, options.stroke_window_frames, &report.strokes);
+  ScorePredictions(options, truth, results, predictions, &report.prediction);
   return report;
 }
 
@@ -280,6 +361,25 @@ std::string FormatReportJson(const EvalReport& report) {
   strokes["time_error_ms"] = StatsJson(s.time_error_ms);
   strokes["window_frames"] = s.window_frames;
   json["strokes"] = std::move(strokes);
+
+  const PredictionScore& p = report.prediction;
+  if (p.predictions == 0) {
+    std::string text;
+    AppendPretty(json, 0, &text);
+    return text + "\n";
+  }
+  Json prediction;
+  prediction["predictions"] = p.predictions;
+  prediction["bounces"] = p.bounces;
+  prediction["scored"] = p.scored;
+  prediction["no_next_bounce"] = p.no_next_bounce;
+  prediction["path_too_short"] = p.path_too_short;
+  prediction["lead_s"] = p.lead_s;
+  prediction["path_after_s"] = p.path_after_s;
+  prediction["landing_error_m"] = StatsJson(p.landing_error_m);
+  prediction["bounce_time_error_ms"] = StatsJson(p.bounce_time_error_ms);
+  prediction["path_error_m"] = StatsJson(p.path_error_m);
+  json["prediction"] = std::move(prediction);
   std::string text;
   AppendPretty(json, 0, &text);
   return text + "\n";

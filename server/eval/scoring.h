@@ -22,6 +22,10 @@ struct EvalOptions {
   double racket_gate_m = 0.10;
   // A detected stroke matches a truth hit at most this many frame periods away.
   double stroke_window_frames = 5.0;
+  // Predictions are scored as issued this long before each truth table bounce (the nearest
+  // prediction, at most one frame period off), and their path this long after the bounce, s.
+  double prediction_lead_s = 0.2;
+  double prediction_path_after_s = 0.3;
 
   Status Check() const;
 };
@@ -72,6 +76,24 @@ struct StrokeScore {
   ErrorStats time_error_ms;
 };
 
+// Ball prediction, per truth table bounce (`bounce` events): the prediction whose timestamp is
+// nearest to lead_s before the bounce, within one frame period; when ball results exist, one of
+// the track that the ball result nearest the bounce belongs to. Landing error: next_bounce vs
+// the event position in x, y; bounce-time error: |next_bounce time - event time|; path error:
+// the path (linearly interpolated between its points) at bounce + path_after_s vs the truth
+// ball there (eval/truth.h BallPositionAt), 3D.
+struct PredictionScore {
+  double lead_s = 0.0;
+  double path_after_s = 0.0;
+  size_t predictions = 0;    // prediction results
+  size_t bounces = 0;        // truth table bounces
+  size_t scored = 0;         // bounces with a prediction at lead_s
+  size_t no_next_bounce = 0; // ... whose next_bounce was absent
+  size_t path_too_short = 0; // ... whose path ends before bounce + path_after_s
+  std::vector<double> landing_errors_m, bounce_time_errors_ms, path_errors_m;
+  ErrorStats landing_error_m, bounce_time_error_ms, path_error_m;
+};
+
 struct EvalReport {
   std::string dataset;  // set by the caller; shown as given
   std::string results;
@@ -80,19 +102,22 @@ struct EvalReport {
   DetectionScore ball;
   RacketScore racket;
   StrokeScore strokes;
+  PredictionScore prediction;
 };
 
 // Pure: no files. Fails on invalid options or a truth without a positive frame rate.
 Result<EvalReport> Evaluate(const EvalOptions& options,
                             const Truth& truth,
-                            const std::vector<ResultRecord>& results);
+                            const std::vector<ResultRecord>& results,
+                            const std::vector<PredictionRecord>& predictions = {});
 
 // "STROKE_TYPE_COUNTER_HIT" ... for StrokeType values 1..5.
 std::string StrokeTypeLabel(int type);
 
 // The report as one pretty-printed JSON object (2-space indent, trailing newline):
 // {"dataset", "results", "frames", "frame_rate", "ball": {...}, "racket": {...},
-//  "strokes": {...}}; absent values (empty stats, recall without truth) are null.
+//  "strokes": {...}, "prediction": {...}}, "prediction" only when there were prediction results;
+// absent values (empty stats, recall without truth) are null.
 std::string FormatReportJson(const EvalReport& report);
 
 }  // namespace ttv

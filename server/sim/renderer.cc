@@ -13,7 +13,7 @@
 #endif
 #include <random>
 
-#include "sim/ball_physics.h"
+#include "core/ball_physics.h"
 
 namespace ttv::sim {
 namespace {
@@ -563,31 +563,50 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
     cv::Rect ball_union;
     for (const cv::Rect& box : ball_boxes) ball_union = Union(ball_union, box);
 
+    // The ball's pixels integrate the exposure finely: midpoint-rule samples, about two per
+    // pixel of image motion (at least motion_samples), so that the streak's intensity profile is
+    // that of a continuous exposure.
+    std::vector<SceneSample> ball_at;
+    if (samples > 1 && ball_union.area() > 0 && at.front().ball && at.back().ball) {
+      const auto p0 = m.Project(at.front().ball->position), p1 = m.Project(at.back().ball->position);
+      const double motion = p0 && p1 ? (*p1 - *p0).norm() : 0.0;
+      const int n = std::clamp(static_cast<int>(std::ceil(2.0 * motion)) + 2, samples, 96);
+      ball_at.resize(static_cast<size_t>(n));
+      for (int k = 0; k < n; ++k) {
+        ball_at[static_cast<size_t>(k)] = scene.At(t_end_s - exposure * (1.0 - (k + 0.5) / n));
+      }
+    } else if (ball_union.area() > 0) {
+      ball_at = at;
+    }
+
     cv::Mat sum(fast_roi.size(), CV_32FC3, cv::Scalar::all(0));
     cv::Mat hits(fast_roi.size(), CV_32F, cv::Scalar::all(0));
-    for (size_t k = 0; k < count; ++k) {
-      SceneSample sample = at[k];
-      sample.body.reset();
-      sample.board.reset();
+    auto visit = [&](const SceneSample& sample, const cv::Rect& box, bool skip_ball_union, float weight) {
       std::optional<RacketAxes> axes;
       if (sample.racket) axes.emplace(*sample.racket);
-      auto visit = [&](const cv::Rect& box, bool skip_ball_union, float weight) {
-        for (int v = box.y; v < box.y + box.height; ++v) {
-          for (int u = box.x; u < box.x + box.width; ++u) {
-            if (skip_ball_union && ball_union.contains(cv::Point(u, v))) continue;
-            // In front of the base layer (static scene, body, board) only.
-            const Eigen::Vector3f c = Shade(v * w + u, sample, axes ? &*axes : nullptr, true, false,
-                                            base_depth.at<float>(v - base_roi.y, u - base_roi.x));
-            if (c[0] < 0.f) continue;
-            const int fy = v - fast_roi.y, fx = u - fast_roi.x;
-            cv::Vec3f& acc = sum.at<cv::Vec3f>(fy, fx);
-            for (int c3 = 0; c3 < 3; ++c3) acc[c3] += weight * c[c3];
-            hits.at<float>(fy, fx) += weight;
-          }
+      for (int v = box.y; v < box.y + box.height; ++v) {
+        for (int u = box.x; u < box.x + box.width; ++u) {
+          if (skip_ball_union && ball_union.contains(cv::Point(u, v))) continue;
+          // In front of the base layer (static scene, body, board) only.
+          const Eigen::Vector3f c = Shade(v * w + u, sample, axes ? &*axes : nullptr, true, false,
+                                          base_depth.at<float>(v - base_roi.y, u - base_roi.x));
+          if (c[0] < 0.f) continue;
+          const int fy = v - fast_roi.y, fx = u - fast_roi.x;
+          cv::Vec3f& acc = sum.at<cv::Vec3f>(fy, fx);
+          for (int c3 = 0; c3 < 3; ++c3) acc[c3] += weight * c[c3];
+          hits.at<float>(fy, fx) += weight;
         }
-      };
-      visit(ball_union, false, 1.f);
-      if (racket_sample[k]) visit(racket_boxes[k], true, racket_weight);
+      }
+    };
+    auto without_slow = [](SceneSample sample) {
+      sample.body.reset();
+      sample.board.reset();
+      return sample;
+    };
+    const float ball_weight = ball_at.empty() ? 0.f : static_cast<float>(count) / static_cast<float>(ball_at.size());
+    for (const SceneSample& sample : ball_at) visit(without_slow(sample), ball_union, false, ball_weight);
+    for (size_t k = 0; k < count; ++k) {
+      if (racket_sample[k]) visit(without_slow(at[k]), racket_boxes[k], true, racket_weight);
     }
     const float inv = 1.f / static_cast<float>(samples);
     for (int y = 0; y < fast_roi.height; ++y) {

@@ -92,7 +92,7 @@ TEST(Renderer, BallStreakEndsAtTheTruePositionAtEndOfExposure) {
       continue;
     }
     const Eigen::Vector2d centroid(disk_sum_x / disk_count, disk_sum_y / disk_count);
-    EXPECT_LT((centroid - *end_px).norm(), 0.5) << "frame " << frame << " end " << end_px->transpose() << " centroid " << centroid.transpose() << " count " << disk_count << " r " << radius_px << " v " << ball->velocity.transpose() << " z " << ball->position.z();
+    EXPECT_LT((centroid - *end_px).norm(), 0.5) << "frame " << frame;
     EXPECT_NEAR(streak_lead, disk_lead, 0.5) << "frame " << frame;
     EXPECT_LE(disk_outside_streak, disk_count * 0.05) << "frame " << frame;
     ++checked;

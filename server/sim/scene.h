@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "core/status.h"
-#include "sim/ball_physics.h"
+#include "sim/ball_world.h"
 #include "sim/stroke.h"
 
 namespace ttv::sim {

@@ -1,6 +1,7 @@
 // Ball flight and contacts in the table frame (README "Conventions"): gravity, quadratic drag
-// and the Magnus force, integrated with RK4; table bounce, net and floor; impulse contacts with
-// friction that couple spin and tangential velocity (used for the table and the racket).
+// and the Magnus force, integrated with RK4; impulse contacts with friction that couple spin and
+// tangential velocity (table and racket); the ball seed paper's linear bounce model. Shared by
+// the simulator (sim/ball_world.h, the ground-truth world) and the tracker (ball/tracker.h).
 //
 // Flight model: a = -g z - (k_d / m) |v| v + (k_m / m) (w x v).
 //   k_d = rho C_d A / 2 with rho = 1.20 kg/m^3, C_d = 0.50, A = pi r^2 (r = 0.020 m)
@@ -13,11 +14,11 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <vector>
+#include <cmath>
 
 #include "core/status.h"
 
-namespace ttv::sim {
+namespace ttv {
 
 constexpr double kBallRadius = 0.020;   // m
 constexpr double kBallMass = 0.0027;    // kg
@@ -82,56 +83,9 @@ BallState LinearBounce(const LinearBounceOptions& options, const BallState& ball
 
 enum class BounceModel { kPhysical, kLinear };
 
-enum class FlightEventType { kBounce, kNet, kFloor };
-const char* FlightEventName(FlightEventType type);  // "bounce", "net", "floor"
-
-struct FlightEvent {
-  FlightEventType type = FlightEventType::kBounce;
-  double time_s = 0.0;                                 // exact time of the contact
-  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // ball centre at the contact, m
-};
-
-struct BallWorldOptions {
-  AeroOptions aero;
-  BounceModel bounce_model = BounceModel::kPhysical;
-  ContactOptions table;
-  LinearBounceOptions linear;
-  double net_restitution = 0.15;  // the net absorbs most of the ball's speed
-  double max_step_s = 0.0005;     // RK4 step, seconds (<= 1 ms)
-
-  Status Check() const;
-};
-
-// A ball in flight over the table: advances time, finds bounces, net contacts and the floor at
-// their exact time (bisection on the step) and applies them.
-class BallWorld {
- public:
-  explicit BallWorld(BallWorldOptions options = {});
-
-  void Reset(double time_s, const BallState& state);
-  // Advances to `time_s` (>= time()); events that happened on the way are appended to `events`.
-  // After the ball reaches the floor, or stops bouncing on the table (vertical speed after a
-  // bounce below 0.1 m/s), it stays where it is and `in_play()` is false.
-  void AdvanceTo(double time_s, std::vector<FlightEvent>* events = nullptr);
-
-  double time() const { return time_; }
-  const BallState& state() const { return state_; }
-  bool in_play() const { return in_play_; }
-  const BallWorldOptions& options() const { return options_; }
-
- private:
-  // Integrates one step of at most max_step_s, handling at most one contact inside it.
-  void Step(double dt, std::vector<FlightEvent>* events);
-
-  BallWorldOptions options_;
-  double time_ = 0.0;
-  BallState state_;
-  bool in_play_ = true;
-};
-
 // True if (x, y) lies on the playing surface.
 inline bool OnTable(double x, double y) {
   return std::abs(x) <= 0.5 * kTableLength && std::abs(y) <= 0.5 * kTableWidth;
 }
 
-}  // namespace ttv::sim
+}  // namespace ttv

@@ -1,0 +1,110 @@
+// ttvision process DATASET --out FILE.jsonl [--config FILE] [detector overrides]
+#include <unistd.h>
+
+#include <cstdio>
+#include <iostream>
+#include <opencv2/core.hpp>
+#include <opencv2/core/utility.hpp>
+
+#include "app/app_config.h"
+#include "app/cli.h"
+#include "app/commands.h"
+#include "capture/dataset.h"
+#include "core/file_util.h"
+#include "core/time.h"
+#include "msg/json.h"
+#include "pipeline/messages.h"
+#include "pipeline/pipeline.h"
+#include "ttvision/v1/envelope.pb.h"
+
+namespace ttv {
+
+int RunProcess(const std::vector<std::string>& args) {
+  ArgParser parser("process",
+                   "Run the pipeline (the same code as `serve`) over a dataset folder and write "
+                   "one ttvision.v1.Envelope per line as JSON: each camera's observations, then "
+                   "the ball state and its prediction, per frame. Deterministic.");
+  parser.Positional("DATASET", "dataset folder (rig.yaml, frames.csv, images)");
+  parser.Option("out", "FILE.jsonl", "results to write (replaced atomically)");
+  parser.Option("config", "FILE", "server config whose `ball` section sets the pipeline (default: built-in defaults)");
+  parser.Option("centre-method", "METHOD",
+                "override ball.detector.centre_method: moments | seed_lsq | fit_ellipse | ams | direct");
+  parser.Flag("no-shadow-correction", "report the streak's centre, not its leading end");
+  parser.Flag("no-roi", "search every full frame (no window around the prediction)");
+  parser.Flag("no-observations", "leave out the per-camera observations");
+  parser.Option("frames", "N", "process only the first N frames");
+  if (auto exit = parser.Parse(args)) return *exit;
+  if (!parser.Has("out")) return parser.BadInput("--out FILE.jsonl is required");
+
+  PipelineOptions options;
+  if (parser.Has("config")) {
+    Result<AppConfig> config = LoadAppConfig(parser.Get("config"));
+    if (!config.ok()) return parser.BadInput(config.status().ToString());
+    options = config->pipeline;
+  }
+  if (parser.Has("centre-method") &&
+      !ball::ParseCentreMethod(parser.Get("centre-method"), &options.detector.centre_method)) {
+    return parser.BadInput("--centre-method: expected moments | seed_lsq | fit_ellipse | ams | direct, got '" +
+                           parser.Get("centre-method") + "'");
+  }
+  if (parser.IsSet("no-shadow-correction")) options.detector.shadow_correction = false;
+  if (parser.IsSet("no-roi")) options.ball_roi = false;
+  size_t limit = SIZE_MAX;
+  if (parser.Has("frames")) {
+    char* end = nullptr;
+    const long long n = std::strtoll(parser.Get("frames").c_str(), &end, 10);
+    if (*end != '\0' || n <= 0) return parser.BadInput("--frames: expected a positive integer");
+    limit = static_cast<size_t>(n);
+  }
+
+  Result<Dataset> dataset = Dataset::Open(parser.Get("DATASET"));
+  if (!dataset.ok()) return parser.BadInput(dataset.status().ToString());
+  Result<std::unique_ptr<Pipeline>> pipeline = Pipeline::Create(options, dataset->rig());
+  if (!pipeline.ok()) return parser.BadInput(pipeline.status().ToString());
+
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  const size_t total = std::min(limit, dataset->frames().size());
+  const int64_t start = NowMonotonicNs();
+  std::string out;
+  uint64_t seq = 0;
+  size_t measured = 0;
+  double detection_s = 0.0;
+  std::vector<cv::Mat> images;
+  std::vector<ttvision::v1::Envelope> envelopes;
+  for (size_t k = 0; k < total; ++k) {
+    const Status loaded = dataset->Load(k, &images);
+    if (!loaded.ok()) return parser.Failure(loaded.ToString());
+    PipelineInput input;
+    input.frame = dataset->frames()[k].frame;
+    input.timestamps_ns = dataset->frames()[k].timestamps_ns;
+    for (const cv::Mat& image : images) input.images.push_back(&image);
+    Result<PipelineResult> result = (*pipeline)->Process(input);
+    if (!result.ok()) return parser.Failure(result.status().ToString());
+    for (const CameraResult& c : result->cameras) detection_s += c.processing_s;
+    if (parser.IsSet("no-observations")) result->cameras.clear();
+    if (result->ball && result->ball->measured) ++measured;
+    envelopes.clear();
+    AppendEnvelopes(*result, dataset->rig(), &envelopes);
+    for (ttvision::v1::Envelope& e : envelopes) {
+      e.set_seq(seq++);
+      out += EnvelopeToJson(e);
+      out += '\n';
+    }
+    if (tty && (k % 10 == 9 || k + 1 == total)) {
+      const double elapsed = NanosToSeconds(NowMonotonicNs() - start);
+      std::fprintf(stderr, "\rprocess: frame %zu/%zu (%3.0f %%), %.1f s left   ", k + 1, total,
+                   100.0 * (k + 1) / total, elapsed / (k + 1) * (total - k - 1));
+      if (k + 1 == total) std::fprintf(stderr, "\n");
+    }
+  }
+  const Status written = WriteFileAtomically(parser.Get("out"), out);
+  if (!written.ok()) return parser.Failure(written.ToString());
+  const double elapsed = NanosToSeconds(NowMonotonicNs() - start);
+  std::printf("processed %zu frames: ball measured in %zu; %.2f ms per frame set (detection %.2f ms per image), wrote %s\n",
+              total, measured, total > 0 ? 1e3 * elapsed / total : 0.0,
+              total > 0 ? 1e3 * detection_s / std::max<size_t>(1, total * dataset->rig().cameras.size()) : 0.0,
+              parser.Get("out").c_str());
+  return kExitOk;
+}
+
+}  // namespace ttv

@@ -1,0 +1,178 @@
+// Ball tracking from fused 3D observations: an extended Kalman filter on (position, velocity)
+// over the flight model of ball/flight_model.h (gravity, quadratic drag, Magnus with the spin
+// estimate), table bounces inside the prediction, track start, end and change, outlier gating,
+// the spin estimate from the trajectory's curvature, and the forecast (ball/forecast.h).
+//
+// - Prediction: RK4 over the flight model; when the predicted centre reaches z = kBallRadius
+//   descending over the table, the bounce model is applied at that instant and the covariance
+//   goes through the Jacobian of the whole step (forward differences, so the bounce's timing
+//   is in it), plus bounce_velocity_sigma_mps^2 on the velocity. Process noise: white
+//   acceleration of spectral density process_noise_psd (continuous-time, m^2/s^3).
+// - Update: the observation's covariance is the measurement noise; an observation whose squared
+//   Mahalanobis distance to the prediction exceeds gate_chi2 is rejected as an outlier.
+// - Tracks: a new track needs confirm_observations mutually consistent observations (two
+//   initialise a filter, each further one must fall in its gate); observations rejected by a
+//   live track feed such a candidate, and a confirmed candidate replaces the track under a new
+//   track_id: a racket contact (or any gross change) starts a new track, a bounce keeps the id.
+//   A track ends after max_coast_s without an accepted observation or when it leaves the play
+//   volume.
+// - Spin: the observations since the last bounce (at most spin_window of them) are fitted by
+//   ball/flight_fit.h (position, velocity and spin at the newest one, with a Gaussian prior on
+//   the spin: zero mean and spin_prior_sigma_rad_s for a new track; after a modelled bounce, the
+//   bounce model's outgoing spin). The spin along the velocity is unobservable (w x v ignores
+//   it): the prior holds it near its mean. The filter and the forecast use the posterior mean;
+//   `spin_valid` is set when the components perpendicular to the velocity have a posterior
+//   standard deviation below spin_valid_sigma_rad_s.
+// - `measured` (CONTRACTS.md): true for the state returned by an accepted observation, false
+//   for coasted or predicted states.
+//
+// Not thread-safe; one tracker per ball stream. Time is the observations' timestamp_ns.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ball/flight_fit.h"
+#include "ball/flight_model.h"
+#include "ball/forecast.h"
+#include "core/status.h"
+
+namespace ttv::ball {
+
+struct BallTrackerOptions {
+  FlightModel model;  // the flight and bounce model the filter and the forecast believe
+  ForecastOptions forecast;
+
+  double process_noise_psd = 0.02;          // m^2/s^3, white acceleration
+  double bounce_velocity_sigma_mps = 0.15;  // added to each velocity component at a bounce
+  double gate_chi2 = 16.27;                 // squared Mahalanobis gate (3 dof, 99.9 %)
+  int confirm_observations = 3;             // consistent observations that start a track
+  double max_init_speed_mps = 40.0;         // two observations farther apart are not one ball
+  double max_coast_s = 0.1;                 // a track without observations this long ends
+  // The play volume; a track whose ball leaves it ends (m, table frame).
+  double min_z_m = -0.6;
+  double max_abs_x_m = 4.0;
+  double max_abs_y_m = 3.0;
+
+  bool estimate_spin = true;
+  double spin_prior_sigma_rad_s = 40.0;   // per component, for a new track
+  double bounce_spin_sigma_rad_s = 30.0;  // added to the spin prior at a modelled bounce
+  double spin_valid_sigma_rad_s = 20.0;   // spin_valid below this (perpendicular components)
+  int spin_window = 45;                   // newest observations of the segment in the fit
+  int spin_min_observations = 8;          // no fit on fewer
+  int spin_iterations = 1;                // Gauss-Newton steps per update (3 for the first)
+
+  Status Check() const;
+};
+
+// One fused 3D measurement.
+struct BallObservation {
+  uint64_t frame = 0;
+  int64_t timestamp_ns = 0;                                         // instant it refers to
+  Eigen::Vector3d position_in_table = Eigen::Vector3d::Zero();      // m
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity() * 1e-6;  // m^2
+  int num_cameras = 0;
+  double reprojection_rms_px = 0.0;
+};
+
+// Maps 1:1 onto ttvision.v1.BallState (ball/messages.h).
+struct BallTrackState {
+  uint64_t frame = 0;
+  int64_t timestamp_ns = 0;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // m, table frame
+  Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // m/s
+  Eigen::Vector3d spin = Eigen::Vector3d::Zero();      // rad/s; meaningful when spin_valid
+  bool spin_valid = false;
+  bool measured = false;
+  uint32_t track_id = 0;
+  Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();  // m^2
+  Eigen::Matrix3d velocity_covariance = Eigen::Matrix3d::Zero();  // (m/s)^2
+  int num_cameras = 0;                                            // 0 when not measured
+  double reprojection_rms_px = 0.0;
+  // The modelled instant of a table bounce since the previous state of this track, if any.
+  std::optional<int64_t> bounce_timestamp_ns;
+};
+
+class BallTracker {
+ public:
+  static Result<std::unique_ptr<BallTracker>> Create(const BallTrackerOptions& options);
+
+  // Observations in time order (equal or later timestamps). Returns the state after the
+  // update, or nullopt while a new track is still being confirmed (or the observation was
+  // rejected as an outlier).
+  std::optional<BallTrackState> Update(const BallObservation& observation);
+  // A frame with no observation: the predicted state (measured=false) while a track lives,
+  // else nullopt.
+  std::optional<BallTrackState> Coast(uint64_t frame, int64_t timestamp_ns);
+  // The current track's state predicted to `timestamp_ns` without changing the filter; nullopt
+  // if no track.
+  std::optional<BallTrackState> PredictTo(int64_t timestamp_ns) const;
+  // Prediction from the current state: next bounce, path, hitting plane; nullopt if no track.
+  std::optional<BallForecast> Forecast() const;
+
+  bool has_track() const { return track_.has_value(); }
+  const BallTrackerOptions& options() const { return options_; }
+
+ private:
+  using Vector6d = Eigen::Matrix<double, 6, 1>;
+  using Matrix6d = Eigen::Matrix<double, 6, 6>;
+
+  struct Filter {
+    int64_t timestamp_ns = 0;
+    Vector6d x = Vector6d::Zero();  // position, velocity
+    Matrix6d p = Matrix6d::Zero();
+    Eigen::Vector3d spin = Eigen::Vector3d::Zero();
+    std::optional<int64_t> bounce_ns;  // a bounce in the last prediction
+  };
+  struct Candidate {
+    std::vector<BallObservation> observations;  // consistent so far; a filter from two on
+    std::optional<Filter> filter;
+  };
+  struct Track {
+    uint32_t id = 0;
+    Filter filter;
+    uint64_t frame = 0;
+    int64_t last_measured_ns = 0;
+    int num_cameras = 0;
+    double reprojection_rms_px = 0.0;
+    bool measured = false;
+    bool spin_valid = false;
+    Eigen::Matrix3d spin_covariance = Eigen::Matrix3d::Identity();
+    std::optional<int64_t> pending_bounce_ns;  // reported with the next state
+    // The contact-free segment since the last bounce, for the spin fit; times relative to
+    // origin_ns.
+    int64_t origin_ns = 0;
+    std::deque<TimedObservation> segment;
+    bool segment_fitted = false;
+    Eigen::Vector3d spin_prior_mean = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d spin_prior_covariance = Eigen::Matrix3d::Identity();
+  };
+
+  explicit BallTracker(const BallTrackerOptions& options) : options_(options) {}
+
+  void Predict(Filter* filter, int64_t timestamp_ns) const;
+  // Squared Mahalanobis distance of `observation` from the (predicted) filter.
+  double Distance(const Filter& filter, const BallObservation& observation) const;
+  void Correct(Filter* filter, const BallObservation& observation) const;
+  // Feeds the candidate; returns true when it is confirmed.
+  bool FeedCandidate(const BallObservation& observation);
+  void StartTrack(const BallObservation& observation);
+  void AfterPredict(Track* track) const;
+  void FitSpin(Track* track) const;
+  bool InPlay(const Filter& filter) const;
+  BallTrackState StateOf(const Track& track, const Filter& filter) const;
+  // StateOf the current track, reporting (and clearing) its pending bounce.
+  BallTrackState TakeState();
+
+  BallTrackerOptions options_;
+  std::optional<Track> track_;
+  Candidate candidate_;
+  uint32_t next_id_ = 1;
+};
+
+}  // namespace ttv::ball

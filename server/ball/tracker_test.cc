@@ -1,0 +1,251 @@
+#include "ball/tracker.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "ball/messages.h"
+#include "ttvision/v1/ball.pb.h"
+
+namespace ttv::ball {
+namespace {
+
+constexpr int64_t kT0 = 1'700'000'000'000'000'000;  // ns since the epoch
+constexpr double kFrameS = 1.0 / 150.0;
+
+int64_t Ns(double seconds) { return kT0 + static_cast<int64_t>(std::llround(seconds * 1e9)); }
+
+// A robot's ball towards the player's half, with spin.
+BallState Serve() {
+  BallState ball;
+  ball.position = {1.3, 0.15, 0.30};
+  ball.velocity = {-6.0, -0.3, 0.9};
+  ball.spin = {0.0, -60.0, 15.0};
+  return ball;
+}
+
+BallObservation Observe(uint64_t frame, double t, const Eigen::Vector3d& p, double sigma = 0.0015) {
+  BallObservation o;
+  o.frame = frame;
+  o.timestamp_ns = Ns(t);
+  o.position_in_table = p;
+  o.covariance = Eigen::Matrix3d::Identity() * sigma * sigma;
+  o.num_cameras = 2;
+  o.reprojection_rms_px = 0.3;
+  return o;
+}
+
+std::unique_ptr<BallTracker> MakeTracker(const BallTrackerOptions& options = {}) {
+  Result<std::unique_ptr<BallTracker>> tracker = BallTracker::Create(options);
+  EXPECT_TRUE(tracker.ok()) << tracker.status().ToString();
+  return std::move(tracker).value();
+}
+
+TEST(BallTracker, OptionsCheckNamesTheField) {
+  BallTrackerOptions options;
+  options.confirm_observations = 1;
+  const Status status = options.Check();
+  EXPECT_EQ(status.field(), "confirm_observations");
+  options = {};
+  options.forecast.path_horizon_s = 0.2;
+  EXPECT_EQ(options.Check().field(), "path_horizon_s");
+  EXPECT_FALSE(BallTracker::Create(options).ok());
+}
+
+TEST(BallTracker, NoiseFreeFlightReproducesTruth) {
+  const FlightModel model;
+  const BallState serve = Serve();
+  std::unique_ptr<BallTracker> tracker = MakeTracker();
+  std::optional<BallTrackState> state;
+  for (int i = 0; i < 45; ++i) {
+    const double t = i * kFrameS;
+    state = tracker->Update(
+        Observe(static_cast<uint64_t>(i), t, Propagate(model, serve, t).state.position));
+    if (i < 2) {
+      EXPECT_FALSE(state.has_value()) << "confirming, frame " << i;
+    } else {
+      ASSERT_TRUE(state.has_value()) << "frame " << i;
+      EXPECT_EQ(state->track_id, 1u);
+      EXPECT_TRUE(state->measured);
+      EXPECT_EQ(state->num_cameras, 2);
+    }
+  }
+  const BallState truth = Propagate(model, serve, 44 * kFrameS).state;
+  EXPECT_EQ(state->frame, 44u);
+  EXPECT_EQ(state->timestamp_ns, Ns(44 * kFrameS));
+  EXPECT_LT((state->position - truth.position).norm(), 2e-4);
+  EXPECT_LT((state->velocity - truth.velocity).norm(), 0.02);
+  const Eigen::Vector3d v = truth.velocity.normalized();
+  const Eigen::Vector3d spin_error = state->spin - truth.spin;
+  EXPECT_LT((spin_error - spin_error.dot(v) * v).norm(), 5.0);
+  EXPECT_TRUE(state->spin_valid);
+  // The forecast's bounce is the truth's (same model).
+  const std::optional<BallForecast> forecast = tracker->Forecast();
+  ASSERT_TRUE(forecast.has_value());
+  const PropagateResult ahead = Propagate(model, truth, 1.0);
+  ASSERT_TRUE(ahead.bounce_dt_s && forecast->next_bounce);
+  EXPECT_NEAR((forecast->next_bounce->timestamp_ns - state->timestamp_ns) * 1e-9,
+              *ahead.bounce_dt_s, 5e-4);
+  EXPECT_LT((forecast->next_bounce->position - ahead.at_bounce.position).head<2>().norm(), 3e-3);
+  EXPECT_EQ(forecast->track_id, 1u);
+  EXPECT_EQ(forecast->frame, 44u);
+}
+
+TEST(BallTracker, BounceIsFoundAtItsTimeAndKeepsTheTrack) {
+  const FlightModel model;
+  const BallState serve = Serve();
+  const PropagateResult ahead = Propagate(model, serve, 1.0);
+  ASSERT_TRUE(ahead.bounce_dt_s.has_value());
+  std::unique_ptr<BallTracker> tracker = MakeTracker();
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.0015);
+  std::optional<int64_t> bounce_ns;
+  int bounces = 0;
+  for (int i = 0; i < 100; ++i) {
+    const double t = i * kFrameS;
+    const Eigen::Vector3d p = Propagate(model, serve, t).state.position +
+                              Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    const std::optional<BallTrackState> state =
+        tracker->Update(Observe(static_cast<uint64_t>(i), t, p));
+    if (i < 2) continue;
+    ASSERT_TRUE(state.has_value()) << "frame " << i;
+    EXPECT_EQ(state->track_id, 1u) << "frame " << i;
+    if (state->bounce_timestamp_ns) {
+      bounce_ns = state->bounce_timestamp_ns;
+      ++bounces;
+    }
+  }
+  ASSERT_EQ(bounces, 1);
+  EXPECT_NEAR((*bounce_ns - kT0) * 1e-9, *ahead.bounce_dt_s, 0.002);
+}
+
+TEST(BallTracker, RacketLikeReversalStartsANewTrack) {
+  const FlightModel model;
+  BallState ball = Serve();
+  std::unique_ptr<BallTracker> tracker = MakeTracker();
+  const double hit_t = 20 * kFrameS + 0.002;
+  BallState returned;
+  std::vector<uint32_t> ids;
+  for (int i = 0; i < 40; ++i) {
+    const double t = i * kFrameS;
+    Eigen::Vector3d p;
+    if (t < hit_t) {
+      p = Propagate(model, ball, t).state.position;
+    } else {
+      if (ids.empty() || returned.velocity.isZero()) {
+        returned = Propagate(model, ball, hit_t).state;
+        returned.velocity = {7.0, 0.5, 1.5};
+      }
+      p = Propagate(model, returned, t - hit_t).state.position;
+    }
+    const std::optional<BallTrackState> state =
+        tracker->Update(Observe(static_cast<uint64_t>(i), t, p));
+    ids.push_back(state ? state->track_id : 0u);
+  }
+  EXPECT_EQ(ids[19], 1u);
+  EXPECT_EQ(ids[20], 1u) << "the contact is inside this frame's gate? it is before it";
+  // The first observations after the contact are rejected, then a new track is confirmed.
+  EXPECT_EQ(ids[21], 0u);
+  EXPECT_EQ(ids[22], 0u);
+  EXPECT_EQ(ids[23], 2u);
+  EXPECT_EQ(ids.back(), 2u);
+}
+
+TEST(BallTracker, GatingRejectsAnOutlierAndCoastingEnds) {
+  const FlightModel model;
+  const BallState serve = Serve();
+  BallTrackerOptions options;
+  options.max_coast_s = 0.05;
+  std::unique_ptr<BallTracker> tracker = MakeTracker(options);
+  for (int i = 0; i < 10; ++i) {
+    const double t = i * kFrameS;
+    tracker->Update(
+        Observe(static_cast<uint64_t>(i), t, Propagate(model, serve, t).state.position));
+  }
+  const double t10 = 10 * kFrameS;
+  const Eigen::Vector3d outlier =
+      Propagate(model, serve, t10).state.position + Eigen::Vector3d(0, 0.05, 0);
+  EXPECT_FALSE(tracker->Update(Observe(10, t10, outlier)).has_value());
+  // The next good one is still the same track.
+  const double t11 = 11 * kFrameS;
+  std::optional<BallTrackState> state =
+      tracker->Update(Observe(11, t11, Propagate(model, serve, t11).state.position));
+  ASSERT_TRUE(state.has_value());
+  EXPECT_EQ(state->track_id, 1u);
+  EXPECT_TRUE(state->measured);
+  EXPECT_LT((state->position - Propagate(model, serve, t11).state.position).norm(), 1e-3);
+
+  // PredictTo does not change the filter; Coast predicts and says so.
+  const std::optional<BallTrackState> ahead = tracker->PredictTo(Ns(12 * kFrameS));
+  ASSERT_TRUE(ahead.has_value());
+  EXPECT_FALSE(ahead->measured);
+  const std::optional<BallTrackState> coasted = tracker->Coast(12, Ns(12 * kFrameS));
+  ASSERT_TRUE(coasted.has_value());
+  EXPECT_FALSE(coasted->measured);
+  EXPECT_EQ(coasted->num_cameras, 0);
+  EXPECT_EQ(coasted->frame, 12u);
+  EXPECT_LT((coasted->position - ahead->position).norm(), 1e-12);
+  EXPECT_LT((coasted->position - Propagate(model, serve, 12 * kFrameS).state.position).norm(),
+            1e-3);
+  // Beyond max_coast_s without observations the track ends.
+  EXPECT_TRUE(tracker->Coast(13, Ns(t11 + 0.04)).has_value());
+  EXPECT_FALSE(tracker->Coast(14, Ns(t11 + 0.06)).has_value());
+  EXPECT_FALSE(tracker->has_track());
+  EXPECT_FALSE(tracker->Forecast().has_value());
+}
+
+TEST(BallTracker, MessagesCarryEveryField) {
+  BallTrackState state;
+  state.frame = 9;
+  state.timestamp_ns = 123;
+  state.position = {1, 2, 3};
+  state.velocity = {4, 5, 6};
+  state.spin = {7, 8, 9};
+  state.spin_valid = true;
+  state.measured = true;
+  state.track_id = 4;
+  state.position_covariance << 1, 2, 3, 4, 5, 6, 7, 8, 9;
+  state.num_cameras = 3;
+  state.reprojection_rms_px = 0.25;
+  ttvision::v1::BallState message;
+  ToMessage(state, &message);
+  EXPECT_EQ(message.frame(), 9u);
+  EXPECT_EQ(message.timestamp_ns(), 123u);
+  EXPECT_EQ(message.position().z(), 3.0);
+  EXPECT_EQ(message.velocity().x(), 4.0);
+  EXPECT_EQ(message.spin().y(), 8.0);
+  EXPECT_TRUE(message.spin_valid());
+  EXPECT_TRUE(message.measured());
+  EXPECT_EQ(message.track_id(), 4u);
+  ASSERT_EQ(message.position_covariance_size(), 9);
+  EXPECT_EQ(message.position_covariance(1), 2.0);  // row-major
+  EXPECT_EQ(message.position_covariance(3), 4.0);
+  EXPECT_EQ(message.num_cameras(), 3u);
+
+  BallForecast forecast;
+  forecast.frame = 9;
+  forecast.timestamp_ns = 100;
+  forecast.track_id = 4;
+  forecast.next_bounce = TimedPosition{150, {0.5, 0.1, kBallRadius}};
+  forecast.path = {{110, {1, 1, 1}}, {120, {2, 2, 2}}};
+  forecast.hitting_plane = HitPlaneForecast{1.5, 170, {1.5, 0, 0.2}, {3, 0, 1}};
+  forecast.bounce_model = BounceModel::kLinear;
+  ttvision::v1::BallPrediction prediction;
+  ToMessage(forecast, &prediction);
+  EXPECT_EQ(prediction.next_bounce().timestamp_ns(), 150u);
+  EXPECT_EQ(prediction.path_size(), 2);
+  EXPECT_EQ(prediction.path(1).position().y(), 2.0);
+  EXPECT_EQ(prediction.hitting_plane().x(), 1.5);
+  EXPECT_EQ(prediction.hitting_plane().point().timestamp_ns(), 170u);
+  EXPECT_EQ(prediction.hitting_plane().velocity().z(), 1.0);
+  EXPECT_EQ(prediction.bounce_model(), ttvision::v1::BOUNCE_MODEL_LINEAR);
+  forecast.next_bounce.reset();
+  forecast.hitting_plane.reset();
+  ToMessage(forecast, &prediction);
+  EXPECT_FALSE(prediction.has_next_bounce());
+  EXPECT_FALSE(prediction.has_hitting_plane());
+}
+
+}  // namespace
+}  // namespace ttv::ball

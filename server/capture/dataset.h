@@ -1,0 +1,52 @@
+// A dataset folder (CONTRACTS.md "Datasets"): rig.yaml, frames.csv and one image folder (or one
+// video) per camera. Reading is sequential-friendly: videos are decoded in order.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/rig.h"
+#include "core/status.h"
+
+namespace cv {
+class Mat;
+}
+
+namespace ttv {
+
+struct DatasetFrame {
+  uint64_t frame = 0;
+  std::vector<int64_t> timestamps_ns;  // per rig camera; -1 where the camera dropped the frame
+};
+
+class Dataset {
+ public:
+  ~Dataset();
+  Dataset(Dataset&&) noexcept;
+  Dataset& operator=(Dataset&&) noexcept;
+
+  // Reads rig.yaml and frames.csv (whose header must name the rig's cameras, in any order).
+  // Errors name the file and line.
+  static Result<Dataset> Open(const std::string& dir);
+
+  const std::string& dir() const { return dir_; }
+  const Rig& rig() const { return rig_; }
+  const std::vector<DatasetFrame>& frames() const { return frames_; }
+
+  // The images of frames()[index], one per rig camera (empty where dropped), as stored: CV_8UC3
+  // for bgr8, CV_8UC1 for mono8 and bayer_rg8 (a grey image of a bgr8 camera is expanded).
+  // Fails, naming the file, when an image is missing, unreadable or of the wrong size.
+  Status Load(size_t index, std::vector<cv::Mat>* images);
+
+ private:
+  Dataset() = default;
+  struct Videos;
+  std::string dir_;
+  Rig rig_;
+  std::vector<DatasetFrame> frames_;
+  std::unique_ptr<Videos> videos_;
+};
+
+}  // namespace ttv

@@ -1,0 +1,4 @@
+ttv_add_library(NAME pipeline
+  SRCS pipeline.cc pipeline_config.cc messages.cc
+  DEPS ttv_ball ttv_core opencv_core
+  PRIVATE_DEPS ttv_proto)
