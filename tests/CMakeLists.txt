@@ -10,3 +10,7 @@ add_dependencies(predict_cli_tests ttvision)
 ttv_add_test(NAME proto_compat_tests SRCS proto_compat_test.cc DEPS ttv_proto LABELS unit)
 
 ttv_add_test(NAME packages_tests SRCS packages_test.cc LABELS unit)
+
+ttv_add_test(NAME process_cli_tests SRCS process_cli_test.cc DEPS yaml-cpp LABELS e2e)
+target_compile_definitions(process_cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>")
+add_dependencies(process_cli_tests ttvision)

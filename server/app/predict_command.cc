@@ -213,6 +213,18 @@ int RunPredict(const std::vector<std::string>& args) {
   if (!written.ok()) return parser.Failure(written.message());
   std::cout << "wrote " << parser.Get("out") << ": " << seq << " envelopes from " << rows
             << " rows (" << skipped << " skipped)\n";
+  const ball::BallAdaptation& adapted = (*tracker)->adaptation();
+  const ball::FlightModel& model = (*tracker)->model();
+  std::cout << "adapted model: ";
+  if (model.bounce_model == BounceModel::kPhysical) {
+    std::cout << "restitution " << model.table.restitution << ", friction " << model.table.friction;
+  } else {
+    std::cout << "linear kx " << model.linear.kx << ", ky " << model.linear.ky << ", kz "
+              << model.linear.kz << ", bx " << model.linear.bx << ", bz " << model.linear.bz;
+  }
+  std::cout << ", drag scale " << adapted.drag_scale << " (" << adapted.bounces << " bounces, "
+            << adapted.friction_samples << " sliding, " << adapted.drag_samples
+            << " drag segments)\n";
   return kExitOk;
 }
 

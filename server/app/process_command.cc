@@ -32,6 +32,7 @@ int RunProcess(const std::vector<std::string>& args) {
   parser.Flag("no-shadow-correction", "report the streak's centre, not its leading end");
   parser.Flag("no-roi", "search every full frame (no window around the prediction)");
   parser.Flag("no-observations", "leave out the per-camera observations");
+  parser.Flag("timings", "fill in observations' processing_s (then the output is not deterministic)");
   parser.Option("frames", "N", "process only the first N frames");
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("out")) return parser.BadInput("--out FILE.jsonl is required");
@@ -80,7 +81,10 @@ int RunProcess(const std::vector<std::string>& args) {
     for (const cv::Mat& image : images) input.images.push_back(&image);
     Result<PipelineResult> result = (*pipeline)->Process(input);
     if (!result.ok()) return parser.Failure(result.status().ToString());
-    for (const CameraResult& c : result->cameras) detection_s += c.processing_s;
+    for (CameraResult& c : result->cameras) {
+      detection_s += c.processing_s;
+      if (!parser.IsSet("timings")) c.processing_s = 0.0;
+    }
     if (parser.IsSet("no-observations")) result->cameras.clear();
     if (result->ball && result->ball->measured) ++measured;
     envelopes.clear();

@@ -6,6 +6,9 @@
 #include <cmath>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#if defined(__SSE2__)
+#include <emmintrin.h>  // every x86-64 has SSE2
+#endif
 
 #include "core/logging.h"
 
@@ -153,7 +156,11 @@ std::optional<Ellipse> FromRotatedRect(const cv::RotatedRect& r) {
 class DetectorImpl final : public BallDetector {
  public:
   DetectorImpl(const BallDetectorOptions& options, PixelFormat format, int width, int height)
-      : options_(options), bayer_(format == PixelFormat::kBayerRg8), width_(width), height_(height) {}
+      : options_(options),
+        bayer_(format == PixelFormat::kBayerRg8),
+        width_(width),
+        height_(height),
+        stride_(options.coarse_stride > 0 ? options.coarse_stride : (width >= 960 ? 4 : 2)) {}
 
   std::vector<BallCandidate> Detect(const cv::Mat& image,
                                     const std::optional<DetectionHint>& hint) override {
@@ -200,7 +207,7 @@ class DetectorImpl final : public BallDetector {
   // like background.
   void EstimateGain(const cv::Mat& image) {
     std::array<double, 3> sum_i{}, sum_b{};
-    const int step = 32;
+    const int step = 48;
     for (int y = step / 2; y + 1 < height_; y += step) {
       for (int x = step / 2; x + 1 < width_; x += step) {
         int a[3], b[3];
@@ -249,8 +256,8 @@ class DetectorImpl final : public BallDetector {
     const int ratio = static_cast<int>(std::lround(options_.chroma_ratio * 1024));
     const int saturation = static_cast<int>(std::lround(options_.min_saturation * 1024));
     const int moved_l1 = static_cast<int>(std::lround(options_.foreground_diff));
-    for (int y = roi.y; y + 1 < roi.y + roi.height; y += 2) {
-      for (int x = roi.x; x + 1 < roi.x + roi.width; x += 2) {
+    for (int y = roi.y; y + 1 < roi.y + roi.height; y += stride_) {
+      for (int x = roi.x; x + 1 < roi.x + roi.width; x += stride_) {
         int a[3], b[3];
         Sample<kBayer>(image, x, y, a);
         Sample<kBayer>(background_, x, y, b);
@@ -281,9 +288,11 @@ class DetectorImpl final : public BallDetector {
     }
     std::vector<BallCandidate> out;
     if (cells.empty() || cells.size() > 20000) return out;
-    for (const Seeds& s : Cluster(cells, 4)) {
+    for (const Seeds& s : Cluster(cells, 2 * stride_)) {
       if (s.count < options_.min_seed_cells) continue;
-      const int grow = static_cast<int>(std::ceil(options_.max_radius_px * 0.5)) + 4;
+      // The weak region reaches past the strong seeds by about a radius and the streak's ramp.
+      const double reach = hint && hint->radius_px > 0.0 ? 1.5 * hint->radius_px : 0.5 * options_.max_radius_px;
+      const int grow = static_cast<int>(std::ceil(reach)) + stride_ + kGrowPx + 2;
       cv::Rect window(s.x0 - grow, s.y0 - grow, s.x1 - s.x0 + 2 + 2 * grow, s.y1 - s.y0 + 2 + 2 * grow);
       window = Clip(EvenAligned(window), width_ & ~1, height_ & ~1);
       if (const std::optional<BallCandidate> c = Refine(image, window, s, hint)) out.push_back(*c);
@@ -309,6 +318,10 @@ class DetectorImpl final : public BallDetector {
       back = background_(window);
     }
     const ColourGate gate{options_, 1.0};
+    const float g0 = static_cast<float>(gain_[0]), g1 = static_cast<float>(gain_[1]),
+                g2 = static_cast<float>(gain_[2]);
+    // Every gate needs at least this much difference (Cr <= |D|_1 / 2, Y <= |D|_1, V <= |D|_1).
+    const float min_l1 = static_cast<float>(std::min({2.0 * options_.cr_min, options_.y_min, options_.value_min}));
     cv::Mat strength(window.size(), CV_32F), raw(window.size(), CV_32F);
     cv::Mat mask(window.size(), CV_8U);
     for (int y = 0; y < window.height; ++y) {
@@ -318,20 +331,25 @@ class DetectorImpl final : public BallDetector {
       float* w = raw.ptr<float>(y);
       uint8_t* m = mask.ptr<uint8_t>(y);
       for (int x = 0; x < window.width; ++x) {
-        const double db = a[3 * x] - gain_[0] * b[3 * x], dg = a[3 * x + 1] - gain_[1] * b[3 * x + 1],
-                     dr = a[3 * x + 2] - gain_[2] * b[3 * x + 2];
+        const float db = a[3 * x] - g0 * b[3 * x], dg = a[3 * x + 1] - g1 * b[3 * x + 1],
+                    dr = a[3 * x + 2] - g2 * b[3 * x + 2];
+        const float l1 = std::abs(db) + std::abs(dg) + std::abs(dr);
+        // Moment weight: the size of the difference, linear in the ball's coverage whatever the
+        // background, less the noise floor.
+        w[x] = std::max(0.f, l1 - static_cast<float>(kNoiseFloor));
+        if (l1 < min_l1) {  // too faint for any gate
+          s[x] = 0.f;
+          m[x] = 0;
+          continue;
+        }
         // The difference has the ball's colour, or the pixel has it and differs (a ball over
-        // a red or orange background differs from it in an other hue).
-        const double l1 = std::abs(db) + std::abs(dg) + std::abs(dr);
+        // a red or orange background differs from it in another hue).
         double strength = gate.Strength(db, dg, dr);
         if (strength <= 0.0 && l1 >= options_.foreground_diff) {
           strength = gate.Strength(a[3 * x], a[3 * x + 1], a[3 * x + 2]);
         }
         s[x] = static_cast<float>(strength);
-        // Moment weight: the size of the difference, linear in the ball's coverage whatever the
-        // background, less the noise floor.
-        w[x] = static_cast<float>(std::max(0.0, l1 - kNoiseFloor));
-        m[x] = s[x] > 0.f ? 255 : 0;
+        m[x] = strength > 0.0 ? 255 : 0;
       }
     }
     cv::Mat labels, stats, centroids;
@@ -486,25 +504,43 @@ class DetectorImpl final : public BallDetector {
   }
 
   // Running average over one slice of rows, not learning what differs from it (the ball).
+  // Running average over one slice of rows: b += (a - b) / 8 per byte where |a - b| is below
+  // foreground_diff (what moves, the ball, is not learnt). The slow exposure drift is learnt;
+  // the per-frame gain covers what the background has not caught up with.
   void UpdateBackground(const cv::Mat& image) {
     const int slices = options_.background_slices;
-    const float rate = static_cast<float>(options_.background_rate);
-    const int channels = bayer_ ? 1 : 3;
-    const double limit = options_.foreground_diff;
+    const int shift = options_.background_rate_shift;
+    const int limit = static_cast<int>(std::lround(options_.foreground_diff));
+    const int n = width_ * (bayer_ ? 1 : 3);
     for (int y = static_cast<int>(frame_ % static_cast<uint64_t>(slices)); y < height_; y += slices) {
       const uint8_t* a = image.ptr<uint8_t>(y);
       uint8_t* b = background_.ptr<uint8_t>(y);
-      for (int x = 0; x < width_; ++x) {
-        bool still = true;
-        for (int k = 0; k < channels; ++k) {
-          const int i = x * channels + k;
-          still = still && std::abs(a[i] - gain_[bayer_ ? 1 : static_cast<size_t>(k)] * b[i]) < limit;
-        }
-        if (!still) continue;
-        for (int k = 0; k < channels; ++k) {
-          const int i = x * channels + k;
-          b[i] = static_cast<uint8_t>(std::lround(b[i] + rate * (a[i] - b[i])));
-        }
+      int i = 0;
+#if defined(__SSE2__)
+      const __m128i zero = _mm_setzero_si128();
+      const __m128i below = _mm_set1_epi8(static_cast<char>(std::min(limit - 1, 127)));
+      const __m128i round = _mm_set1_epi16(static_cast<int16_t>((1 << shift) >> 1));
+      for (; i + 16 <= n; i += 16) {
+        const __m128i va = _mm_loadu_si128(reinterpret_cast<const __m128i*>(a + i));
+        const __m128i vb = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + i));
+        const __m128i diff = _mm_or_si128(_mm_subs_epu8(va, vb), _mm_subs_epu8(vb, va));
+        const __m128i still = _mm_cmpeq_epi8(_mm_subs_epu8(diff, below), zero);  // diff < limit
+        // b + (a - b) / 2^shift, rounded, in 16 bits.
+        auto step = [&](__m128i a16, __m128i b16) {
+          const __m128i d = _mm_sub_epi16(a16, b16);
+          const __m128i up = _mm_srai_epi16(_mm_add_epi16(d, round), shift);
+          return _mm_add_epi16(b16, up);
+        };
+        const __m128i lo = step(_mm_unpacklo_epi8(va, zero), _mm_unpacklo_epi8(vb, zero));
+        const __m128i hi = step(_mm_unpackhi_epi8(va, zero), _mm_unpackhi_epi8(vb, zero));
+        const __m128i learnt = _mm_packus_epi16(lo, hi);
+        const __m128i out = _mm_or_si128(_mm_and_si128(still, learnt), _mm_andnot_si128(still, vb));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(b + i), out);
+      }
+#endif
+      for (; i < n; ++i) {
+        const int d = a[i] - b[i];
+        if (std::abs(d) < limit) b[i] = static_cast<uint8_t>(b[i] + ((d + ((1 << shift) >> 1)) >> shift));
       }
     }
   }
@@ -512,6 +548,7 @@ class DetectorImpl final : public BallDetector {
   BallDetectorOptions options_;
   bool bayer_;
   int width_, height_;
+  int stride_;  // of the coarse search, pixels (even)
   cv::Mat background_;
   std::array<double, 3> gain_{1.0, 1.0, 1.0};
   uint64_t frame_ = 0;
@@ -549,10 +586,13 @@ Status BallDetectorOptions::Check() const {
   TTV_OPTION_GT(min_radius_px, 0.0);
   TTV_OPTION_GT(max_radius_px, min_radius_px);
   TTV_OPTION_GE(min_seed_cells, 1);
+  TTV_OPTION_GE(coarse_stride, 0);
+  TTV_OPTION_LE(coarse_stride, 8);
+  if (coarse_stride % 2 != 0) return Status::BadField("coarse_stride", StrCat("must be even (0: auto), got ", coarse_stride));
   TTV_OPTION_GE(max_candidates, 1);
   TTV_OPTION_GE(roi_margin_px, 0.0);
-  TTV_OPTION_GT(background_rate, 0.0);
-  TTV_OPTION_LE(background_rate, 1.0);
+  TTV_OPTION_GE(background_rate_shift, 0);
+  TTV_OPTION_LE(background_rate_shift, 7);
   TTV_OPTION_GE(background_slices, 1);
   TTV_OPTION_GT(foreground_diff, 0.0);
   return Status::Ok();

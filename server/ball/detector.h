@@ -7,8 +7,9 @@
 //   a mixed pixel of ball and background differs from the background by alpha (F - B), whose
 //   chroma points the ball's way whatever the background's colour. `g` is a per-channel gain
 //   estimated every frame, so auto-exposure and white-balance drift do not light up the frame.
-// - Search runs on every second pixel of every second row (a Bayer 2x2 cell gives B, G, R
-//   directly, so a mosaic needs no demosaic there), strong seeds only; each seed cluster is then
+// - Search runs on a coarse grid (every 2nd or 4th pixel of every 2nd or 4th row; a Bayer 2x2
+//   cell gives B, G, R directly, so a mosaic needs no demosaic there), strong seeds only; each
+//   seed cluster is then
 //   refined at full resolution in a small window (demosaiced when the input is Bayer).
 // - Besides the seed's fit, OpenCV's fitEllipse, AMS and Direct, and `kMoments`: the centre of
 //   the blur streak from the binary region's centroid (a uniformly moving ball's time-averaged
@@ -71,13 +72,14 @@ struct BallDetectorOptions {
   // Candidates.
   double min_radius_px = 2.0;
   double max_radius_px = 40.0;
-  int min_seed_cells = 2;     // coarse cells (2x2 pixels) a candidate needs
+  int min_seed_cells = 2;     // coarse cells a candidate needs
+  int coarse_stride = 0;      // coarse search step, pixels, even; 0: 4 from 960 px wide, else 2
   int max_candidates = 8;     // kept per image, best first
-  double roi_margin_px = 48;  // around the hint's predicted streak
+  double roi_margin_px = 32;  // around the hint's predicted streak
 
   // Background: running average over a slice of rows per frame.
-  double background_rate = 0.125;  // weight of the new frame in an update
-  int background_slices = 8;       // rows updated per frame: every background_slices-th
+  int background_rate_shift = 3;  // an update moves the background 1/2^shift of the way
+  int background_slices = 64;     // rows updated per frame: every background_slices-th
   double foreground_diff = 20.0;   // |D| above this (max over channels) is not learnt
 
   Status Check() const;

@@ -10,6 +10,47 @@ constexpr double kNsPerS = 1e9;
 
 Eigen::Matrix3d Symmetric(const Eigen::Matrix3d& m) { return 0.5 * (m + m.transpose()); }
 
+// Adaptation: a sample whose standard deviation is at most this has full weight.
+constexpr double kRestitutionSigmaRef = 0.01;
+constexpr double kFrictionSigmaRef = 0.02;
+constexpr double kDragScaleSigmaRef = 0.03;
+constexpr double kLinearSigmaRefMps = 0.03;  // of the outgoing velocity, per axis
+// Observations this close to a modelled contact are used by neither side, s.
+constexpr double kContactGuardS = 0.002;
+// Typical regressors of the linear model's prior information (m/s): |vx|, |vy|, |vz| in.
+constexpr double kTypicalVx = 5.0, kTypicalVy = 0.7, kTypicalVz = 3.0;
+constexpr double kDragStep = 0.05;  // the drag profile's spacing in scale
+
+double SampleWeight(double sigma, double sigma_ref) {
+  if (!(sigma > 0.0) || !std::isfinite(sigma)) return 0.0;
+  return std::min(1.0, (sigma_ref / sigma) * (sigma_ref / sigma));
+}
+
+// Position, and velocity from the first and last observation under gravity, at `time_s`.
+BallState GuessState(const AeroOptions& aero,
+                     const std::vector<TimedObservation>& side,
+                     double time_s,
+                     const Eigen::Vector3d& spin) {
+  const TimedObservation& a = side.front();
+  const TimedObservation& b = side.back();
+  const double span = std::max(b.time_s - a.time_s, 1e-3);
+  const Eigen::Vector3d gravity(0.0, 0.0, -aero.gravity);
+  BallState state;
+  const Eigen::Vector3d mid_velocity = (b.position - a.position) / span;
+  const double mid_t = 0.5 * (a.time_s + b.time_s);
+  state.velocity = mid_velocity + gravity * (time_s - mid_t);
+  const TimedObservation& near = std::abs(a.time_s - time_s) < std::abs(b.time_s - time_s) ? a : b;
+  const double d = time_s - near.time_s;
+  state.position = near.position + state.velocity * d - 0.5 * gravity * d * d;
+  state.spin = spin;
+  return state;
+}
+
+// Flight without bounces, forwards or backwards.
+BallState Fly(const FlightModel& model, const BallState& state, double dt_s) {
+  return Propagate(model, state, dt_s, 0).state;
+}
+
 }  // namespace
 
 Status BallTrackerOptions::Check() const {
@@ -29,7 +70,64 @@ Status BallTrackerOptions::Check() const {
   TTV_OPTION_GE(spin_window, 3);
   TTV_OPTION_GE(spin_min_observations, 3);
   TTV_OPTION_GE(spin_iterations, 1);
+  TTV_OPTION_GT(adapt_forgetting, 0.0);
+  TTV_OPTION_LE(adapt_forgetting, 1.0);
+  TTV_OPTION_GT(adapt_prior_samples, 0.0);
+  TTV_OPTION_GE(adapt_after_observations, 3);
+  TTV_OPTION_GE(adapt_min_side_observations, 3);
+  TTV_OPTION_GT(adapt_window_s, 0.0);
+  TTV_OPTION_GT(adapt_max_rms_m, 0.0);
+  TTV_OPTION_GE(adapt_friction_margin, 1.0);
+  TTV_OPTION_GE(adapt_drag_min_observations, 6);
+  TTV_OPTION_GT(adapt_restitution_min, 0.0);
+  TTV_OPTION_GE(adapt_restitution_max, adapt_restitution_min);
+  TTV_OPTION_LE(adapt_restitution_max, 1.0);
+  TTV_OPTION_GE(adapt_friction_min, 0.0);
+  TTV_OPTION_GE(adapt_friction_max, adapt_friction_min);
+  TTV_OPTION_GT(adapt_drag_scale_min, 0.0);
+  TTV_OPTION_GE(adapt_drag_scale_max, adapt_drag_scale_min);
+  TTV_OPTION_GT(adapt_linear_k_max, 0.0);
+  TTV_OPTION_GE(adapt_linear_b_max, 0.0);
   return Status::Ok();
+}
+
+BallTracker::BallTracker(const BallTrackerOptions& options)
+    : options_(options), model_(options.model) {
+  const double w0 = options_.adapt_prior_samples;
+  const FlightModel& m = options_.model;
+  restitution_.Add(m.table.restitution, w0, 1.0);
+  friction_.Add(m.table.friction, w0, 1.0);
+  drag_scale_.Add(1.0, w0, 1.0);
+  // Prior information of the linear model: w0 samples at typical regressors, for each
+  // coefficient separately.
+  linear_x_.information.diagonal() << w0 * kTypicalVx * kTypicalVx, w0;
+  linear_x_.vector = linear_x_.information * Eigen::Vector2d(m.linear.kx, m.linear.bx);
+  linear_y_.information(0, 0) = w0 * kTypicalVy * kTypicalVy;
+  linear_y_.vector = linear_y_.information * Eigen::Matrix<double, 1, 1>(m.linear.ky);
+  linear_z_.information.diagonal() << w0 * kTypicalVz * kTypicalVz, w0;
+  linear_z_.vector = linear_z_.information * Eigen::Vector2d(m.linear.kz, m.linear.bz);
+}
+
+void BallTracker::UpdateModel() {
+  const BallTrackerOptions& o = options_;
+  const auto mean = [](const Estimate& e, double lo, double hi) {
+    return std::clamp(e.sum / e.weight, lo, hi);
+  };
+  model_.table.restitution = mean(restitution_, o.adapt_restitution_min, o.adapt_restitution_max);
+  model_.table.friction = mean(friction_, o.adapt_friction_min, o.adapt_friction_max);
+  adaptation_.drag_scale = mean(drag_scale_, o.adapt_drag_scale_min, o.adapt_drag_scale_max);
+  model_.aero.drag_kd = o.model.aero.drag_kd * adaptation_.drag_scale;
+  const Eigen::Vector2d x = linear_x_.information.ldlt().solve(linear_x_.vector);
+  const Eigen::Vector2d z = linear_z_.information.ldlt().solve(linear_z_.vector);
+  const double ky = linear_y_.vector(0) / linear_y_.information(0, 0);
+  const double k_max = o.adapt_linear_k_max, b_max = o.adapt_linear_b_max;
+  if (x.allFinite() && z.allFinite() && std::isfinite(ky)) {
+    model_.linear.kx = std::clamp(x[0], 0.0, k_max);
+    model_.linear.bx = std::clamp(x[1], -b_max, b_max);
+    model_.linear.ky = std::clamp(ky, 0.0, k_max);
+    model_.linear.kz = std::clamp(z[0], 1e-3, k_max);
+    model_.linear.bz = std::clamp(z[1], -b_max, b_max);
+  }
 }
 
 Result<std::unique_ptr<BallTracker>> BallTracker::Create(const BallTrackerOptions& options) {
@@ -44,11 +142,11 @@ void BallTracker::Predict(Filter* filter, int64_t timestamp_ns) const {
   start.position = filter->x.head<3>();
   start.velocity = filter->x.tail<3>();
   start.spin = filter->spin;
-  const PropagateResult moved = Propagate(options_.model, start, dt, 1);
+  const PropagateResult moved = Propagate(model_, start, dt, 1);
   Matrix6d f = Matrix6d::Identity();
   if (!moved.bounce_dt_s) {
     // Linearised flight: d a / d v = -c (|v| I + v v^T / |v|) + m [w]x, constant over the step.
-    const AeroOptions& aero = options_.model.aero;
+    const AeroOptions& aero = model_.aero;
     const Eigen::Vector3d v = 0.5 * (start.velocity + moved.state.velocity);
     const double speed = std::max(v.norm(), 1e-9);
     const double c = aero.drag_kd / aero.mass, m = aero.magnus_km / aero.mass;
@@ -66,7 +164,7 @@ void BallTracker::Predict(Filter* filter, int64_t timestamp_ns) const {
       BallState perturbed = start;
       constexpr double kStep = 1e-6;
       (k < 3 ? perturbed.position : perturbed.velocity)[k % 3] += kStep;
-      const BallState moved_k = Propagate(options_.model, perturbed, dt, 1).state;
+      const BallState moved_k = Propagate(model_, perturbed, dt, 1).state;
       f.block<3, 1>(0, k) = (moved_k.position - moved.state.position) / kStep;
       f.block<3, 1>(3, k) = (moved_k.velocity - moved.state.velocity) / kStep;
     }
@@ -180,19 +278,168 @@ void BallTracker::StartTrack(const BallObservation& observation) {
   FitSpin(&*track_);
 }
 
-void BallTracker::AfterPredict(Track* track) const {
+void BallTracker::AfterPredict(Track* track) {
   if (!track->filter.bounce_ns) return;
   track->pending_bounce_ns = track->filter.bounce_ns;
   track->filter.bounce_ns.reset();
+  // The segment before the contact, for the adaptation.
+  const double contact_s =
+      static_cast<double>(*track->pending_bounce_ns - track->origin_ns) / kNsPerS;
+  std::vector<TimedObservation> before;
+  for (const TimedObservation& o : track->segment) {
+    if (o.time_s < contact_s - kContactGuardS) before.push_back(o);
+  }
+  Track::Bounce bounce;
+  bounce.time_s = contact_s;
+  const double prior_sigma = options_.spin_prior_sigma_rad_s;
+  bounce.spin_in_mean = track->fitted_spin.value_or(Eigen::Vector3d::Zero());
+  bounce.spin_in_covariance =
+      track->fitted_spin ? track->spin_covariance
+                         : Eigen::Matrix3d(Eigen::Matrix3d::Identity() * prior_sigma * prior_sigma);
+  if (options_.adapt_drag &&
+      static_cast<int>(before.size()) >= options_.adapt_drag_min_observations) {
+    FitDrag(before, *track);
+  }
   // A new contact-free segment; its spin prior is what the bounce model made of the spin.
   track->segment.clear();
   track->segment_fitted = false;
+  track->fitted_spin.reset();
   track->spin_prior_mean = track->filter.spin;
   const double sigma = options_.bounce_spin_sigma_rad_s;
   track->spin_prior_covariance =
       track->spin_covariance + Eigen::Matrix3d::Identity() * sigma * sigma;
   track->spin_covariance = track->spin_prior_covariance;
   track->spin_valid = false;
+  track->bounce.reset();
+  if (!options_.adapt_bounce) return;
+  std::vector<TimedObservation> near;
+  for (const TimedObservation& o : before) {
+    if (o.time_s >= contact_s - options_.adapt_window_s) near.push_back(o);
+  }
+  if (static_cast<int>(near.size()) < options_.adapt_min_side_observations) return;
+  bounce.before = std::move(near);
+  bounce.spin_out_mean = track->spin_prior_mean;
+  bounce.spin_out_covariance = track->spin_prior_covariance;
+  track->bounce = std::move(bounce);
+}
+
+std::optional<FlightFit> BallTracker::FitSide(const std::vector<TimedObservation>& side,
+                                              double time_s,
+                                              const Eigen::Vector3d& spin_mean,
+                                              const Eigen::Matrix3d& spin_covariance,
+                                              const AeroOptions& aero) const {
+  const std::optional<FlightFit> fit = FitFlight(
+      aero, side, time_s, GuessState(aero, side, time_s, spin_mean), spin_mean, spin_covariance, 4);
+  if (!fit || !fit->state.position.allFinite() || !fit->state.velocity.allFinite() ||
+      !fit->covariance.allFinite() || fit->rms_m > options_.adapt_max_rms_m) {
+    return std::nullopt;
+  }
+  return fit;
+}
+
+void BallTracker::FitDrag(const std::vector<TimedObservation>& segment, const Track& track) {
+  // The residual at three drag scales; the parabola's minimum and curvature.
+  const double scale = adaptation_.drag_scale;
+  const double time_s = segment.back().time_s;
+  const Eigen::Vector3d spin_mean = track.spin_prior_mean;
+  const Eigen::Matrix3d& spin_covariance = track.spin_prior_covariance;
+  double chi2[3];
+  double sigma2 = 0.0;
+  for (const TimedObservation& o : segment) {
+    sigma2 += 1.0 / (o.sqrt_information.squaredNorm() / 3.0);
+  }
+  sigma2 /= static_cast<double>(segment.size());
+  for (int k = 0; k < 3; ++k) {
+    AeroOptions aero = model_.aero;
+    aero.drag_kd = options_.model.aero.drag_kd * (scale + (k - 1) * kDragStep);
+    const std::optional<FlightFit> fit = FitSide(segment, time_s, spin_mean, spin_covariance, aero);
+    if (!fit) return;
+    chi2[k] = fit->rms_m * fit->rms_m * static_cast<double>(fit->observations) / sigma2;
+  }
+  const double curvature = (chi2[0] - 2.0 * chi2[1] + chi2[2]) / (kDragStep * kDragStep);
+  if (!(curvature > 0.0)) return;
+  const double gradient = (chi2[2] - chi2[0]) / (2.0 * kDragStep);
+  const double best = scale - gradient / curvature;
+  // chi2(s) ~ c0 + g (s - scale) + 0.5 h (s - scale)^2 with h = curvature: sigma = sqrt(2 / h).
+  const double sigma = std::sqrt(2.0 / curvature);
+  if (!std::isfinite(best) || std::abs(best - scale) > 4.0 * kDragStep) return;
+  drag_scale_.Add(best, SampleWeight(sigma, kDragScaleSigmaRef), options_.adapt_forgetting);
+  ++adaptation_.drag_samples;
+  UpdateModel();
+}
+
+void BallTracker::FitBounce(Track* track) {
+  const Track::Bounce bounce = std::move(*track->bounce);
+  track->bounce.reset();
+  std::vector<TimedObservation> after;
+  for (const TimedObservation& o : track->segment) {
+    if (o.time_s > bounce.time_s + kContactGuardS &&
+        o.time_s <= bounce.time_s + options_.adapt_window_s) {
+      after.push_back(o);
+    }
+  }
+  if (static_cast<int>(after.size()) < options_.adapt_min_side_observations) return;
+  const std::optional<FlightFit> in =
+      FitSide(bounce.before, bounce.before.back().time_s, bounce.spin_in_mean,
+              bounce.spin_in_covariance, model_.aero);
+  const std::optional<FlightFit> out = FitSide(after, after.front().time_s, bounce.spin_out_mean,
+                                               bounce.spin_out_covariance, model_.aero);
+  if (!in || !out) return;
+  // The contact: where the incoming flight reaches the radius (Newton).
+  double t = bounce.time_s;
+  BallState at_in = Fly(model_, in->state, t - bounce.before.back().time_s);
+  for (int i = 0; i < 8 && at_in.velocity.z() < -1e-3; ++i) {
+    t -= (at_in.position.z() - kBallRadius) / at_in.velocity.z();
+    at_in = Fly(model_, in->state, t - bounce.before.back().time_s);
+  }
+  const BallState at_out = Fly(model_, out->state, t - after.front().time_s);
+  if (!(std::abs(at_in.position.z() - kBallRadius) < 1e-5) ||
+      !(std::abs(t - bounce.time_s) < 0.02) ||
+      !(std::abs(at_out.position.z() - kBallRadius) < 0.005) || !(at_in.velocity.z() < -0.5) ||
+      !(at_out.velocity.z() > 0.2)) {
+    return;
+  }
+  const Eigen::Vector3d& v_in = at_in.velocity;
+  const Eigen::Vector3d& v_out = at_out.velocity;
+  // Velocity variances at each side's reference instant (close enough at the contact).
+  const Eigen::Vector3d var_in = in->covariance.block<3, 3>(3, 3).diagonal();
+  const Eigen::Vector3d var_out = out->covariance.block<3, 3>(3, 3).diagonal();
+  const double forgetting = options_.adapt_forgetting;
+  ++adaptation_.bounces;
+  if (model_.bounce_model == BounceModel::kPhysical) {
+    const double e = -v_out.z() / v_in.z();
+    const double sigma_e = std::sqrt(var_out.z() + e * e * var_in.z()) / std::abs(v_in.z());
+    restitution_.Add(e, SampleWeight(sigma_e, kRestitutionSigmaRef), forgetting);
+    if (options_.adapt_friction) {
+      const double normal = v_out.z() - v_in.z();
+      const Eigen::Vector2d v_t = v_in.head<2>();
+      const Eigen::Vector3d& w = at_in.spin;
+      const Eigen::Vector2d slip(v_t.x() - kBallRadius * w.y(), v_t.y() + kBallRadius * w.x());
+      const double speed_t = v_t.norm();
+      if (speed_t > 0.5) {
+        // The slip along the direction of travel needs only the spin across it (observable).
+        const double slip_along = std::abs(slip.dot(v_t / speed_t));
+        constexpr double kRolling = (2.0 / 3.0) / (1.0 + 2.0 / 3.0);  // core/ball_physics.cc
+        if (kRolling * slip_along >
+            options_.adapt_friction_margin * model_.table.friction * normal) {
+          const double mu = (v_out.head<2>() - v_t).norm() / normal;
+          const double sigma_mu =
+              std::sqrt(var_in.x() + var_in.y() + var_out.x() + var_out.y()) / normal;
+          friction_.Add(mu, SampleWeight(sigma_mu, kFrictionSigmaRef), forgetting);
+          ++adaptation_.friction_samples;
+        }
+      }
+    }
+  } else {
+    const double sign = v_in.x() >= 0.0 ? 1.0 : -1.0;
+    linear_x_.Add(Eigen::Vector2d(v_in.x(), sign), v_out.x(),
+                  SampleWeight(std::sqrt(var_out.x()), kLinearSigmaRefMps), forgetting);
+    linear_y_.Add(Eigen::Matrix<double, 1, 1>(v_in.y()), v_out.y(),
+                  SampleWeight(std::sqrt(var_out.y()), kLinearSigmaRefMps), forgetting);
+    linear_z_.Add(Eigen::Vector2d(-v_in.z(), 1.0), v_out.z(),
+                  SampleWeight(std::sqrt(var_out.z()), kLinearSigmaRefMps), forgetting);
+  }
+  UpdateModel();
 }
 
 void BallTracker::FitSpin(Track* track) const {
@@ -210,13 +457,14 @@ void BallTracker::FitSpin(Track* track) const {
   initial.velocity = filter.x.tail<3>();
   initial.spin = filter.spin;
   const std::optional<FlightFit> fit =
-      FitFlight(options_.model.aero, observations,
+      FitFlight(model_.aero, observations,
                 static_cast<double>(filter.timestamp_ns - track->origin_ns) / kNsPerS, initial,
                 track->spin_prior_mean, track->spin_prior_covariance,
                 track->segment_fitted ? options_.spin_iterations : 3);
   if (!fit || !fit->state.spin.allFinite()) return;
   track->segment_fitted = true;
   filter.spin = fit->state.spin;
+  track->fitted_spin = fit->state.spin;
   track->spin_covariance = fit->covariance.bottomRightCorner<3, 3>();
   track->spin_valid = SpinConfidenceSigma(track->spin_covariance, initial.velocity) <
                       options_.spin_valid_sigma_rad_s;
@@ -277,6 +525,13 @@ std::optional<BallTrackState> BallTracker::Update(const BallObservation& observa
             {static_cast<double>(observation.timestamp_ns - track_->origin_ns) / kNsPerS,
              observation.position_in_table, SqrtInformation(Symmetric(observation.covariance))});
         FitSpin(&*track_);
+        if (track_->bounce) {
+          int past = 0;
+          for (const TimedObservation& o : track_->segment) {
+            past += o.time_s > track_->bounce->time_s + kContactGuardS ? 1 : 0;
+          }
+          if (past >= options_.adapt_after_observations) FitBounce(&*track_);
+        }
         candidate_ = Candidate{};
         return TakeState();
       }
@@ -327,8 +582,7 @@ std::optional<BallForecast> BallTracker::Forecast() const {
   start.position = filter.x.head<3>();
   start.velocity = filter.x.tail<3>();
   start.spin = filter.spin;
-  BallForecast forecast =
-      ForecastFlight(options_.model, options_.forecast, start, filter.timestamp_ns);
+  BallForecast forecast = ForecastFlight(model_, options_.forecast, start, filter.timestamp_ns);
   forecast.frame = track_->frame;
   forecast.track_id = track_->id;
   return forecast;

@@ -23,6 +23,24 @@
 //   it): the prior holds it near its mean. The filter and the forecast use the posterior mean;
 //   `spin_valid` is set when the components perpendicular to the velocity have a posterior
 //   standard deviation below spin_valid_sigma_rad_s.
+// - Adaptation (one rig, one table): the tracker learns the bounce, and a scale of the drag,
+//   from what it observes, and its filter and forecast use the learnt values (model()). After a
+//   modelled bounce, once adapt_after_observations observations lie past the contact, the raw
+//   observations on each side (within adapt_window_s of it) are fitted by ball/flight_fit.h,
+//   the contact instant is where the incoming fit reaches z = kBallRadius, and both fits give
+//   the velocity there (not the filtered states: the model biases those). kPhysical: the
+//   restitution from vz' = -e vz; the friction from the tangential velocity change over the
+//   normal one, |dv_t| / dv_z, only from bounces that surely slide (the rolling impulse
+//   (2/5) |slip| along the direction of travel, a lower bound of |slip| that needs no spin
+//   along the velocity, exceeds adapt_friction_margin * friction * dv_z). kLinear: the
+//   coefficients of ball/flight_model.h by least squares per axis (as ball/bounce_fit.h). The
+//   drag scale (drag_kd over the configured one) comes from each contact-free segment of at
+//   least adapt_drag_min_observations, at the bounce that ends it: the minimum of the fit's
+//   residual over three scales (a parabola). Every estimate is a weighted mean with exponential
+//   forgetting (adapt_forgetting per new sample; weights min(1, (sigma_ref / sigma)^2) from the
+//   fits' covariances) whose prior is the configured value with the weight of
+//   adapt_prior_samples samples, clamped to its adapt_*_min/max range. The estimates persist
+//   across tracks; they are deterministic (no randomness, fixed iteration counts).
 // - `measured` (CONTRACTS.md): true for the state returned by an accepted observation, false
 //   for coasted or predicted states.
 //
@@ -67,6 +85,27 @@ struct BallTrackerOptions {
   int spin_min_observations = 8;          // no fit on fewer
   int spin_iterations = 1;                // Gauss-Newton steps per update (3 for the first)
 
+  // Online adaptation (see the header comment).
+  bool adapt_bounce = true;              // restitution (and friction) or linear coefficients
+  bool adapt_friction = true;            // kPhysical: also the friction
+  bool adapt_drag = true;                // the drag scale
+  double adapt_forgetting = 0.9;         // weight of the past per new sample, (0, 1]
+  double adapt_prior_samples = 0.25;     // the configured values weigh this many samples
+  int adapt_after_observations = 12;     // past the contact before the bounce's fit
+  int adapt_min_side_observations = 6;   // fewer before the contact: no sample
+  double adapt_window_s = 0.2;           // observations within this of the contact, s
+  double adapt_max_rms_m = 0.005;        // a side fit with a larger RMS residual is not used
+  double adapt_friction_margin = 1.3;    // sliding test (header comment)
+  int adapt_drag_min_observations = 30;  // shorter segments give no drag sample
+  double adapt_restitution_min = 0.6;
+  double adapt_restitution_max = 0.98;
+  double adapt_friction_min = 0.05;
+  double adapt_friction_max = 0.6;
+  double adapt_drag_scale_min = 0.7;
+  double adapt_drag_scale_max = 1.4;
+  double adapt_linear_k_max = 1.2;  // kx, ky, kz in [0, this]
+  double adapt_linear_b_max = 1.5;  // |bx|, |bz| at most this, m/s
+
   Status Check() const;
 };
 
@@ -78,6 +117,14 @@ struct BallObservation {
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity() * 1e-6;  // m^2
   int num_cameras = 0;
   double reprojection_rms_px = 0.0;
+};
+
+// What the tracker has learnt (BallTracker::adaptation()).
+struct BallAdaptation {
+  int bounces = 0;           // bounce samples used
+  int friction_samples = 0;  // of those, sliding ones used for the friction (kPhysical)
+  int drag_samples = 0;      // segments used for the drag scale
+  double drag_scale = 1.0;   // drag_kd in use over the configured one
 };
 
 // Maps 1:1 onto ttvision.v1.BallState (ball/messages.h).
@@ -117,6 +164,9 @@ class BallTracker {
 
   bool has_track() const { return track_.has_value(); }
   const BallTrackerOptions& options() const { return options_; }
+  // The flight and bounce model in use: options().model with the adapted coefficients.
+  const FlightModel& model() const { return model_; }
+  const BallAdaptation& adaptation() const { return adaptation_; }
 
  private:
   using Vector6d = Eigen::Matrix<double, 6, 1>;
@@ -151,9 +201,40 @@ class BallTracker {
     bool segment_fitted = false;
     Eigen::Vector3d spin_prior_mean = Eigen::Vector3d::Zero();
     Eigen::Matrix3d spin_prior_covariance = Eigen::Matrix3d::Identity();
+    // The latest spin fit's posterior (the incoming spin prior of a bounce's fit).
+    std::optional<Eigen::Vector3d> fitted_spin;
+    // A modelled bounce awaiting its outgoing observations (adaptation).
+    struct Bounce {
+      double time_s = 0.0;  // modelled contact, relative to origin_ns
+      std::vector<TimedObservation> before;
+      Eigen::Vector3d spin_in_mean = Eigen::Vector3d::Zero();
+      Eigen::Matrix3d spin_in_covariance = Eigen::Matrix3d::Identity();
+      Eigen::Vector3d spin_out_mean = Eigen::Vector3d::Zero();
+      Eigen::Matrix3d spin_out_covariance = Eigen::Matrix3d::Identity();
+    };
+    std::optional<Bounce> bounce;
+  };
+  // A weighted mean with exponential forgetting and a prior (see the header comment).
+  struct Estimate {
+    double sum = 0.0;     // of weight * value
+    double weight = 0.0;  // total
+    void Add(double value, double w, double forgetting) {
+      sum = forgetting * sum + w * value;
+      weight = forgetting * weight + w;
+    }
+  };
+  // Weighted least squares with forgetting and a prior, y = x^T beta (the linear model's axes).
+  template <int N>
+  struct Regression {
+    Eigen::Matrix<double, N, N> information = Eigen::Matrix<double, N, N>::Zero();
+    Eigen::Matrix<double, N, 1> vector = Eigen::Matrix<double, N, 1>::Zero();
+    void Add(const Eigen::Matrix<double, N, 1>& x, double y, double w, double forgetting) {
+      information = forgetting * information + w * x * x.transpose();
+      vector = forgetting * vector + w * y * x;
+    }
   };
 
-  explicit BallTracker(const BallTrackerOptions& options) : options_(options) {}
+  explicit BallTracker(const BallTrackerOptions& options);
 
   void Predict(Filter* filter, int64_t timestamp_ns) const;
   // Squared Mahalanobis distance of `observation` from the (predicted) filter.
@@ -162,14 +243,28 @@ class BallTracker {
   // Feeds the candidate; returns true when it is confirmed.
   bool FeedCandidate(const BallObservation& observation);
   void StartTrack(const BallObservation& observation);
-  void AfterPredict(Track* track) const;
+  void AfterPredict(Track* track);
   void FitSpin(Track* track) const;
+  // Adaptation: a bounce's fit once enough observations follow it, a segment's drag sample.
+  void FitBounce(Track* track);
+  void FitDrag(const std::vector<TimedObservation>& segment, const Track& track);
+  std::optional<FlightFit> FitSide(const std::vector<TimedObservation>& side,
+                                   double time_s,
+                                   const Eigen::Vector3d& spin_mean,
+                                   const Eigen::Matrix3d& spin_covariance,
+                                   const AeroOptions& aero) const;
+  void UpdateModel();
   bool InPlay(const Filter& filter) const;
   BallTrackState StateOf(const Track& track, const Filter& filter) const;
   // StateOf the current track, reporting (and clearing) its pending bounce.
   BallTrackState TakeState();
 
   BallTrackerOptions options_;
+  FlightModel model_;  // options_.model with the adapted values
+  BallAdaptation adaptation_;
+  Estimate restitution_, friction_, drag_scale_;
+  Regression<2> linear_x_, linear_z_;
+  Regression<1> linear_y_;
   std::optional<Track> track_;
   Candidate candidate_;
   uint32_t next_id_ = 1;

@@ -52,6 +52,31 @@ void ReadBallTrackerOptions(ConfigSection section,
   section.Get("spin_window", &options->spin_window);
   section.Get("spin_min_observations", &options->spin_min_observations);
   section.Get("spin_iterations", &options->spin_iterations);
+  for (const auto& [key, value] : std::initializer_list<std::pair<const char*, bool*>>{
+           {"adapt_bounce", &options->adapt_bounce},
+           {"adapt_friction", &options->adapt_friction},
+           {"adapt_drag", &options->adapt_drag}}) {
+    section.Get(key, value);
+  }
+  section.Get("adapt_after_observations", &options->adapt_after_observations);
+  section.Get("adapt_min_side_observations", &options->adapt_min_side_observations);
+  section.Get("adapt_drag_min_observations", &options->adapt_drag_min_observations);
+  for (const auto& [key, value] : std::initializer_list<std::pair<const char*, double*>>{
+           {"adapt_forgetting", &options->adapt_forgetting},
+           {"adapt_prior_samples", &options->adapt_prior_samples},
+           {"adapt_window_s", &options->adapt_window_s},
+           {"adapt_max_rms_m", &options->adapt_max_rms_m},
+           {"adapt_friction_margin", &options->adapt_friction_margin},
+           {"adapt_restitution_min", &options->adapt_restitution_min},
+           {"adapt_restitution_max", &options->adapt_restitution_max},
+           {"adapt_friction_min", &options->adapt_friction_min},
+           {"adapt_friction_max", &options->adapt_friction_max},
+           {"adapt_drag_scale_min", &options->adapt_drag_scale_min},
+           {"adapt_drag_scale_max", &options->adapt_drag_scale_max},
+           {"adapt_linear_k_max", &options->adapt_linear_k_max},
+           {"adapt_linear_b_max", &options->adapt_linear_b_max}}) {
+    section.Get(key, value);
+  }
   ConfigSection forecast = section.Section("forecast");
   forecast.Get("path_step_s", &options->forecast.path_step_s);
   forecast.Get("path_horizon_s", &options->forecast.path_horizon_s);

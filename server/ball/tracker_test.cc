@@ -195,6 +195,175 @@ TEST(BallTracker, GatingRejectsAnOutlierAndCoastingEnds) {
   EXPECT_FALSE(tracker->Forecast().has_value());
 }
 
+// Adaptation: balls from the robot's end, one every 2 s (each its own track), varied in speed,
+// direction and spin, each bouncing once on the player's half.
+BallState Launch(int k) {
+  BallState ball;
+  ball.position = {1.3, 0.15 - 0.05 * (k % 4), 0.30};
+  ball.velocity = {-4.3 - 0.5 * (k % 5), -0.3 + 0.15 * (k % 3), 1.2 + 0.15 * (k % 3)};
+  ball.spin = {10.0 * (k % 3) - 10.0, -60.0 + 25.0 * (k % 4), 15.0};
+  return ball;
+}
+
+constexpr double kFlightStartS = 2.0;  // between launches, > max_coast_s
+
+// Feeds flight `k` of `world` noise-free from its start up to `until_s` after it (or 0.7 s).
+void Fly(const FlightModel& world, int k, BallTracker* tracker, double until_s = 0.7) {
+  const BallState ball = Launch(k);
+  const double t0 = k * kFlightStartS;
+  for (int i = 0; i * kFrameS <= until_s + 1e-9; ++i) {
+    const double t = i * kFrameS;
+    const Eigen::Vector3d p = Propagate(world, ball, t).state.position;
+    if (p.z() < 0.0) break;
+    tracker->Update(Observe(static_cast<uint64_t>(k * 1000 + i), t0 + t, p));
+  }
+}
+
+// Forecast of flight `k` issued 0.2 s before its bounce: the error of the landing point and of
+// the path 0.3 s after the bounce (m).
+std::pair<double, double> ForecastErrors(const FlightModel& world, int k, BallTracker* tracker) {
+  const BallState ball = Launch(k);
+  const PropagateResult ahead = Propagate(world, ball, 1.0);
+  EXPECT_TRUE(ahead.bounce_dt_s.has_value());
+  const double bounce_s = ahead.bounce_dt_s.value_or(0.0);
+  Fly(world, k, tracker, bounce_s - 0.2);
+  const std::optional<BallForecast> forecast = tracker->Forecast();
+  if (!forecast || !forecast->next_bounce) {
+    ADD_FAILURE() << "no forecast bounce, flight " << k;
+    return {1.0, 1.0};
+  }
+  const double landing =
+      (forecast->next_bounce->position - ahead.at_bounce.position).head<2>().norm();
+  const int64_t target_ns = Ns(k * kFlightStartS + bounce_s + 0.3);
+  const TimedPosition* nearest = &forecast->path.front();
+  for (const TimedPosition& point : forecast->path) {
+    if (std::abs(point.timestamp_ns - target_ns) < std::abs(nearest->timestamp_ns - target_ns)) {
+      nearest = &point;
+    }
+  }
+  const double at_s = (nearest->timestamp_ns - Ns(k * kFlightStartS)) * 1e-9;
+  const double path = (nearest->position - Propagate(world, ball, at_s).state.position).norm();
+  return {landing, path};
+}
+
+TEST(BallTracker, AdaptsRestitutionAndDragToTheTable) {
+  FlightModel world;  // the tracker believes restitution 0.89, the configured drag
+  world.table.restitution = 0.80;
+  world.aero.drag_kd *= 1.1;
+  std::unique_ptr<BallTracker> adapting = MakeTracker();
+  BallTrackerOptions fixed_options;
+  fixed_options.adapt_bounce = false;
+  fixed_options.adapt_drag = false;
+  std::unique_ptr<BallTracker> fixed = MakeTracker(fixed_options);
+  std::vector<double> restitution;
+  for (int k = 0; k < 5; ++k) {
+    Fly(world, k, adapting.get());
+    Fly(world, k, fixed.get());
+    restitution.push_back(adapting->model().table.restitution);
+  }
+  EXPECT_GE(adapting->adaptation().bounces, 5);
+  EXPECT_GE(adapting->adaptation().drag_samples, 5);
+  // Persists across tracks and converges within a few bounces.
+  EXPECT_LT(restitution[0], 0.89);
+  EXPECT_NEAR(restitution[2], 0.80, 0.02);
+  EXPECT_NEAR(restitution[4], 0.80, 0.005);
+  EXPECT_NEAR(adapting->adaptation().drag_scale, 1.1, 0.02);
+  EXPECT_NEAR(adapting->model().aero.drag_kd, world.aero.drag_kd, 0.02 * world.aero.drag_kd);
+  EXPECT_NEAR(adapting->model().table.friction, 0.25, 0.02);  // the world's
+  EXPECT_EQ(fixed->model().table.restitution, 0.89);
+  EXPECT_EQ(fixed->adaptation().bounces, 0);
+  for (int k = 5; k < 9; ++k) {
+    const auto [landing, path] = ForecastErrors(world, k, adapting.get());
+    const auto [fixed_landing, fixed_path] = ForecastErrors(world, k, fixed.get());
+    EXPECT_LT(landing, 0.005) << "flight " << k;
+    EXPECT_LT(path, 0.025) << "flight " << k;
+    EXPECT_GT(fixed_path, 0.06) << "flight " << k;
+    EXPECT_LT(path, 0.35 * fixed_path) << "flight " << k;
+    EXPECT_LT(landing, fixed_landing) << "flight " << k;
+  }
+}
+
+TEST(BallTracker, AdaptationMatchesTheConfiguredWorld) {
+  // The tracker's own world: the estimates stay where they are.
+  const FlightModel world;
+  std::unique_ptr<BallTracker> tracker = MakeTracker();
+  for (int k = 0; k < 6; ++k) Fly(world, k, tracker.get());
+  EXPECT_GE(tracker->adaptation().bounces, 6);
+  EXPECT_NEAR(tracker->model().table.restitution, 0.89, 0.003);
+  EXPECT_NEAR(tracker->model().table.friction, 0.25, 0.01);
+  EXPECT_NEAR(tracker->adaptation().drag_scale, 1.0, 0.01);
+}
+
+TEST(BallTracker, AdaptsTheLinearBounceModel) {
+  FlightModel world;
+  world.bounce_model = BounceModel::kLinear;
+  world.linear = {0.70, 0.55, 0.82, 0.25, 0.10};
+  BallTrackerOptions options;
+  options.model.bounce_model = BounceModel::kLinear;  // believes the seed's Table 2
+  std::unique_ptr<BallTracker> tracker = MakeTracker(options);
+  for (int k = 0; k < 10; ++k) Fly(world, k, tracker.get());
+  EXPECT_GE(tracker->adaptation().bounces, 10);
+  // The adapted model bounces like the world over the launches' range of incoming velocities.
+  for (const Eigen::Vector3d& v :
+       {Eigen::Vector3d(-4.2, -0.2, -2.6), Eigen::Vector3d(-5.0, 0.2, -2.8)}) {
+    BallState in;
+    in.position = {-0.5, 0.0, kBallRadius};
+    in.velocity = v;
+    const Eigen::Vector3d believed = ApplyBounce(tracker->model(), in).velocity;
+    const Eigen::Vector3d truth = ApplyBounce(world, in).velocity;
+    EXPECT_LT((believed - truth).norm(), 0.05)
+        << believed.transpose() << " vs " << truth.transpose();
+    const Eigen::Vector3d configured = ApplyBounce(options.model, in).velocity;
+    EXPECT_GT((configured - truth).norm(), 0.2);
+  }
+}
+
+TEST(BallTracker, GatingHoldsWhileAdapting) {
+  FlightModel world;
+  world.table.restitution = 0.80;
+  std::unique_ptr<BallTracker> tracker = MakeTracker();
+  for (int k = 0; k < 4; ++k) Fly(world, k, tracker.get());
+  const double learnt = tracker->model().table.restitution;
+  ASSERT_NEAR(learnt, 0.80, 0.01);
+  // A flight with outliers just after its bounce: they are rejected, the track keeps its id and
+  // the estimate is not thrown off.
+  const int k = 4;
+  const BallState ball = Launch(k);
+  const double bounce_s = *Propagate(world, ball, 1.0).bounce_dt_s;
+  const double t0 = k * kFlightStartS;
+  std::optional<uint32_t> id;
+  int rejected = 0;
+  for (int i = 0; i * kFrameS <= 0.7; ++i) {
+    const double t = i * kFrameS;
+    Eigen::Vector3d p = Propagate(world, ball, t).state.position;
+    const bool outlier = t > bounce_s && t < bounce_s + 0.05 && i % 2 == 0;
+    if (outlier) p += Eigen::Vector3d(0.0, 0.06, 0.04);
+    const std::optional<BallTrackState> state =
+        tracker->Update(Observe(static_cast<uint64_t>(i), t0 + t, p));
+    if (outlier) {
+      rejected += state ? 0 : 1;
+    } else if (state) {
+      if (!id) id = state->track_id;
+      EXPECT_EQ(state->track_id, *id) << "frame " << i;
+    }
+  }
+  EXPECT_GE(rejected, 3);
+  EXPECT_GE(tracker->adaptation().bounces, 5);
+  EXPECT_NEAR(tracker->model().table.restitution, 0.80, 0.01);
+}
+
+TEST(BallTracker, AdaptationOptionsAreChecked) {
+  BallTrackerOptions options;
+  options.adapt_forgetting = 0.0;
+  EXPECT_EQ(options.Check().field(), "adapt_forgetting");
+  options = {};
+  options.adapt_restitution_max = 0.5;
+  EXPECT_EQ(options.Check().field(), "adapt_restitution_max");
+  options = {};
+  options.adapt_after_observations = 2;
+  EXPECT_EQ(options.Check().field(), "adapt_after_observations");
+}
+
 TEST(BallTracker, MessagesCarryEveryField) {
   BallTrackState state;
   state.frame = 9;

@@ -1,8 +1,6 @@
 #include "pipeline/pipeline.h"
 
 #include <chrono>
-#include <cstdio>
-#include <cstdlib>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utility.hpp>
 
@@ -117,11 +115,6 @@ class PipelineImpl final : public Pipeline {
       observation.num_cameras = fused->num_cameras;
       observation.reprojection_rms_px = fused->rms_px;
       result.ball = tracker_->Update(observation);
-      if (std::getenv("TTV_DEBUG_FUSED")) {
-        std::fprintf(stderr, "FUSED %llu %lld %.6f %.6f %.6f %d\n", (unsigned long long)input.frame,
-                     (long long)fused->timestamp_ns, fused->position_in_table.x(), fused->position_in_table.y(),
-                     fused->position_in_table.z(), fused->num_cameras);
-      }
       if (!result.ball && !tracker_->has_track()) result.ball = Tentative(observation);
     } else if (latest >= 0) {
       result.ball = tracker_->Coast(input.frame, latest);

@@ -33,9 +33,10 @@ void ReadPipelineOptions(ConfigSection section, const std::string& base_dir, Pip
   d.Get("min_radius_px", &o.min_radius_px);
   d.Get("max_radius_px", &o.max_radius_px);
   d.Get("min_seed_cells", &o.min_seed_cells);
+  d.Get("coarse_stride", &o.coarse_stride);
   d.Get("max_candidates", &o.max_candidates);
   d.Get("roi_margin_px", &o.roi_margin_px);
-  d.Get("background_rate", &o.background_rate);
+  d.Get("background_rate_shift", &o.background_rate_shift);
   d.Get("background_slices", &o.background_slices);
   d.Get("foreground_diff", &o.foreground_diff);
   d.Check(o.Check());

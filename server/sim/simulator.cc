@@ -49,6 +49,11 @@ Status SimulatorOptions::Check() const {
   TTV_RETURN_IF_ERROR(render.Check().WithPrefix("render"));
   TTV_OPTION_GE(time_offset_max_s, 0.0);
   TTV_OPTION_LE(time_offset_max_s, 0.1);
+  for (const double offset : time_offsets_s) {
+    if (!(offset >= 0.0 && offset <= 0.1)) {
+      return Status::BadField("time_offsets_s", StrCat("offsets must be in [0, 0.1] s, got ", offset));
+    }
+  }
   TTV_OPTION_GE(timestamp_jitter_s, 0.0);
   TTV_OPTION_LE(timestamp_jitter_s, 0.001);
   TTV_OPTION_GE(drop_probability, 0.0);
@@ -143,6 +148,7 @@ Result<SimulatorOptions> LoadScenario(const std::string& name_or_file,
   rig.Get("frame_rate", &options.rig.frame_rate);
   rig.Get("exposure_s", &options.rig.exposure_s);
   rig.Get("time_offset_max_s", &options.time_offset_max_s);
+  rig.Get("time_offsets_s", &options.time_offsets_s);
   rig.Get("timestamp_jitter_s", &options.timestamp_jitter_s);
   rig.Get("drop_probability", &options.drop_probability);
   rig.Check(options.rig.Check());
@@ -179,15 +185,22 @@ Result<std::unique_ptr<Simulator>> Simulator::Create(const SimulatorOptions& opt
   if (!scene.ok()) return scene.status();
   sim->scene_ = std::make_unique<Scene>(std::move(scene).value());
   std::mt19937_64 rng(options.scene.seed * 7919 + 17);
+  if (!options.time_offsets_s.empty() && options.time_offsets_s.size() != sim->rig_.cameras.size()) {
+    return Status::BadField("time_offsets_s", StrCat(options.time_offsets_s.size(), " offsets for ",
+                                                     sim->rig_.cameras.size(), " cameras"));
+  }
   for (size_t i = 0; i < sim->rig_.cameras.size(); ++i) {
     sim->renderers_.push_back(std::make_unique<CameraRenderer>(
         sim->rig_.cameras[i], options.render, options.scene.seed * 131 + i));
     // cam0 is the reference clock; the others are offset.
-    sim->offsets_s_.push_back(
-        i == 0 ? 0.0
-               : std::uniform_real_distribution<double>(0.0, options.time_offset_max_s)(rng));
+    const double random =
+        std::uniform_real_distribution<double>(0.0, options.time_offset_max_s)(rng);
+    sim->offsets_s_.push_back(!options.time_offsets_s.empty() ? options.time_offsets_s[i]
+                              : i == 0                        ? 0.0
+                                                              : random);
   }
-  const double usable = sim->scene_->duration_s() - kFirstExposureEnd - options.time_offset_max_s;
+  const double max_offset = *std::max_element(sim->offsets_s_.begin(), sim->offsets_s_.end());
+  const double usable = sim->scene_->duration_s() - kFirstExposureEnd - max_offset;
   sim->num_frames_ = static_cast<uint64_t>(std::max(0.0, usable) * options.rig.frame_rate);
   return sim;
 }

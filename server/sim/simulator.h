@@ -24,6 +24,7 @@ struct SimulatorOptions {
   RigPresetOptions rig;
   RenderOptions render;
   double time_offset_max_s = 0.0;       // each camera's clock offset, uniform in [0, max]
+  std::vector<double> time_offsets_s;   // or each camera's offset given (cam0 first), seconds
   double timestamp_jitter_s = 20e-6;    // per-frame trigger jitter (sigma)
   double drop_probability = 0.0;        // chance that a camera drops a frame
   int64_t start_time_ns = 1'750'000'000'000'000'000;  // epoch of scene time 0 (fixed: same

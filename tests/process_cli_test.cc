@@ -1,0 +1,148 @@
+// `ttvision process` end to end: the real binary on a simulated dataset, scored by `ttvision
+// eval`; determinism; bad datasets and options.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+std::string Slurp(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+size_t Lines(const std::string& text) { return static_cast<size_t>(std::count(text.begin(), text.end(), '\n')); }
+
+RunResult Ttvision(const fs::path& dir, const std::string& args) {
+  const fs::path out = dir / "stdout", err = dir / "stderr";
+  const std::string command = std::string(TTV_BINARY) + " " + args + " >" + out.string() + " 2>" +
+                              err.string() + " </dev/null";
+  const int status = std::system(command.c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, Slurp(out), Slurp(err)};
+}
+
+// One dataset for the suite: 2 s of the robot's balls at 640x512 (sensor noise, drift,
+// distractors, unsynchronised cameras as the scenario has them).
+class Process : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("ttv_process_test_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+    const RunResult run = Ttvision(dir_, "simulate --scenario ball_flights --duration 2.5 --size 640x512 --out " +
+                                             (dir_ / "ds").string());
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  static fs::path dir_;
+};
+fs::path Process::dir_;
+
+TEST_F(Process, FindsTheBallAccuratelyAndIsDeterministic) {
+  const fs::path a = dir_ / "a.jsonl", b = dir_ / "b.jsonl";
+  RunResult run = Ttvision(dir_, "process " + (dir_ / "ds").string() + " --out " + a.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_TRUE(run.err.empty()) << "quiet when piped: " << run.err;
+  EXPECT_NE(run.out.find("processed"), std::string::npos);
+  ASSERT_EQ(Ttvision(dir_, "process " + (dir_ / "ds").string() + " --out " + b.string()).exit_code, 0);
+  EXPECT_EQ(Slurp(a), Slurp(b)) << "process must be deterministic";
+
+  // Every line is an Envelope with a payload; observations name the rig's cameras.
+  std::ifstream in(a);
+  std::string line;
+  size_t balls = 0, predictions = 0, observations = 0;
+  while (std::getline(in, line)) {
+    const YAML::Node e = YAML::Load(line);
+    if (e["ball"]) ++balls;
+    if (e["prediction"]) {
+      ++predictions;
+      EXPECT_GE(e["prediction"]["path"].size(), 50u);
+    }
+    if (e["observations"]) {
+      ++observations;
+      const std::string camera = e["observations"]["camera"].as<std::string>();
+      EXPECT_TRUE(camera == "cam0" || camera == "cam1") << "ball-role cameras only: " << camera;
+    }
+  }
+  EXPECT_GT(balls, 50u);
+  EXPECT_GT(predictions, 30u);
+  EXPECT_GT(observations, 500u);
+
+  // Floors well below what the pipeline measures (README figures), to catch regressions.
+  run = Ttvision(dir_, "eval " + (dir_ / "ds").string() + " --results " + a.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const YAML::Node report = YAML::Load(run.out);
+  EXPECT_GT(report["ball"]["frames_visible"].as<int>(), 40);
+  EXPECT_GE(report["ball"]["recall"].as<double>(), 0.9) << run.out;
+  EXPECT_LE(report["ball"]["false_positives"].as<int>(), 2) << run.out;
+  EXPECT_LE(report["ball"]["error_m"]["median"].as<double>(), 0.004) << run.out;
+}
+
+TEST_F(Process, OptionsSelectTheEllipseFitsAndShadowCorrection) {
+  for (const char* options : {"--centre-method seed_lsq", "--centre-method fit_ellipse",
+                              "--centre-method ams", "--centre-method direct",
+                              "--no-shadow-correction --no-roi"}) {
+    const fs::path out = dir_ / "opt.jsonl";
+    const RunResult run = Ttvision(dir_, "process " + (dir_ / "ds").string() + " --frames 60 --out " +
+                                             out.string() + " " + options);
+    EXPECT_EQ(run.exit_code, 0) << options << ": " << run.err;
+    EXPECT_GT(Lines(Slurp(out)), 60u) << options;
+  }
+}
+
+TEST_F(Process, BadInputGivesOneLineNamingTheProblem) {
+  RunResult run = Ttvision(dir_, "process " + (dir_ / "nowhere").string() + " --out " + (dir_ / "x.jsonl").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_EQ(Lines(run.err), 1u) << run.err;
+  EXPECT_NE(run.err.find("not a dataset folder"), std::string::npos) << run.err;
+
+  run = Ttvision(dir_, "process " + (dir_ / "ds").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--out"), std::string::npos) << run.err;
+
+  run = Ttvision(dir_, "process " + (dir_ / "ds").string() + " --centre-method hough --out " +
+                           (dir_ / "x.jsonl").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("hough"), std::string::npos) << run.err;
+
+  // A broken frames.csv names its file and line; nothing is written.
+  const fs::path broken = dir_ / "broken";
+  fs::create_directories(broken);
+  fs::copy_file(dir_ / "ds" / "rig.yaml", broken / "rig.yaml");
+  std::ofstream(broken / "frames.csv") << "frame,cam0_ns,cam1_ns,cam2_ns,cam3_ns\n0,1,2,3,4\n1,5,x,7,8\n";
+  run = Ttvision(dir_, "process " + broken.string() + " --out " + (dir_ / "y.jsonl").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_EQ(Lines(run.err), 1u) << run.err;
+  EXPECT_NE(run.err.find("frames.csv:3: timestamp 'x' of cam1"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(dir_ / "y.jsonl"));
+
+  // A missing image is a failure naming the file; no half-written results.
+  std::ofstream(broken / "frames.csv") << "frame,cam0_ns,cam1_ns,cam2_ns,cam3_ns\n0,1,2,3,4\n";
+  run = Ttvision(dir_, "process " + broken.string() + " --out " + (dir_ / "y.jsonl").string());
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.err.find("cam0/000000.png"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(dir_ / "y.jsonl"));
+
+  // A config with a bad ball section is refused with file, line and key.
+  const fs::path config = dir_ / "bad.yaml";
+  std::ofstream(config) << "ball:\n  detector:\n    centre_method: hough\n";
+  run = Ttvision(dir_, "process " + (dir_ / "ds").string() + " --config " + config.string() + " --out " +
+                           (dir_ / "z.jsonl").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("bad.yaml:3: ball.detector.centre_method"), std::string::npos) << run.err;
+}
+
+}  // namespace
