@@ -9,21 +9,15 @@
 #include <fstream>
 #include <sstream>
 
+#include "cli_harness.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out, err;
-};
-
-std::string Slurp(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+using ttv::testing::Lines;
+using ttv::testing::RunResult;
+using ttv::testing::Slurp;
 
 class Cli : public ::testing::Test {
  protected:
@@ -35,24 +29,10 @@ class Cli : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  RunResult Ttvision(const std::string& args) {
-    const fs::path out = dir_ / "stdout", err = dir_ / "stderr";
-    const std::string command = std::string(TTV_BINARY) + " " + args + " >" + out.string() +
-                                " 2>" + err.string() + " </dev/null";
-    const int status = std::system(command.c_str());
-    RunResult run;
-    run.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    run.out = Slurp(out);
-    run.err = Slurp(err);
-    return run;
-  }
+  RunResult Ttvision(const std::string& args) { return ttv::testing::RunTtvision(dir_, args); }
 
   fs::path dir_;
 };
-
-size_t Lines(const std::string& text) {
-  return static_cast<size_t>(std::count(text.begin(), text.end(), '\n'));
-}
 
 TEST_F(Cli, HelpListsTheSubcommands) {
   const RunResult run = Ttvision("--help");

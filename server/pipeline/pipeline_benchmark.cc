@@ -56,10 +56,12 @@ ball::DetectionHint HintOf(const sim::Simulator& simulator, const sim::FrameSet&
   return hint;
 }
 
-void Detect(benchmark::State& state, bool roi) {
+void Detect(benchmark::State& state, bool roi, ball::CentreMethod method = ball::CentreMethod::kMoments) {
   const Frames& data = Data();
   const RigCamera& camera = data.simulator->rig().cameras[0];
-  auto detector = ball::BallDetector::Create({}, camera.pixel_format, camera.model.image_width,
+  ball::BallDetectorOptions options;
+  options.centre_method = method;
+  auto detector = ball::BallDetector::Create(options, camera.pixel_format, camera.model.image_width,
                                              camera.model.image_height).value();
   detector->Detect(data.background, std::nullopt);
   std::vector<ball::DetectionHint> hints;
@@ -79,6 +81,13 @@ void BM_DetectFullFrame(benchmark::State& state) { Detect(state, false); }
 void BM_DetectTrackedWindow(benchmark::State& state) { Detect(state, true); }
 BENCHMARK(BM_DetectFullFrame)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_DetectTrackedWindow)->Unit(benchmark::kMicrosecond);
+// The tracked window with each centre method (README table: moments, seed_lsq, fit_ellipse, ams,
+// direct).
+void BM_DetectTrackedWindowMethod(benchmark::State& state) {
+  Detect(state, true, static_cast<ball::CentreMethod>(state.range(0)));
+  state.SetLabel(std::string(ball::CentreMethodName(static_cast<ball::CentreMethod>(state.range(0)))));
+}
+BENCHMARK(BM_DetectTrackedWindowMethod)->DenseRange(0, 4)->Unit(benchmark::kMicrosecond);
 
 // Fusion of the two ball cameras' detections, one EKF update and one forecast, per frame.
 void BM_FuseTrackForecast(benchmark::State& state) {
