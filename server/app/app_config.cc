@@ -94,6 +94,7 @@ Result<AppConfig> LoadAppConfig(const std::string& path) {
 std::string FormatAppConfig(const AppConfig& config) {
   static constexpr const char* kLevels[] = {"trace", "debug", "info", "warning", "error", "off"};
   YAML::Emitter out;
+  out.SetDoublePrecision(6);
   out << YAML::BeginMap;
   out << YAML::Key << "log_level" << YAML::Value
       << kLevels[static_cast<int>(config.log_level)];
@@ -112,6 +113,30 @@ std::string FormatAppConfig(const AppConfig& config) {
   out << YAML::Key << "seed" << YAML::Value << config.source.seed;
   out << YAML::Key << "image_width" << YAML::Value << config.source.image_width;
   out << YAML::Key << "image_height" << YAML::Value << config.source.image_height;
+  out << YAML::EndMap;
+  const PipelineOptions& p = config.pipeline;
+  out << YAML::Key << "ball" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "roi" << YAML::Value << p.ball_roi;
+  out << YAML::Key << "threads" << YAML::Value << p.threads;
+  out << YAML::Key << "detector" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "colour" << YAML::Value << (p.detector.colour == ball::BallColour::kOrange ? "orange" : "white");
+  out << YAML::Key << "colour_space" << YAML::Value
+      << (p.detector.colour_space == ball::ColourSpace::kYCbCr ? "ycbcr" : "hsv");
+  out << YAML::Key << "centre_method" << YAML::Value << std::string(ball::CentreMethodName(p.detector.centre_method));
+  out << YAML::Key << "shadow_correction" << YAML::Value << p.detector.shadow_correction;
+  out << YAML::EndMap;
+  out << YAML::Key << "fusion" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "pixel_sigma" << YAML::Value << p.fusion.pixel_sigma;
+  out << YAML::Key << "max_reprojection_px" << YAML::Value << p.fusion.max_reprojection_px;
+  out << YAML::EndMap;
+  out << YAML::Key << "tracker" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "bounce_model" << YAML::Value << ball::BounceModelName(p.tracker.model.bounce_model);
+  out << YAML::Key << "table_restitution" << YAML::Value << p.tracker.model.table.restitution;
+  out << YAML::Key << "table_friction" << YAML::Value << p.tracker.model.table.friction;
+  out << YAML::Key << "drag_kd" << YAML::Value << p.tracker.model.aero.drag_kd;
+  out << YAML::Key << "magnus_km" << YAML::Value << p.tracker.model.aero.magnus_km;
+  out << YAML::Key << "hitting_plane_x" << YAML::Value << p.tracker.forecast.hitting_plane_x;
+  out << YAML::EndMap;
   out << YAML::EndMap;
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
