@@ -500,6 +500,7 @@ class DetectorImpl final : public BallDetector {
       }
     }
     c.score = score;
+    if (score < options_.min_score) return std::nullopt;
     return c;
   }
 
@@ -590,6 +591,8 @@ Status BallDetectorOptions::Check() const {
   TTV_OPTION_LE(coarse_stride, 8);
   if (coarse_stride % 2 != 0) return Status::BadField("coarse_stride", StrCat("must be even (0: auto), got ", coarse_stride));
   TTV_OPTION_GE(max_candidates, 1);
+  TTV_OPTION_GE(min_score, 0.0);
+  TTV_OPTION_LT(min_score, 1.0);
   TTV_OPTION_GE(roi_margin_px, 0.0);
   TTV_OPTION_GE(background_rate_shift, 0);
   TTV_OPTION_LE(background_rate_shift, 7);

@@ -75,6 +75,7 @@ struct BallDetectorOptions {
   int min_seed_cells = 2;     // coarse cells a candidate needs
   int coarse_stride = 0;      // coarse search step, pixels, even; 0: 4 from 960 px wide, else 2
   int max_candidates = 8;     // kept per image, best first
+  double min_score = 0.12;    // candidates scoring less (faint, thin, off-colour) are dropped
   double roi_margin_px = 32;  // around the hint's predicted streak
 
   // Background: running average over a slice of rows per frame.

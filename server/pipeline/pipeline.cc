@@ -115,7 +115,15 @@ class PipelineImpl final : public Pipeline {
       observation.num_cameras = fused->num_cameras;
       observation.reprojection_rms_px = fused->rms_px;
       result.ball = tracker_->Update(observation);
-      if (!result.ball && !tracker_->has_track()) result.ball = Tentative(observation);
+      if (!result.ball) {
+        // Not (yet) a track's: reported measured with track_id 0 when no track lives; a live
+        // track that rejected it as an outlier still gives its predicted state.
+        if (tracker_->has_track()) {
+          result.ball = tracker_->Coast(input.frame, fused->timestamp_ns);
+        } else if (fused->rms_px <= options_.fusion.max_reprojection_px) {
+          result.ball = Tentative(observation);  // (a loose association is not reported)
+        }
+      }
     } else if (latest >= 0) {
       result.ball = tracker_->Coast(input.frame, latest);
     }

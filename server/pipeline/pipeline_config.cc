@@ -35,6 +35,7 @@ void ReadPipelineOptions(ConfigSection section, const std::string& base_dir, Pip
   d.Get("min_seed_cells", &o.min_seed_cells);
   d.Get("coarse_stride", &o.coarse_stride);
   d.Get("max_candidates", &o.max_candidates);
+  d.Get("min_score", &o.min_score);
   d.Get("roi_margin_px", &o.roi_margin_px);
   d.Get("background_rate_shift", &o.background_rate_shift);
   d.Get("background_slices", &o.background_slices);

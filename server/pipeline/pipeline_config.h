@@ -7,7 +7,7 @@
 //                centre_method: moments | seed_lsq | fit_ellipse | ams | direct,
 //                shadow_correction, cr_min, chroma_ratio, min_saturation, y_min,
 //                white_chroma_max, hue_min_deg, hue_max_deg, hsv_saturation_min, value_min,
-//                seed_factor, min_radius_px, max_radius_px, min_seed_cells, max_candidates,
+//                seed_factor, min_radius_px, max_radius_px, min_seed_cells, max_candidates, min_score,
 //                coarse_stride, roi_margin_px, background_rate_shift, background_slices,
 //                foreground_diff}
 //     fusion: {pixel_sigma, max_reprojection_px, association_gate_px, prior_gate_px,
