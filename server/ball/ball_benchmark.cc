@@ -33,7 +33,9 @@ std::vector<BallObservation> Flight() {
   return observations;
 }
 
-void BM_TrackerUpdateAndForecast(benchmark::State& state) {
+// One EKF update per iteration (and a forecast when `forecast`), restarting the tracker when the
+// flight ends.
+void RunFlight(benchmark::State& state, bool forecast) {
   const std::vector<BallObservation> flight = Flight();
   std::unique_ptr<BallTracker> tracker = BallTracker::Create({}).value();
   size_t i = 0;
@@ -45,25 +47,14 @@ void BM_TrackerUpdateAndForecast(benchmark::State& state) {
       state.ResumeTiming();
     }
     benchmark::DoNotOptimize(tracker->Update(flight[i++]));
-    benchmark::DoNotOptimize(tracker->Forecast());
+    if (forecast) benchmark::DoNotOptimize(tracker->Forecast());
   }
 }
+
+void BM_TrackerUpdateAndForecast(benchmark::State& state) { RunFlight(state, true); }
 BENCHMARK(BM_TrackerUpdateAndForecast);
 
-void BM_TrackerUpdateOnly(benchmark::State& state) {
-  const std::vector<BallObservation> flight = Flight();
-  std::unique_ptr<BallTracker> tracker = BallTracker::Create({}).value();
-  size_t i = 0;
-  for (auto _ : state) {
-    if (i == flight.size()) {
-      state.PauseTiming();
-      tracker = BallTracker::Create({}).value();
-      i = 0;
-      state.ResumeTiming();
-    }
-    benchmark::DoNotOptimize(tracker->Update(flight[i++]));
-  }
-}
+void BM_TrackerUpdateOnly(benchmark::State& state) { RunFlight(state, false); }
 BENCHMARK(BM_TrackerUpdateOnly);
 
 void BM_Forecast(benchmark::State& state) {
