@@ -1,5 +1,6 @@
 #include "pipeline/pipeline.h"
 
+#include <algorithm>
 #include <chrono>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utility.hpp>
@@ -89,12 +90,13 @@ class PipelineImpl final : public Pipeline {
     }
     // Fusion, with the track's state at the latest instant as the prior.
     std::vector<ball::CameraBalls> views;
-    int64_t latest = -1;
     for (const CameraResult& r : result.cameras) {
       views.push_back({&rig_.cameras[r.camera].model, r.timestamp_ns, r.balls});
-      latest = std::max(latest, r.timestamp_ns);
     }
-    for (size_t i = 0; i < n; ++i) latest = std::max(latest, input.timestamps_ns[i]);
+    // The frame set's latest end of exposure (any camera).
+    const int64_t latest = input.timestamps_ns.empty()
+                               ? -1
+                               : *std::max_element(input.timestamps_ns.begin(), input.timestamps_ns.end());
     std::optional<ball::MotionPrior> prior;
     if (latest >= 0) {
       if (const std::optional<ball::BallTrackState> p = tracker_->PredictTo(latest)) {
