@@ -328,6 +328,10 @@ Result<EvalReport> Evaluate(const EvalOptions& options,
   return report;
 }
 
+namespace {
+Json PredictionJson(const PredictionScore& p);  // below
+}  // namespace
+
 std::string FormatReportJson(const EvalReport& report) {
   Json json;
   json["dataset"] = report.dataset;
@@ -362,12 +366,16 @@ std::string FormatReportJson(const EvalReport& report) {
   strokes["window_frames"] = s.window_frames;
   json["strokes"] = std::move(strokes);
 
+  // The prediction object only when the results hold predictions (older readers' key order).
   const PredictionScore& p = report.prediction;
-  if (p.predictions == 0) {
-    std::string text;
-    AppendPretty(json, 0, &text);
-    return text + "\n";
-  }
+  if (p.predictions > 0) json["prediction"] = PredictionJson(p);
+  std::string text;
+  AppendPretty(json, 0, &text);
+  return text + "\n";
+}
+
+namespace {
+Json PredictionJson(const PredictionScore& p) {
   Json prediction;
   prediction["predictions"] = p.predictions;
   prediction["bounces"] = p.bounces;
@@ -379,10 +387,8 @@ std::string FormatReportJson(const EvalReport& report) {
   prediction["landing_error_m"] = StatsJson(p.landing_error_m);
   prediction["bounce_time_error_ms"] = StatsJson(p.bounce_time_error_ms);
   prediction["path_error_m"] = StatsJson(p.path_error_m);
-  json["prediction"] = std::move(prediction);
-  std::string text;
-  AppendPretty(json, 0, &text);
-  return text + "\n";
+  return prediction;
 }
+}  // namespace
 
 }  // namespace ttv
