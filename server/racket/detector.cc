@@ -1,0 +1,560 @@
+#include "racket/detector.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace ttv::racket {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// The red test on raw B, G, R (the HSV threshold without the conversion): V = max, S =
+// (max - min) / max, and red's hue, 60 (G - B) / (max - min) degrees when R is the maximum.
+struct RedTest {
+  int half_width_x60 = 0;  // hue half width in degrees (R must be the maximum: <= 60)
+  int saturation_min = 0;
+  int value_min = 0;
+  bool operator()(int b, int g, int r) const {
+    if (r < value_min || r < g || r < b) return false;
+    const int lo = std::min(g, b);
+    const int range = r - lo;
+    if (range * 255 < saturation_min * r) return false;
+    return std::abs(g - b) * 60 <= half_width_x60 * range;
+  }
+};
+
+cv::Rect Clip(const cv::Rect& r, int w, int h) { return r & cv::Rect(0, 0, w, h); }
+
+// Even origin and size, for a Bayer mosaic's 2x2 cells.
+cv::Rect EvenAligned(cv::Rect r, int w, int h) {
+  const int x0 = r.x & ~1, y0 = r.y & ~1;
+  int x1 = std::min(w, (r.x + r.width + 1) & ~1), y1 = std::min(h, (r.y + r.height + 1) & ~1);
+  x1 &= ~1;
+  y1 &= ~1;
+  return {x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0)};
+}
+
+double Median(std::vector<float>* values) {
+  if (values->empty()) return 0.0;
+  auto mid = values->begin() + values->size() / 2;
+  std::nth_element(values->begin(), mid, values->end());
+  return *mid;
+}
+
+float Bilinear(const cv::Mat& m, double x, double y) {
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+  const float* r0 = m.ptr<float>(y0) + x0;
+  const float* r1 = m.ptr<float>(y0 + 1) + x0;
+  return (1.f - fy) * ((1.f - fx) * r0[0] + fx * r0[1]) + fy * ((1.f - fx) * r1[0] + fx * r1[1]);
+}
+
+struct Ellipse {
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  double a = 0.0, b = 0.0, angle = 0.0;  // semi-axis along `angle`, the other, radians
+};
+
+std::optional<Ellipse> FitOutline(const std::vector<cv::Point2f>& points, EllipseFit fit) {
+  if (points.size() < 6) return std::nullopt;
+  cv::RotatedRect r;
+  switch (fit) {
+    case EllipseFit::kLs: r = cv::fitEllipse(points); break;
+    case EllipseFit::kAms: r = cv::fitEllipseAMS(points); break;
+    case EllipseFit::kDirect: r = cv::fitEllipseDirect(points); break;
+  }
+  if (!(r.size.width > 1.0f && r.size.height > 1.0f) || !std::isfinite(r.center.x)) return std::nullopt;
+  Ellipse e;
+  e.centre = {r.center.x, r.center.y};
+  e.a = 0.5 * r.size.width;
+  e.b = 0.5 * r.size.height;
+  e.angle = r.angle * kPi / 180.0;
+  return e;
+}
+
+class RacketDetectorImpl final : public RacketDetector {
+ public:
+  RacketDetectorImpl(const RacketDetectorOptions& o, PixelFormat format, int w, int h, double focal_px)
+      : o_(o), bayer_(format == PixelFormat::kBayerRg8), width_(w), height_(h), focal_px_(focal_px) {
+    red_.half_width_x60 = static_cast<int>(std::lround(std::min(60.0, o.hue_half_width_deg)));
+    red_.saturation_min = o.saturation_min;
+    red_.value_min = o.value_min;
+  }
+
+  std::optional<RacketImageDetection> Detect(const cv::Mat& image,
+                                             const std::optional<RacketHint>& hint) override {
+    if (background_.empty()) {
+      background_ = image.clone();
+      known_ = cv::Mat(height_, width_, CV_8U, cv::Scalar(0));
+    }
+    std::optional<RacketImageDetection> found;
+    if (hint) {
+      const double reach = o_.roi_margin * hint->radius_px + hint->motion_px.norm() + 6.0;
+      const cv::Rect window = Clip(cv::Rect(static_cast<int>(hint->centre_px.x() - reach),
+                                            static_cast<int>(hint->centre_px.y() - reach),
+                                            static_cast<int>(2 * reach) + 1, static_cast<int>(2 * reach) + 1),
+                                   width_, height_);
+      const double z_ratio = hint->radius_px / std::max(1.0, o_.rubber_semi_along_m * focal_px_);
+      const double face = kPi * o_.rubber_semi_along_m * o_.rubber_semi_across_m * focal_px_ * focal_px_ *
+                          z_ratio * z_ratio;
+      const double blur = 2.0 * hint->radius_px * hint->motion_px.norm();
+      found = SearchWindow(image, window, 0.7 * o_.area_min_fraction * face,
+                           o_.area_max_fraction * (face + blur), hint->motion_px, /*border_ok=*/false);
+      if (found) found->roi = true;
+    }
+    if (!found) found = SearchFullFrame(image);
+    UpdateBackground(image, found);
+    return found;
+  }
+
+  bool Foreground(const cv::Mat& image, int x, int y) const override {
+    if (background_.empty() || x < 0 || y < 0 || x >= width_ || y >= height_) return false;
+    if (known_.at<uint8_t>(y, x) == 0) return true;
+    const std::array<int, 3> p = At(image, x, y), q = At(background_, x, y);
+    return std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])}) > o_.foreground_diff;
+  }
+
+ private:
+  double FaceArea(double z) const {
+    return kPi * o_.rubber_semi_along_m * o_.rubber_semi_across_m * focal_px_ * focal_px_ / (z * z);
+  }
+
+  std::array<int, 3> At(const cv::Mat& m, int x, int y) const {
+    return SampleBgr(m, bayer_ ? PixelFormat::kBayerRg8 : PixelFormat::kBgr8, x, y);
+  }
+
+  std::optional<RacketImageDetection> SearchFullFrame(const cv::Mat& image) {
+    const int stride = bayer_ ? std::max(2, o_.coarse_stride & ~1) : std::max(1, o_.coarse_stride);
+    const int gw = width_ / stride, gh = height_ / stride;
+    cv::Mat grid(gh, gw, CV_8U, cv::Scalar(0));
+    for (int gy = 0; gy < gh; ++gy) {
+      const int y = gy * stride;
+      const uint8_t* known = known_.ptr<uint8_t>(y);
+      uint8_t* cell = grid.ptr<uint8_t>(gy);
+      for (int gx = 0; gx < gw; ++gx) {
+        const int x = gx * stride;
+        const std::array<int, 3> p = At(image, x, y);
+        if (!red_(p[0], p[1], p[2])) continue;
+        if (known[x] != 0) {
+          const std::array<int, 3> q = At(background_, x, y);
+          const int diff = std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])});
+          if (diff <= o_.foreground_diff) continue;
+        }
+        cell[gx] = 255;
+      }
+    }
+    cv::dilate(grid, grid, cv::Mat());
+    cv::Mat labels, stats, centroids;
+    const int n = cv::connectedComponentsWithStats(grid, labels, stats, centroids, 8, CV_32S);
+    std::vector<std::pair<int, int>> components;  // (cells, label)
+    for (int k = 1; k < n; ++k) components.emplace_back(stats.at<int>(k, cv::CC_STAT_AREA), k);
+    std::sort(components.rbegin(), components.rend());
+    if (components.size() > 4) components.resize(4);
+    const double area_min = o_.area_min_fraction * FaceArea(o_.far_m);
+    const double area_max = o_.area_max_fraction * FaceArea(o_.near_m);
+    std::optional<RacketImageDetection> best;
+    for (const auto& [cells, k] : components) {
+      if (cells * stride * stride < 0.25 * area_min) continue;
+      const int margin = 2 * stride + 6;
+      const cv::Rect window = Clip(cv::Rect(stats.at<int>(k, cv::CC_STAT_LEFT) * stride - margin,
+                                            stats.at<int>(k, cv::CC_STAT_TOP) * stride - margin,
+                                            stats.at<int>(k, cv::CC_STAT_WIDTH) * stride + 2 * margin,
+                                            stats.at<int>(k, cv::CC_STAT_HEIGHT) * stride + 2 * margin),
+                                   width_, height_);
+      std::optional<RacketImageDetection> d =
+          SearchWindow(image, window, area_min, area_max, Eigen::Vector2d::Zero(), /*border_ok=*/true);
+      if (d && (!best || d->area_px > best->area_px)) best = std::move(d);
+    }
+    return best;
+  }
+
+  // Threshold, contour conditions, bucket fill, ellipse and edge points in one window.
+  std::optional<RacketImageDetection> SearchWindow(const cv::Mat& image, cv::Rect window, double area_min,
+                                                   double area_max, const Eigen::Vector2d& motion_px,
+                                                   bool border_ok) {
+    if (bayer_) window = EvenAligned(window, width_, height_);
+    if (window.width < 8 || window.height < 8) return std::nullopt;
+    cv::Mat colour, back;
+    if (bayer_) {
+      // BayerRG8 (R G / G B) is OpenCV's "BayerBG" (named from the second row).
+      cv::cvtColor(image(window), colour, cv::COLOR_BayerBG2BGR);
+      cv::cvtColor(background_(window), back, cv::COLOR_BayerBG2BGR);
+    } else {
+      colour = image(window);
+      back = background_(window);
+    }
+    cv::Mat hsv;
+    cv::cvtColor(colour, hsv, cv::COLOR_BGR2HSV);
+    const int hh = static_cast<int>(std::lround(o_.hue_half_width_deg / 2.0));
+    cv::Mat mask(window.size(), CV_8U);
+    for (int y = 0; y < window.height; ++y) {
+      const uint8_t* h = hsv.ptr<uint8_t>(y);
+      const uint8_t* c = colour.ptr<uint8_t>(y);
+      const uint8_t* b = back.ptr<uint8_t>(y);
+      const uint8_t* known = known_.ptr<uint8_t>(y + window.y) + window.x;
+      uint8_t* m = mask.ptr<uint8_t>(y);
+      for (int x = 0; x < window.width; ++x) {
+        const int hue = h[3 * x], sat = h[3 * x + 1], val = h[3 * x + 2];
+        bool on = (hue <= hh || hue >= 180 - hh) && sat >= o_.saturation_min && val >= o_.value_min;
+        if (on && known[x] != 0) {
+          const int diff = std::max({std::abs(c[3 * x] - b[3 * x]), std::abs(c[3 * x + 1] - b[3 * x + 1]),
+                                     std::abs(c[3 * x + 2] - b[3 * x + 2])});
+          on = diff > o_.foreground_diff;
+        }
+        m[x] = on ? 255 : 0;
+      }
+    }
+    if (o_.morphology_px > 1) {
+      cv::morphologyEx(mask, mask, cv::MORPH_OPEN,
+                       cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(o_.morphology_px, o_.morphology_px)));
+    }
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    int chosen = -1;
+    double chosen_area = 0.0;
+    for (size_t k = 0; k < contours.size(); ++k) {
+      const double area = cv::contourArea(contours[k]);
+      if (area < area_min || area > area_max) continue;  // eq. (1)
+      const cv::Rect box = cv::boundingRect(contours[k]);
+      const double aspect = static_cast<double>(box.width) / box.height;
+      if (aspect < o_.aspect_min || aspect > o_.aspect_max) continue;  // eq. (2)
+      if (area / (static_cast<double>(box.width) * box.height) < o_.extent_min) continue;  // eq. (3)
+      if (area > chosen_area) {
+        chosen_area = area;
+        chosen = static_cast<int>(k);
+      }
+    }
+    if (chosen < 0) return std::nullopt;
+    std::vector<cv::Point> outline = std::move(contours[static_cast<size_t>(chosen)]);
+    cv::Rect box = cv::boundingRect(outline);
+    const bool at_border = box.x == 0 || box.y == 0 || box.x + box.width == window.width ||
+                           box.y + box.height == window.height;
+    const bool image_border = window.x == 0 || window.y == 0 || window.x + window.width == width_ ||
+                              window.y + window.height == height_;
+    if (at_border && !border_ok && !image_border) return std::nullopt;  // the window cut it
+
+    // The blob's own pixels.
+    cv::Mat blob(window.size(), CV_8U, cv::Scalar(0));
+    cv::drawContours(blob, std::vector<std::vector<cv::Point>>{outline}, 0, cv::Scalar(255), cv::FILLED);
+    blob &= mask;
+
+    if (o_.bucket_fill) BucketFill(hsv, blob, chosen_area, &outline);
+    box = cv::boundingRect(outline);
+    const double area = cv::contourArea(outline);
+
+    std::vector<cv::Point2f> points(outline.begin(), outline.end());
+    const std::optional<Ellipse> ellipse = FitOutline(points, o_.fit);
+    if (!ellipse) return std::nullopt;
+
+    RacketImageDetection d;
+    const Eigen::Vector2d offset(window.x, window.y);
+    d.centre_px = ellipse->centre + offset;
+    d.semi_major_px = std::max(ellipse->a, ellipse->b);
+    d.semi_minor_px = std::min(ellipse->a, ellipse->b);
+    d.angle_rad = ellipse->a >= ellipse->b ? ellipse->angle : ellipse->angle + kPi / 2.0;
+    d.angle_rad = std::remainder(d.angle_rad, kPi);
+    d.area_px = area;
+    d.box = {box.x + window.x, box.y + window.y, box.width, box.height};
+    d.contour.reserve(outline.size());
+    for (const cv::Point& p : outline) d.contour.emplace_back(p.x + window.x, p.y + window.y);
+    d.overlap = OverlapDegree(d.contour, d.centre_px, ellipse->a, ellipse->b, ellipse->angle, &d.feature_points);
+    if (o_.compare_fits) {
+      for (const EllipseFit fit : {EllipseFit::kLs, EllipseFit::kAms, EllipseFit::kDirect}) {
+        const std::optional<Ellipse> e = fit == o_.fit ? ellipse : FitOutline(points, fit);
+        d.overlaps[static_cast<size_t>(fit)] =
+            e ? OverlapDegree(d.contour, e->centre + offset, e->a, e->b, e->angle) : 0.0;
+      }
+    }
+    EdgePoints(colour, blob, outline, *ellipse, motion_px, offset, &d.edge_points);
+    last_box_ = cv::Rect(d.box[0], d.box[1], d.box[2], d.box[3]);
+    return d;
+  }
+
+  // Eqs. (4)-(6): flood fill from the blob's median colour (hue rotated by 90 so red is
+  // contiguous); replaces the outline unless the fill leaked.
+  void BucketFill(const cv::Mat& hsv, const cv::Mat& blob, double blob_area, std::vector<cv::Point>* outline) {
+    cv::Mat rotated = hsv.clone();
+    std::vector<float> hue, sat, val;
+    cv::Point seed(-1, -1);
+    double seed_d2 = 1e18;
+    const cv::Moments m = cv::moments(blob, true);
+    if (m.m00 <= 0) return;
+    const double cx = m.m10 / m.m00, cy = m.m01 / m.m00;
+    for (int y = 0; y < rotated.rows; ++y) {
+      uint8_t* p = rotated.ptr<uint8_t>(y);
+      const uint8_t* b = blob.ptr<uint8_t>(y);
+      for (int x = 0; x < rotated.cols; ++x) {
+        p[3 * x] = static_cast<uint8_t>((p[3 * x] + 90) % 180);
+        if (b[x] == 0) continue;
+        hue.push_back(p[3 * x]);
+        sat.push_back(p[3 * x + 1]);
+        val.push_back(p[3 * x + 2]);
+        const double d2 = (x - cx) * (x - cx) + (y - cy) * (y - cy);
+        if (d2 < seed_d2) {
+          seed_d2 = d2;
+          seed = {x, y};
+        }
+      }
+    }
+    if (seed.x < 0) return;
+    uint8_t* s = rotated.ptr<uint8_t>(seed.y) + 3 * seed.x;
+    s[0] = static_cast<uint8_t>(Median(&hue));
+    s[1] = static_cast<uint8_t>(Median(&sat));
+    s[2] = static_cast<uint8_t>(Median(&val));
+    cv::Mat fill(rotated.rows + 2, rotated.cols + 2, CV_8U, cv::Scalar(0));
+    const int flags = 4 | cv::FLOODFILL_FIXED_RANGE | cv::FLOODFILL_MASK_ONLY | (255 << 8);
+    cv::floodFill(rotated, fill, seed, cv::Scalar(), nullptr,
+                  cv::Scalar(o_.fill_hue, o_.fill_saturation, o_.fill_value),
+                  cv::Scalar(o_.fill_hue, o_.fill_saturation, o_.fill_value), flags);
+    cv::Mat region = fill(cv::Rect(1, 1, rotated.cols, rotated.rows));
+    if (o_.morphology_px > 1) {
+      cv::morphologyEx(region, region, cv::MORPH_OPEN,
+                       cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(o_.morphology_px, o_.morphology_px)));
+    }
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(region, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    size_t best = contours.size();
+    double best_area = 0.0;
+    for (size_t k = 0; k < contours.size(); ++k) {
+      const double a = cv::contourArea(contours[k]);
+      if (a > best_area) {
+        best_area = a;
+        best = k;
+      }
+    }
+    if (best == contours.size()) return;
+    // A fill that leaked into a neighbour of similar colour, or lost most of the blob: keep the
+    // threshold's outline.
+    if (best_area > 1.6 * blob_area || best_area < 0.6 * blob_area) return;
+    *outline = std::move(contours[best]);
+  }
+
+  // Sub-pixel outline points along the ellipse's normals (see the header).
+  void EdgePoints(const cv::Mat& colour, const cv::Mat& blob, const std::vector<cv::Point>& outline,
+                  const Ellipse& e, const Eigen::Vector2d& motion_px, const Eigen::Vector2d& offset,
+                  std::vector<Eigen::Vector2d>* out) const {
+    cv::Mat redness(colour.size(), CV_32F);
+    std::vector<float> inside;
+    for (int y = 0; y < colour.rows; ++y) {
+      const uint8_t* c = colour.ptr<uint8_t>(y);
+      const uint8_t* b = blob.ptr<uint8_t>(y);
+      float* r = redness.ptr<float>(y);
+      for (int x = 0; x < colour.cols; ++x) {
+        r[x] = static_cast<float>(c[3 * x + 2]) - 0.5f * (c[3 * x] + c[3 * x + 1]);
+        if (b[x] != 0) inside.push_back(r[x]);
+      }
+    }
+    const double inner = Median(&inside);
+    const double ca = std::cos(e.angle), sa = std::sin(e.angle);
+    const double minor = std::min(e.a, e.b);
+    const size_t step = std::max<size_t>(1, outline.size() / static_cast<size_t>(std::max(1, o_.max_edge_points)));
+    constexpr double kStep = 0.5;
+    std::vector<float> profile;
+    for (size_t k = 0; k < outline.size(); k += step) {
+      const Eigen::Vector2d p(outline[k].x, outline[k].y);
+      // Outward normal of the ellipse at p's elliptic angle.
+      const Eigen::Vector2d q = p - e.centre;
+      const double u = q.x() * ca + q.y() * sa, v = -q.x() * sa + q.y() * ca;
+      Eigen::Vector2d g_local(u / (e.a * e.a), v / (e.b * e.b));
+      if (g_local.squaredNorm() < 1e-12) continue;
+      g_local.normalize();
+      const Eigen::Vector2d d(g_local.x() * ca - g_local.y() * sa, g_local.x() * sa + g_local.y() * ca);
+      const double reach = o_.edge_profile_px + std::abs(motion_px.dot(d));
+      const double out_len = reach, in_len = std::min(reach, 0.6 * minor);
+      const int n_in = static_cast<int>(in_len / kStep), n_out = static_cast<int>(out_len / kStep);
+      const Eigen::Vector2d a = p - n_in * kStep * d, z = p + n_out * kStep * d;
+      if (std::min({a.x(), a.y(), z.x(), z.y()}) < 0.0 || std::max(a.x(), z.x()) > colour.cols - 2.0 ||
+          std::max(a.y(), z.y()) > colour.rows - 2.0) {
+        continue;
+      }
+      profile.clear();
+      for (int i = -n_in; i <= n_out; ++i) {
+        const Eigen::Vector2d s = p + i * kStep * d;
+        profile.push_back(Bilinear(redness, s.x(), s.y()));
+      }
+      const double outer = 0.5 * (profile[profile.size() - 1] + profile[profile.size() - 2]);
+      if (inner - outer < 30.0) continue;
+      const double level = 0.5 * (inner + outer);
+      double best_t = 1e9;
+      for (size_t i = 0; i + 1 < profile.size(); ++i) {
+        if (profile[i] >= level && profile[i + 1] < level) {
+          const double t = (static_cast<double>(i) - n_in + (profile[i] - level) / (profile[i] - profile[i + 1])) * kStep;
+          if (std::abs(t) < std::abs(best_t)) best_t = t;
+        }
+      }
+      if (std::abs(best_t) > reach) continue;
+      out->push_back(p + best_t * d + offset);
+    }
+  }
+
+  void UpdateBackground(const cv::Mat& image, const std::optional<RacketImageDetection>& found) {
+    cv::Rect keep;
+    if (found) {
+      const Eigen::Vector2d centre = found->centre_px;
+      static_frames_ = (centre - last_centre_).norm() <= 2.0 ? static_frames_ + 1 : 0;
+      last_centre_ = centre;
+    } else {
+      static_frames_ = 0;
+    }
+    if (found && static_frames_ < o_.static_learn_frames) {
+      const int grow = std::max(found->box[2], found->box[3]);  // the handle and the hand too
+      keep = Clip(cv::Rect(found->box[0] - grow, found->box[1] - grow, found->box[2] + 2 * grow,
+                           found->box[3] + 2 * grow), width_, height_);
+    }
+    const int slices = std::max(1, o_.background_slices);
+    const int rows_per = bayer_ ? 2 : 1;
+    for (int y = phase_ * rows_per; y < height_; y += slices * rows_per) {
+      for (int r = y; r < std::min(height_, y + rows_per); ++r) {
+        const uint8_t* src = image.ptr<uint8_t>(r);
+        uint8_t* dst = background_.ptr<uint8_t>(r);
+        uint8_t* known = known_.ptr<uint8_t>(r);
+        const int channels = bayer_ ? 1 : 3;
+        const bool row_kept = r >= keep.y && r < keep.y + keep.height;
+        if (!row_kept) {
+          std::copy(src, src + width_ * channels, dst);
+          std::fill(known, known + width_, uint8_t{255});
+          continue;
+        }
+        std::copy(src, src + keep.x * channels, dst);
+        std::fill(known, known + keep.x, uint8_t{255});
+        const int right = keep.x + keep.width;
+        std::copy(src + right * channels, src + width_ * channels, dst + right * channels);
+        std::fill(known + right, known + width_, uint8_t{255});
+      }
+    }
+    phase_ = (phase_ + 1) % slices;
+  }
+
+  RacketDetectorOptions o_;
+  bool bayer_;
+  int width_, height_;
+  double focal_px_;
+  RedTest red_;
+  cv::Mat background_, known_;
+  int phase_ = 0;
+  cv::Rect last_box_;
+  int static_frames_ = 0;
+  Eigen::Vector2d last_centre_ = Eigen::Vector2d::Constant(-1e9);
+};
+
+}  // namespace
+
+bool ParseEllipseFit(std::string_view text, EllipseFit* fit) {
+  if (text == "ls") *fit = EllipseFit::kLs;
+  else if (text == "ams") *fit = EllipseFit::kAms;
+  else if (text == "direct") *fit = EllipseFit::kDirect;
+  else return false;
+  return true;
+}
+
+std::string_view EllipseFitName(EllipseFit fit) {
+  switch (fit) {
+    case EllipseFit::kLs: return "ls";
+    case EllipseFit::kAms: return "ams";
+    case EllipseFit::kDirect: return "direct";
+  }
+  return "direct";
+}
+
+Status RacketDetectorOptions::Check() const {
+  TTV_OPTION_GT(hue_half_width_deg, 0.0);
+  TTV_OPTION_LE(hue_half_width_deg, 60.0);
+  TTV_OPTION_GE(saturation_min, 0);
+  TTV_OPTION_LE(saturation_min, 255);
+  TTV_OPTION_GE(value_min, 0);
+  TTV_OPTION_LE(value_min, 255);
+  TTV_OPTION_GE(foreground_diff, 0);
+  TTV_OPTION_GE(background_slices, 1);
+  TTV_OPTION_GE(static_learn_frames, 1);
+  TTV_OPTION_GE(coarse_stride, 1);
+  TTV_OPTION_GE(morphology_px, 1);
+  TTV_OPTION_GT(aspect_min, 0.0);
+  TTV_OPTION_GT(aspect_max, aspect_min);
+  TTV_OPTION_GE(extent_min, 0.0);
+  TTV_OPTION_LE(extent_min, 1.0);
+  TTV_OPTION_GT(area_min_fraction, 0.0);
+  TTV_OPTION_GT(area_max_fraction, 0.0);
+  TTV_OPTION_GT(near_m, 0.0);
+  TTV_OPTION_GT(far_m, near_m);
+  TTV_OPTION_GE(fill_hue, 0);
+  TTV_OPTION_GE(fill_saturation, 0);
+  TTV_OPTION_GE(fill_value, 0);
+  TTV_OPTION_GT(roi_margin, 0.0);
+  TTV_OPTION_GE(max_edge_points, 6);
+  TTV_OPTION_GT(edge_profile_px, 0.0);
+  TTV_OPTION_GT(rubber_semi_along_m, 0.0);
+  TTV_OPTION_GT(rubber_semi_across_m, 0.0);
+  return Status::Ok();
+}
+
+Result<std::unique_ptr<RacketDetector>> RacketDetector::Create(const RacketDetectorOptions& options,
+                                                               PixelFormat format,
+                                                               int width,
+                                                               int height,
+                                                               double focal_px) {
+  TTV_RETURN_IF_ERROR(options.Check());
+  if (format == PixelFormat::kMono8) {
+    return Status::Invalid("racket detection needs colour: pixel_format mono8 is not supported (use bgr8 or bayer_rg8)");
+  }
+  if (width < 16 || height < 16) return Status::Invalid(StrCat("image ", width, "x", height, " is too small"));
+  if (!(focal_px > 0.0)) return Status::Invalid("focal length must be positive");
+  return std::unique_ptr<RacketDetector>(new RacketDetectorImpl(options, format, width, height, focal_px));
+}
+
+double OverlapDegree(const std::vector<Eigen::Vector2f>& contour,
+                     const Eigen::Vector2d& centre,
+                     double semi_a,
+                     double semi_b,
+                     double angle_rad,
+                     std::vector<Eigen::Vector2d>* common) {
+  if (contour.empty()) return 0.0;
+  int x0 = INT32_MAX, y0 = INT32_MAX, x1 = INT32_MIN, y1 = INT32_MIN;
+  for (const Eigen::Vector2f& p : contour) {
+    x0 = std::min(x0, static_cast<int>(p.x()));
+    y0 = std::min(y0, static_cast<int>(p.y()));
+    x1 = std::max(x1, static_cast<int>(p.x()));
+    y1 = std::max(y1, static_cast<int>(p.y()));
+  }
+  const int margin = 4;
+  cv::Mat edge(y1 - y0 + 1 + 2 * margin, x1 - x0 + 1 + 2 * margin, CV_8U, cv::Scalar(0));
+  for (const Eigen::Vector2f& p : contour) {
+    edge.at<uint8_t>(static_cast<int>(p.y()) - y0 + margin, static_cast<int>(p.x()) - x0 + margin) = 255;
+  }
+  cv::Mat drawn(edge.size(), CV_8U, cv::Scalar(0));
+  const cv::RotatedRect r(cv::Point2f(static_cast<float>(centre.x() - x0 + margin), static_cast<float>(centre.y() - y0 + margin)),
+                          cv::Size2f(static_cast<float>(2 * semi_a), static_cast<float>(2 * semi_b)),
+                          static_cast<float>(angle_rad * 180.0 / kPi));
+  cv::ellipse(drawn, r, cv::Scalar(255), 1, cv::LINE_8);
+  const int n_edge = cv::countNonZero(edge);
+  cv::Mat both = edge & drawn;
+  if (common != nullptr) {
+    common->clear();
+    for (int y = 0; y < both.rows; ++y) {
+      const uint8_t* b = both.ptr<uint8_t>(y);
+      for (int x = 0; x < both.cols; ++x) {
+        if (b[x] != 0) common->emplace_back(x + x0 - margin, y + y0 - margin);
+      }
+    }
+  }
+  return n_edge > 0 ? static_cast<double>(cv::countNonZero(both)) / n_edge : 0.0;
+}
+
+std::array<int, 3> SampleBgr(const cv::Mat& image, PixelFormat format, int x, int y) {
+  if (format == PixelFormat::kBayerRg8) {
+    x &= ~1;
+    y &= ~1;
+    const uint8_t* r0 = image.ptr<uint8_t>(y) + x;
+    const uint8_t* r1 = image.ptr<uint8_t>(y + 1) + x;
+    return {r1[1], (r0[1] + r1[0] + 1) >> 1, r0[0]};
+  }
+  if (format == PixelFormat::kMono8) {
+    const int v = image.ptr<uint8_t>(y)[x];
+    return {v, v, v};
+  }
+  const uint8_t* p = image.ptr<uint8_t>(y) + 3 * x;
+  return {p[0], p[1], p[2]};
+}
+
+}  // namespace ttv::racket

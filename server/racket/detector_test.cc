@@ -1,0 +1,148 @@
+// The detector on synthetic images: a red ellipse on a grey background, exact answers.
+#include "racket/detector.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+namespace ttv::racket {
+namespace {
+
+cv::Mat Background(int w, int h) { return cv::Mat(h, w, CV_8UC3, cv::Scalar(60, 70, 80)); }
+
+// The rubber's colour blended by its exact coverage of each pixel (8 x 8 samples), so that
+// the 50 % level is the true outline (cv::ellipse fills about half a pixel too wide).
+void DrawRubber(cv::Mat* image, cv::Point2f centre, cv::Size2f axes, float angle_deg) {
+  const double c = std::cos(angle_deg * CV_PI / 180.0), s = std::sin(angle_deg * CV_PI / 180.0);
+  const double reach = std::max(axes.width, axes.height) + 2.0;
+  const cv::Vec3d red(38, 34, 196);
+  for (int y = static_cast<int>(centre.y - reach); y <= static_cast<int>(centre.y + reach); ++y) {
+    for (int x = static_cast<int>(centre.x - reach); x <= static_cast<int>(centre.x + reach); ++x) {
+      int inside = 0;
+      for (int j = 0; j < 8; ++j) {
+        for (int i = 0; i < 8; ++i) {
+          const double px = x - 0.5 + (i + 0.5) / 8.0 - centre.x, py = y - 0.5 + (j + 0.5) / 8.0 - centre.y;
+          const double u = px * c + py * s, v = -px * s + py * c;
+          if (u * u / (axes.width * axes.width) + v * v / (axes.height * axes.height) <= 1.0) ++inside;
+        }
+      }
+      if (inside == 0) continue;
+      const double a = inside / 64.0;
+      cv::Vec3b& p = image->at<cv::Vec3b>(y, x);
+      for (int k = 0; k < 3; ++k) p[k] = cv::saturate_cast<uint8_t>(a * red[k] + (1.0 - a) * p[k]);
+    }
+  }
+}
+
+std::unique_ptr<RacketDetector> MakeDetector(PixelFormat format = PixelFormat::kBgr8) {
+  return std::move(RacketDetector::Create(RacketDetectorOptions{}, format, 640, 512, 700.0)).value();
+}
+
+TEST(RacketDetector, FindsTheEllipseAndItsSubPixelEdge) {
+  const auto detector = MakeDetector();
+  const cv::Mat empty = Background(640, 512);
+  for (int i = 0; i < 40; ++i) detector->Detect(empty, std::nullopt);  // learns the background
+  cv::Mat image = empty.clone();
+  DrawRubber(&image, {300.3f, 200.6f}, {40.f, 30.f}, 25.f);
+  const std::optional<RacketImageDetection> d = detector->Detect(image, std::nullopt);
+  ASSERT_TRUE(d.has_value());
+  EXPECT_NEAR(d->centre_px.x(), 300.3, 0.3);
+  EXPECT_NEAR(d->centre_px.y(), 200.6, 0.3);
+  EXPECT_NEAR(d->semi_major_px, 40.0, 1.0);
+  EXPECT_NEAR(d->semi_minor_px, 30.0, 1.0);
+  EXPECT_NEAR(d->angle_rad, 25.0 * CV_PI / 180.0, 0.05);
+  EXPECT_GT(d->overlap, 0.3);
+  EXPECT_FALSE(d->feature_points.empty());
+  ASSERT_GT(d->edge_points.size(), 50u);
+  // Edge points lie on the drawn ellipse (anti-aliased: its 50 % level).
+  const double c = std::cos(25.0 * CV_PI / 180.0), s = std::sin(25.0 * CV_PI / 180.0);
+  double worst = 0.0;
+  for (const Eigen::Vector2d& p : d->edge_points) {
+    const double u = (p.x() - 300.3) * c + (p.y() - 200.6) * s, v = -(p.x() - 300.3) * s + (p.y() - 200.6) * c;
+    const double rho = std::sqrt(u * u / (40.0 * 40.0) + v * v / (30.0 * 30.0));
+    // Distance from the ellipse, to first order: (rho - 1) / |grad rho|.
+    const double g = std::hypot(u / (40.0 * 40.0), v / (30.0 * 30.0)) / rho;
+    worst = std::max(worst, std::abs(rho - 1.0) / g);
+  }
+  EXPECT_LT(worst, 0.15);
+}
+
+TEST(RacketDetector, RejectsStaticRedThingsAndWrongShapes) {
+  RacketDetectorOptions options;
+  options.static_learn_frames = 20;
+  options.far_m = 5.0;  // eq. (1)'s lower bound: 47 px at f = 700 px
+  const auto detector = std::move(RacketDetector::Create(options, PixelFormat::kBgr8, 640, 512, 700.0)).value();
+  cv::Mat scene = Background(640, 512);
+  DrawRubber(&scene, {100.f, 100.f}, {40.f, 30.f}, 0.f);  // a red chair: always there
+  // Found at first (a racket held still since the start looks the same), learnt as background
+  // once it has not moved for static_learn_frames.
+  EXPECT_TRUE(detector->Detect(scene, std::nullopt).has_value());
+  for (int i = 0; i < 80; ++i) detector->Detect(scene, std::nullopt);
+  EXPECT_FALSE(detector->Detect(scene, std::nullopt).has_value());
+  cv::Mat stripe = scene.clone();
+  cv::rectangle(stripe, cv::Rect(300, 100, 200, 12), cv::Scalar(38, 34, 196), cv::FILLED);  // eq. (2)
+  EXPECT_FALSE(detector->Detect(stripe, std::nullopt).has_value());
+  cv::Mat speck = scene.clone();
+  cv::circle(speck, {400, 300}, 3, cv::Scalar(38, 34, 196), cv::FILLED);  // eq. (1)
+  EXPECT_FALSE(detector->Detect(speck, std::nullopt).has_value());
+}
+
+TEST(RacketDetector, HueWrapsAroundZero) {
+  const auto detector = MakeDetector();
+  const cv::Mat empty = Background(640, 512);
+  for (int i = 0; i < 40; ++i) detector->Detect(empty, std::nullopt);
+  for (const cv::Scalar& red : {cv::Scalar(60, 30, 200), cv::Scalar(30, 60, 200)}) {  // hue -> 350, 10 degrees
+    cv::Mat image = empty.clone();
+    cv::ellipse(image, cv::RotatedRect({320.f, 260.f}, {80.f, 60.f}, 0.f), red, cv::FILLED);
+    EXPECT_TRUE(detector->Detect(image, std::nullopt).has_value());
+  }
+}
+
+TEST(RacketDetector, HintWindowAndBayer) {
+  const auto detector = MakeDetector(PixelFormat::kBayerRg8);
+  cv::Mat bgr = Background(640, 512);
+  DrawRubber(&bgr, {420.f, 300.f}, {36.f, 28.f}, -40.f);
+  // BGR -> BayerRG8 (R G / G B).
+  cv::Mat bayer(512, 640, CV_8U);
+  for (int y = 0; y < 512; ++y) {
+    for (int x = 0; x < 640; ++x) {
+      const cv::Vec3b p = bgr.at<cv::Vec3b>(y, x);
+      bayer.at<uint8_t>(y, x) = (y % 2 == 0) ? (x % 2 == 0 ? p[2] : p[1]) : (x % 2 == 0 ? p[1] : p[0]);
+    }
+  }
+  RacketHint hint;
+  hint.centre_px = {424.0, 296.0};
+  hint.radius_px = 38.0;
+  const std::optional<RacketImageDetection> d = detector->Detect(bayer, hint);
+  ASSERT_TRUE(d.has_value());
+  EXPECT_TRUE(d->roi);
+  EXPECT_NEAR(d->centre_px.x(), 420.0, 1.0);
+  EXPECT_NEAR(d->centre_px.y(), 300.0, 1.0);
+}
+
+TEST(RacketDetector, OverlapDegreeOfAnExactOutlineIsHigh) {
+  std::vector<Eigen::Vector2f> outline;
+  cv::Mat m(200, 200, CV_8U, cv::Scalar(0));
+  cv::ellipse(m, cv::RotatedRect({100.f, 100.f}, {120.f, 80.f}, 30.f), cv::Scalar(255), cv::FILLED);
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(m, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  for (const cv::Point& p : contours[0]) outline.emplace_back(p.x, p.y);
+  const double on = OverlapDegree(outline, {100.0, 100.0}, 60.0, 40.0, 30.0 * CV_PI / 180.0);
+  const double off = OverlapDegree(outline, {103.0, 100.0}, 60.0, 40.0, 30.0 * CV_PI / 180.0);
+  EXPECT_GT(on, 0.4);
+  EXPECT_LT(off, on);
+}
+
+TEST(RacketDetector, OptionsAndFormatsAreChecked) {
+  RacketDetectorOptions bad;
+  bad.aspect_max = 0.1;
+  const auto r = RacketDetector::Create(bad, PixelFormat::kBgr8, 640, 512, 700.0);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().field(), "aspect_max");
+  const auto mono = RacketDetector::Create(RacketDetectorOptions{}, PixelFormat::kMono8, 640, 512, 700.0);
+  ASSERT_FALSE(mono.ok());
+  EXPECT_NE(mono.status().message().find("mono8"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace ttv::racket

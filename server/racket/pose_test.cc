@@ -1,0 +1,116 @@
+// The racket's pose from rendered static poses (the racket_poses scenario) through the detector
+// and the pose fit, compared with the scene's truth; and the paper's matching on its own.
+#include "racket/pose.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <numbers>
+
+#include "racket/detector.h"
+#include "sim/simulator.h"
+
+namespace ttv::racket {
+namespace {
+
+struct PoseErrors {
+  int poses = 0, found = 0, paper_ok = 0, tip_known = 0, tip_right = 0;
+  std::vector<double> position_mm, normal_deg, paper_position_mm, paper_normal_deg;
+};
+
+double Mean(const std::vector<double>& v) {
+  double s = 0.0;
+  for (double x : v) s += x;
+  return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+}
+double Max(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
+
+double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180.0 / std::numbers::pi;
+}
+
+// Renders `poses` static poses at `width` and estimates each from the racket cameras.
+PoseErrors RunStaticPoses(int width, int poses, bool noise) {
+  sim::SimulatorOptions options;
+  options.scene.type = sim::ScenarioType::kRacketPoses;
+  options.scene.racket_poses = poses;
+  options.scene.pose_hold_s = 0.2;
+  options.scene.duration_s = poses * 0.2;
+  options.scene.seed = 4;
+  options.rig.image_width = width;
+  options.rig.image_height = width * 4 / 5;
+  options.render.noise = noise;
+  const auto simulator = std::move(sim::Simulator::Create(options)).value();
+  const Rig& rig = simulator->rig();
+  std::vector<size_t> cameras;
+  std::vector<std::unique_ptr<RacketDetector>> detectors;
+  RacketDetectorOptions detector_options;
+  for (size_t i = 0; i < rig.cameras.size(); ++i) {
+    if (!rig.cameras[i].SeesRacket()) continue;
+    cameras.push_back(i);
+    const CameraModel& m = rig.cameras[i].model;
+    detectors.push_back(std::move(RacketDetector::Create(detector_options, PixelFormat::kBgr8, m.image_width,
+                                                         m.image_height, m.fx)).value());
+  }
+  PoseErrors errors;
+  const RacketPoseOptions pose_options;
+  for (int k = 0; k < poses; ++k) {
+    const uint64_t frame = static_cast<uint64_t>(k * 30 + 15);
+    const sim::FrameSet set = simulator->Render(frame);
+    std::vector<std::optional<RacketImageDetection>> found(cameras.size());
+    std::vector<RacketView> views;
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      found[c] = detectors[c]->Detect(set.images[cameras[c]], std::nullopt);
+    }
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      if (!found[c]) continue;
+      RacketView v;
+      v.camera = &rig.cameras[cameras[c]].model;
+      v.timestamp_ns = set.timestamps_ns[cameras[c]];
+      v.exposure_s = rig.cameras[cameras[c]].exposure_s;
+      v.detection = &*found[c];
+      v.image = &set.images[cameras[c]];
+      v.detector = detectors[c].get();
+      views.push_back(v);
+    }
+    ++errors.poses;
+    const std::optional<RacketPoseEstimate> pose = EstimateRacketPose(pose_options, views, std::nullopt);
+    if (!pose) continue;
+    ++errors.found;
+    const double t = 1e-9 * static_cast<double>(pose->timestamp_ns - options.start_time_ns);
+    const sim::RacketState truth = *simulator->scene().At(t).racket;
+    errors.position_mm.push_back(1e3 * (pose->position - truth.position).norm());
+    errors.normal_deg.push_back(AngleDeg(pose->normal, truth.normal()));
+    if (pose->tip_known) {
+      ++errors.tip_known;
+      if (pose->axis.dot(truth.tip_direction()) > 0.9) ++errors.tip_right;
+    }
+    if (pose->paper.ok) {
+      ++errors.paper_ok;
+      errors.paper_position_mm.push_back(1e3 * (pose->paper.position - truth.position).norm());
+      errors.paper_normal_deg.push_back(AngleDeg(pose->paper.normal, truth.normal()));
+    }
+  }
+  std::printf("static poses at %d px: found %d/%d, position mean %.2f max %.2f mm, normal mean %.2f max %.2f deg; "
+              "tip known %d right %d; paper ok %d: %.2f mm %.2f deg\n",
+              width, errors.found, errors.poses, Mean(errors.position_mm), Max(errors.position_mm),
+              Mean(errors.normal_deg), Max(errors.normal_deg), errors.tip_known, errors.tip_right, errors.paper_ok,
+              Mean(errors.paper_position_mm), Mean(errors.paper_normal_deg));
+  return errors;
+}
+
+TEST(RacketPose, StaticPosesFromRenderedImages) {
+  const char* dev = std::getenv("TTV_RACKET_DEV");
+  const int width = dev != nullptr ? 1280 : 640;
+  const int poses = dev != nullptr ? 50 : 12;
+  const PoseErrors e = RunStaticPoses(width, poses, true);
+  // Floors well below the measured figures (README): at 640 px, 1 px is about 7 mm.
+  EXPECT_GE(e.found, poses - 1);
+  EXPECT_LT(Mean(e.position_mm), 4.0);
+  EXPECT_LT(Mean(e.normal_deg), 2.5);
+  EXPECT_GE(e.tip_right, e.tip_known - 1);
+  EXPECT_GE(e.paper_ok, poses / 2);
+}
+
+}  // namespace
+}  // namespace ttv::racket
