@@ -45,3 +45,22 @@ ball:                      # the ball pipeline (server/pipeline/pipeline_config.
     forecast:
       path_horizon_s: 1.0  # predicted path length (every path_step_s = 0.01 s)
       hitting_plane_x: 1.5 # the robot's hitting plane x = const, m
+
+racket:                    # the racket pipeline (server/pipeline/pipeline_config.h lists every key)
+  enabled: true            # on the cameras whose role is racket or both
+  roi: true                # search around the track's prediction first, full frame when it misses
+  detector:
+    hue_half_width_deg: 20 # red rubber: hue within this of 0 degrees (wraps), HSV
+    saturation_min: 110    # 0..255
+    value_min: 50
+    fit: direct            # ellipse fit of the outline: ls | ams | direct (racket seed paper, Table 1)
+    bucket_fill: true      # refine the outline by flood fill (eqs. 4-6)
+  pose:
+    rubber_semi_along_m: 0.088   # the red rubber's outline (the blade's 0.090 x 0.075 less its edge)
+    rubber_semi_across_m: 0.0733
+    refine: true           # fit the rubber's model to every camera's edge (beyond the paper)
+    max_rms_px: 1.5        # a worse fit is no measurement
+  tracker:
+    jerk_psd: 1.0e4        # m^2/s^5, the 15-state Kalman filter's process noise (position)
+    normal_accel_psd: 300  # 1/s^3 (normal)
+    max_coast_s: 0.1       # predicted through occlusions this long

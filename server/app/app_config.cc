@@ -86,6 +86,7 @@ Result<AppConfig> LoadAppConfig(const std::string& path) {
   source.Check(config.source.Check());
   ReadPipelineOptions(root.Section("ball"), std::filesystem::path(path).parent_path().string(),
                       &config.pipeline);
+  ReadRacketStageOptions(root.Section("racket"), &config.pipeline.racket);
 
   TTV_RETURN_IF_ERROR(reader->Finish());
   return config;
@@ -136,6 +137,29 @@ std::string FormatAppConfig(const AppConfig& config) {
   out << YAML::Key << "drag_kd" << YAML::Value << p.tracker.model.aero.drag_kd;
   out << YAML::Key << "magnus_km" << YAML::Value << p.tracker.model.aero.magnus_km;
   out << YAML::Key << "hitting_plane_x" << YAML::Value << p.tracker.forecast.hitting_plane_x;
+  out << YAML::EndMap;
+  out << YAML::EndMap;
+  const RacketStageOptions& r = p.racket;
+  out << YAML::Key << "racket" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "enabled" << YAML::Value << r.enabled;
+  out << YAML::Key << "roi" << YAML::Value << r.roi;
+  out << YAML::Key << "detector" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "hue_half_width_deg" << YAML::Value << r.detector.hue_half_width_deg;
+  out << YAML::Key << "saturation_min" << YAML::Value << r.detector.saturation_min;
+  out << YAML::Key << "value_min" << YAML::Value << r.detector.value_min;
+  out << YAML::Key << "fit" << YAML::Value << std::string(racket::EllipseFitName(r.detector.fit));
+  out << YAML::Key << "bucket_fill" << YAML::Value << r.detector.bucket_fill;
+  out << YAML::EndMap;
+  out << YAML::Key << "pose" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "rubber_semi_along_m" << YAML::Value << r.pose.rubber_semi_along_m;
+  out << YAML::Key << "rubber_semi_across_m" << YAML::Value << r.pose.rubber_semi_across_m;
+  out << YAML::Key << "refine" << YAML::Value << r.pose.refine;
+  out << YAML::Key << "max_rms_px" << YAML::Value << r.pose.max_rms_px;
+  out << YAML::EndMap;
+  out << YAML::Key << "tracker" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "jerk_psd" << YAML::Value << r.tracker.jerk_psd;
+  out << YAML::Key << "normal_accel_psd" << YAML::Value << r.tracker.normal_accel_psd;
+  out << YAML::Key << "max_coast_s" << YAML::Value << r.tracker.max_coast_s;
   out << YAML::EndMap;
   out << YAML::EndMap;
   out << YAML::EndMap;

@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <array>
 #include <iostream>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utility.hpp>
@@ -30,7 +31,12 @@ int RunProcess(const std::vector<std::string>& args) {
   parser.Option("centre-method", "METHOD",
                 "override ball.detector.centre_method: moments | seed_lsq | fit_ellipse | ams | direct");
   parser.Flag("no-shadow-correction", "report the streak's centre, not its leading end");
-  parser.Flag("no-roi", "search every full frame (no window around the prediction)");
+  parser.Flag("no-roi", "search every full frame (no window around the prediction), ball and racket");
+  parser.Flag("no-racket", "leave out the racket (racket.enabled: false)");
+  parser.Option("racket-fit", "FIT", "override racket.detector.fit: ls | ams | direct");
+  parser.Flag("no-racket-refine", "the racket seed paper's matching alone (no model fit)");
+  parser.Flag("compare-ellipse-fits",
+              "print the mean overlap degree D (racket seed paper, eq. 7 and Table 1) of LS, AMS and Direct");
   parser.Flag("no-observations", "leave out the per-camera observations");
   parser.Flag("timings", "fill in observations' processing_s (then the output is not deterministic)");
   parser.Option("frames", "N", "process only the first N frames");
@@ -49,7 +55,16 @@ int RunProcess(const std::vector<std::string>& args) {
                            parser.Get("centre-method") + "'");
   }
   if (parser.IsSet("no-shadow-correction")) options.detector.shadow_correction = false;
-  if (parser.IsSet("no-roi")) options.ball_roi = false;
+  if (parser.IsSet("no-roi")) {
+    options.ball_roi = false;
+    options.racket.roi = false;
+  }
+  if (parser.IsSet("no-racket")) options.racket.enabled = false;
+  if (parser.Has("racket-fit") && !racket::ParseEllipseFit(parser.Get("racket-fit"), &options.racket.detector.fit)) {
+    return parser.BadInput("--racket-fit: expected ls | ams | direct, got '" + parser.Get("racket-fit") + "'");
+  }
+  if (parser.IsSet("no-racket-refine")) options.racket.pose.refine = false;
+  if (parser.IsSet("compare-ellipse-fits")) options.racket.detector.compare_fits = true;
   size_t limit = SIZE_MAX;
   if (parser.Has("frames")) {
     char* end = nullptr;
@@ -68,7 +83,9 @@ int RunProcess(const std::vector<std::string>& args) {
   const int64_t start = NowMonotonicNs();
   std::string out;
   uint64_t seq = 0;
-  size_t measured = 0;
+  size_t measured = 0, racket_measured = 0;
+  std::array<double, 3> overlap_sum{};
+  size_t overlap_count = 0;
   double detection_s = 0.0;
   std::vector<cv::Mat> images;
   std::vector<ttvision::v1::Envelope> envelopes;
@@ -83,10 +100,15 @@ int RunProcess(const std::vector<std::string>& args) {
     if (!result.ok()) return parser.Failure(result.status().ToString());
     for (CameraResult& c : result->cameras) {
       detection_s += c.processing_s;
+      if (c.racket && c.racket->overlaps[0] >= 0.0) {
+        for (size_t f = 0; f < 3; ++f) overlap_sum[f] += c.racket->overlaps[f];
+        ++overlap_count;
+      }
       if (!parser.IsSet("timings")) c.processing_s = 0.0;
     }
     if (parser.IsSet("no-observations")) result->cameras.clear();
     if (result->ball && result->ball->measured) ++measured;
+    if (result->racket && result->racket->measured) ++racket_measured;
     envelopes.clear();
     AppendEnvelopes(*result, dataset->rig(), &envelopes);
     for (ttvision::v1::Envelope& e : envelopes) {
@@ -104,10 +126,15 @@ int RunProcess(const std::vector<std::string>& args) {
   const Status written = WriteFileAtomically(parser.Get("out"), out);
   if (!written.ok()) return parser.Failure(written.ToString());
   const double elapsed = NanosToSeconds(NowMonotonicNs() - start);
-  std::printf("processed %zu frames: ball measured in %zu; %.2f ms per frame set (detection %.2f ms per image), wrote %s\n",
-              total, measured, total > 0 ? 1e3 * elapsed / total : 0.0,
+  std::printf("processed %zu frames: ball measured in %zu, racket in %zu; %.2f ms per frame set (detection %.2f ms per image), wrote %s\n",
+              total, measured, racket_measured, total > 0 ? 1e3 * elapsed / total : 0.0,
               total > 0 ? 1e3 * detection_s / std::max<size_t>(1, total * dataset->rig().cameras.size()) : 0.0,
               parser.Get("out").c_str());
+  if (overlap_count > 0) {
+    std::printf("racket outline ellipse fits, mean overlap degree D (eq. 7) over %zu outlines: LS %.2f %%, AMS %.2f %%, Direct %.2f %%\n",
+                overlap_count, 100.0 * overlap_sum[0] / overlap_count, 100.0 * overlap_sum[1] / overlap_count,
+                100.0 * overlap_sum[2] / overlap_count);
+  }
   return kExitOk;
 }
 

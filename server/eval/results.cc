@@ -1,5 +1,6 @@
 #include "eval/results.h"
 
+#include <Eigen/Geometry>
 #include <limits>
 
 #include "core/file_util.h"
@@ -50,6 +51,11 @@ Result<std::vector<ResultRecord>> ParseResults(std::string_view text,
         record.measured = racket.measured();
         record.position = ToVector(racket.position());
         record.normal = ToVector(racket.normal());
+        if (racket.orientation_valid()) {
+          const auto& q = racket.orientation();
+          const Eigen::Quaterniond o(q.w(), q.x(), q.y(), q.z());
+          if (o.norm() > 1e-9) record.tip = o.normalized() * Eigen::Vector3d::UnitX();
+        }
         TTV_RETURN_IF_ERROR(ToTimestamp(racket.timestamp_ns(), name, line, &record.timestamp_ns));
         break;
       }

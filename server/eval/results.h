@@ -22,6 +22,7 @@ struct ResultRecord {
   bool measured = false;  // ball, racket: false when predicted only; stroke: always true
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // ball centre or racket, metres, table
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();    // racket only: out of the red face
+  std::optional<Eigen::Vector3d> tip;  // racket only: handle -> tip, when orientation_valid
   int stroke_type = 0;                // stroke only: ttvision.v1.StrokeType value, 0..5
   std::vector<double> probabilities;  // stroke only: [i] belongs to StrokeType i + 1
   int line = 0;                       // line in the results file (0 when built in code)

@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <tuple>
@@ -309,19 +310,71 @@ Result<EvalReport> Evaluate(const EvalOptions& options,
   ScoreDetections(truth, results, ResultKind::kBall, &BallVisible, ball_at, &report.ball);
 
   report.racket.gate_m = options.racket_gate_m;
+  RacketScore& racket = report.racket;
+  for (const auto& [lo, hi] : std::vector<std::pair<double, double>>{
+           {0.0, 1.0}, {1.0, 3.0}, {3.0, 5.0}, {5.0, 7.0}, {7.0, std::numeric_limits<double>::infinity()}}) {
+    RacketSpeedBin bin;
+    bin.min_mps = lo;
+    bin.max_mps = hi;
+    racket.by_speed.push_back(bin);
+  }
+  racket.below_3_mps.min_mps = 0.0;
+  racket.below_3_mps.max_mps = 3.0;
+  const auto bins_of = [&](const TruthFrame& frame) {
+    std::vector<RacketSpeedBin*> bins;
+    if (!frame.racket || !frame.racket->speed) return bins;
+    const double v = *frame.racket->speed;
+    for (RacketSpeedBin& bin : racket.by_speed) {
+      if (v >= bin.min_mps && v < bin.max_mps) bins.push_back(&bin);
+    }
+    if (v < 3.0) bins.push_back(&racket.below_3_mps);
+    return bins;
+  };
+  std::vector<bool> racket_measured(truth.frames.size(), false);
   const auto racket_at = [&](const ResultRecord& result, RacketScore* score) {
     const std::optional<RacketPoseTruth> pose = RacketPoseAt(truth, result.timestamp_ns);
     if (!pose) return false;
     const double error = (result.position - pose->position).norm();
     if (!(error <= options.racket_gate_m)) return false;
     score->position_errors_m.push_back(error);
+    const std::optional<size_t> nearest = NearestFrame(truth, result.timestamp_ns, truth.FramePeriodNs());
+    const std::vector<RacketSpeedBin*> bins = nearest ? bins_of(truth.frames[*nearest]) : std::vector<RacketSpeedBin*>{};
+    if (nearest) racket_measured[*nearest] = true;
+    for (RacketSpeedBin* bin : bins) bin->position_errors_m.push_back(error);
     if (result.normal.norm() > 0.0) {
-      score->normal_errors_deg.push_back(AngleDeg(result.normal, pose->normal));
+      const double normal_error = AngleDeg(result.normal, pose->normal);
+      score->normal_errors_deg.push_back(normal_error);
+      for (RacketSpeedBin* bin : bins) bin->normal_errors_deg.push_back(normal_error);
+    }
+    if (result.tip) {
+      ++score->orientation_results;
+      const TruthFrame* frame = nearest ? &truth.frames[*nearest] : nullptr;
+      if (frame != nullptr && frame->racket && frame->racket->tip) {
+        score->tip_errors_deg.push_back(AngleDeg(*result.tip, *frame->racket->tip));
+      }
     }
     return true;
   };
-  ScoreDetections(truth, results, ResultKind::kRacket, &RacketVisible, racket_at, &report.racket);
-  report.racket.normal_error_deg = ComputeStats(report.racket.normal_errors_deg);
+  ScoreDetections(truth, results, ResultKind::kRacket, &RacketVisible, racket_at, &racket);
+  racket.normal_error_deg = ComputeStats(racket.normal_errors_deg);
+  racket.tip_error_deg = ComputeStats(racket.tip_errors_deg);
+  for (size_t i = 0; i < truth.frames.size(); ++i) {
+    if (!RacketVisible(truth, truth.frames[i])) continue;
+    for (RacketSpeedBin* bin : bins_of(truth.frames[i])) {
+      ++bin->frames_visible;
+      if (racket_measured[i]) ++bin->frames_measured;
+    }
+  }
+  for (RacketSpeedBin* bin : [&] {
+         std::vector<RacketSpeedBin*> all;
+         for (RacketSpeedBin& b : racket.by_speed) all.push_back(&b);
+         all.push_back(&racket.below_3_mps);
+         return all;
+       }()) {
+    bin->recall = Ratio(bin->frames_measured, bin->frames_visible);
+    bin->position_error_m = ComputeStats(bin->position_errors_m);
+    bin->normal_error_deg = ComputeStats(bin->normal_errors_deg);
+  }
 
   ScoreStrokes(truth, results, options.stroke_window_frames, &report.strokes);
   ScorePredictions(options, truth, results, predictions, &report.prediction);
@@ -345,6 +398,23 @@ std::string FormatReportJson(const EvalReport& report) {
 
   Json racket = DetectionJson(report.racket, "position_error_m");
   racket["normal_error_deg"] = StatsJson(report.racket.normal_error_deg);
+  racket["orientation_results"] = report.racket.orientation_results;
+  racket["tip_error_deg"] = StatsJson(report.racket.tip_error_deg);
+  const auto bin_json = [](const RacketSpeedBin& bin) {
+    Json b;
+    b["min_mps"] = bin.min_mps;
+    b["max_mps"] = std::isfinite(bin.max_mps) ? Json(bin.max_mps) : Json(nullptr);
+    b["frames_visible"] = bin.frames_visible;
+    b["frames_measured"] = bin.frames_measured;
+    b["recall"] = OptionalNumber(bin.recall);
+    b["position_error_m"] = StatsJson(bin.position_error_m);
+    b["normal_error_deg"] = StatsJson(bin.normal_error_deg);
+    return b;
+  };
+  Json bins = Json::array();
+  for (const RacketSpeedBin& bin : report.racket.by_speed) bins.push_back(bin_json(bin));
+  racket["by_speed"] = std::move(bins);
+  racket["below_3_mps"] = bin_json(report.racket.below_3_mps);
   AddCounts(report.racket, &racket);
   json["racket"] = std::move(racket);
 

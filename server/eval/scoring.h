@@ -53,9 +53,25 @@ struct DetectionScore {
   ErrorStats position_error_m;
 };
 
+// The racket's errors split by its true speed (truth `speed` of the nearest frame).
+struct RacketSpeedBin {
+  double min_mps = 0.0, max_mps = 0.0;  // [min, max); max is +inf for the last
+  size_t frames_visible = 0, frames_measured = 0;
+  std::optional<double> recall;
+  std::vector<double> position_errors_m, normal_errors_deg;
+  ErrorStats position_error_m, normal_error_deg;
+};
+
 struct RacketScore : DetectionScore {
   std::vector<double> normal_errors_deg;  // per true positive with a non-zero normal
   ErrorStats normal_error_deg;
+  // In-plane orientation: results with orientation_valid against truth with an orientation.
+  size_t orientation_results = 0;  // true positives with orientation_valid
+  std::vector<double> tip_errors_deg;
+  ErrorStats tip_error_deg;        // angle between the reported and the true handle -> tip
+  // By speed (frames whose truth has a speed): 0-1, 1-3, 3-5, 5-7, >= 7 m/s, and < 3 m/s.
+  std::vector<RacketSpeedBin> by_speed;
+  RacketSpeedBin below_3_mps;
 };
 
 // Truth strokes are the frames with stroke.hit; detections are the stroke results. Pairs at most

@@ -1,5 +1,6 @@
 #include "eval/truth.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -149,6 +150,14 @@ Status ParseRacket(const json& value, const Where& where, const Rig& rig, TruthR
   if (const json* speed = Optional(value, "speed")) {
     if (!speed->is_number()) return where.Fail("racket.speed", "expected a number");
     racket->speed = speed->get<double>();
+  }
+  if (const json* q = Optional(value, "orientation")) {
+    if (!q->is_array() || q->size() != 4 || !std::all_of(q->begin(), q->end(), [](const json& v) { return v.is_number(); })) {
+      return where.Fail("racket.orientation", "expected [w, x, y, z]");
+    }
+    const Eigen::Quaterniond o((*q)[0].get<double>(), (*q)[1].get<double>(), (*q)[2].get<double>(), (*q)[3].get<double>());
+    if (o.norm() < 1e-9) return where.Fail("racket.orientation", "zero quaternion");
+    racket->tip = o.normalized() * Eigen::Vector3d::UnitX();
   }
   const json* visible = Required(value, "visible_in", where, "racket", &status);
   if (visible == nullptr) return status;

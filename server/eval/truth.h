@@ -26,6 +26,7 @@ struct TruthRacket {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // centre of the red rubber, metres
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();   // unit, out of the red face
   std::optional<double> speed;                         // m/s; may be absent
+  std::optional<Eigen::Vector3d> tip;  // handle -> tip (unit), from "orientation" [w, x, y, z]
   std::vector<std::string> visible_in;                 // cameras that see the red face
 };
 

@@ -1,6 +1,7 @@
 #include "pipeline/messages.h"
 
 #include "ball/messages.h"
+#include "racket/messages.h"
 #include "ttvision/v1/envelope.pb.h"
 
 namespace ttv {
@@ -23,6 +24,7 @@ void AppendEnvelopes(const PipelineResult& result, const Rig& rig,
       d->set_score(c.score);
       d->set_used(camera.used[k]);
     }
+    if (camera.racket) racket::ToMessage(*camera.racket, o->mutable_racket());
     e.set_publish_time_ns(o->timestamp_ns());
   }
   if (result.ball) {
@@ -34,6 +36,11 @@ void AppendEnvelopes(const PipelineResult& result, const Rig& rig,
     ttvision::v1::Envelope& e = out->emplace_back();
     ball::ToMessage(*result.forecast, e.mutable_prediction());
     e.set_publish_time_ns(e.prediction().timestamp_ns());
+  }
+  if (result.racket) {
+    ttvision::v1::Envelope& e = out->emplace_back();
+    racket::ToMessage(*result.racket, e.mutable_racket());
+    e.set_publish_time_ns(e.racket().timestamp_ns());
   }
 }
 

@@ -18,6 +18,15 @@ class PipelineImpl final : public Pipeline {
   Status Init() {
     for (size_t i = 0; i < rig_.cameras.size(); ++i) {
       const RigCamera& c = rig_.cameras[i];
+      racket_detectors_.push_back(nullptr);
+      if (options_.racket.enabled && c.SeesRacket()) {
+        racket::RacketDetectorOptions o = options_.racket.detector;
+        Distances(c.model, &o.near_m, &o.far_m);
+        Result<std::unique_ptr<racket::RacketDetector>> d = racket::RacketDetector::Create(
+            o, c.pixel_format, c.model.image_width, c.model.image_height, c.model.fx);
+        if (!d.ok()) return Status::Invalid(StrCat("camera ", c.model.name, ": ", d.status().message()));
+        racket_detectors_.back() = std::move(*d);
+      }
       if (!c.SeesBall()) {
         detectors_.push_back(nullptr);
         continue;
@@ -30,7 +39,25 @@ class PipelineImpl final : public Pipeline {
     Result<std::unique_ptr<ball::BallTracker>> tracker = ball::BallTracker::Create(options_.tracker);
     if (!tracker.ok()) return tracker.status();
     tracker_ = std::move(*tracker);
+    Result<std::unique_ptr<racket::RacketTracker>> racket_tracker = racket::RacketTracker::Create(options_.racket.tracker);
+    if (!racket_tracker.ok()) return racket_tracker.status();
+    racket_tracker_ = std::move(*racket_tracker);
     return Status::Ok();
+  }
+
+  // The nearest and farthest a racket in the volume can be from the camera.
+  void Distances(const CameraModel& m, double* near_m, double* far_m) const {
+    const Eigen::Vector3d c = m.CenterInTable();
+    const Eigen::Vector3d& lo = options_.racket.volume_min;
+    const Eigen::Vector3d& hi = options_.racket.volume_max;
+    const Eigen::Vector3d nearest = c.cwiseMax(lo).cwiseMin(hi);
+    double far = 0.0;
+    for (int k = 0; k < 8; ++k) {
+      const Eigen::Vector3d corner((k & 1) ? hi.x() : lo.x(), (k & 2) ? hi.y() : lo.y(), (k & 4) ? hi.z() : lo.z());
+      far = std::max(far, (corner - c).norm());
+    }
+    *near_m = std::max(0.3, (nearest - c).norm());
+    *far_m = std::max(*near_m + 0.5, far);
   }
 
   const Rig& rig() const override { return rig_; }
@@ -58,10 +85,19 @@ class PipelineImpl final : public Pipeline {
     std::vector<size_t> active;
     for (size_t i = 0; i < n; ++i) {
       const cv::Mat* image = input.images[i];
-      if (detectors_[i] && image != nullptr && !image->empty() && input.timestamps_ns[i] >= 0) active.push_back(i);
+      if ((detectors_[i] || racket_detectors_[i]) && image != nullptr && !image->empty() &&
+          input.timestamps_ns[i] >= 0) {
+        active.push_back(i);
+      }
     }
     std::vector<std::optional<ball::DetectionHint>> hints(active.size());
-    for (size_t k = 0; k < active.size(); ++k) hints[k] = Hint(active[k], input.timestamps_ns[active[k]]);
+    std::vector<std::optional<racket::RacketHint>> racket_hints(active.size());
+    for (size_t k = 0; k < active.size(); ++k) {
+      if (detectors_[active[k]]) hints[k] = Hint(active[k], input.timestamps_ns[active[k]]);
+      if (racket_detectors_[active[k]] && options_.racket.roi) {
+        racket_hints[k] = RacketHintFor(active[k], input.timestamps_ns[active[k]]);
+      }
+    }
     result.cameras.resize(active.size());
     auto detect = [&](size_t k) {
       const size_t i = active[k];
@@ -70,6 +106,11 @@ class PipelineImpl final : public Pipeline {
       r.camera = i;
       r.frame = input.frame;
       r.timestamp_ns = input.timestamps_ns[i];
+      if (racket_detectors_[i]) r.racket = racket_detectors_[i]->Detect(*input.images[i], racket_hints[k]);
+      if (!detectors_[i]) {
+        r.processing_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        return;
+      }
       r.balls = detectors_[i]->Detect(*input.images[i], options_.ball_roi ? hints[k] : std::nullopt);
       r.roi = detectors_[i]->last_used_roi();
       // A streak whose direction was unknown gives its midpoint: the ball at mid-exposure.
@@ -130,10 +171,90 @@ class PipelineImpl final : public Pipeline {
       result.ball = tracker_->Coast(input.frame, latest);
     }
     if (result.ball && result.ball->track_id != 0) result.forecast = tracker_->Forecast();
+    if (options_.racket.enabled) ProcessRacket(input, &result);
     return result;
   }
 
  private:
+  // The racket's pose from this frame's outlines, then its track (measured or coasted).
+  void ProcessRacket(const PipelineInput& input, PipelineResult* result) {
+    std::vector<racket::RacketView> views;
+    std::vector<size_t> view_camera;  // index into result->cameras
+    int64_t latest = -1;
+    for (size_t k = 0; k < result->cameras.size(); ++k) {
+      const CameraResult& r = result->cameras[k];
+      const size_t i = r.camera;
+      if (!racket_detectors_[i]) continue;
+      latest = std::max(latest, r.timestamp_ns);
+      if (!r.racket) continue;
+      racket::RacketView v;
+      v.camera = &rig_.cameras[i].model;
+      v.timestamp_ns = r.timestamp_ns;
+      v.exposure_s = rig_.cameras[i].exposure_s;
+      v.detection = &*r.racket;
+      v.image = input.images[i];
+      v.format = rig_.cameras[i].pixel_format;
+      v.detector = racket_detectors_[i].get();
+      views.push_back(v);
+      view_camera.push_back(k);
+    }
+    if (latest < 0) return;
+    std::optional<racket::RacketPoseEstimate> estimate;
+    if (views.size() >= 2) {
+      int64_t t_ref = views[0].timestamp_ns;
+      for (const racket::RacketView& v : views) t_ref = std::max(t_ref, v.timestamp_ns);
+      std::optional<racket::RacketPrior> prior;
+      if (const std::optional<racket::RacketTrackState> p = racket_tracker_->PredictTo(t_ref)) {
+        racket::RacketPrior q;
+        q.position = p->position;
+        q.velocity = p->velocity;
+        q.acceleration = p->acceleration;
+        q.normal = p->normal;
+        q.angular_velocity = p->angular_velocity;
+        if (p->orientation_valid) q.tip = p->orientation * Eigen::Vector3d::UnitX();
+        prior = q;
+      }
+      estimate = racket::EstimateRacketPose(options_.racket.pose, views, prior);
+    }
+    if (estimate) {
+      for (size_t v = 0; v < views.size(); ++v) {
+        if (estimate->used[v]) result->cameras[view_camera[v]].racket_used = true;
+      }
+      racket::RacketMeasurement m;
+      m.frame = input.frame;
+      m.timestamp_ns = estimate->timestamp_ns;
+      m.position = estimate->position;
+      m.normal = estimate->normal;
+      if (estimate->tip_known) m.tip = estimate->axis;
+      const double variance = estimate->position_covariance.trace() / 3.0;
+      m.position_sigma_m = std::max(options_.racket.min_position_sigma_m, std::sqrt(std::max(0.0, variance)));
+      m.normal_sigma_rad = std::max(options_.racket.min_normal_sigma_rad, estimate->normal_sigma_rad);
+      m.num_cameras = estimate->num_cameras;
+      m.confidence = estimate->confidence;
+      m.face = racket::RacketFace::kRed;
+      result->racket = racket_tracker_->Update(m);
+      result->racket_pose = std::move(estimate);
+    } else {
+      result->racket = racket_tracker_->Coast(input.frame, latest);
+    }
+  }
+
+  std::optional<racket::RacketHint> RacketHintFor(size_t camera, int64_t timestamp_ns) const {
+    const std::optional<racket::RacketTrackState> state = racket_tracker_->PredictTo(timestamp_ns);
+    if (!state) return std::nullopt;
+    const RigCamera& c = rig_.cameras[camera];
+    const std::optional<Eigen::Vector2d> end = c.model.Project(state->position);
+    const std::optional<Eigen::Vector2d> start = c.model.Project(state->position - c.exposure_s * state->velocity);
+    if (!end || !start || !c.model.InImage(*end)) return std::nullopt;
+    const double z = c.model.CamFromTable(state->position).z();
+    if (z < 0.1) return std::nullopt;
+    racket::RacketHint hint;
+    hint.centre_px = *end;
+    hint.motion_px = *end - *start;
+    hint.radius_px = c.model.fx * options_.racket.pose.rubber_semi_along_m / z;
+    return hint;
+  }
+
   // A measured ball that no track holds yet (the first frames of a flight): track_id 0,
   // velocity unknown.
   static ball::BallTrackState Tentative(const ball::BallObservation& o) {
@@ -169,11 +290,26 @@ class PipelineImpl final : public Pipeline {
   Rig rig_;
   std::vector<std::unique_ptr<ball::BallDetector>> detectors_;
   std::unique_ptr<ball::BallTracker> tracker_;
+  std::vector<std::unique_ptr<racket::RacketDetector>> racket_detectors_;
+  std::unique_ptr<racket::RacketTracker> racket_tracker_;
 };
 
 }  // namespace
 
+Status RacketStageOptions::Check() const {
+  TTV_RETURN_IF_ERROR(detector.Check());
+  TTV_RETURN_IF_ERROR(pose.Check());
+  TTV_RETURN_IF_ERROR(tracker.Check());
+  TTV_OPTION_GT(min_position_sigma_m, 0.0);
+  TTV_OPTION_GT(min_normal_sigma_rad, 0.0);
+  if (!(volume_min.array() < volume_max.array()).all()) {
+    return Status::BadField("volume", "volume_min must be below volume_max on every axis");
+  }
+  return Status::Ok();
+}
+
 Status PipelineOptions::Check() const {
+  TTV_RETURN_IF_ERROR(racket.Check());
   TTV_RETURN_IF_ERROR(detector.Check());
   TTV_RETURN_IF_ERROR(fusion.Check());
   TTV_RETURN_IF_ERROR(tracker.Check());

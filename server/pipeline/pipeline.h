@@ -1,7 +1,8 @@
 // The per-frame pipeline that `ttvision process` and `ttvision serve` both run: per-camera ball
-// detection (in parallel), multi-camera fusion, tracking and prediction. Stateful (background
-// models, tracks): one instance per rig, frames in time order. Deterministic: the same frames
-// give the same results whatever the thread timing.
+// and racket detection (cameras in parallel), the ball's multi-camera fusion, tracking and
+// prediction, and the racket's pose (racket/pose.h) and tracking (racket/tracker.h). Stateful
+// (background models, tracks): one instance per rig, frames in time order. Deterministic: the
+// same frames give the same results whatever the thread timing.
 #pragma once
 
 #include <cstdint>
@@ -14,6 +15,9 @@
 #include "ball/tracker.h"
 #include "core/rig.h"
 #include "core/status.h"
+#include "racket/detector.h"
+#include "racket/pose.h"
+#include "racket/tracker.h"
 
 namespace cv {
 class Mat;
@@ -21,7 +25,27 @@ class Mat;
 
 namespace ttv {
 
+// The racket stage, on the cameras whose role is racket or both.
+struct RacketStageOptions {
+  bool enabled = true;
+  bool roi = true;  // search around the track's prediction first
+  racket::RacketDetectorOptions detector;
+  racket::RacketPoseOptions pose;
+  racket::RacketTrackerOptions tracker;
+  // Where a racket can be (table frame, m): sets each camera's near and far distances for the
+  // detector's area bounds (eq. 1).
+  Eigen::Vector3d volume_min{-4.0, -2.0, -0.7};
+  Eigen::Vector3d volume_max{-0.5, 2.0, 1.5};
+  // Floors of the measurement noise given to the tracker (the fit's own covariance misses
+  // blur, clock offsets and model errors).
+  double min_position_sigma_m = 7e-4;
+  double min_normal_sigma_rad = 0.01;
+
+  Status Check() const;
+};
+
 struct PipelineOptions {
+  RacketStageOptions racket;
   ball::BallDetectorOptions detector;
   ball::FusionOptions fusion;
   ball::BallTrackerOptions tracker;
@@ -46,13 +70,17 @@ struct CameraResult {
   std::vector<bool> used;  // per ball: contributed to the fused position
   double processing_s = 0.0;
   bool roi = false;  // the search stayed in the predicted window
+  std::optional<racket::RacketImageDetection> racket;  // racket cameras only
+  bool racket_used = false;  // contributed to the racket's pose
 };
 
 struct PipelineResult {
   uint64_t frame = 0;
-  std::vector<CameraResult> cameras;  // cameras that had an image and detect balls
+  std::vector<CameraResult> cameras;  // cameras that had an image and detect (ball or racket)
   std::optional<ball::BallTrackState> ball;
   std::optional<ball::BallForecast> forecast;
+  std::optional<racket::RacketTrackState> racket;         // measured or coasted
+  std::optional<racket::RacketPoseEstimate> racket_pose;  // this frame's fit, if any
 };
 
 class Pipeline {

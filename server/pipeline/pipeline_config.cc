@@ -52,4 +52,99 @@ void ReadPipelineOptions(ConfigSection section, const std::string& base_dir, Pip
   if (options->threads < 1) section.Fail("threads", "must be >= 1");
 }
 
+namespace {
+
+void ReadVector3(ConfigSection* section, std::string_view key, Eigen::Vector3d* out) {
+  std::vector<double> values;
+  section->Get(key, &values);
+  if (values.empty()) return;
+  if (values.size() != 3) {
+    section->Fail(key, "expected [x, y, z]");
+    return;
+  }
+  *out = Eigen::Vector3d(values[0], values[1], values[2]);
+}
+
+}  // namespace
+
+void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options) {
+  section.Get("enabled", &options->enabled);
+  section.Get("roi", &options->roi);
+  ReadVector3(&section, "volume_min", &options->volume_min);
+  ReadVector3(&section, "volume_max", &options->volume_max);
+  section.Get("min_position_sigma_m", &options->min_position_sigma_m);
+  section.Get("min_normal_sigma_rad", &options->min_normal_sigma_rad);
+
+  ConfigSection d = section.Section("detector");
+  racket::RacketDetectorOptions& o = options->detector;
+  d.Get("hue_half_width_deg", &o.hue_half_width_deg);
+  d.Get("saturation_min", &o.saturation_min);
+  d.Get("value_min", &o.value_min);
+  d.Get("foreground_diff", &o.foreground_diff);
+  d.Get("background_slices", &o.background_slices);
+  d.Get("static_learn_frames", &o.static_learn_frames);
+  d.Get("coarse_stride", &o.coarse_stride);
+  d.Get("morphology_px", &o.morphology_px);
+  d.Get("aspect_min", &o.aspect_min);
+  d.Get("aspect_max", &o.aspect_max);
+  d.Get("extent_min", &o.extent_min);
+  d.Get("area_min_fraction", &o.area_min_fraction);
+  d.Get("area_max_fraction", &o.area_max_fraction);
+  d.Get("bucket_fill", &o.bucket_fill);
+  d.Get("fill_hue", &o.fill_hue);
+  d.Get("fill_saturation", &o.fill_saturation);
+  d.Get("fill_value", &o.fill_value);
+  d.GetEnum("fit", {{"ls", racket::EllipseFit::kLs}, {"ams", racket::EllipseFit::kAms},
+                    {"direct", racket::EllipseFit::kDirect}}, &o.fit);
+  d.Get("roi_margin", &o.roi_margin);
+  d.Get("max_edge_points", &o.max_edge_points);
+  d.Get("edge_profile_px", &o.edge_profile_px);
+  d.Check(o.Check());
+
+  ConfigSection p = section.Section("pose");
+  racket::RacketPoseOptions& q = options->pose;
+  p.Get("rubber_semi_along_m", &q.rubber_semi_along_m);
+  p.Get("rubber_semi_across_m", &q.rubber_semi_across_m);
+  p.Get("size_min_m", &q.size_min_m);
+  p.Get("size_max_m", &q.size_max_m);
+  p.Get("ransac_threshold_px", &q.ransac_threshold_px);
+  p.Get("min_pairs", &q.min_pairs);
+  p.Get("min_edge_points", &q.min_edge_points);
+  p.Get("refine", &q.refine);
+  p.Get("refine_iterations", &q.refine_iterations);
+  p.Get("huber_px", &q.huber_px);
+  p.Get("scale_prior_sigma", &q.scale_prior_sigma);
+  p.Get("pixel_sigma", &q.pixel_sigma);
+  p.Get("max_rms_px", &q.max_rms_px);
+  p.Get("find_handle", &q.find_handle);
+  p.Get("handle_from_m", &q.handle_from_m);
+  p.Get("handle_to_m", &q.handle_to_m);
+  p.Get("handle_hue_min_deg", &q.handle_hue_min_deg);
+  p.Get("handle_hue_max_deg", &q.handle_hue_max_deg);
+  p.Get("handle_saturation_min", &q.handle_saturation_min);
+  p.Get("handle_margin", &q.handle_margin);
+  p.Check(q.Check());
+  // The detector's area bounds use the same rubber.
+  o.rubber_semi_along_m = q.rubber_semi_along_m;
+  o.rubber_semi_across_m = q.rubber_semi_across_m;
+
+  ConfigSection t = section.Section("tracker");
+  racket::RacketTrackerOptions& r = options->tracker;
+  t.Get("jerk_psd", &r.jerk_psd);
+  t.Get("normal_accel_psd", &r.normal_accel_psd);
+  t.Get("gate_chi2", &r.gate_chi2);
+  t.Get("max_position_jump_m", &r.max_position_jump_m);
+  t.Get("max_normal_jump_deg", &r.max_normal_jump_deg);
+  t.Get("max_coast_s", &r.max_coast_s);
+  t.Get("initial_velocity_sigma_mps", &r.initial_velocity_sigma_mps);
+  t.Get("initial_acceleration_sigma_mps2", &r.initial_acceleration_sigma_mps2);
+  t.Get("initial_normal_rate_sigma_per_s", &r.initial_normal_rate_sigma_per_s);
+  t.Check(r.Check());
+  if (!(options->min_position_sigma_m > 0.0)) section.Fail("min_position_sigma_m", "must be > 0");
+  if (!(options->min_normal_sigma_rad > 0.0)) section.Fail("min_normal_sigma_rad", "must be > 0");
+  if (!(options->volume_min.array() < options->volume_max.array()).all()) {
+    section.Fail("volume_min", "must be below volume_max on every axis");
+  }
+}
+
 }  // namespace ttv

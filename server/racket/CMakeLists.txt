@@ -1,8 +1,8 @@
 ttv_add_library(NAME racket
-  SRCS detector.cc pose.cc
+  SRCS detector.cc messages.cc pose.cc tracker.cc
   DEPS ttv_core opencv_core
-  PRIVATE_DEPS opencv_imgproc opencv_calib3d)
+  PRIVATE_DEPS ttv_proto opencv_imgproc opencv_calib3d)
 
 ttv_add_test(NAME racket_tests
-  SRCS detector_test.cc pose_test.cc
+  SRCS detector_test.cc pose_test.cc tracker_test.cc
   DEPS ttv_racket ttv_sim opencv_imgproc)

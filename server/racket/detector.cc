@@ -61,11 +61,18 @@ std::optional<Ellipse> FitOutline(const std::vector<cv::Point2f>& points, Ellips
   if (points.size() < 6) return std::nullopt;
   cv::RotatedRect r;
   switch (fit) {
-    case EllipseFit::kLs: r = cv::fitEllipse(points); break;
-    case EllipseFit::kAms: r = cv::fitEllipseAMS(points); break;
-    case EllipseFit::kDirect: r = cv::fitEllipseDirect(points); break;
+    case EllipseFit::kLs:
+      r = cv::fitEllipse(points);
+      break;
+    case EllipseFit::kAms:
+      r = cv::fitEllipseAMS(points);
+      break;
+    case EllipseFit::kDirect:
+      r = cv::fitEllipseDirect(points);
+      break;
   }
-  if (!(r.size.width > 1.0f && r.size.height > 1.0f) || !std::isfinite(r.center.x)) return std::nullopt;
+  if (!(r.size.width > 1.0f && r.size.height > 1.0f) || !std::isfinite(r.center.x))
+    return std::nullopt;
   Ellipse e;
   e.centre = {r.center.x, r.center.y};
   e.a = 0.5 * r.size.width;
@@ -76,8 +83,13 @@ std::optional<Ellipse> FitOutline(const std::vector<cv::Point2f>& points, Ellips
 
 class RacketDetectorImpl final : public RacketDetector {
  public:
-  RacketDetectorImpl(const RacketDetectorOptions& o, PixelFormat format, int w, int h, double focal_px)
-      : o_(o), bayer_(format == PixelFormat::kBayerRg8), width_(w), height_(h), focal_px_(focal_px) {
+  RacketDetectorImpl(
+      const RacketDetectorOptions& o, PixelFormat format, int w, int h, double focal_px)
+      : o_(o),
+        bayer_(format == PixelFormat::kBayerRg8),
+        width_(w),
+        height_(h),
+        focal_px_(focal_px) {
     red_.half_width_x60 = static_cast<int>(std::lround(std::min(60.0, o.hue_half_width_deg)));
     red_.saturation_min = o.saturation_min;
     red_.value_min = o.value_min;
@@ -92,20 +104,22 @@ class RacketDetectorImpl final : public RacketDetector {
     std::optional<RacketImageDetection> found;
     if (hint) {
       const double reach = o_.roi_margin * hint->radius_px + hint->motion_px.norm() + 6.0;
-      const cv::Rect window = Clip(cv::Rect(static_cast<int>(hint->centre_px.x() - reach),
-                                            static_cast<int>(hint->centre_px.y() - reach),
-                                            static_cast<int>(2 * reach) + 1, static_cast<int>(2 * reach) + 1),
-                                   width_, height_);
+      const cv::Rect window =
+          Clip(cv::Rect(static_cast<int>(hint->centre_px.x() - reach),
+                        static_cast<int>(hint->centre_px.y() - reach),
+                        static_cast<int>(2 * reach) + 1, static_cast<int>(2 * reach) + 1),
+               width_, height_);
       const double z_ratio = hint->radius_px / std::max(1.0, o_.rubber_semi_along_m * focal_px_);
-      const double face = kPi * o_.rubber_semi_along_m * o_.rubber_semi_across_m * focal_px_ * focal_px_ *
-                          z_ratio * z_ratio;
+      const double face = kPi * o_.rubber_semi_along_m * o_.rubber_semi_across_m * focal_px_ *
+                          focal_px_ * z_ratio * z_ratio;
       const double blur = 2.0 * hint->radius_px * hint->motion_px.norm();
-      found = SearchWindow(image, window, 0.7 * o_.area_min_fraction * face,
-                           o_.area_max_fraction * (face + blur), hint->motion_px, /*border_ok=*/false);
+      found =
+          SearchWindow(image, window, 0.7 * o_.area_min_fraction * face,
+                       o_.area_max_fraction * (face + blur), hint->motion_px, /*border_ok=*/false);
       if (found) found->roi = true;
     }
     if (!found) found = SearchFullFrame(image);
-    UpdateBackground(image, found);
+    UpdateBackground(image, found, hint.has_value());
     return found;
   }
 
@@ -113,7 +127,8 @@ class RacketDetectorImpl final : public RacketDetector {
     if (background_.empty() || x < 0 || y < 0 || x >= width_ || y >= height_) return false;
     if (known_.at<uint8_t>(y, x) == 0) return true;
     const std::array<int, 3> p = At(image, x, y), q = At(background_, x, y);
-    return std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])}) > o_.foreground_diff;
+    return std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])}) >
+           o_.foreground_diff;
   }
 
  private:
@@ -139,7 +154,8 @@ class RacketDetectorImpl final : public RacketDetector {
         if (!red_(p[0], p[1], p[2])) continue;
         if (known[x] != 0) {
           const std::array<int, 3> q = At(background_, x, y);
-          const int diff = std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])});
+          const int diff =
+              std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])});
           if (diff <= o_.foreground_diff) continue;
         }
         cell[gx] = 255;
@@ -158,21 +174,25 @@ class RacketDetectorImpl final : public RacketDetector {
     for (const auto& [cells, k] : components) {
       if (cells * stride * stride < 0.25 * area_min) continue;
       const int margin = 2 * stride + 6;
-      const cv::Rect window = Clip(cv::Rect(stats.at<int>(k, cv::CC_STAT_LEFT) * stride - margin,
-                                            stats.at<int>(k, cv::CC_STAT_TOP) * stride - margin,
-                                            stats.at<int>(k, cv::CC_STAT_WIDTH) * stride + 2 * margin,
-                                            stats.at<int>(k, cv::CC_STAT_HEIGHT) * stride + 2 * margin),
-                                   width_, height_);
-      std::optional<RacketImageDetection> d =
-          SearchWindow(image, window, area_min, area_max, Eigen::Vector2d::Zero(), /*border_ok=*/true);
+      const cv::Rect window =
+          Clip(cv::Rect(stats.at<int>(k, cv::CC_STAT_LEFT) * stride - margin,
+                        stats.at<int>(k, cv::CC_STAT_TOP) * stride - margin,
+                        stats.at<int>(k, cv::CC_STAT_WIDTH) * stride + 2 * margin,
+                        stats.at<int>(k, cv::CC_STAT_HEIGHT) * stride + 2 * margin),
+               width_, height_);
+      std::optional<RacketImageDetection> d = SearchWindow(
+          image, window, area_min, area_max, Eigen::Vector2d::Zero(), /*border_ok=*/true);
       if (d && (!best || d->area_px > best->area_px)) best = std::move(d);
     }
     return best;
   }
 
   // Threshold, contour conditions, bucket fill, ellipse and edge points in one window.
-  std::optional<RacketImageDetection> SearchWindow(const cv::Mat& image, cv::Rect window, double area_min,
-                                                   double area_max, const Eigen::Vector2d& motion_px,
+  std::optional<RacketImageDetection> SearchWindow(const cv::Mat& image,
+                                                   cv::Rect window,
+                                                   double area_min,
+                                                   double area_max,
+                                                   const Eigen::Vector2d& motion_px,
                                                    bool border_ok) {
     if (bayer_) window = EvenAligned(window, width_, height_);
     if (window.width < 8 || window.height < 8) return std::nullopt;
@@ -199,8 +219,9 @@ class RacketDetectorImpl final : public RacketDetector {
         const int hue = h[3 * x], sat = h[3 * x + 1], val = h[3 * x + 2];
         bool on = (hue <= hh || hue >= 180 - hh) && sat >= o_.saturation_min && val >= o_.value_min;
         if (on && known[x] != 0) {
-          const int diff = std::max({std::abs(c[3 * x] - b[3 * x]), std::abs(c[3 * x + 1] - b[3 * x + 1]),
-                                     std::abs(c[3 * x + 2] - b[3 * x + 2])});
+          const int diff =
+              std::max({std::abs(c[3 * x] - b[3 * x]), std::abs(c[3 * x + 1] - b[3 * x + 1]),
+                        std::abs(c[3 * x + 2] - b[3 * x + 2])});
           on = diff > o_.foreground_diff;
         }
         m[x] = on ? 255 : 0;
@@ -208,7 +229,8 @@ class RacketDetectorImpl final : public RacketDetector {
     }
     if (o_.morphology_px > 1) {
       cv::morphologyEx(mask, mask, cv::MORPH_OPEN,
-                       cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(o_.morphology_px, o_.morphology_px)));
+                       cv::getStructuringElement(cv::MORPH_ELLIPSE,
+                                                 cv::Size(o_.morphology_px, o_.morphology_px)));
     }
     std::vector<std::vector<cv::Point>> contours;
     cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
@@ -220,7 +242,8 @@ class RacketDetectorImpl final : public RacketDetector {
       const cv::Rect box = cv::boundingRect(contours[k]);
       const double aspect = static_cast<double>(box.width) / box.height;
       if (aspect < o_.aspect_min || aspect > o_.aspect_max) continue;  // eq. (2)
-      if (area / (static_cast<double>(box.width) * box.height) < o_.extent_min) continue;  // eq. (3)
+      if (area / (static_cast<double>(box.width) * box.height) < o_.extent_min)
+        continue;  // eq. (3)
       if (area > chosen_area) {
         chosen_area = area;
         chosen = static_cast<int>(k);
@@ -237,7 +260,8 @@ class RacketDetectorImpl final : public RacketDetector {
 
     // The blob's own pixels.
     cv::Mat blob(window.size(), CV_8U, cv::Scalar(0));
-    cv::drawContours(blob, std::vector<std::vector<cv::Point>>{outline}, 0, cv::Scalar(255), cv::FILLED);
+    cv::drawContours(blob, std::vector<std::vector<cv::Point>>{outline}, 0, cv::Scalar(255),
+                     cv::FILLED);
     blob &= mask;
 
     if (o_.bucket_fill) BucketFill(hsv, blob, chosen_area, &outline);
@@ -259,7 +283,8 @@ class RacketDetectorImpl final : public RacketDetector {
     d.box = {box.x + window.x, box.y + window.y, box.width, box.height};
     d.contour.reserve(outline.size());
     for (const cv::Point& p : outline) d.contour.emplace_back(p.x + window.x, p.y + window.y);
-    d.overlap = OverlapDegree(d.contour, d.centre_px, ellipse->a, ellipse->b, ellipse->angle, &d.feature_points);
+    d.overlap = OverlapDegree(d.contour, d.centre_px, ellipse->a, ellipse->b, ellipse->angle,
+                              &d.feature_points);
     if (o_.compare_fits) {
       for (const EllipseFit fit : {EllipseFit::kLs, EllipseFit::kAms, EllipseFit::kDirect}) {
         const std::optional<Ellipse> e = fit == o_.fit ? ellipse : FitOutline(points, fit);
@@ -274,7 +299,10 @@ class RacketDetectorImpl final : public RacketDetector {
 
   // Eqs. (4)-(6): flood fill from the blob's median colour (hue rotated by 90 so red is
   // contiguous); replaces the outline unless the fill leaked.
-  void BucketFill(const cv::Mat& hsv, const cv::Mat& blob, double blob_area, std::vector<cv::Point>* outline) {
+  void BucketFill(const cv::Mat& hsv,
+                  const cv::Mat& blob,
+                  double blob_area,
+                  std::vector<cv::Point>* outline) {
     cv::Mat rotated = hsv.clone();
     std::vector<float> hue, sat, val;
     cv::Point seed(-1, -1);
@@ -311,7 +339,8 @@ class RacketDetectorImpl final : public RacketDetector {
     cv::Mat region = fill(cv::Rect(1, 1, rotated.cols, rotated.rows));
     if (o_.morphology_px > 1) {
       cv::morphologyEx(region, region, cv::MORPH_OPEN,
-                       cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(o_.morphology_px, o_.morphology_px)));
+                       cv::getStructuringElement(cv::MORPH_ELLIPSE,
+                                                 cv::Size(o_.morphology_px, o_.morphology_px)));
     }
     std::vector<std::vector<cv::Point>> contours;
     cv::findContours(region, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
@@ -332,8 +361,12 @@ class RacketDetectorImpl final : public RacketDetector {
   }
 
   // Sub-pixel outline points along the ellipse's normals (see the header).
-  void EdgePoints(const cv::Mat& colour, const cv::Mat& blob, const std::vector<cv::Point>& outline,
-                  const Ellipse& e, const Eigen::Vector2d& motion_px, const Eigen::Vector2d& offset,
+  void EdgePoints(const cv::Mat& colour,
+                  const cv::Mat& blob,
+                  const std::vector<cv::Point>& outline,
+                  const Ellipse& e,
+                  const Eigen::Vector2d& motion_px,
+                  const Eigen::Vector2d& offset,
                   std::vector<Eigen::Vector2d>* out) const {
     cv::Mat redness(colour.size(), CV_32F);
     std::vector<float> inside;
@@ -349,7 +382,8 @@ class RacketDetectorImpl final : public RacketDetector {
     const double inner = Median(&inside);
     const double ca = std::cos(e.angle), sa = std::sin(e.angle);
     const double minor = std::min(e.a, e.b);
-    const size_t step = std::max<size_t>(1, outline.size() / static_cast<size_t>(std::max(1, o_.max_edge_points)));
+    const size_t step =
+        std::max<size_t>(1, outline.size() / static_cast<size_t>(std::max(1, o_.max_edge_points)));
     constexpr double kStep = 0.5;
     std::vector<float> profile;
     for (size_t k = 0; k < outline.size(); k += step) {
@@ -360,12 +394,14 @@ class RacketDetectorImpl final : public RacketDetector {
       Eigen::Vector2d g_local(u / (e.a * e.a), v / (e.b * e.b));
       if (g_local.squaredNorm() < 1e-12) continue;
       g_local.normalize();
-      const Eigen::Vector2d d(g_local.x() * ca - g_local.y() * sa, g_local.x() * sa + g_local.y() * ca);
+      const Eigen::Vector2d d(g_local.x() * ca - g_local.y() * sa,
+                              g_local.x() * sa + g_local.y() * ca);
       const double reach = o_.edge_profile_px + std::abs(motion_px.dot(d));
       const double out_len = reach, in_len = std::min(reach, 0.6 * minor);
       const int n_in = static_cast<int>(in_len / kStep), n_out = static_cast<int>(out_len / kStep);
       const Eigen::Vector2d a = p - n_in * kStep * d, z = p + n_out * kStep * d;
-      if (std::min({a.x(), a.y(), z.x(), z.y()}) < 0.0 || std::max(a.x(), z.x()) > colour.cols - 2.0 ||
+      if (std::min({a.x(), a.y(), z.x(), z.y()}) < 0.0 ||
+          std::max(a.x(), z.x()) > colour.cols - 2.0 ||
           std::max(a.y(), z.y()) > colour.rows - 2.0) {
         continue;
       }
@@ -380,7 +416,9 @@ class RacketDetectorImpl final : public RacketDetector {
       double best_t = 1e9;
       for (size_t i = 0; i + 1 < profile.size(); ++i) {
         if (profile[i] >= level && profile[i + 1] < level) {
-          const double t = (static_cast<double>(i) - n_in + (profile[i] - level) / (profile[i] - profile[i + 1])) * kStep;
+          const double t = (static_cast<double>(i) - n_in +
+                            (profile[i] - level) / (profile[i] - profile[i + 1])) *
+                           kStep;
           if (std::abs(t) < std::abs(best_t)) best_t = t;
         }
       }
@@ -389,11 +427,11 @@ class RacketDetectorImpl final : public RacketDetector {
     }
   }
 
-  void UpdateBackground(const cv::Mat& image, const std::optional<RacketImageDetection>& found) {
+  void UpdateBackground(const cv::Mat& image, const std::optional<RacketImageDetection>& found, bool tracked) {
     cv::Rect keep;
     if (found) {
       const Eigen::Vector2d centre = found->centre_px;
-      static_frames_ = (centre - last_centre_).norm() <= 2.0 ? static_frames_ + 1 : 0;
+      static_frames_ = (centre - last_centre_).norm() <= 2.0 && !tracked ? static_frames_ + 1 : 0;
       last_centre_ = centre;
     } else {
       static_frames_ = 0;
@@ -401,7 +439,8 @@ class RacketDetectorImpl final : public RacketDetector {
     if (found && static_frames_ < o_.static_learn_frames) {
       const int grow = std::max(found->box[2], found->box[3]);  // the handle and the hand too
       keep = Clip(cv::Rect(found->box[0] - grow, found->box[1] - grow, found->box[2] + 2 * grow,
-                           found->box[3] + 2 * grow), width_, height_);
+                           found->box[3] + 2 * grow),
+                  width_, height_);
     }
     const int slices = std::max(1, o_.background_slices);
     const int rows_per = bayer_ ? 2 : 1;
@@ -442,18 +481,25 @@ class RacketDetectorImpl final : public RacketDetector {
 }  // namespace
 
 bool ParseEllipseFit(std::string_view text, EllipseFit* fit) {
-  if (text == "ls") *fit = EllipseFit::kLs;
-  else if (text == "ams") *fit = EllipseFit::kAms;
-  else if (text == "direct") *fit = EllipseFit::kDirect;
-  else return false;
+  if (text == "ls")
+    *fit = EllipseFit::kLs;
+  else if (text == "ams")
+    *fit = EllipseFit::kAms;
+  else if (text == "direct")
+    *fit = EllipseFit::kDirect;
+  else
+    return false;
   return true;
 }
 
 std::string_view EllipseFitName(EllipseFit fit) {
   switch (fit) {
-    case EllipseFit::kLs: return "ls";
-    case EllipseFit::kAms: return "ams";
-    case EllipseFit::kDirect: return "direct";
+    case EllipseFit::kLs:
+      return "ls";
+    case EllipseFit::kAms:
+      return "ams";
+    case EllipseFit::kDirect:
+      return "direct";
   }
   return "direct";
 }
@@ -496,11 +542,15 @@ Result<std::unique_ptr<RacketDetector>> RacketDetector::Create(const RacketDetec
                                                                double focal_px) {
   TTV_RETURN_IF_ERROR(options.Check());
   if (format == PixelFormat::kMono8) {
-    return Status::Invalid("racket detection needs colour: pixel_format mono8 is not supported (use bgr8 or bayer_rg8)");
+    return Status::Invalid(
+        "racket detection needs colour: pixel_format mono8 is not supported (use bgr8 or "
+        "bayer_rg8)");
   }
-  if (width < 16 || height < 16) return Status::Invalid(StrCat("image ", width, "x", height, " is too small"));
+  if (width < 16 || height < 16)
+    return Status::Invalid(StrCat("image ", width, "x", height, " is too small"));
   if (!(focal_px > 0.0)) return Status::Invalid("focal length must be positive");
-  return std::unique_ptr<RacketDetector>(new RacketDetectorImpl(options, format, width, height, focal_px));
+  return std::unique_ptr<RacketDetector>(
+      new RacketDetectorImpl(options, format, width, height, focal_px));
 }
 
 double OverlapDegree(const std::vector<Eigen::Vector2f>& contour,
@@ -520,12 +570,15 @@ double OverlapDegree(const std::vector<Eigen::Vector2f>& contour,
   const int margin = 4;
   cv::Mat edge(y1 - y0 + 1 + 2 * margin, x1 - x0 + 1 + 2 * margin, CV_8U, cv::Scalar(0));
   for (const Eigen::Vector2f& p : contour) {
-    edge.at<uint8_t>(static_cast<int>(p.y()) - y0 + margin, static_cast<int>(p.x()) - x0 + margin) = 255;
+    edge.at<uint8_t>(static_cast<int>(p.y()) - y0 + margin, static_cast<int>(p.x()) - x0 + margin) =
+        255;
   }
   cv::Mat drawn(edge.size(), CV_8U, cv::Scalar(0));
-  const cv::RotatedRect r(cv::Point2f(static_cast<float>(centre.x() - x0 + margin), static_cast<float>(centre.y() - y0 + margin)),
-                          cv::Size2f(static_cast<float>(2 * semi_a), static_cast<float>(2 * semi_b)),
-                          static_cast<float>(angle_rad * 180.0 / kPi));
+  const cv::RotatedRect r(
+      cv::Point2f(static_cast<float>(centre.x() - x0 + margin),
+                  static_cast<float>(centre.y() - y0 + margin)),
+      cv::Size2f(static_cast<float>(2 * semi_a), static_cast<float>(2 * semi_b)),
+      static_cast<float>(angle_rad * 180.0 / kPi));
   cv::ellipse(drawn, r, cv::Scalar(255), 1, cv::LINE_8);
   const int n_edge = cv::countNonZero(edge);
   cv::Mat both = edge & drawn;

@@ -63,10 +63,11 @@ struct RacketDetectorOptions {
   int foreground_diff = 30;    // max |I - B| over the channels, 8-bit units
   int background_slices = 32;  // rows refreshed per frame: every this-many-th
   // The racket's window is kept out of the background, unless the outline has not moved (by
-  // more than 2 px) for this many frames: then it is a red thing of the scene, learnt.
+  // more than 2 px) for this many frames without a hint (no racket track holds it): then it is
+  // a red thing of the scene, learnt. A tracked racket held still is never learnt.
   int static_learn_frames = 600;
-  int coarse_stride = 4;       // px, the full-frame pass
-  int morphology_px = 3;       // opening kernel (1: none)
+  int coarse_stride = 4;  // px, the full-frame pass
+  int morphology_px = 3;  // opening kernel (1: none)
 
   // Eqs. (1)-(3). Area bounds: face-on rubber area at far_m (times area_min_fraction) and at
   // near_m (times area_max_fraction), or at the hint's distance.
@@ -89,7 +90,7 @@ struct RacketDetectorOptions {
   bool compare_fits = false;             // also D of the other two fits (Table 1)
   double roi_margin = 1.8;               // window half-size, in blade radii, plus the blur
   int max_edge_points = 240;
-  double edge_profile_px = 3.0;          // profile half-length beyond the blur
+  double edge_profile_px = 3.0;  // profile half-length beyond the blur
 
   // Rubber size (semi-axes, m) for the area bounds; the pose stage has the full model.
   double rubber_semi_along_m = 0.088;
@@ -101,22 +102,22 @@ struct RacketDetectorOptions {
 // Where the tracker expects the racket in this image.
 struct RacketHint {
   Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();
-  double radius_px = 0.0;                              // blade's semi-major axis
-  Eigen::Vector2d motion_px = Eigen::Vector2d::Zero(); // over the exposure
+  double radius_px = 0.0;                               // blade's semi-major axis
+  Eigen::Vector2d motion_px = Eigen::Vector2d::Zero();  // over the exposure
 };
 
 struct RacketImageDetection {
   Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();  // fitted ellipse
   double semi_major_px = 0.0, semi_minor_px = 0.0;
-  double angle_rad = 0.0;  // major axis from the image x axis
-  double area_px = 0.0;    // refined outline's area
-  double overlap = 0.0;    // D (eq. 7) of the chosen fit
+  double angle_rad = 0.0;                            // major axis from the image x axis
+  double area_px = 0.0;                              // refined outline's area
+  double overlap = 0.0;                              // D (eq. 7) of the chosen fit
   std::array<double, 3> overlaps{-1.0, -1.0, -1.0};  // D for LS, AMS, Direct (-1: not computed)
-  std::vector<Eigen::Vector2f> contour;         // refined outline, in order, pixels
-  std::vector<Eigen::Vector2d> feature_points;  // outline pixels on the ellipse
-  std::vector<Eigen::Vector2d> edge_points;     // sub-pixel outline at mid-exposure
-  std::array<int, 4> box{};                     // x, y, width, height of the outline
-  bool roi = false;                             // found inside the hint's window
+  std::vector<Eigen::Vector2f> contour;              // refined outline, in order, pixels
+  std::vector<Eigen::Vector2d> feature_points;       // outline pixels on the ellipse
+  std::vector<Eigen::Vector2d> edge_points;          // sub-pixel outline at mid-exposure
+  std::array<int, 4> box{};                          // x, y, width, height of the outline
+  bool roi = false;                                  // found inside the hint's window
 };
 
 class RacketDetector {

@@ -21,9 +21,11 @@ void DrawRubber(cv::Mat* image, cv::Point2f centre, cv::Size2f axes, float angle
       int inside = 0;
       for (int j = 0; j < 8; ++j) {
         for (int i = 0; i < 8; ++i) {
-          const double px = x - 0.5 + (i + 0.5) / 8.0 - centre.x, py = y - 0.5 + (j + 0.5) / 8.0 - centre.y;
+          const double px = x - 0.5 + (i + 0.5) / 8.0 - centre.x,
+                       py = y - 0.5 + (j + 0.5) / 8.0 - centre.y;
           const double u = px * c + py * s, v = -px * s + py * c;
-          if (u * u / (axes.width * axes.width) + v * v / (axes.height * axes.height) <= 1.0) ++inside;
+          if (u * u / (axes.width * axes.width) + v * v / (axes.height * axes.height) <= 1.0)
+            ++inside;
         }
       }
       if (inside == 0) continue;
@@ -35,7 +37,8 @@ void DrawRubber(cv::Mat* image, cv::Point2f centre, cv::Size2f axes, float angle
 }
 
 std::unique_ptr<RacketDetector> MakeDetector(PixelFormat format = PixelFormat::kBgr8) {
-  return std::move(RacketDetector::Create(RacketDetectorOptions{}, format, 640, 512, 700.0)).value();
+  return std::move(RacketDetector::Create(RacketDetectorOptions{}, format, 640, 512, 700.0))
+      .value();
 }
 
 TEST(RacketDetector, FindsTheEllipseAndItsSubPixelEdge) {
@@ -58,7 +61,8 @@ TEST(RacketDetector, FindsTheEllipseAndItsSubPixelEdge) {
   const double c = std::cos(25.0 * CV_PI / 180.0), s = std::sin(25.0 * CV_PI / 180.0);
   double worst = 0.0;
   for (const Eigen::Vector2d& p : d->edge_points) {
-    const double u = (p.x() - 300.3) * c + (p.y() - 200.6) * s, v = -(p.x() - 300.3) * s + (p.y() - 200.6) * c;
+    const double u = (p.x() - 300.3) * c + (p.y() - 200.6) * s,
+                 v = -(p.x() - 300.3) * s + (p.y() - 200.6) * c;
     const double rho = std::sqrt(u * u / (40.0 * 40.0) + v * v / (30.0 * 30.0));
     // Distance from the ellipse, to first order: (rho - 1) / |grad rho|.
     const double g = std::hypot(u / (40.0 * 40.0), v / (30.0 * 30.0)) / rho;
@@ -71,7 +75,8 @@ TEST(RacketDetector, RejectsStaticRedThingsAndWrongShapes) {
   RacketDetectorOptions options;
   options.static_learn_frames = 20;
   options.far_m = 5.0;  // eq. (1)'s lower bound: 47 px at f = 700 px
-  const auto detector = std::move(RacketDetector::Create(options, PixelFormat::kBgr8, 640, 512, 700.0)).value();
+  const auto detector =
+      std::move(RacketDetector::Create(options, PixelFormat::kBgr8, 640, 512, 700.0)).value();
   cv::Mat scene = Background(640, 512);
   DrawRubber(&scene, {100.f, 100.f}, {40.f, 30.f}, 0.f);  // a red chair: always there
   // Found at first (a racket held still since the start looks the same), learnt as background
@@ -80,7 +85,8 @@ TEST(RacketDetector, RejectsStaticRedThingsAndWrongShapes) {
   for (int i = 0; i < 80; ++i) detector->Detect(scene, std::nullopt);
   EXPECT_FALSE(detector->Detect(scene, std::nullopt).has_value());
   cv::Mat stripe = scene.clone();
-  cv::rectangle(stripe, cv::Rect(300, 100, 200, 12), cv::Scalar(38, 34, 196), cv::FILLED);  // eq. (2)
+  cv::rectangle(stripe, cv::Rect(300, 100, 200, 12), cv::Scalar(38, 34, 196),
+                cv::FILLED);  // eq. (2)
   EXPECT_FALSE(detector->Detect(stripe, std::nullopt).has_value());
   cv::Mat speck = scene.clone();
   cv::circle(speck, {400, 300}, 3, cv::Scalar(38, 34, 196), cv::FILLED);  // eq. (1)
@@ -91,7 +97,8 @@ TEST(RacketDetector, HueWrapsAroundZero) {
   const auto detector = MakeDetector();
   const cv::Mat empty = Background(640, 512);
   for (int i = 0; i < 40; ++i) detector->Detect(empty, std::nullopt);
-  for (const cv::Scalar& red : {cv::Scalar(60, 30, 200), cv::Scalar(30, 60, 200)}) {  // hue -> 350, 10 degrees
+  for (const cv::Scalar& red :
+       {cv::Scalar(60, 30, 200), cv::Scalar(30, 60, 200)}) {  // hue -> 350, 10 degrees
     cv::Mat image = empty.clone();
     cv::ellipse(image, cv::RotatedRect({320.f, 260.f}, {80.f, 60.f}, 0.f), red, cv::FILLED);
     EXPECT_TRUE(detector->Detect(image, std::nullopt).has_value());
@@ -107,7 +114,8 @@ TEST(RacketDetector, HintWindowAndBayer) {
   for (int y = 0; y < 512; ++y) {
     for (int x = 0; x < 640; ++x) {
       const cv::Vec3b p = bgr.at<cv::Vec3b>(y, x);
-      bayer.at<uint8_t>(y, x) = (y % 2 == 0) ? (x % 2 == 0 ? p[2] : p[1]) : (x % 2 == 0 ? p[1] : p[0]);
+      bayer.at<uint8_t>(y, x) =
+          (y % 2 == 0) ? (x % 2 == 0 ? p[2] : p[1]) : (x % 2 == 0 ? p[1] : p[0]);
     }
   }
   RacketHint hint;
@@ -139,7 +147,8 @@ TEST(RacketDetector, OptionsAndFormatsAreChecked) {
   const auto r = RacketDetector::Create(bad, PixelFormat::kBgr8, 640, 512, 700.0);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().field(), "aspect_max");
-  const auto mono = RacketDetector::Create(RacketDetectorOptions{}, PixelFormat::kMono8, 640, 512, 700.0);
+  const auto mono =
+      RacketDetector::Create(RacketDetectorOptions{}, PixelFormat::kMono8, 640, 512, 700.0);
   ASSERT_FALSE(mono.ok());
   EXPECT_NE(mono.status().message().find("mono8"), std::string::npos);
 }

@@ -42,7 +42,10 @@ Matrix3d FrameWithNormal(const Vector3d& normal) {
 }
 
 // The point nearest two rays (origin, unit direction), midpoint of the common perpendicular.
-std::optional<Vector3d> Midpoint(const Vector3d& o1, const Vector3d& d1, const Vector3d& o2, const Vector3d& d2) {
+std::optional<Vector3d> Midpoint(const Vector3d& o1,
+                                 const Vector3d& d1,
+                                 const Vector3d& o2,
+                                 const Vector3d& d2) {
   const Vector3d w = o1 - o2;
   const double b = d1.dot(d2), d = d1.dot(w), e = d2.dot(w);
   const double denom = 1.0 - b * b;
@@ -77,7 +80,7 @@ struct ViewData {
   Vector3d translation;  // cam_from_table
   Vector3d centre;       // optical centre in the table frame
   double focal = 1.0;
-  double dt_s = 0.0;     // mid-exposure minus the fit's instant
+  double dt_s = 0.0;             // mid-exposure minus the fit's instant
   std::vector<Vector2d> points;  // ideal normalised coordinates of the edge points
 };
 
@@ -97,9 +100,12 @@ class ModelFit {
     Eigen::Index k = 0;
     const double angular = motion_.angular.norm();
     for (const ViewData& v : views_) {
-      const Vector3d p = pose.p + motion_.velocity * v.dt_s + 0.5 * motion_.acceleration * v.dt_s * v.dt_s;
-      const Matrix3d r = angular > 1e-9 ? Matrix3d(Eigen::AngleAxisd(angular * v.dt_s, motion_.angular / angular) * pose.r)
-                                        : pose.r;
+      const Vector3d p =
+          pose.p + motion_.velocity * v.dt_s + 0.5 * motion_.acceleration * v.dt_s * v.dt_s;
+      const Matrix3d r =
+          angular > 1e-9
+              ? Matrix3d(Eigen::AngleAxisd(angular * v.dt_s, motion_.angular / angular) * pose.r)
+              : pose.r;
       Matrix3d h;
       h.col(0) = v.rotation * r.col(0) * (pose.s * o_.rubber_semi_along_m);
       h.col(1) = v.rotation * r.col(1) * (pose.s * o_.rubber_semi_across_m);
@@ -191,8 +197,11 @@ class ModelFit {
 
 // Fraction of samples along the handle segment (from the centre, beyond the rim along
 // -`axis`) that look like the handle or the hand: foreground, warm, not red.
-double HandleEvidence(const RacketPoseOptions& o, std::span<const RacketView> views, const Vector3d& centre,
-                      const Vector3d& axis, const Vector3d& across) {
+double HandleEvidence(const RacketPoseOptions& o,
+                      std::span<const RacketView> views,
+                      const Vector3d& centre,
+                      const Vector3d& axis,
+                      const Vector3d& across) {
   int samples = 0, hits = 0;
   for (const RacketView& view : views) {
     if (view.image == nullptr || view.detector == nullptr) continue;
@@ -202,7 +211,8 @@ double HandleEvidence(const RacketPoseOptions& o, std::span<const RacketView> vi
       for (const double side : {-0.006, 0.0, 0.006}) {
         const std::optional<Vector2d> px = m.Project(centre - along * axis + side * across);
         if (!px || !m.InImage(*px)) continue;
-        const int x = static_cast<int>(std::lround(px->x())), y = static_cast<int>(std::lround(px->y()));
+        const int x = static_cast<int>(std::lround(px->x())),
+                  y = static_cast<int>(std::lround(px->y()));
         ++samples;
         if (!view.detector->Foreground(*view.image, x, y)) continue;
         const std::array<int, 3> c = SampleBgr(*view.image, view.format, x, y);
@@ -210,7 +220,9 @@ double HandleEvidence(const RacketPoseOptions& o, std::span<const RacketView> vi
         if (hi < 30 || hi == lo || hi != c[2]) continue;
         const double hue = 60.0 * (c[1] - c[0]) / (hi - lo);
         const double sat = static_cast<double>(hi - lo) / hi;
-        if (hue >= o.handle_hue_min_deg && hue <= o.handle_hue_max_deg && sat >= o.handle_saturation_min) ++hits;
+        if (hue >= o.handle_hue_min_deg && hue <= o.handle_hue_max_deg &&
+            sat >= o.handle_saturation_min)
+          ++hits;
       }
     }
   }
@@ -237,7 +249,9 @@ Status RacketPoseOptions::Check() const {
   return Status::Ok();
 }
 
-PaperMatch MatchPaper(const RacketPoseOptions& o, const RacketView& first, const RacketView& second,
+PaperMatch MatchPaper(const RacketPoseOptions& o,
+                      const RacketView& first,
+                      const RacketView& second,
                       const Vector3d& centre) {
   PaperMatch match;
   const CameraModel& left = *first.camera;
@@ -277,7 +291,8 @@ PaperMatch MatchPaper(const RacketPoseOptions& o, const RacketView& first, const
       const Vector2d q = outline_px[i] + alpha * (outline_px[j] - outline_px[i]);
       const std::optional<Vector3d> ray_right = right.RayInTable(q);
       if (!ray_right) continue;
-      const std::optional<Vector3d> p = Midpoint(left_centre, *ray_left, right_centre, *ray_right);  // eqs. (8)-(9)
+      const std::optional<Vector3d> p =
+          Midpoint(left_centre, *ray_left, right_centre, *ray_right);  // eqs. (8)-(9)
       if (!p) continue;
       const double d = (*p - centre).norm();
       if (d < o.size_min_m || d > o.size_max_m) continue;  // eq. (10)
@@ -298,7 +313,8 @@ PaperMatch MatchPaper(const RacketPoseOptions& o, const RacketView& first, const
   match.pairs = static_cast<int>(points.size());
   if (match.pairs < std::max(4, o.min_pairs)) return match;
   std::vector<uchar> inlier;
-  const cv::Mat h = cv::findHomography(from, to, cv::RANSAC, o.ransac_threshold_px, inlier, 2000, 0.995);
+  const cv::Mat h =
+      cv::findHomography(from, to, cv::RANSAC, o.ransac_threshold_px, inlier, 2000, 0.995);
   if (h.empty()) return match;
   std::vector<Vector3d> kept;
   for (size_t i = 0; i < points.size(); ++i) {
@@ -382,7 +398,8 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
     start.r = FrameWithNormal(prior->normal);
   } else {
     Vector3d towards = Vector3d::Zero();
-    for (const ViewData& d : fit.views()) towards += (d.centre - centre->point_in_table).normalized();
+    for (const ViewData& d : fit.views())
+      towards += (d.centre - centre->point_in_table).normalized();
     start.p = centre->point_in_table;
     start.r = FrameWithNormal(towards);
   }
@@ -410,7 +427,8 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
     }
   }
   Pose pose = start;
-  Eigen::Matrix<double, kParams, kParams> information = Eigen::Matrix<double, kParams, kParams>::Identity();
+  Eigen::Matrix<double, kParams, kParams> information =
+      Eigen::Matrix<double, kParams, kParams>::Identity();
   if (o.refine) fit.Refine(&pose, &information);
   fit.Residuals(pose, &residuals);
   double sum2 = 0.0;
@@ -421,13 +439,15 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
       ++inliers;
     }
   }
-  if (inliers < o.min_edge_points * 2 || inliers < 0.5 * static_cast<double>(residuals.size())) return std::nullopt;
+  if (inliers < o.min_edge_points * 2 || inliers < 0.5 * static_cast<double>(residuals.size()))
+    return std::nullopt;
   estimate.rms_px = std::sqrt(sum2 / inliers);
   if (estimate.rms_px > o.max_rms_px) return std::nullopt;
 
   // Out of the red face: towards the cameras that see it.
   int facing = 0;
-  for (const ViewData& d : fit.views()) facing += pose.r.col(2).dot(d.centre - pose.p) > 0.0 ? 1 : -1;
+  for (const ViewData& d : fit.views())
+    facing += pose.r.col(2).dot(d.centre - pose.p) > 0.0 ? 1 : -1;
   if (facing < 0) pose.r = pose.r * Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();
 
   // Which end holds the handle.
@@ -455,7 +475,8 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
   const double sigma = std::max(o.pixel_sigma, estimate.rms_px);
   const Eigen::Matrix<double, kParams, kParams> covariance = information.inverse() * sigma * sigma;
   estimate.position_covariance = covariance.topLeftCorner<3, 3>();
-  estimate.normal_sigma_rad = std::sqrt(std::max(1e-12, 0.5 * (covariance(3, 3) + covariance(4, 4))));
+  estimate.normal_sigma_rad =
+      std::sqrt(std::max(1e-12, 0.5 * (covariance(3, 3) + covariance(4, 4))));
   estimate.num_cameras = static_cast<int>(usable.size());
   estimate.edge_points = inliers;
   estimate.used.assign(views.size(), false);

@@ -57,14 +57,14 @@ struct RacketPoseOptions {
   double size_max_m = 0.105;
   double ransac_threshold_px = 3.0;  // eqs. (11)-(12)
   int min_pairs = 6;
-  int min_edge_points = 16;          // per view
+  int min_edge_points = 16;  // per view
 
-  bool refine = true;                // the model fit
+  bool refine = true;  // the model fit
   int refine_iterations = 15;
   double huber_px = 0.7;
   double scale_prior_sigma = 0.03;
-  double pixel_sigma = 0.25;         // edge noise, for the covariances
-  double max_rms_px = 1.5;           // a fit worse than this is no measurement
+  double pixel_sigma = 0.25;  // edge noise, for the covariances
+  double max_rms_px = 1.5;    // a fit worse than this is no measurement
 
   // Handle: sampled from handle_from_m to handle_to_m beyond the centre along -x.
   bool find_handle = true;
@@ -73,7 +73,7 @@ struct RacketPoseOptions {
   double handle_hue_min_deg = 12.0;  // warm (wood, skin), not red
   double handle_hue_max_deg = 60.0;
   double handle_saturation_min = 0.15;
-  double handle_margin = 0.2;        // evidence difference needed between the two ends
+  double handle_margin = 0.2;  // evidence difference needed between the two ends
 
   Status Check() const;
 };
@@ -103,15 +103,15 @@ struct RacketPrior {
 // What the paper's matching gave (for the record and Table-1-style reports).
 struct PaperMatch {
   bool ok = false;
-  int feature_points = 0;   // of the first view
-  int pairs = 0;            // after eq. (10)
-  int inliers = 0;          // after the homography
+  int feature_points = 0;  // of the first view
+  int pairs = 0;           // after eq. (10)
+  int inliers = 0;         // after the homography
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
 };
 
 struct RacketPoseEstimate {
-  int64_t timestamp_ns = 0;  // latest end of exposure of the views used
+  int64_t timestamp_ns = 0;                            // latest end of exposure of the views used
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // red face's centre, table frame
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();   // out of the red face
   Eigen::Vector3d axis = Eigen::Vector3d::UnitX();     // the model's x (along the handle), sign
@@ -122,7 +122,7 @@ struct RacketPoseEstimate {
   Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Identity() * 1e-6;
   double normal_sigma_rad = 0.01;
   int num_cameras = 0;
-  int edge_points = 0;     // used (Huber weight 1)
+  int edge_points = 0;  // used (Huber weight 1)
   float confidence = 0.f;
   std::vector<bool> used;  // per view given
   PaperMatch paper;
@@ -135,7 +135,9 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& op
                                                      const std::optional<RacketPrior>& prior);
 
 // The paper's matching alone (above), for two views; also used to start the fit.
-PaperMatch MatchPaper(const RacketPoseOptions& options, const RacketView& first, const RacketView& second,
+PaperMatch MatchPaper(const RacketPoseOptions& options,
+                      const RacketView& first,
+                      const RacketView& second,
                       const Eigen::Vector3d& centre);
 
 }  // namespace ttv::racket

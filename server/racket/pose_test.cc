@@ -23,10 +23,13 @@ double Mean(const std::vector<double>& v) {
   for (double x : v) s += x;
   return v.empty() ? 0.0 : s / static_cast<double>(v.size());
 }
-double Max(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
+double Max(const std::vector<double>& v) {
+  return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end());
+}
 
 double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180.0 / std::numbers::pi;
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180.0 /
+         std::numbers::pi;
 }
 
 // Renders `poses` static poses at `width` and estimates each from the racket cameras.
@@ -49,8 +52,9 @@ PoseErrors RunStaticPoses(int width, int poses, bool noise) {
     if (!rig.cameras[i].SeesRacket()) continue;
     cameras.push_back(i);
     const CameraModel& m = rig.cameras[i].model;
-    detectors.push_back(std::move(RacketDetector::Create(detector_options, PixelFormat::kBgr8, m.image_width,
-                                                         m.image_height, m.fx)).value());
+    detectors.push_back(std::move(RacketDetector::Create(detector_options, PixelFormat::kBgr8,
+                                                         m.image_width, m.image_height, m.fx))
+                            .value());
   }
   PoseErrors errors;
   const RacketPoseOptions pose_options;
@@ -74,7 +78,8 @@ PoseErrors RunStaticPoses(int width, int poses, bool noise) {
       views.push_back(v);
     }
     ++errors.poses;
-    const std::optional<RacketPoseEstimate> pose = EstimateRacketPose(pose_options, views, std::nullopt);
+    const std::optional<RacketPoseEstimate> pose =
+        EstimateRacketPose(pose_options, views, std::nullopt);
     if (!pose) continue;
     ++errors.found;
     const double t = 1e-9 * static_cast<double>(pose->timestamp_ns - options.start_time_ns);
@@ -91,11 +96,13 @@ PoseErrors RunStaticPoses(int width, int poses, bool noise) {
       errors.paper_normal_deg.push_back(AngleDeg(pose->paper.normal, truth.normal()));
     }
   }
-  std::printf("static poses at %d px: found %d/%d, position mean %.2f max %.2f mm, normal mean %.2f max %.2f deg; "
-              "tip known %d right %d; paper ok %d: %.2f mm %.2f deg\n",
-              width, errors.found, errors.poses, Mean(errors.position_mm), Max(errors.position_mm),
-              Mean(errors.normal_deg), Max(errors.normal_deg), errors.tip_known, errors.tip_right, errors.paper_ok,
-              Mean(errors.paper_position_mm), Mean(errors.paper_normal_deg));
+  std::printf(
+      "static poses at %d px: found %d/%d, position mean %.2f max %.2f mm, normal mean %.2f max "
+      "%.2f deg; "
+      "tip known %d right %d; paper ok %d: %.2f mm %.2f deg\n",
+      width, errors.found, errors.poses, Mean(errors.position_mm), Max(errors.position_mm),
+      Mean(errors.normal_deg), Max(errors.normal_deg), errors.tip_known, errors.tip_right,
+      errors.paper_ok, Mean(errors.paper_position_mm), Mean(errors.paper_normal_deg));
   return errors;
 }
 

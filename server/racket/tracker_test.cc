@@ -185,9 +185,9 @@ TEST(RacketTracker, JumpBeyondTheGateStartsNewTrack) {
     double turn_deg;
   } jumps[] = {
       {"0.3 m (max_position_jump_m)", Eigen::Vector3d(0.0, 0.3, 0.0), 0.0},
-      {"5 cm (gate_chi2)", Eigen::Vector3d(0.0, -0.03, 0.04), 0.0},
+      {"8 cm (gate_chi2)", Eigen::Vector3d(0.0, -0.048, 0.064), 0.0},
       {"70 deg (max_normal_jump_deg)", Eigen::Vector3d::Zero(), 70.0},
-      {"25 deg (gate_chi2)", Eigen::Vector3d::Zero(), -25.0},
+      {"35 deg (gate_chi2)", Eigen::Vector3d::Zero(), -35.0},
   };
   uint32_t id = 1;
   Eigen::Vector3d position = kPosition, normal = kNormal;
@@ -254,8 +254,8 @@ TEST(RacketTracker, OrientationFollowsContract) {
   auto tracker = MakeTracker();
   const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d n0 = Eigen::Vector3d::UnitX();
-  const Eigen::Vector3d tip0 = Eigen::Vector3d(0.0, 0.6, 0.8);
-  const double rate = 2.0;  // rad/s about z
+  const Eigen::Vector3d tip0 = Eigen::Vector3d(0.0, 1.0, 1.0).normalized();
+  const double rate = 8.0;  // rad/s about z
   auto normal_at = [&](double t) -> Eigen::Vector3d {
     return Eigen::AngleAxisd(rate * t, axis) * n0;
   };
@@ -283,7 +283,7 @@ TEST(RacketTracker, OrientationFollowsContract) {
   }
   // No tip for a while: the carried tip turns with the normal.
   const double last_tip = (frame - 1) * kFrameS;
-  for (; t <= last_tip + 0.1 - 1e-9; ++frame, t = frame * kFrameS) {
+  for (; t <= last_tip + 0.03; ++frame, t = frame * kFrameS) {
     const RacketTrackState s = tracker->Update(Measure(frame, t, kPosition, normal_at(t)));
     expect_contract(s);
     EXPECT_LT(Angle(s.orientation * Eigen::Vector3d::UnitX(), tip_at(t)), 1.0 * kDeg);
@@ -291,9 +291,16 @@ TEST(RacketTracker, OrientationFollowsContract) {
     ASSERT_TRUE(ahead);
     expect_contract(*ahead);
   }
+  // After a gap of 0.06 s (0.5 rad) without measurements; re-orthogonalising the old tip
+  // without turning it would be 5 deg off.
+  t = last_tip + 0.095;
+  RacketTrackState s = tracker->Update(Measure(frame++, t, kPosition, normal_at(t)));
+  EXPECT_TRUE(s.measured);
+  expect_contract(s);
+  EXPECT_LT(Angle(s.orientation * Eigen::Vector3d::UnitX(), tip_at(t)), 1.0 * kDeg);
   // More than max_coast_s since the last measured tip: no orientation.
   t = last_tip + 0.11;
-  const RacketTrackState s = tracker->Update(Measure(frame++, t, kPosition, normal_at(t)));
+  s = tracker->Update(Measure(frame++, t, kPosition, normal_at(t)));
   EXPECT_EQ(s.track_id, 1u);
   EXPECT_FALSE(s.orientation_valid);
   // A tip along the normal cannot give an orientation.
