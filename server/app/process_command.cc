@@ -10,12 +10,14 @@
 #include "app/app_config.h"
 #include "app/cli.h"
 #include "app/commands.h"
+#include "app/scenario_args.h"
 #include "capture/dataset.h"
 #include "core/file_util.h"
 #include "core/time.h"
 #include "msg/json.h"
 #include "pipeline/messages.h"
 #include "pipeline/pipeline.h"
+#include "sim/simulator.h"
 #include "ttvision/v1/envelope.pb.h"
 
 namespace ttv {
@@ -24,8 +26,12 @@ int RunProcess(const std::vector<std::string>& args) {
   ArgParser parser("process",
                    "Run the pipeline (the same code as `serve`) over a dataset folder and write "
                    "one ttvision.v1.Envelope per line as JSON: each camera's observations, then "
-                   "the ball state and its prediction, per frame. Deterministic.");
-  parser.Positional("DATASET", "dataset folder (rig.yaml, frames.csv, images)");
+                   "the ball state and its prediction, then the racket pose, per frame. Deterministic.");
+  parser.Positional("DATASET", "dataset folder (rig.yaml, frames.csv, images)", /*optional=*/true);
+  parser.Option("scenario", "NAME|FILE",
+                "instead of a dataset: render this scenario in memory, frame by frame (the images "
+                "`ttvision simulate` would write; score with `simulate --truth-only`)");
+  AddScenarioOverrides(&parser);
   parser.Option("out", "FILE.jsonl", "results to write (replaced atomically)");
   parser.Option("config", "FILE", "server config whose `ball` section sets the pipeline (default: built-in defaults)");
   parser.Option("centre-method", "METHOD",
@@ -73,13 +79,33 @@ int RunProcess(const std::vector<std::string>& args) {
     limit = static_cast<size_t>(n);
   }
 
-  Result<Dataset> dataset = Dataset::Open(parser.Get("DATASET"));
-  if (!dataset.ok()) return parser.BadInput(dataset.status().ToString());
-  Result<std::unique_ptr<Pipeline>> pipeline = Pipeline::Create(options, dataset->rig());
+  // Frames from a dataset folder, or rendered by the simulator.
+  std::optional<Dataset> dataset;
+  std::unique_ptr<sim::Simulator> simulator;
+  if (parser.Has("scenario") == parser.Has("DATASET")) {
+    return parser.BadInput("give a DATASET folder or --scenario NAME|FILE (one of them)");
+  }
+  if (parser.Has("scenario")) {
+    Result<sim::SimulatorOptions> scenario = sim::LoadScenario(parser.Get("scenario"));
+    if (!scenario.ok()) return parser.BadInput(scenario.status().message());
+    if (auto exit = ApplyScenarioOverrides(parser, &*scenario)) return *exit;
+    Result<std::unique_ptr<sim::Simulator>> created = sim::Simulator::Create(*scenario);
+    if (!created.ok()) return parser.BadInput(created.status().ToString());
+    simulator = std::move(*created);
+  } else {
+    if (parser.Has("duration") || parser.Has("size") || parser.Has("seed")) {
+      return parser.BadInput("--duration, --size and --seed apply to --scenario only");
+    }
+    Result<Dataset> opened = Dataset::Open(parser.Get("DATASET"));
+    if (!opened.ok()) return parser.BadInput(opened.status().ToString());
+    dataset = std::move(*opened);
+  }
+  const Rig& rig = simulator ? simulator->rig() : dataset->rig();
+  Result<std::unique_ptr<Pipeline>> pipeline = Pipeline::Create(options, rig);
   if (!pipeline.ok()) return parser.BadInput(pipeline.status().ToString());
 
   const bool tty = ::isatty(STDERR_FILENO) != 0;
-  const size_t total = std::min(limit, dataset->frames().size());
+  const size_t total = std::min<size_t>(limit, simulator ? simulator->num_frames() : dataset->frames().size());
   const int64_t start = NowMonotonicNs();
   std::string out;
   uint64_t seq = 0;
@@ -88,14 +114,22 @@ int RunProcess(const std::vector<std::string>& args) {
   size_t overlap_count = 0;
   double detection_s = 0.0;
   std::vector<cv::Mat> images;
+  sim::FrameSet rendered;
   std::vector<ttvision::v1::Envelope> envelopes;
   for (size_t k = 0; k < total; ++k) {
-    const Status loaded = dataset->Load(k, &images);
-    if (!loaded.ok()) return parser.Failure(loaded.ToString());
     PipelineInput input;
-    input.frame = dataset->frames()[k].frame;
-    input.timestamps_ns = dataset->frames()[k].timestamps_ns;
-    for (const cv::Mat& image : images) input.images.push_back(&image);
+    if (simulator) {
+      simulator->Render(k, &rendered);
+      input.frame = rendered.frame;
+      input.timestamps_ns = rendered.timestamps_ns;
+      for (const cv::Mat& image : rendered.images) input.images.push_back(&image);
+    } else {
+      const Status loaded = dataset->Load(k, &images);
+      if (!loaded.ok()) return parser.Failure(loaded.ToString());
+      input.frame = dataset->frames()[k].frame;
+      input.timestamps_ns = dataset->frames()[k].timestamps_ns;
+      for (const cv::Mat& image : images) input.images.push_back(&image);
+    }
     Result<PipelineResult> result = (*pipeline)->Process(input);
     if (!result.ok()) return parser.Failure(result.status().ToString());
     for (CameraResult& c : result->cameras) {
@@ -110,7 +144,7 @@ int RunProcess(const std::vector<std::string>& args) {
     if (result->ball && result->ball->measured) ++measured;
     if (result->racket && result->racket->measured) ++racket_measured;
     envelopes.clear();
-    AppendEnvelopes(*result, dataset->rig(), &envelopes);
+    AppendEnvelopes(*result, rig, &envelopes);
     for (ttvision::v1::Envelope& e : envelopes) {
       e.set_seq(seq++);
       out += EnvelopeToJson(e);
@@ -128,7 +162,7 @@ int RunProcess(const std::vector<std::string>& args) {
   const double elapsed = NanosToSeconds(NowMonotonicNs() - start);
   std::printf("processed %zu frames: ball measured in %zu, racket in %zu; %.2f ms per frame set (detection %.2f ms per image), wrote %s\n",
               total, measured, racket_measured, total > 0 ? 1e3 * elapsed / total : 0.0,
-              total > 0 ? 1e3 * detection_s / std::max<size_t>(1, total * dataset->rig().cameras.size()) : 0.0,
+              total > 0 ? 1e3 * detection_s / std::max<size_t>(1, total * rig.cameras.size()) : 0.0,
               parser.Get("out").c_str());
   if (overlap_count > 0) {
     std::printf("racket outline ellipse fits, mean overlap degree D (eq. 7) over %zu outlines: LS %.2f %%, AMS %.2f %%, Direct %.2f %%\n",

@@ -6,27 +6,19 @@
 
 #include "app/cli.h"
 #include "app/commands.h"
+#include "app/scenario_args.h"
 #include "core/time.h"
 #include "sim/simulator.h"
 
 namespace ttv {
 
-int RunSimulate(const std::vector<std::string>& args) {
-  ArgParser parser("simulate",
-                   "Render a scenario of the simulated rig into a dataset folder: rig.yaml, one "
-                   "image folder per camera, frames.csv and truth.jsonl (see the README).");
-  parser.Option("scenario", "NAME|FILE",
-                "a scenario of config/scenarios (rally, strokes, ball_flights, racket_poses, "
-                "calibration_board) or a scenario YAML file",
-                "rally");
-  parser.Option("out", "DIR", "dataset folder to write (must not exist or be empty)");
-  parser.Option("duration", "SECONDS", "override the scenario's duration");
-  parser.Option("size", "WxH", "override the image size (5:4, e.g. 320x256)");
-  parser.Option("seed", "N", "override the scenario's seed");
-  if (auto exit = parser.Parse(args)) return *exit;
-  if (!parser.Has("out")) return parser.BadInput("--out DIR is required");
-  Result<sim::SimulatorOptions> options = sim::LoadScenario(parser.Get("scenario"));
-  if (!options.ok()) return parser.BadInput(options.status().message());
+void AddScenarioOverrides(ArgParser* parser) {
+  parser->Option("duration", "SECONDS", "override the scenario's duration");
+  parser->Option("size", "WxH", "override the image size (5:4, e.g. 320x256)");
+  parser->Option("seed", "N", "override the scenario's seed");
+}
+
+std::optional<int> ApplyScenarioOverrides(const ArgParser& parser, sim::SimulatorOptions* options) {
   if (parser.Has("duration")) {
     char* end = nullptr;
     options->scene.duration_s = std::strtod(parser.Get("duration").c_str(), &end);
@@ -49,6 +41,26 @@ int RunSimulate(const std::vector<std::string>& args) {
     if (*end != '\0' || seed < 0) return parser.BadInput("--seed: expected an integer >= 0");
     options->scene.seed = static_cast<uint64_t>(seed);
   }
+  return std::nullopt;
+}
+
+int RunSimulate(const std::vector<std::string>& args) {
+  ArgParser parser("simulate",
+                   "Render a scenario of the simulated rig into a dataset folder: rig.yaml, one "
+                   "image folder per camera, frames.csv and truth.jsonl (see the README).");
+  parser.Option("scenario", "NAME|FILE",
+                "a scenario of config/scenarios (rally, strokes, ball_flights, racket_poses, "
+                "calibration_board) or a scenario YAML file",
+                "rally");
+  parser.Option("out", "DIR", "dataset folder to write (must not exist or be empty)");
+  AddScenarioOverrides(&parser);
+  parser.Flag("truth-only",
+              "write rig.yaml, frames.csv and truth.jsonl only, no images (to score `ttvision process --scenario`)");
+  if (auto exit = parser.Parse(args)) return *exit;
+  if (!parser.Has("out")) return parser.BadInput("--out DIR is required");
+  Result<sim::SimulatorOptions> options = sim::LoadScenario(parser.Get("scenario"));
+  if (!options.ok()) return parser.BadInput(options.status().message());
+  if (auto exit = ApplyScenarioOverrides(parser, &*options)) return *exit;
   Result<std::unique_ptr<sim::Simulator>> simulator = sim::Simulator::Create(*options);
   if (!simulator.ok()) return parser.BadInput(simulator.status().ToString());
   const bool tty = ::isatty(STDERR_FILENO) != 0;
@@ -62,7 +74,8 @@ int RunSimulate(const std::vector<std::string>& args) {
                      static_cast<unsigned long long>(total), 100.0 * done / total,
                      elapsed / done * (total - done));
         if (done == total) std::fprintf(stderr, "\n");
-      });
+      },
+      !parser.IsSet("truth-only"));
   if (!written.ok()) {
     return written.code() == StatusCode::kInvalidArgument ? parser.BadInput(written.message())
                                                           : parser.Failure(written.message());

@@ -441,6 +441,13 @@ std::optional<RacketPoseTruth> RacketPoseAt(const Truth& truth, int64_t timestam
   const TruthFrame& f1 = truth.frames[*after];
   const double s = static_cast<double>(timestamp_ns - f0.timestamp_ns) /
                    static_cast<double>(f1.timestamp_ns - f0.timestamp_ns);
+  // A racket that moved farther than its speeds allow between the frames jumped (the static
+  // poses of racket_poses): no interpolation, the nearer frame's pose.
+  if (f0.racket->speed && f1.racket->speed) {
+    const double dt = 1e-9 * static_cast<double>(f1.timestamp_ns - f0.timestamp_ns);
+    const double reach = (std::max(*f0.racket->speed, *f1.racket->speed) + 1.0) * dt * 2.0;
+    if ((f1.racket->position - f0.racket->position).norm() > reach) return pose_of(s <= 0.5 ? *before : *after);
+  }
   RacketPoseTruth pose;
   pose.position = (1.0 - s) * f0.racket->position + s * f1.racket->position;
   const Eigen::Vector3d normal = (1.0 - s) * f0.racket->normal + s * f1.racket->normal;

@@ -97,7 +97,8 @@ struct RacketPoseTruth {
 };
 
 // The racket at `timestamp_ns`: position linearly interpolated between the two frames around
-// it and normal by normalised lerp; the nearer frame's pose when only one has a racket.
+// it and normal by normalised lerp; the nearer frame's pose when only one has a racket, or
+// when both have speeds and the racket moved farther than they allow (it jumped).
 std::optional<RacketPoseTruth> RacketPoseAt(const Truth& truth, int64_t timestamp_ns);
 
 }  // namespace ttv

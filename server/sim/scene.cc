@@ -266,10 +266,18 @@ void Scene::BuildRally(bool with_ball, bool with_strokes) {
 void Scene::BuildRacketPoses() {
   std::mt19937_64 rng(options_.seed);
   double t = 0.0;
+  const double period = options_.frame_period_s;
+  const auto switch_time = [&](int i) {
+    const double nominal = i * options_.pose_hold_s;
+    if (!(period > 0.0) || i == 0) return nominal;
+    const double phase = options_.first_exposure_end_s;
+    return phase + std::round((nominal - phase) / period) * period +
+           0.5 * std::max(0.0, period - options_.exposure_s);
+  };
   for (int i = 0; i < options_.racket_poses; ++i) {
     StaticPose pose;
-    pose.start_s = t;
-    pose.end_s = t + options_.pose_hold_s;
+    pose.start_s = switch_time(i);
+    pose.end_s = switch_time(i + 1);
     // As the racket seed paper's KUKA test: the red face towards the racket cameras, tilted.
     const Eigen::Vector3d normal =
         (Eigen::AngleAxisd(Uniform(rng, -0.6, 0.6), Eigen::Vector3d::UnitZ()) *

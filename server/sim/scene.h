@@ -31,6 +31,12 @@ struct SceneOptions {
   ContactOptions rubber{0.80, 0.60};          // racket rubber: restitution, friction
   int racket_poses = 50;                      // kRacketPoses: number of static poses
   double pose_hold_s = 0.2;                   // kRacketPoses: how long each is held
+  // kRacketPoses: when > 0 (the simulator sets them from the rig), the poses change in the
+  // dead time between two exposures, never during one (a frame sees one pose, as the KUKA
+  // test's images did): switches snap to frame_period_s, then move to the gap's middle.
+  double frame_period_s = 0.0;
+  double exposure_s = 0.0;
+  double first_exposure_end_s = 0.0;
   BoardType board = BoardType::kCheckerboard; // kCalibrationBoard
   double board_hold_s = 0.4;                  // board still, then moving for as long
   double launch_speed_min_mps = 4.0;          // robot's balls

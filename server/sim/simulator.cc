@@ -181,7 +181,11 @@ Result<std::unique_ptr<Simulator>> Simulator::Create(const SimulatorOptions& opt
   for (RigCamera& camera : sim->rig_.cameras) {
     if (options.render.bayer) camera.pixel_format = PixelFormat::kBayerRg8;
   }
-  Result<Scene> scene = Scene::Build(options.scene);
+  SceneOptions scene_options = options.scene;
+  scene_options.frame_period_s = 1.0 / options.rig.frame_rate;
+  scene_options.exposure_s = options.rig.exposure_s;
+  scene_options.first_exposure_end_s = kFirstExposureEnd;
+  Result<Scene> scene = Scene::Build(scene_options);
   if (!scene.ok()) return scene.status();
   sim->scene_ = std::make_unique<Scene>(std::move(scene).value());
   std::mt19937_64 rng(options.scene.seed * 7919 + 17);
@@ -321,7 +325,7 @@ std::string Simulator::TruthJson(uint64_t frame) const {
 }
 
 Status WriteDataset(const Simulator& simulator, const std::string& out_dir,
-                    const std::function<void(uint64_t, uint64_t)>& progress) {
+                    const std::function<void(uint64_t, uint64_t)>& progress, bool images) {
   const fs::path final_dir(out_dir);
   if (fs::exists(final_dir) && !fs::is_empty(final_dir)) {
     return Status::Invalid(StrCat(out_dir, ": exists and is not empty"));
@@ -332,7 +336,9 @@ Status WriteDataset(const Simulator& simulator, const std::string& out_dir,
   fs::create_directories(tmp, error);
   if (error) return Status::Internal(StrCat(tmp.string(), ": ", error.message()));
   const Rig& rig = simulator.rig();
-  for (const RigCamera& camera : rig.cameras) fs::create_directories(tmp / camera.model.name);
+  if (images) {
+    for (const RigCamera& camera : rig.cameras) fs::create_directories(tmp / camera.model.name);
+  }
   TTV_RETURN_IF_ERROR(WriteRig(rig, (tmp / "rig.yaml").string()));
   std::ofstream frames(tmp / "frames.csv");
   std::ofstream truth(tmp / "truth.jsonl");
@@ -341,13 +347,24 @@ Status WriteDataset(const Simulator& simulator, const std::string& out_dir,
   frames << "\n";
   const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 1};
   const uint64_t total = simulator.num_frames();
+  FrameSet set;
   for (uint64_t frame = 0; frame < total; ++frame) {
-    const FrameSet set = simulator.Render(frame);
+    if (images) {
+      simulator.Render(frame, &set);
+    } else {
+      set.timestamps_ns.assign(rig.cameras.size(), -1);
+      for (size_t c = 0; c < rig.cameras.size(); ++c) {
+        if (const std::optional<double> t = simulator.ExposureEnd(c, frame)) {
+          set.timestamps_ns[c] = simulator.options().start_time_ns + SecondsToNanos(*t);
+        }
+      }
+    }
     frames << frame;
-    for (size_t c = 0; c < set.images.size(); ++c) {
+    for (size_t c = 0; c < set.timestamps_ns.size(); ++c) {
       frames << ",";
       if (set.timestamps_ns[c] < 0) continue;
       frames << set.timestamps_ns[c];
+      if (!images) continue;
       char name[32];
       std::snprintf(name, sizeof(name), "%06llu.png", static_cast<unsigned long long>(frame));
       const fs::path file = tmp / rig.cameras[c].model.name / name;

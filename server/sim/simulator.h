@@ -73,8 +73,11 @@ class Simulator {
 
 // Writes a dataset (rig.yaml, <camera>/NNNNNN.png, frames.csv, truth.jsonl) into `out_dir`,
 // via a temporary folder renamed at the end: no half-written dataset is left behind.
-// `progress(done, total)` is called after each frame.
+// `progress(done, total)` is called after each frame. Without `images`, only rig.yaml,
+// frames.csv and truth.jsonl are written (nothing is rendered): the truth for scoring
+// `ttvision process --scenario`, which renders the same frames in memory.
 Status WriteDataset(const Simulator& simulator, const std::string& out_dir,
-                    const std::function<void(uint64_t, uint64_t)>& progress = {});
+                    const std::function<void(uint64_t, uint64_t)>& progress = {},
+                    bool images = true);
 
 }  // namespace ttv::sim

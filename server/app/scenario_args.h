@@ -1,0 +1,17 @@
+// The scenario options shared by `simulate` and `process --scenario`: --duration, --size,
+// --seed.
+#pragma once
+
+#include <optional>
+
+#include "app/cli.h"
+#include "sim/simulator.h"
+
+namespace ttv {
+
+// Declares --duration, --size and --seed on `parser`.
+void AddScenarioOverrides(ArgParser* parser);
+// Applies the ones given; returns the exit code on a bad value.
+std::optional<int> ApplyScenarioOverrides(const ArgParser& parser, sim::SimulatorOptions* options);
+
+}  // namespace ttv
