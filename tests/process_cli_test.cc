@@ -63,7 +63,7 @@ TEST_F(Process, FindsTheBallAccuratelyAndIsDeterministic) {
   // Every line is an Envelope with a payload; observations name the rig's cameras.
   std::ifstream in(a);
   std::string line;
-  size_t balls = 0, predictions = 0, observations = 0;
+  size_t balls = 0, predictions = 0, observations = 0, racket_observations = 0;
   while (std::getline(in, line)) {
     const YAML::Node e = YAML::Load(line);
     if (e["ball"]) ++balls;
@@ -74,12 +74,18 @@ TEST_F(Process, FindsTheBallAccuratelyAndIsDeterministic) {
     if (e["observations"]) {
       ++observations;
       const std::string camera = e["observations"]["camera"].as<std::string>();
-      EXPECT_TRUE(camera == "cam0" || camera == "cam1") << "ball-role cameras only: " << camera;
+      if (camera == "cam2" || camera == "cam3") {
+        ++racket_observations;  // the racket cameras report no balls
+        EXPECT_EQ(e["observations"]["balls"].size(), 0u) << line;
+      } else {
+        EXPECT_TRUE(camera == "cam0" || camera == "cam1") << camera;
+      }
     }
   }
   EXPECT_GT(balls, 50u);
   EXPECT_GT(predictions, 30u);
   EXPECT_GT(observations, 500u);
+  EXPECT_GT(racket_observations, 300u);
 
   // Floors well below what the pipeline measures (README figures), to catch regressions.
   run = Ttvision(dir_, "eval " + (dir_ / "ds").string() + " --results " + a.string());
@@ -143,6 +149,77 @@ TEST_F(Process, BadInputGivesOneLineNamingTheProblem) {
                            (dir_ / "z.jsonl").string());
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("bad.yaml:3: ball.detector.centre_method"), std::string::npos) << run.err;
+
+  std::ofstream(config) << "racket:\n  pose:\n    max_rms_px: -1\n";
+  run = Ttvision(dir_, "process " + (dir_ / "ds").string() + " --config " + config.string() + " --out " +
+                           (dir_ / "z.jsonl").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("racket.pose.max_rms_px"), std::string::npos) << run.err;
+
+  run = Ttvision(dir_, "process " + (dir_ / "ds").string() + " --racket-fit hough --out " + (dir_ / "z.jsonl").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("hough"), std::string::npos) << run.err;
+
+  run = Ttvision(dir_, "process " + (dir_ / "ds").string() + " --scenario strokes --out " + (dir_ / "z.jsonl").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("one of them"), std::string::npos) << run.err;
+  run = Ttvision(dir_, "process --scenario no_such_scenario --out " + (dir_ / "z.jsonl").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("no_such_scenario"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(dir_ / "z.jsonl"));
+}
+
+// The racket: the scenario rendered in memory is the dataset `simulate` writes, frame for frame.
+TEST_F(Process, ScenarioInMemoryEqualsItsDataset) {
+  const std::string scenario = " --scenario racket_poses --duration 0.4 --size 640x512";
+  ASSERT_EQ(Ttvision(dir_, "simulate" + scenario + " --out " + (dir_ / "rp").string()).exit_code, 0);
+  const fs::path a = dir_ / "rp_a.jsonl", b = dir_ / "rp_b.jsonl";
+  RunResult run = Ttvision(dir_, "process " + (dir_ / "rp").string() + " --out " + a.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  run = Ttvision(dir_, "process" + scenario + " --out " + b.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_EQ(Slurp(a), Slurp(b));
+  EXPECT_NE(Slurp(a).find("\"racket\""), std::string::npos);
+}
+
+// Floors well below the README's racket figures (which are at 1280x1024; here 640x512, where a
+// pixel is twice as many millimetres).
+TEST_F(Process, RacketPosesAreAccurate) {
+  const std::string scenario = " --scenario racket_poses --duration 2 --size 640x512";
+  ASSERT_EQ(Ttvision(dir_, "simulate" + scenario + " --truth-only --out " + (dir_ / "rp_truth").string()).exit_code, 0);
+  EXPECT_FALSE(fs::exists(dir_ / "rp_truth" / "cam0"));  // no images
+  const fs::path out = dir_ / "rp.jsonl";
+  RunResult run = Ttvision(dir_, "process" + scenario + " --no-observations --compare-ellipse-fits --out " + out.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("overlap degree D"), std::string::npos) << run.out;
+  run = Ttvision(dir_, "eval " + (dir_ / "rp_truth").string() + " --results " + out.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const YAML::Node racket = YAML::Load(run.out)["racket"];
+  EXPECT_GT(racket["frames_visible"].as<int>(), 250) << run.out;
+  EXPECT_GE(racket["recall"].as<double>(), 0.97) << run.out;
+  EXPECT_LE(racket["false_positives"].as<int>(), 2) << run.out;
+  EXPECT_LE(racket["position_error_m"]["mean"].as<double>(), 0.003) << run.out;
+  EXPECT_LE(racket["position_error_m"]["max"].as<double>(), 0.015) << run.out;
+  EXPECT_LE(racket["normal_error_deg"]["mean"].as<double>(), 2.5) << run.out;
+  EXPECT_GT(racket["orientation_results"].as<int>(), 200) << run.out;
+  EXPECT_LE(racket["tip_error_deg"]["mean"].as<double>(), 5.0) << run.out;
+}
+
+TEST_F(Process, RacketDuringStrokesIsTrackedBySpeed) {
+  const std::string scenario = " --scenario strokes --duration 4 --size 640x512";
+  ASSERT_EQ(Ttvision(dir_, "simulate" + scenario + " --truth-only --out " + (dir_ / "st_truth").string()).exit_code, 0);
+  const fs::path out = dir_ / "st.jsonl";
+  RunResult run = Ttvision(dir_, "process" + scenario + " --no-observations --out " + out.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  run = Ttvision(dir_, "eval " + (dir_ / "st_truth").string() + " --results " + out.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const YAML::Node racket = YAML::Load(run.out)["racket"];
+  EXPECT_GE(racket["recall"].as<double>(), 0.95) << run.out;
+  EXPECT_LE(racket["position_error_m"]["mean"].as<double>(), 0.012) << run.out;
+  EXPECT_LE(racket["normal_error_deg"]["mean"].as<double>(), 6.0) << run.out;
+  EXPECT_LE(racket["below_3_mps"]["position_error_m"]["mean"].as<double>(), 0.006) << run.out;
+  ASSERT_EQ(racket["by_speed"].size(), 5u) << run.out;
+  EXPECT_GT(racket["by_speed"][0]["frames_visible"].as<int>() + racket["by_speed"][1]["frames_visible"].as<int>(), 100);
 }
 
 }  // namespace

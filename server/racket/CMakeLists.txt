@@ -6,3 +6,5 @@ ttv_add_library(NAME racket
 ttv_add_test(NAME racket_tests
   SRCS detector_test.cc pose_test.cc tracker_test.cc
   DEPS ttv_racket ttv_sim opencv_imgproc)
+
+ttv_add_benchmark(NAME racket_benchmark SRCS racket_benchmark.cc DEPS ttv_racket ttv_sim opencv_core)

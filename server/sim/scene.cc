@@ -274,7 +274,10 @@ void Scene::BuildRacketPoses() {
     return phase + std::round((nominal - phase) / period) * period +
            0.5 * std::max(0.0, period - options_.exposure_s);
   };
-  for (int i = 0; i < options_.racket_poses; ++i) {
+  // As many poses as the duration holds (at most racket_poses).
+  const int poses = std::min(options_.racket_poses,
+                             static_cast<int>(std::ceil(options_.duration_s / options_.pose_hold_s - 1e-9)));
+  for (int i = 0; i < poses; ++i) {
     StaticPose pose;
     pose.start_s = switch_time(i);
     pose.end_s = switch_time(i + 1);

@@ -126,7 +126,9 @@ TEST(Scene, RacketPosesAreStaticAndBoardScenesHaveABoard) {
   options.racket_poses = 50;
   const Result<Scene> poses = Scene::Build(options);
   ASSERT_TRUE(poses.ok());
-  EXPECT_NEAR(poses->duration_s(), 50 * options.pose_hold_s, 1e-9);
+  EXPECT_NEAR(poses->duration_s(), 1.0, 1e-9);  // as many poses as the duration holds
+  options.duration_s = 50 * options.pose_hold_s;
+  EXPECT_NEAR(Scene::Build(options)->duration_s(), 50 * options.pose_hold_s, 1e-9);
   const SceneSample a = poses->At(0.05), b = poses->At(0.15);
   EXPECT_EQ(a.racket->position, b.racket->position);
   EXPECT_FALSE(a.body.has_value());

@@ -101,6 +101,7 @@ Result<SimulatorOptions> LoadScenario(const std::string& name_or_file,
                 {"racket_poses", ScenarioType::kRacketPoses},
                 {"calibration_board", ScenarioType::kCalibrationBoard}},
                &scene.type);
+  scene.duration_s = -1.0;  // not given: below
   root.Get("duration_s", &scene.duration_s);
   int64_t seed = static_cast<int64_t>(scene.seed);
   root.Get("seed", &seed);
@@ -121,6 +122,10 @@ Result<SimulatorOptions> LoadScenario(const std::string& name_or_file,
   }
   root.Get("racket_poses", &scene.racket_poses);
   root.Get("pose_hold_s", &scene.pose_hold_s);
+  if (scene.duration_s == -1.0) {
+    // racket_poses lasts as long as its poses; the others 10 s.
+    scene.duration_s = scene.type == ScenarioType::kRacketPoses ? scene.racket_poses * scene.pose_hold_s : 10.0;
+  }
   root.GetEnum("board", {{"checkerboard", BoardType::kCheckerboard}, {"charuco", BoardType::kCharuco}},
                &scene.board);
   root.Get("board_hold_s", &scene.board_hold_s);
