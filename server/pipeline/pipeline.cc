@@ -178,8 +178,8 @@ class PipelineImpl final : public Pipeline {
  private:
   // The racket's pose from this frame's outlines, then its track (measured or coasted).
   void ProcessRacket(const PipelineInput& input, PipelineResult* result) {
-    std::vector<racket::RacketView> views;
-    std::vector<size_t> view_camera;  // index into result->cameras
+    std::vector<racket::RacketView> views, dark_views;
+    std::vector<size_t> view_camera, dark_camera;  // index into result->cameras
     int64_t latest = -1;
     for (size_t k = 0; k < result->cameras.size(); ++k) {
       const CameraResult& r = result->cameras[k];
@@ -195,10 +195,17 @@ class PipelineImpl final : public Pipeline {
       v.image = input.images[i];
       v.format = rig_.cameras[i].pixel_format;
       v.detector = racket_detectors_[i].get();
-      views.push_back(v);
-      view_camera.push_back(k);
+      (r.racket->dark ? dark_views : views).push_back(v);
+      (r.racket->dark ? dark_camera : view_camera).push_back(k);
     }
     if (latest < 0) return;
+    // The red face in two cameras, else the black side's silhouette (best effort).
+    bool black = false;
+    if (views.size() < 2 && dark_views.size() >= 2) {
+      views = std::move(dark_views);
+      view_camera = std::move(dark_camera);
+      black = true;
+    }
     std::optional<racket::RacketPoseEstimate> estimate;
     if (views.size() >= 2) {
       int64_t t_ref = views[0].timestamp_ns;
@@ -214,7 +221,7 @@ class PipelineImpl final : public Pipeline {
         if (p->orientation_valid) q.tip = p->orientation * Eigen::Vector3d::UnitX();
         prior = q;
       }
-      estimate = racket::EstimateRacketPose(options_.racket.pose, views, prior);
+      estimate = racket::EstimateRacketPose(options_.racket.pose, views, prior, black);
     }
     if (estimate) {
       for (size_t v = 0; v < views.size(); ++v) {
@@ -231,7 +238,7 @@ class PipelineImpl final : public Pipeline {
       m.normal_sigma_rad = std::max(options_.racket.min_normal_sigma_rad, estimate->normal_sigma_rad);
       m.num_cameras = estimate->num_cameras;
       m.confidence = estimate->confidence;
-      m.face = racket::RacketFace::kRed;
+      m.face = estimate->black ? racket::RacketFace::kBlack : racket::RacketFace::kRed;
       result->racket = racket_tracker_->Update(m);
       result->racket_pose = std::move(estimate);
     } else {

@@ -99,6 +99,8 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options) 
   d.Get("roi_margin", &o.roi_margin);
   d.Get("max_edge_points", &o.max_edge_points);
   d.Get("edge_profile_px", &o.edge_profile_px);
+  d.Get("dark_side", &o.dark_side);
+  d.Get("dark_value_max", &o.dark_value_max);
   d.Check(o.Check());
 
   ConfigSection p = section.Section("pose");
@@ -123,6 +125,7 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options) 
   p.Get("handle_hue_max_deg", &q.handle_hue_max_deg);
   p.Get("handle_saturation_min", &q.handle_saturation_min);
   p.Get("handle_margin", &q.handle_margin);
+  p.Get("black_confidence", &q.black_confidence);
   p.Check(q.Check());
   // The detector's area bounds use the same rubber.
   o.rubber_semi_along_m = q.rubber_semi_along_m;

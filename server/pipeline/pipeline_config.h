@@ -35,12 +35,12 @@ void ReadPipelineOptions(ConfigSection section, const std::string& base_dir, Pip
 //                background_slices, static_learn_frames, coarse_stride, morphology_px,
 //                aspect_min, aspect_max, extent_min, area_min_fraction, area_max_fraction,
 //                bucket_fill, fill_hue, fill_saturation, fill_value, fit: ls | ams | direct,
-//                roi_margin, max_edge_points, edge_profile_px}
+//                roi_margin, max_edge_points, edge_profile_px, dark_side, dark_value_max}
 //     pose: {rubber_semi_along_m, rubber_semi_across_m, size_min_m, size_max_m,
 //            ransac_threshold_px, min_pairs, min_edge_points, refine, refine_iterations,
 //            huber_px, scale_prior_sigma, pixel_sigma, max_rms_px, find_handle, handle_from_m,
 //            handle_to_m, handle_hue_min_deg, handle_hue_max_deg, handle_saturation_min,
-//            handle_margin}
+//            handle_margin, black_confidence}
 //     tracker: {jerk_psd, normal_accel_psd, gate_chi2, max_position_jump_m,
 //               max_normal_jump_deg, max_coast_s, initial_velocity_sigma_mps,
 //               initial_acceleration_sigma_mps2, initial_normal_rate_sigma_per_s}

@@ -113,9 +113,13 @@ class RacketDetectorImpl final : public RacketDetector {
       const double face = kPi * o_.rubber_semi_along_m * o_.rubber_semi_across_m * focal_px_ *
                           focal_px_ * z_ratio * z_ratio;
       const double blur = 2.0 * hint->radius_px * hint->motion_px.norm();
-      found =
-          SearchWindow(image, window, 0.7 * o_.area_min_fraction * face,
-                       o_.area_max_fraction * (face + blur), hint->motion_px, /*border_ok=*/false);
+            found = SearchWindow(image, window, 0.7 * o_.area_min_fraction * face,
+                           o_.area_max_fraction * (face + blur), hint->motion_px, /*border_ok=*/false);
+      if (!found && o_.dark_side) {
+        found = SearchWindow(image, window, 0.7 * o_.area_min_fraction * face,
+                             o_.area_max_fraction * (face + blur), hint->motion_px, /*border_ok=*/false,
+                             /*dark=*/true);
+      }
       if (found) found->roi = true;
     }
     if (!found) found = SearchFullFrame(image);
@@ -193,7 +197,8 @@ class RacketDetectorImpl final : public RacketDetector {
                                                    double area_min,
                                                    double area_max,
                                                    const Eigen::Vector2d& motion_px,
-                                                   bool border_ok) {
+                                                   bool border_ok,
+                                                   bool dark = false) {
     if (bayer_) window = EvenAligned(window, width_, height_);
     if (window.width < 8 || window.height < 8) return std::nullopt;
     cv::Mat colour, back;
@@ -217,7 +222,8 @@ class RacketDetectorImpl final : public RacketDetector {
       uint8_t* m = mask.ptr<uint8_t>(y);
       for (int x = 0; x < window.width; ++x) {
         const int hue = h[3 * x], sat = h[3 * x + 1], val = h[3 * x + 2];
-        bool on = (hue <= hh || hue >= 180 - hh) && sat >= o_.saturation_min && val >= o_.value_min;
+        bool on = dark ? val <= o_.dark_value_max && known[x] != 0
+                       : (hue <= hh || hue >= 180 - hh) && sat >= o_.saturation_min && val >= o_.value_min;
         if (on && known[x] != 0) {
           const int diff =
               std::max({std::abs(c[3 * x] - b[3 * x]), std::abs(c[3 * x + 1] - b[3 * x + 1]),
@@ -228,9 +234,11 @@ class RacketDetectorImpl final : public RacketDetector {
       }
     }
     if (o_.morphology_px > 1) {
-      cv::morphologyEx(mask, mask, cv::MORPH_OPEN,
-                       cv::getStructuringElement(cv::MORPH_ELLIPSE,
-                                                 cv::Size(o_.morphology_px, o_.morphology_px)));
+      const cv::Mat kernel =
+          cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(o_.morphology_px, o_.morphology_px));
+      cv::morphologyEx(mask, mask, cv::MORPH_OPEN, kernel);
+      // The dark silhouette has no bucket fill: close the rows a background refresh took.
+      if (dark) cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, kernel);
     }
     std::vector<std::vector<cv::Point>> contours;
     cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
@@ -264,7 +272,7 @@ class RacketDetectorImpl final : public RacketDetector {
                      cv::FILLED);
     blob &= mask;
 
-    if (o_.bucket_fill) BucketFill(hsv, blob, chosen_area, &outline);
+    if (o_.bucket_fill && !dark) BucketFill(hsv, blob, chosen_area, &outline);
     box = cv::boundingRect(outline);
     const double area = cv::contourArea(outline);
 
@@ -292,7 +300,8 @@ class RacketDetectorImpl final : public RacketDetector {
             e ? OverlapDegree(d.contour, e->centre + offset, e->a, e->b, e->angle) : 0.0;
       }
     }
-    EdgePoints(colour, blob, outline, *ellipse, motion_px, offset, &d.edge_points);
+    d.dark = dark;
+    EdgePoints(colour, blob, outline, *ellipse, motion_px, offset, dark, &d.edge_points);
     last_box_ = cv::Rect(d.box[0], d.box[1], d.box[2], d.box[3]);
     return d;
   }
@@ -367,6 +376,7 @@ class RacketDetectorImpl final : public RacketDetector {
                   const Ellipse& e,
                   const Eigen::Vector2d& motion_px,
                   const Eigen::Vector2d& offset,
+                  bool dark,
                   std::vector<Eigen::Vector2d>* out) const {
     cv::Mat redness(colour.size(), CV_32F);
     std::vector<float> inside;
@@ -375,7 +385,9 @@ class RacketDetectorImpl final : public RacketDetector {
       const uint8_t* b = blob.ptr<uint8_t>(y);
       float* r = redness.ptr<float>(y);
       for (int x = 0; x < colour.cols; ++x) {
-        r[x] = static_cast<float>(c[3 * x + 2]) - 0.5f * (c[3 * x] + c[3 * x + 1]);
+        // Redness, or darkness for the black side: both linear in the mix with the outside.
+        r[x] = dark ? -(static_cast<float>(c[3 * x]) + c[3 * x + 1] + c[3 * x + 2]) / 3.f
+                    : static_cast<float>(c[3 * x + 2]) - 0.5f * (c[3 * x] + c[3 * x + 1]);
         if (b[x] != 0) inside.push_back(r[x]);
       }
     }
@@ -411,7 +423,7 @@ class RacketDetectorImpl final : public RacketDetector {
         profile.push_back(Bilinear(redness, s.x(), s.y()));
       }
       const double outer = 0.5 * (profile[profile.size() - 1] + profile[profile.size() - 2]);
-      if (inner - outer < 30.0) continue;
+      if (inner - outer < (dark ? 12.0 : 30.0)) continue;
       const double level = 0.5 * (inner + outer);
       double best_t = 1e9;
       for (size_t i = 0; i + 1 < profile.size(); ++i) {
@@ -514,6 +526,8 @@ Status RacketDetectorOptions::Check() const {
   TTV_OPTION_GE(foreground_diff, 0);
   TTV_OPTION_GE(background_slices, 1);
   TTV_OPTION_GE(static_learn_frames, 1);
+  TTV_OPTION_GE(dark_value_max, 0);
+  TTV_OPTION_LE(dark_value_max, 255);
   TTV_OPTION_GE(coarse_stride, 1);
   TTV_OPTION_GE(morphology_px, 1);
   TTV_OPTION_GT(aspect_min, 0.0);

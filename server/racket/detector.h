@@ -23,6 +23,8 @@
 // - Ellipse fit of the outline: LS (cv::fitEllipse), AMS or Direct; the overlap degree D of
 //   eq. (7) = pixels common to the outline and the drawn ellipse / outline pixels; the common
 //   pixels are the feature points (Fig. 3).
+// - The black side (beyond the paper, best effort): with a hint and no red in its window, the
+//   dark foreground blob takes the red one's place (detection.dark).
 // - Beyond the paper: sub-pixel edge points. Along the fitted ellipse's normal through each
 //   outline point, the profile of the redness r = R - (G + B) / 2 (linear in the mix of rubber
 //   and background, so its 50 % level is the 50 % coverage) is searched for the crossing of the
@@ -91,6 +93,11 @@ struct RacketDetectorOptions {
   double roi_margin = 1.8;               // window half-size, in blade radii, plus the blur
   int max_edge_points = 240;
   double edge_profile_px = 3.0;  // profile half-length beyond the blur
+  // The black side, best effort: when no red is found in the hint's window, its dark pixels
+  // (value <= dark_value_max) that differ from a known background, with the same contour
+  // conditions; edge points on the brightness profile.
+  bool dark_side = true;
+  int dark_value_max = 70;
 
   // Rubber size (semi-axes, m) for the area bounds; the pose stage has the full model.
   double rubber_semi_along_m = 0.088;
@@ -118,6 +125,7 @@ struct RacketImageDetection {
   std::vector<Eigen::Vector2d> edge_points;          // sub-pixel outline at mid-exposure
   std::array<int, 4> box{};                          // x, y, width, height of the outline
   bool roi = false;                                  // found inside the hint's window
+  bool dark = false;  // the black side's silhouette (no red in the window)
 };
 
 class RacketDetector {

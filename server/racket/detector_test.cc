@@ -128,6 +128,26 @@ TEST(RacketDetector, HintWindowAndBayer) {
   EXPECT_NEAR(d->centre_px.y(), 300.0, 1.0);
 }
 
+TEST(RacketDetector, BlackSideSilhouetteWithAHint) {
+  const auto detector = MakeDetector();
+  const cv::Mat empty(512, 640, CV_8UC3, cv::Scalar(120, 110, 100));  // the player's shirt behind
+  for (int i = 0; i < 40; ++i) detector->Detect(empty, std::nullopt);
+  cv::Mat image = empty.clone();
+  cv::ellipse(image, cv::RotatedRect({300.f, 250.f}, {80.f, 64.f}, 10.f), cv::Scalar(30, 28, 29), cv::FILLED);
+  const auto unhinted = MakeDetector();
+  for (int i = 0; i < 40; ++i) unhinted->Detect(empty, std::nullopt);
+  EXPECT_FALSE(unhinted->Detect(image, std::nullopt).has_value()) << "no hint: dark blobs are not searched";
+  RacketHint hint;
+  hint.centre_px = {302.0, 248.0};
+  hint.radius_px = 40.0;
+  const std::optional<RacketImageDetection> d = detector->Detect(image, hint);
+  ASSERT_TRUE(d.has_value());
+  EXPECT_TRUE(d->dark);
+  EXPECT_NEAR(d->centre_px.x(), 300.0, 1.0);
+  EXPECT_NEAR(d->centre_px.y(), 250.0, 1.0);
+  EXPECT_GT(d->edge_points.size(), 50u);
+}
+
 TEST(RacketDetector, OverlapDegreeOfAnExactOutlineIsHigh) {
   std::vector<Eigen::Vector2f> outline;
   cv::Mat m(200, 200, CV_8U, cv::Scalar(0));

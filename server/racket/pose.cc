@@ -246,6 +246,8 @@ Status RacketPoseOptions::Check() const {
   TTV_OPTION_GT(max_rms_px, 0.0);
   TTV_OPTION_GT(handle_to_m, handle_from_m);
   TTV_OPTION_GE(handle_margin, 0.0);
+  TTV_OPTION_GT(black_confidence, 0.0);
+  TTV_OPTION_LE(black_confidence, 1.0);
   return Status::Ok();
 }
 
@@ -334,7 +336,8 @@ PaperMatch MatchPaper(const RacketPoseOptions& o,
 
 std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
                                                      std::span<const RacketView> views,
-                                                     const std::optional<RacketPrior>& prior) {
+                                                     const std::optional<RacketPrior>& prior,
+                                                     bool black) {
   // Views with enough of an outline.
   std::vector<size_t> usable;
   for (size_t i = 0; i < views.size(); ++i) {
@@ -446,8 +449,8 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
 
   // Out of the red face: towards the cameras that see it.
   int facing = 0;
-  for (const ViewData& d : fit.views())
-    facing += pose.r.col(2).dot(d.centre - pose.p) > 0.0 ? 1 : -1;
+    for (const ViewData& d : fit.views()) facing += pose.r.col(2).dot(d.centre - pose.p) > 0.0 ? 1 : -1;
+  if (black) facing = -facing;  // the black side faces them
   if (facing < 0) pose.r = pose.r * Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();
 
   // Which end holds the handle.
@@ -482,7 +485,9 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
   estimate.used.assign(views.size(), false);
   for (size_t i : usable) estimate.used[i] = true;
   const double quality = std::exp(-std::pow(estimate.rms_px / o.max_rms_px, 2));
-  estimate.confidence = static_cast<float>(quality * (tip_known ? 1.0 : 0.85));
+  estimate.confidence =
+      static_cast<float>(quality * (tip_known ? 1.0 : 0.85) * (black ? o.black_confidence : 1.0));
+  estimate.black = black;
   return estimate;
 }
 

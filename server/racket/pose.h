@@ -74,6 +74,7 @@ struct RacketPoseOptions {
   double handle_hue_max_deg = 60.0;
   double handle_saturation_min = 0.15;
   double handle_margin = 0.2;  // evidence difference needed between the two ends
+  double black_confidence = 0.3;  // confidence factor of a black-side pose
 
   Status Check() const;
 };
@@ -124,15 +125,19 @@ struct RacketPoseEstimate {
   int num_cameras = 0;
   int edge_points = 0;  // used (Huber weight 1)
   float confidence = 0.f;
+  bool black = false;      // from the black side's silhouette
   std::vector<bool> used;  // per view given
   PaperMatch paper;
 };
 
 // Empty when fewer than two views have enough edge points or no fit converges within
 // max_rms_px. Views' cameras must outlive the call.
+// `black`: the views' outlines are the black side's silhouette (detection.dark): the normal
+// (out of the red face) then points away from the cameras, and the confidence is low.
 std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& options,
                                                      std::span<const RacketView> views,
-                                                     const std::optional<RacketPrior>& prior);
+                                                     const std::optional<RacketPrior>& prior,
+                                                     bool black = false);
 
 // The paper's matching alone (above), for two views; also used to start the fit.
 PaperMatch MatchPaper(const RacketPoseOptions& options,

@@ -106,6 +106,43 @@ PoseErrors RunStaticPoses(int width, int poses, bool noise) {
   return errors;
 }
 
+// The black side: the same outlines read as the black silhouette give the normal turned away
+// from the cameras (out of the red face, which they do not see) and a low confidence.
+TEST(RacketPose, BlackSideTurnsTheNormalAway) {
+  sim::SimulatorOptions options;
+  options.scene.type = sim::ScenarioType::kRacketPoses;
+  options.scene.duration_s = 0.4;
+  options.rig.image_width = 640;
+  options.rig.image_height = 512;
+  const auto simulator = std::move(sim::Simulator::Create(options)).value();
+  const Rig& rig = simulator->rig();
+  const sim::FrameSet set = simulator->Render(10);
+  std::vector<std::unique_ptr<RacketDetector>> detectors;
+  std::vector<RacketImageDetection> found;
+  std::vector<RacketView> views;
+  for (size_t i = 0; i < rig.cameras.size(); ++i) {
+    if (!rig.cameras[i].SeesRacket()) continue;
+    const CameraModel& m = rig.cameras[i].model;
+    detectors.push_back(std::move(RacketDetector::Create({}, PixelFormat::kBgr8, m.image_width, m.image_height, m.fx)).value());
+    found.push_back(*detectors.back()->Detect(set.images[i], std::nullopt));
+  }
+  size_t k = 0;
+  for (size_t i = 0; i < rig.cameras.size(); ++i) {
+    if (!rig.cameras[i].SeesRacket()) continue;
+    views.push_back({&rig.cameras[i].model, set.timestamps_ns[i], 0.004, &found[k++], nullptr, PixelFormat::kBgr8, nullptr});
+  }
+  const RacketPoseOptions o;
+  const auto red = EstimateRacketPose(o, views, std::nullopt, false);
+  const auto black = EstimateRacketPose(o, views, std::nullopt, true);
+  ASSERT_TRUE(red && black);
+  EXPECT_NEAR(red->normal.dot(black->normal), -1.0, 1e-6);
+  EXPECT_NEAR((red->position - black->position).norm(), 0.0, 1e-6);
+  EXPECT_TRUE(black->black);
+  EXPECT_LT(black->confidence, 0.5f * red->confidence);
+  const double t = 1e-9 * static_cast<double>(red->timestamp_ns - options.start_time_ns);
+  EXPECT_GT(red->normal.dot(simulator->scene().At(t).racket->normal()), 0.99);
+}
+
 TEST(RacketPose, StaticPosesFromRenderedImages) {
   const char* dev = std::getenv("TTV_RACKET_DEV");
   const int width = dev != nullptr ? 1280 : 640;
