@@ -129,6 +129,11 @@ class PipelineImpl final : public Pipeline {
     } else {
       for (size_t k = 0; k < active.size(); ++k) detect(k);
     }
+    // The racket first: its handle's wood looks like a ball to the ball detector.
+    if (options_.racket.enabled) {
+      ProcessRacket(input, &result);
+      DropHandleBalls(&result);
+    }
     // Fusion, with the track's state at the latest instant as the prior.
     std::vector<ball::CameraBalls> views;
     for (const CameraResult& r : result.cameras) {
@@ -144,7 +149,8 @@ class PipelineImpl final : public Pipeline {
         prior = ball::MotionPrior{latest, p->position, p->velocity};
       }
     }
-    const std::optional<ball::FusedBall> fused = ball::FuseBall(options_.fusion, views, prior);
+    std::optional<ball::FusedBall> fused = ball::FuseBall(options_.fusion, views, prior);
+    if (fused && OnTheBlade(result, fused->position_in_table, fused->timestamp_ns)) fused.reset();
     if (fused) {
       for (size_t k = 0; k < result.cameras.size(); ++k) {
         const int used = fused->used[k];
@@ -171,11 +177,50 @@ class PipelineImpl final : public Pipeline {
       result.ball = tracker_->Coast(input.frame, latest);
     }
     if (result.ball && result.ball->track_id != 0) result.forecast = tracker_->Forecast();
-    if (options_.racket.enabled) ProcessRacket(input, &result);
     return result;
   }
 
  private:
+  // Whether a fused "ball" lies in the racket's blade (its wooden edge): a ball's centre stays a
+  // radius away from the blade's plane, so nothing nearer than blade_clearance_m is a ball.
+  bool OnTheBlade(const PipelineResult& result, const Eigen::Vector3d& point, int64_t timestamp_ns) const {
+    if (!options_.racket.enabled || !result.racket) return false;
+    const racket::RacketTrackState& r = *result.racket;
+    const Eigen::Vector3d centre = r.position + r.velocity * (1e-9 * static_cast<double>(timestamp_ns - r.timestamp_ns));
+    const Eigen::Vector3d d = point - centre;
+    const double out = d.dot(r.normal);
+    const double in_plane = (d - out * r.normal).norm();
+    return std::abs(out) < options_.racket.blade_clearance_m && in_plane < options_.racket.blade_reach_m;
+  }
+
+  // Ball candidates on the racket's handle (moved to each camera's instant) are dropped: its
+  // wooden end is ball-sized and nearly ball-coloured. A ball at contact lies on the face, not
+  // there.
+  void DropHandleBalls(PipelineResult* result) const {
+    if (!result->racket || !result->racket->orientation_valid) return;
+    const racket::RacketTrackState& r = *result->racket;
+    const Eigen::Vector3d tip = r.orientation * Eigen::Vector3d::UnitX();
+    for (CameraResult& c : result->cameras) {
+      if (c.balls.empty()) continue;
+      const CameraModel& m = rig_.cameras[c.camera].model;
+      const Eigen::Vector3d centre = r.position + r.velocity * (1e-9 * static_cast<double>(c.timestamp_ns - r.timestamp_ns));
+      const Eigen::Vector3d a = centre - options_.racket.handle_from_m * tip, b = centre - options_.racket.handle_to_m * tip;
+      const std::optional<Eigen::Vector2d> pa = m.Project(a), pb = m.Project(b);
+      if (!pa || !pb) continue;
+      const double z = std::max(0.1, m.CamFromTable(0.5 * (a + b)).z());
+      const double reach_px = m.fx * options_.racket.handle_radius_m / z;
+      const Eigen::Vector2d ab = *pb - *pa;
+      std::vector<ball::BallCandidate> kept;
+      for (const ball::BallCandidate& ball : c.balls) {
+        const double s = ab.squaredNorm() > 1e-9 ? std::clamp((ball.centre_px - *pa).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+        if ((ball.centre_px - (*pa + s * ab)).norm() > reach_px) kept.push_back(ball);
+      }
+      if (kept.size() == c.balls.size()) continue;
+      c.balls = std::move(kept);
+      c.used.assign(c.balls.size(), false);
+    }
+  }
+
   // The racket's pose from this frame's outlines, then its track (measured or coasted).
   void ProcessRacket(const PipelineInput& input, PipelineResult* result) {
     std::vector<racket::RacketView> views, dark_views;
@@ -309,6 +354,10 @@ Status RacketStageOptions::Check() const {
   TTV_RETURN_IF_ERROR(tracker.Check());
   TTV_OPTION_GT(min_position_sigma_m, 0.0);
   TTV_OPTION_GT(min_normal_sigma_rad, 0.0);
+  TTV_OPTION_GT(handle_to_m, handle_from_m);
+  TTV_OPTION_GE(handle_radius_m, 0.0);
+  TTV_OPTION_GE(blade_clearance_m, 0.0);
+  TTV_OPTION_GE(blade_reach_m, 0.0);
   if (!(volume_min.array() < volume_max.array()).all()) {
     return Status::BadField("volume", "volume_min must be below volume_max on every axis");
   }

@@ -40,6 +40,15 @@ struct RacketStageOptions {
   // blur, clock offsets and model errors).
   double min_position_sigma_m = 7e-4;
   double min_normal_sigma_rad = 0.01;
+  // Ball candidates within handle_radius_m of the handle (from handle_from_m to handle_to_m
+  // behind the face's centre, when the orientation is known) are dropped.
+  double handle_from_m = 0.08;
+  double handle_to_m = 0.21;
+  double handle_radius_m = 0.035;
+  // A fused ball nearer than blade_clearance_m to the blade's plane and within blade_reach_m of
+  // its centre is the blade's edge, not a ball (whose centre stays 20 mm off the face).
+  double blade_clearance_m = 0.012;
+  double blade_reach_m = 0.11;
 
   Status Check() const;
 };

@@ -74,6 +74,11 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options) 
   ReadVector3(&section, "volume_max", &options->volume_max);
   section.Get("min_position_sigma_m", &options->min_position_sigma_m);
   section.Get("min_normal_sigma_rad", &options->min_normal_sigma_rad);
+  section.Get("handle_from_m", &options->handle_from_m);
+  section.Get("handle_to_m", &options->handle_to_m);
+  section.Get("handle_radius_m", &options->handle_radius_m);
+  section.Get("blade_clearance_m", &options->blade_clearance_m);
+  section.Get("blade_reach_m", &options->blade_reach_m);
 
   ConfigSection d = section.Section("detector");
   racket::RacketDetectorOptions& o = options->detector;
@@ -118,6 +123,8 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options) 
   p.Get("scale_prior_sigma", &q.scale_prior_sigma);
   p.Get("pixel_sigma", &q.pixel_sigma);
   p.Get("max_rms_px", &q.max_rms_px);
+  p.Get("max_scale_error", &q.max_scale_error);
+  p.Get("min_coverage", &q.min_coverage);
   p.Get("find_handle", &q.find_handle);
   p.Get("handle_from_m", &q.handle_from_m);
   p.Get("handle_to_m", &q.handle_to_m);
@@ -145,6 +152,8 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options) 
   t.Check(r.Check());
   if (!(options->min_position_sigma_m > 0.0)) section.Fail("min_position_sigma_m", "must be > 0");
   if (!(options->min_normal_sigma_rad > 0.0)) section.Fail("min_normal_sigma_rad", "must be > 0");
+  if (!(options->handle_to_m > options->handle_from_m)) section.Fail("handle_to_m", "must be > handle_from_m");
+  if (!(options->handle_radius_m >= 0.0)) section.Fail("handle_radius_m", "must be >= 0");
   if (!(options->volume_min.array() < options->volume_max.array()).all()) {
     section.Fail("volume_min", "must be below volume_max on every axis");
   }

@@ -31,6 +31,8 @@ void ReadPipelineOptions(ConfigSection section, const std::string& base_dir, Pip
 //     enabled: true
 //     roi: true
 //     volume_min: [x, y, z]   volume_max: [x, y, z]   min_position_sigma_m   min_normal_sigma_rad
+//     handle_from_m   handle_to_m   handle_radius_m    (ball candidates on the handle are dropped)
+//     blade_clearance_m   blade_reach_m              (fused balls in the blade are dropped)
 //     detector: {hue_half_width_deg, saturation_min, value_min, foreground_diff,
 //                background_slices, static_learn_frames, coarse_stride, morphology_px,
 //                aspect_min, aspect_max, extent_min, area_min_fraction, area_max_fraction,
@@ -38,7 +40,7 @@ void ReadPipelineOptions(ConfigSection section, const std::string& base_dir, Pip
 //                roi_margin, max_edge_points, edge_profile_px, dark_side, dark_value_max}
 //     pose: {rubber_semi_along_m, rubber_semi_across_m, size_min_m, size_max_m,
 //            ransac_threshold_px, min_pairs, min_edge_points, refine, refine_iterations,
-//            huber_px, scale_prior_sigma, pixel_sigma, max_rms_px, find_handle, handle_from_m,
+//            huber_px, scale_prior_sigma, pixel_sigma, max_rms_px, max_scale_error, min_coverage, find_handle, handle_from_m,
 //            handle_to_m, handle_hue_min_deg, handle_hue_max_deg, handle_saturation_min,
 //            handle_margin, black_confidence}
 //     tracker: {jerk_psd, normal_accel_psd, gate_chi2, max_position_jump_m,

@@ -1,6 +1,7 @@
 #include "racket/pose.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <opencv2/calib3d.hpp>
@@ -244,6 +245,9 @@ Status RacketPoseOptions::Check() const {
   TTV_OPTION_GT(scale_prior_sigma, 0.0);
   TTV_OPTION_GT(pixel_sigma, 0.0);
   TTV_OPTION_GT(max_rms_px, 0.0);
+  TTV_OPTION_GT(max_scale_error, 0.0);
+  TTV_OPTION_GE(min_coverage, 0.0);
+  TTV_OPTION_LE(min_coverage, 1.0);
   TTV_OPTION_GT(handle_to_m, handle_from_m);
   TTV_OPTION_GE(handle_margin, 0.0);
   TTV_OPTION_GT(black_confidence, 0.0);
@@ -446,6 +450,44 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
     return std::nullopt;
   estimate.rms_px = std::sqrt(sum2 / inliers);
   if (estimate.rms_px > o.max_rms_px) return std::nullopt;
+  if (std::abs(pose.s - 1.0) > o.max_scale_error) return std::nullopt;
+
+  // Coverage: the share of the rim (16 sectors of the model's ellipse) that each view's inlier
+  // edge points support. A view whose outline is mostly an occluder's (the player's body in
+  // front of the blade) does not hold the pose; without it the others are fitted again.
+  std::vector<RacketView> covered;
+  {
+    Eigen::Index k = 0;
+    const Vector3d n = pose.r.col(2), x = pose.r.col(0), y = pose.r.col(1);
+    for (const ViewData& d : fit.views()) {
+      std::array<bool, 16> sectors{};
+      for (const Vector2d& m : d.points) {
+        const double r = residuals[k++];
+        if (std::abs(r) > 3.0 * o.huber_px) continue;
+        const Vector3d ray = d.rotation.transpose() * Vector3d(m.x(), m.y(), 1.0);
+        const double denom = ray.dot(n);
+        if (std::abs(denom) < 1e-9) continue;
+        const Vector3d q = d.centre + ((pose.p - d.centre).dot(n) / denom) * ray - pose.p;
+        const double angle = std::atan2(q.dot(y) / o.rubber_semi_across_m, q.dot(x) / o.rubber_semi_along_m);
+        sectors[static_cast<size_t>(std::clamp((angle + kPi) / (2.0 * kPi) * 16.0, 0.0, 15.0))] = true;
+      }
+      if (std::count(sectors.begin(), sectors.end(), true) >= o.min_coverage * 16.0) covered.push_back(views[d.index]);
+    }
+  }
+  if (covered.size() < usable.size()) {
+    if (covered.size() < 2) return std::nullopt;
+    std::optional<RacketPoseEstimate> again = EstimateRacketPose(o, covered, prior, black);
+    if (!again) return std::nullopt;
+    std::vector<bool> used(views.size(), false);
+    for (size_t i = 0, j = 0; i < views.size() && j < covered.size(); ++i) {
+      if (views[i].detection == covered[j].detection) {
+        used[i] = again->used[j];
+        ++j;
+      }
+    }
+    again->used = std::move(used);
+    return again;
+  }
 
   // Out of the red face: towards the cameras that see it.
   int facing = 0;

@@ -65,6 +65,8 @@ struct RacketPoseOptions {
   double scale_prior_sigma = 0.03;
   double pixel_sigma = 0.25;  // edge noise, for the covariances
   double max_rms_px = 1.5;    // a fit worse than this is no measurement
+  double max_scale_error = 0.12;     // |s - 1| beyond this is no measurement
+  double min_coverage = 0.6;         // share of the rim each view's edge must support
 
   // Handle: sampled from handle_from_m to handle_to_m beyond the centre along -x.
   bool find_handle = true;

@@ -353,13 +353,15 @@ RacketState Scene::RacketAt(double t) const {
   if (t >= next->start_time_s()) return next->At(t);
   if (next == strokes_.begin()) return ReadyPose(*next, t);
   const Stroke& previous = *(next - 1);
-  const double blend =
-      MinJerk((t - previous.end_time_s()) / (next->start_time_s() - previous.end_time_s()));
+  const double gap = next->start_time_s() - previous.end_time_s();
+  const double u = std::clamp((t - previous.end_time_s()) / gap, 0.0, 1.0);
+  const double blend = MinJerk(u);
+  const double blend_rate = 30.0 * u * u * (1.0 - u) * (1.0 - u) / gap;  // d MinJerk / dt
   const RacketState a = ReadyPose(previous, t), b = ReadyPose(*next, t);
   RacketState out = a;
   out.position = a.position + blend * (b.position - a.position);
   out.orientation = a.orientation.slerp(blend, b.orientation);
-  out.velocity = a.velocity + blend * (b.velocity - a.velocity);
+  out.velocity = a.velocity + blend * (b.velocity - a.velocity) + blend_rate * (b.position - a.position);
   return out;
 }
 

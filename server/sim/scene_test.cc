@@ -162,3 +162,30 @@ TEST(RigPresets, BuildAndScale) {
 
 }  // namespace
 }  // namespace ttv::sim
+
+namespace ttv::sim {
+namespace {
+
+// The racket's reported velocity is its position's derivative everywhere (strokes, the blends
+// between them, the ready pose): the eval's speed bins and the tracker's tests rest on it.
+TEST(Scene, RacketVelocityIsThePositionsDerivative) {
+  for (const ScenarioType type : {ScenarioType::kRally, ScenarioType::kStrokes}) {
+    SceneOptions options;
+    options.type = type;
+    options.duration_s = 20.0;
+    options.seed = 3;
+    const Result<Scene> scene = Scene::Build(options);
+    ASSERT_TRUE(scene.ok());
+    double worst = 0.0;
+    for (double t = 0.05; t < 19.9; t += 0.0037) {
+      const double h = 1e-5;
+      const Eigen::Vector3d p0 = scene->At(t - h).racket->position, p1 = scene->At(t + h).racket->position;
+      const Eigen::Vector3d v = scene->At(t).racket->velocity;
+      worst = std::max(worst, (v - (p1 - p0) / (2 * h)).norm());
+    }
+    EXPECT_LT(worst, 0.05) << ScenarioTypeName(type);
+  }
+}
+
+}  // namespace
+}  // namespace ttv::sim
