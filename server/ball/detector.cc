@@ -10,6 +10,7 @@
 #include <emmintrin.h>  // every x86-64 has SSE2
 #endif
 
+#include "core/image_window.h"
 #include "core/logging.h"
 
 namespace ttv::ball {
@@ -309,14 +310,8 @@ class DetectorImpl final : public BallDetector {
                                       const Seeds& seeds,
                                       const std::optional<DetectionHint>& hint) const {
     cv::Mat colour, back;
-    if (bayer_) {
-      // BayerRG8 (R G / G B) is OpenCV's "BayerBG" (named from the second row).
-      cv::cvtColor(image(window), colour, cv::COLOR_BayerBG2BGR);
-      cv::cvtColor(background_(window), back, cv::COLOR_BayerBG2BGR);
-    } else {
-      colour = image(window);
-      back = background_(window);
-    }
+    WindowBgr(image, bayer_, window, &colour);
+    WindowBgr(background_, bayer_, window, &back);
     const ColourGate gate{options_, 1.0};
     const float g0 = static_cast<float>(gain_[0]), g1 = static_cast<float>(gain_[1]),
                 g2 = static_cast<float>(gain_[2]);

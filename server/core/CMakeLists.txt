@@ -1,8 +1,8 @@
 ttv_add_library(NAME core
-  SRCS ball_physics.cc camera.cc config_reader.cc file_util.cc logging.cc plane_fit.cc rig.cc
+  SRCS ball_physics.cc camera.cc config_reader.cc file_util.cc image_window.cc logging.cc plane_fit.cc rig.cc
        status.cc time.cc triangulation.cc
   DEPS Eigen3::Eigen Threads::Threads
-  PRIVATE_DEPS opencv_core opencv_calib3d yaml-cpp)
+  PRIVATE_DEPS opencv_core opencv_imgproc opencv_calib3d yaml-cpp)
 
 ttv_add_test(NAME core_tests
   SRCS ball_physics_test.cc camera_test.cc config_reader_test.cc plane_fit_test.cc ransac_test.cc

@@ -6,6 +6,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/image_window.h"
+
 namespace ttv::racket {
 namespace {
 
@@ -202,14 +204,8 @@ class RacketDetectorImpl final : public RacketDetector {
     if (bayer_) window = EvenAligned(window, width_, height_);
     if (window.width < 8 || window.height < 8) return std::nullopt;
     cv::Mat colour, back;
-    if (bayer_) {
-      // BayerRG8 (R G / G B) is OpenCV's "BayerBG" (named from the second row).
-      cv::cvtColor(image(window), colour, cv::COLOR_BayerBG2BGR);
-      cv::cvtColor(background_(window), back, cv::COLOR_BayerBG2BGR);
-    } else {
-      colour = image(window);
-      back = background_(window);
-    }
+    WindowBgr(image, bayer_, window, &colour);
+    WindowBgr(background_, bayer_, window, &back);
     cv::Mat hsv;
     cv::cvtColor(colour, hsv, cv::COLOR_BGR2HSV);
     const int hh = static_cast<int>(std::lround(o_.hue_half_width_deg / 2.0));
