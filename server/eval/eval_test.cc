@@ -592,7 +592,11 @@ TEST(Eval, ScoresADatasetFolderAndWritesPlots) {
 
   const Result<std::vector<std::string>> plots = WritePlots(report, dir.File("plots"));
   ASSERT_TRUE(plots.ok()) << plots.status().ToString();
-  EXPECT_EQ(plots->size(), 4u);
+  ASSERT_EQ(plots->size(), 5u);
+  EXPECT_NE(plots->back().find("racket_error_by_speed.png"), std::string::npos);
+  size_t binned = 0;
+  for (const RacketSpeedBin& bin : report.racket.by_speed) binned += bin.frames_measured;
+  EXPECT_EQ(binned, report.racket.frames_measured);
   for (const std::string& path : *plots) {
     const Result<std::string> png = ReadFileToString(path);
     ASSERT_TRUE(png.ok()) << path;

@@ -109,9 +109,11 @@ cv::Mat HistogramImage(const std::vector<double>& samples,
   constexpr int kBottom = 50;
   constexpr int kBins = 20;
   cv::Mat image(kHeight, kWidth, CV_8UC3, kWhite);
-  double largest = 0.0;
-  for (double sample : samples) largest = std::max(largest, sample * scale);
-  const double range = NiceCeil(largest);
+  // The range covers the 99th percentile; rarer outliers go into the last bin.
+  std::vector<double> sorted = samples;
+  std::sort(sorted.begin(), sorted.end());
+  const double p99 = sorted.empty() ? 0.0 : sorted[std::min(sorted.size() - 1, static_cast<size_t>(0.99 * sorted.size()))];
+  const double range = NiceCeil(1.2 * p99 * scale);
   std::vector<int> bins(kBins, 0);
   for (double sample : samples) {
     const int bin = static_cast<int>(std::floor(sample * scale / range * kBins));
@@ -148,6 +150,56 @@ cv::Mat HistogramImage(const std::vector<double>& samples,
   return image;
 }
 
+// Mean position (mm) and normal (deg) error per racket speed bin, as paired bars.
+cv::Mat SpeedBinsImage(const RacketScore& racket) {
+  constexpr int kWidth = 720, kHeight = 420, kLeft = 60, kRight = 60, kTop = 70, kBottom = 60;
+  cv::Mat image(kHeight, kWidth, CV_8UC3, kWhite);
+  const cv::Scalar kSecond(60, 140, 230);
+  double top_mm = 0.0, top_deg = 0.0;
+  for (const RacketSpeedBin& bin : racket.by_speed) {
+    if (bin.position_error_m.mean) top_mm = std::max(top_mm, *bin.position_error_m.mean * 1e3);
+    if (bin.normal_error_deg.mean) top_deg = std::max(top_deg, *bin.normal_error_deg.mean);
+  }
+  top_mm = NiceCeil(top_mm);
+  top_deg = NiceCeil(top_deg);
+  const int plot_width = kWidth - kLeft - kRight, plot_height = kHeight - kTop - kBottom;
+  const int base = kTop + plot_height;
+  const int n = static_cast<int>(racket.by_speed.size());
+  for (int i = 0; i < n; ++i) {
+    const RacketSpeedBin& bin = racket.by_speed[static_cast<size_t>(i)];
+    const int x0 = kLeft + i * plot_width / n, x1 = kLeft + (i + 1) * plot_width / n;
+    const int w = (x1 - x0) / 3;
+    if (bin.position_error_m.mean) {
+      const int h = static_cast<int>(*bin.position_error_m.mean * 1e3 / top_mm * plot_height);
+      cv::rectangle(image, cv::Rect(x0 + w / 2, base - h, w, h), kBar, cv::FILLED);
+    }
+    if (bin.normal_error_deg.mean) {
+      const int h = static_cast<int>(*bin.normal_error_deg.mean / top_deg * plot_height);
+      cv::rectangle(image, cv::Rect(x0 + w / 2 + w, base - h, w, h), kSecond, cv::FILLED);
+    }
+    const std::string label = std::isfinite(bin.max_mps) ? Format("%g", bin.min_mps) + "-" + Format("%g", bin.max_mps)
+                                                         : ">= " + Format("%g", bin.min_mps);
+    Text(&image, label + " m/s", (x0 + x1) / 2, base + 20, 0, 0.42);
+    Text(&image, StrCat("n = ", bin.frames_visible), (x0 + x1) / 2, base + 38, 0, 0.38);
+  }
+  cv::line(image, {kLeft, base}, {kLeft + plot_width, base}, kBlack);
+  cv::line(image, {kLeft, kTop}, {kLeft, base}, kBar);
+  cv::line(image, {kLeft + plot_width, kTop}, {kLeft + plot_width, base}, kSecond);
+  Text(&image, Format("%g mm", top_mm), kLeft - 6, kTop + 5, 1, 0.42);
+  Text(&image, Format("%g deg", top_deg), kLeft + plot_width + 6, kTop + 5, -1, 0.42);
+  Text(&image, "0", kLeft - 6, base, 1, 0.42);
+  Text(&image, "racket error by true speed: position (mm, left), normal (deg, right), means", 10, 24, -1, 0.55);
+  std::string slow = "below 3 m/s: ";
+  if (racket.below_3_mps.position_error_m.mean) {
+    slow += Format("%.2f mm", *racket.below_3_mps.position_error_m.mean * 1e3) + ", " +
+            Format("%.2f deg", *racket.below_3_mps.normal_error_deg.mean);
+  } else {
+    slow += "no frames";
+  }
+  Text(&image, slow, 10, 48, -1, 0.45);
+  return image;
+}
+
 }  // namespace
 
 Result<std::vector<std::string>> WritePlots(const EvalReport& report, const std::string& dir) {
@@ -180,6 +232,9 @@ Result<std::vector<std::string>> WritePlots(const EvalReport& report, const std:
                              "racket normal error", "angle (deg)"),
               "racket_normal_error.png"));
   }
+  const bool speeds = std::any_of(report.racket.by_speed.begin(), report.racket.by_speed.end(),
+                                  [](const RacketSpeedBin& bin) { return bin.position_error_m.count > 0; });
+  if (speeds) TTV_RETURN_IF_ERROR(write(SpeedBinsImage(report.racket), "racket_error_by_speed.png"));
   return written;
 }
 

@@ -14,6 +14,8 @@ namespace ttv {
 //   ball_error.png               histogram of the ball's 3D error      (if it has samples)
 //   racket_position_error.png    histogram of the racket's 3D error    (if it has samples)
 //   racket_normal_error.png      histogram of the racket normal's error (if it has samples)
+//   racket_error_by_speed.png    the racket's mean errors per true-speed bin (if any has samples)
+// Histograms span the 99th percentile; rarer outliers are counted in the last bin.
 // Returns the paths written, in that order.
 Result<std::vector<std::string>> WritePlots(const EvalReport& report, const std::string& dir);
 
