@@ -21,7 +21,12 @@ constexpr uint64_t kFnvOffset = 0xcbf29ce484222325ull;
 constexpr uint64_t kFnvPrime = 0x100000001b3ull;
 
 // The random streams of one seed.
-enum Stream : uint64_t { kInitStream = 1, kSplitStream = 2, kShuffleStream = 3, kDropoutStream = 4 };
+enum Stream : uint64_t {
+  kInitStream = 1,
+  kSplitStream = 2,
+  kShuffleStream = 3,
+  kDropoutStream = 4
+};
 
 uint64_t SplitMix64(uint64_t x) {
   x += 0x9e3779b97f4a7c15ull;
@@ -172,14 +177,16 @@ Status CheckData(const MlpShape& shape, const Eigen::MatrixXf& x, const std::vec
   }
   for (size_t i = 0; i < labels.size(); ++i) {
     if (labels[i] < 0 || labels[i] >= shape.classes) {
-      return Status::Invalid(StrCat("label ", labels[i], " of sample ", i, " is not in 0..",
-                                    shape.classes - 1));
+      return Status::Invalid(
+          StrCat("label ", labels[i], " of sample ", i, " is not in 0..", shape.classes - 1));
     }
   }
   return Status::Ok();
 }
 
-Eigen::MatrixXi Confusion(const Eigen::MatrixXf& logits, const std::vector<int>& labels, int classes) {
+Eigen::MatrixXi Confusion(const Eigen::MatrixXf& logits,
+                          const std::vector<int>& labels,
+                          int classes) {
   Eigen::MatrixXi confusion = Eigen::MatrixXi::Zero(classes, classes);
   for (Eigen::Index i = 0; i < logits.cols(); ++i) ++confusion(labels[i], ArgMax(logits.col(i)));
   return confusion;
@@ -306,7 +313,9 @@ Result<Mlp> Mlp::Create(const MlpShape& shape, uint64_t seed) {
   const auto glorot = [&rng](Eigen::MatrixXf* w) {
     const float limit = std::sqrt(6.f / static_cast<float>(w->rows() + w->cols()));
     for (Eigen::Index r = 0; r < w->rows(); ++r) {
-      for (Eigen::Index c = 0; c < w->cols(); ++c) (*w)(r, c) = (2.f * Uniform01(rng) - 1.f) * limit;
+      for (Eigen::Index c = 0; c < w->cols(); ++c) {
+        (*w)(r, c) = (2.f * Uniform01(rng) - 1.f) * limit;
+      }
     }
   };
   glorot(&mlp.parameters_.w1);
@@ -315,8 +324,8 @@ Result<Mlp> Mlp::Create(const MlpShape& shape, uint64_t seed) {
 }
 
 Eigen::VectorXf Mlp::Predict(const Eigen::VectorXf& x) const {
-  TTV_CHECK(x.size() == shape_.inputs) << "Predict: " << x.size() << " values, the model takes "
-                                       << shape_.inputs;
+  TTV_CHECK(x.size() == shape_.inputs)
+      << "Predict: " << x.size() << " values, the model takes " << shape_.inputs;
   const Eigen::VectorXf normalized = (x - input_offset_).cwiseProduct(input_scale_);
   Eigen::VectorXf hidden = parameters_.b1;
   hidden.noalias() += parameters_.w1 * normalized;
@@ -329,8 +338,8 @@ Eigen::VectorXf Mlp::Predict(const Eigen::VectorXf& x) const {
 }
 
 Eigen::MatrixXf Mlp::PredictBatch(const Eigen::MatrixXf& x) const {
-  TTV_CHECK(x.rows() == shape_.inputs) << "PredictBatch: " << x.rows()
-                                       << " values a sample, the model takes " << shape_.inputs;
+  TTV_CHECK(x.rows() == shape_.inputs)
+      << "PredictBatch: " << x.rows() << " values a sample, the model takes " << shape_.inputs;
   Eigen::MatrixXf p = Logits(parameters_, Normalize(*this, x));
   for (Eigen::Index i = 0; i < p.cols(); ++i) {
     auto column = p.col(i);
@@ -571,7 +580,9 @@ Result<TrainedMlp> Train(const MlpShape& shape,
   for (const int i : train_index) mean += x.col(i).cast<double>();
   mean /= num_train;
   Eigen::VectorXd variance = Eigen::VectorXd::Zero(shape.inputs);
-  for (const int i : train_index) variance += (x.col(i).cast<double>() - mean).array().square().matrix();
+  for (const int i : train_index) {
+    variance += (x.col(i).cast<double>() - mean).array().square().matrix();
+  }
   variance /= num_train;
   const Eigen::VectorXd scale =
       variance.cwiseSqrt().cwiseMax(static_cast<double>(options.min_input_std)).cwiseInverse();
@@ -651,14 +662,17 @@ Result<TrainedMlp> Train(const MlpShape& shape,
 
   report.final_train_accuracy =
       Accuracy(Confusion(Logits(*p, train_x), train_labels, shape.classes));
-  report.validation_confusion = Confusion(Logits(*p, validation_x), validation_labels, shape.classes);
+  report.validation_confusion =
+      Confusion(Logits(*p, validation_x), validation_labels, shape.classes);
   report.final_validation_accuracy = Accuracy(report.validation_confusion);
   report.wall_time_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return TrainedMlp{std::move(model), std::move(report)};
 }
 
-Result<Evaluation> Evaluate(const Mlp& model, const Eigen::MatrixXf& x, const std::vector<int>& labels) {
+Result<Evaluation> Evaluate(const Mlp& model,
+                            const Eigen::MatrixXf& x,
+                            const std::vector<int>& labels) {
   TTV_RETURN_IF_ERROR(CheckData(model.shape(), x, labels));
   Evaluation evaluation;
   evaluation.confusion =

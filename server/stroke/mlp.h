@@ -110,7 +110,9 @@ class Mlp {
  private:
   explicit Mlp(const MlpShape& shape);
   // The file's contents; `path` only names it in errors. `expected` may be null.
-  static Result<Mlp> Parse(const std::string& path, std::string_view data, const MlpShape* expected);
+  static Result<Mlp> Parse(const std::string& path,
+                           std::string_view data,
+                           const MlpShape* expected);
 
   MlpShape shape_;
   MlpParameters parameters_;
@@ -187,13 +189,15 @@ Result<TrainedMlp> Train(const MlpShape& shape,
                          const TrainProgress& progress = nullptr);
 
 struct Evaluation {
-  double accuracy = 0.0;    // NaN for an empty set
+  double accuracy = 0.0;      // NaN for an empty set
   Eigen::MatrixXi confusion;  // classes x classes: rows the true class, columns the predicted
 };
 
 // The model's accuracy and confusion matrix on x (inputs x n) and labels (n values); the
 // predicted class is the most probable one (the lowest index on a tie). Errors: sizes that do
 // not match, a label out of range.
-Result<Evaluation> Evaluate(const Mlp& model, const Eigen::MatrixXf& x, const std::vector<int>& labels);
+Result<Evaluation> Evaluate(const Mlp& model,
+                            const Eigen::MatrixXf& x,
+                            const std::vector<int>& labels);
 
 }  // namespace ttv::stroke
