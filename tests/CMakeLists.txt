@@ -14,3 +14,7 @@ ttv_add_test(NAME packages_tests SRCS packages_test.cc LABELS unit)
 ttv_add_test(NAME process_cli_tests SRCS process_cli_test.cc DEPS yaml-cpp LABELS e2e)
 target_compile_definitions(process_cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>")
 add_dependencies(process_cli_tests ttvision)
+
+ttv_add_test(NAME strokes_cli_tests SRCS strokes_cli_test.cc LABELS e2e)
+target_compile_definitions(strokes_cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>")
+add_dependencies(strokes_cli_tests ttvision)

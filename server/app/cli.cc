@@ -121,6 +121,7 @@ const std::vector<Command>& Commands() {
       {"eval", "score results against a dataset's truth.jsonl; prints JSON", RunEval},
       {"predict", "ball tracking and prediction from 3D observations (CSV t,x,y,z)", RunPredict},
       {"fit-bounce", "fit the linear bounce coefficients to observed bounces", RunFitBounce},
+      {"strokes", "stroke classifier: labelled windows from rendered strokes, training, test", RunStrokes},
       {"version", "print the version and the schema version", RunVersion},
   };
   return kCommands;

@@ -1,0 +1,321 @@
+// ttvision strokes dataset|train|test: the stroke classifier's labelled windows, its training
+// and its test (racket seed paper, section 3.4).
+#include <unistd.h>
+
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "app/app_config.h"
+#include "app/cli.h"
+#include "app/commands.h"
+#include "app/scenario_args.h"
+#include "core/file_util.h"
+#include "core/time.h"
+#include "pipeline/pipeline.h"
+#include "sim/simulator.h"
+#include "stroke/mlp.h"
+#include "stroke/window.h"
+
+namespace ttv {
+namespace {
+
+constexpr int kTypes = 5;
+const char* const kLabels[kTypes] = {"STROKE_TYPE_COUNTER_HIT", "STROKE_TYPE_LEFT_SPIN", "STROKE_TYPE_RIGHT_SPIN",
+                                     "STROKE_TYPE_TOP_SPIN", "STROKE_TYPE_BACK_SPIN"};
+
+// "3" or "1-5".
+bool ParseSeeds(const std::string& text, uint64_t* first, uint64_t* last) {
+  const size_t dash = text.find('-');
+  const std::string a = text.substr(0, dash), b = dash == std::string::npos ? a : text.substr(dash + 1);
+  const auto parse = [](const std::string& s, uint64_t* v) {
+    const auto [end, error] = std::from_chars(s.data(), s.data() + s.size(), *v);
+    return error == std::errc() && end == s.data() + s.size() && !s.empty();
+  };
+  return parse(a, first) && parse(b, last) && *first <= *last;
+}
+
+// One labelled window per stroke of each seed's scenario, from the racket pipeline's poses on
+// the rendered frames (not the truth).
+int RunDataset(const std::vector<std::string>& args) {
+  ArgParser parser("strokes dataset",
+                   "Render a stroke scenario for each seed, run the racket pipeline on it and write one labelled "
+                   "30-sample pose window per stroke, ending at its contact (the swing's peak speed), as CSV: "
+                   "seed,stroke,type,player,v0..v179 (type 1..5 as ttvision.v1.StrokeType).");
+  parser.Option("out", "FILE.csv", "windows to write (replaced atomically)");
+  parser.Option("scenario", "NAME|FILE", "a stroke scenario", "strokes");
+  parser.Option("seeds", "N|A-B", "the scenario seeds to render", "1");
+  parser.Option("player", "club|pro", "override the scenario's player profile");
+  parser.Option("config", "FILE", "server config whose `racket` section sets the pipeline");
+  AddScenarioOverrides(&parser);
+  if (auto exit = parser.Parse(args)) return *exit;
+  if (!parser.Has("out")) return parser.BadInput("--out FILE.csv is required");
+  if (parser.Has("seed")) return parser.BadInput("use --seeds N|A-B, not --seed");
+  uint64_t first = 0, last = 0;
+  if (!ParseSeeds(parser.Get("seeds"), &first, &last)) {
+    return parser.BadInput("--seeds: expected N or A-B (A <= B), got '" + parser.Get("seeds") + "'");
+  }
+  PipelineOptions options;
+  if (parser.Has("config")) {
+    Result<AppConfig> config = LoadAppConfig(parser.Get("config"));
+    if (!config.ok()) return parser.BadInput(config.status().ToString());
+    options = config->pipeline;
+  }
+  const stroke::WindowOptions window;
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  std::ostringstream out;
+  out << "seed,stroke,type,player";
+  for (int i = 0; i < window.size(); ++i) out << ",v" << i;
+  out << "\n";
+  size_t written = 0, skipped = 0;
+  std::array<size_t, kTypes> per_type{};
+  for (uint64_t seed = first; seed <= last; ++seed) {
+    Result<sim::SimulatorOptions> scenario = sim::LoadScenario(parser.Get("scenario"));
+    if (!scenario.ok()) return parser.BadInput(scenario.status().message());
+    if (auto exit = ApplyScenarioOverrides(parser, &*scenario)) return *exit;
+    scenario->scene.seed = seed;
+    if (parser.Has("player")) scenario->scene.player = parser.Get("player");
+    Result<std::unique_ptr<sim::Simulator>> simulator = sim::Simulator::Create(*scenario);
+    if (!simulator.ok()) return parser.BadInput(simulator.status().ToString());
+    const sim::Simulator& sim = **simulator;
+    if (sim.scene().strokes().empty()) return parser.BadInput("scenario '" + parser.Get("scenario") + "' has no strokes");
+    Result<std::unique_ptr<Pipeline>> pipeline = Pipeline::Create(options, sim.rig());
+    if (!pipeline.ok()) return parser.BadInput(pipeline.status().ToString());
+    std::vector<stroke::PoseSample> poses;
+    sim::FrameSet set;
+    const uint64_t frames = sim.num_frames();
+    for (uint64_t k = 0; k < frames; ++k) {
+      sim.Render(k, &set);
+      PipelineInput input;
+      input.frame = set.frame;
+      input.timestamps_ns = set.timestamps_ns;
+      for (const cv::Mat& image : set.images) input.images.push_back(&image);
+      Result<PipelineResult> result = (*pipeline)->Process(input);
+      if (!result.ok()) return parser.Failure(result.status().ToString());
+      if (result->racket && (poses.empty() || result->racket->timestamp_ns > poses.back().timestamp_ns)) {
+        poses.push_back({result->racket->timestamp_ns, result->racket->position, result->racket->normal});
+      }
+      if (tty && (k % 50 == 49 || k + 1 == frames)) {
+        std::fprintf(stderr, "\rstrokes dataset: seed %llu (%llu of %llu), frame %llu/%llu   ",
+                     static_cast<unsigned long long>(seed), static_cast<unsigned long long>(seed - first + 1),
+                     static_cast<unsigned long long>(last - first + 1), static_cast<unsigned long long>(k + 1),
+                     static_cast<unsigned long long>(frames));
+      }
+    }
+    const std::vector<sim::Stroke>& strokes = sim.scene().strokes();
+    for (size_t i = 0; i < strokes.size(); ++i) {
+      const int64_t contact_ns = scenario->start_time_ns + SecondsToNanos(strokes[i].contact_time_s);
+      const std::optional<Eigen::VectorXf> w = stroke::MakeWindow(window, poses, contact_ns);
+      if (!w) {
+        ++skipped;
+        continue;
+      }
+      const int type = static_cast<int>(strokes[i].type);
+      out << seed << "," << i << "," << type << "," << scenario->scene.player;
+      char buffer[32];
+      for (Eigen::Index v = 0; v < w->size(); ++v) {
+        std::snprintf(buffer, sizeof(buffer), ",%.6g", static_cast<double>((*w)[v]));
+        out << buffer;
+      }
+      out << "\n";
+      ++written;
+      ++per_type[static_cast<size_t>(type - 1)];
+    }
+  }
+  if (tty) std::fprintf(stderr, "\n");
+  const Status saved = WriteFileAtomically(parser.Get("out"), out.str());
+  if (!saved.ok()) return parser.Failure(saved.ToString());
+  std::printf("wrote %zu windows to %s (%zu strokes without a full window); per type:", written,
+              parser.Get("out").c_str(), skipped);
+  for (int t = 0; t < kTypes; ++t) std::printf(" %s %zu", kLabels[t] + 12, per_type[static_cast<size_t>(t)]);
+  std::printf("\n");
+  return kExitOk;
+}
+
+struct Windows {
+  Eigen::MatrixXf x;  // inputs x n
+  std::vector<int> labels;  // 0..4
+};
+
+// Reads the CSVs of `strokes dataset`, keeping the values of `features`. Errors name the file
+// and line.
+Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::WindowFeatures features) {
+  const stroke::WindowOptions full;  // the file holds the 6D window
+  stroke::WindowOptions chosen = full;
+  chosen.features = features;
+  std::vector<std::vector<float>> rows;
+  std::vector<int> labels;
+  for (const std::string& path : paths) {
+    Result<std::string> text = ReadFileToString(path);
+    if (!text.ok()) return text.status();
+    std::istringstream in(*text);
+    std::string line;
+    int number = 0;
+    while (std::getline(in, line)) {
+      ++number;
+      if (number == 1) {
+        if (line.rfind("seed,stroke,type,player,v0", 0) != 0) {
+          return Status::Invalid(StrCat(path, ":1: not a strokes dataset (header seed,stroke,type,player,v0..)"));
+        }
+        continue;
+      }
+      if (line.empty()) continue;
+      std::vector<std::string> cells;
+      std::stringstream cell_stream(line);
+      std::string cell;
+      while (std::getline(cell_stream, cell, ',')) cells.push_back(cell);
+      if (static_cast<int>(cells.size()) != 4 + full.size()) {
+        return Status::Invalid(StrCat(path, ":", number, ": ", cells.size(), " columns, expected ", 4 + full.size()));
+      }
+      int type = 0;
+      const auto [end, error] = std::from_chars(cells[2].data(), cells[2].data() + cells[2].size(), type);
+      if (error != std::errc() || end != cells[2].data() + cells[2].size() || type < 1 || type > kTypes) {
+        return Status::Invalid(StrCat(path, ":", number, ": type '", cells[2], "' is not 1..5"));
+      }
+      std::vector<float> values(static_cast<size_t>(chosen.size()));
+      const int k = stroke::ValuesPerSample(features);
+      for (int i = 0; i < full.size(); ++i) {
+        char* stop = nullptr;
+        const std::string& c = cells[static_cast<size_t>(4 + i)];
+        const float v = std::strtof(c.c_str(), &stop);
+        if (c.empty() || *stop != '\0' || !std::isfinite(v)) {
+          return Status::Invalid(StrCat(path, ":", number, ": v", i, " '", c, "' is not a number"));
+        }
+        const int sample = i / 6, component = i % 6;
+        if (features == stroke::WindowFeatures::kPose) values[static_cast<size_t>(i)] = v;
+        else if (features == stroke::WindowFeatures::kPosition && component < 3) values[static_cast<size_t>(sample * k + component)] = v;
+        else if (features == stroke::WindowFeatures::kOrientation && component >= 3) values[static_cast<size_t>(sample * k + component - 3)] = v;
+      }
+      rows.push_back(std::move(values));
+      labels.push_back(type - 1);
+    }
+  }
+  if (rows.empty()) return Status::Invalid("no windows in the data");
+  Windows w;
+  w.x.resize(chosen.size(), static_cast<Eigen::Index>(rows.size()));
+  for (size_t j = 0; j < rows.size(); ++j) {
+    w.x.col(static_cast<Eigen::Index>(j)) = Eigen::Map<const Eigen::VectorXf>(rows[j].data(), chosen.size());
+  }
+  w.labels = std::move(labels);
+  return w;
+}
+
+void PrintConfusion(const Eigen::MatrixXi& confusion) {
+  std::printf("confusion (rows true, columns predicted):\n%-12s", "");
+  for (int c = 0; c < kTypes; ++c) std::printf(" %11s", kLabels[c] + 12);
+  std::printf("\n");
+  for (int r = 0; r < confusion.rows(); ++r) {
+    std::printf("%-12s", kLabels[r] + 12);
+    for (int c = 0; c < confusion.cols(); ++c) std::printf(" %11d", confusion(r, c));
+    std::printf("\n");
+  }
+}
+
+std::vector<std::string> Split(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream s(text);
+  std::string item;
+  while (std::getline(s, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+int RunTrain(const std::vector<std::string>& args) {
+  ArgParser parser("strokes train",
+                   "Train the stroke classifier (MLP inputs-128-5, Adam, dropout 0.2, 80/20 split) on windows "
+                   "from `strokes dataset`; deterministic for a seed. Prints the accuracies and the validation "
+                   "confusion matrix and writes the model file.");
+  parser.Option("data", "FILE.csv[,FILE.csv...]", "windows to train on");
+  parser.Option("out", "MODEL", "model file to write (replaced atomically)");
+  parser.Option("features", "pose|position|orientation", "the window's values (Table 2)", "pose");
+  parser.Option("epochs", "N", "training epochs", "60");
+  parser.Option("seed", "N", "split, initialisation, shuffling and dropout seed", "1");
+  if (auto exit = parser.Parse(args)) return *exit;
+  if (!parser.Has("data") || !parser.Has("out")) return parser.BadInput("--data and --out are required");
+  stroke::WindowFeatures features;
+  if (!stroke::ParseWindowFeatures(parser.Get("features"), &features)) {
+    return parser.BadInput("--features: expected pose | position | orientation, got '" + parser.Get("features") + "'");
+  }
+  stroke::TrainOptions options;
+  char* end = nullptr;
+  options.epochs = static_cast<int>(std::strtol(parser.Get("epochs").c_str(), &end, 10));
+  if (*end != '\0' || options.epochs < 1) return parser.BadInput("--epochs: expected a positive integer");
+  options.seed = std::strtoull(parser.Get("seed").c_str(), &end, 10);
+  if (*end != '\0') return parser.BadInput("--seed: expected an integer >= 0");
+  Result<Windows> data = ReadWindows(Split(parser.Get("data")), features);
+  if (!data.ok()) return parser.BadInput(data.status().ToString());
+  stroke::MlpShape shape;
+  shape.inputs = static_cast<int>(data->x.rows());
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  Result<stroke::TrainedMlp> trained =
+      stroke::Train(shape, options, data->x, data->labels, [&](int epoch, int epochs, double loss, double accuracy) {
+        if (tty) std::fprintf(stderr, "\rstrokes train: epoch %d/%d, loss %.4f, validation %.1f %%   ", epoch, epochs, loss, 100.0 * accuracy);
+      });
+  if (tty) std::fprintf(stderr, "\n");
+  if (!trained.ok()) return parser.BadInput(trained.status().ToString());
+  std::string command = "ttvision strokes train";
+  for (const std::string& a : args) command += " " + a;
+  trained->model.set_provenance(command);
+  std::vector<std::string> labels(kLabels, kLabels + kTypes);
+  const Status labelled = trained->model.SetLabels(labels);
+  if (!labelled.ok()) return parser.Failure(labelled.ToString());
+  const Status saved = trained->model.Save(parser.Get("out"));
+  if (!saved.ok()) return parser.Failure(saved.ToString());
+  const stroke::TrainReport& r = trained->report;
+  std::printf("trained %s on %d windows (%d validation) in %.1f s: train accuracy %.2f %%, validation %.2f %%; wrote %s\n",
+              shape.ToString().c_str(), r.num_train, r.num_validation, r.wall_time_s, 100.0 * r.final_train_accuracy,
+              100.0 * r.final_validation_accuracy, parser.Get("out").c_str());
+  PrintConfusion(r.validation_confusion);
+  return kExitOk;
+}
+
+int RunTest(const std::vector<std::string>& args) {
+  ArgParser parser("strokes test", "The accuracy and confusion matrix of a model on windows from `strokes dataset`.");
+  parser.Option("data", "FILE.csv[,FILE.csv...]", "windows to test on");
+  parser.Option("model", "MODEL", "model file from `strokes train`");
+  parser.Option("features", "pose|position|orientation", "the window's values the model was trained on", "pose");
+  if (auto exit = parser.Parse(args)) return *exit;
+  if (!parser.Has("data") || !parser.Has("model")) return parser.BadInput("--data and --model are required");
+  stroke::WindowFeatures features;
+  if (!stroke::ParseWindowFeatures(parser.Get("features"), &features)) {
+    return parser.BadInput("--features: expected pose | position | orientation, got '" + parser.Get("features") + "'");
+  }
+  Result<Windows> data = ReadWindows(Split(parser.Get("data")), features);
+  if (!data.ok()) return parser.BadInput(data.status().ToString());
+  stroke::MlpShape shape;
+  shape.inputs = static_cast<int>(data->x.rows());
+  Result<stroke::Mlp> model = stroke::Mlp::Load(parser.Get("model"), shape);
+  if (!model.ok()) return parser.BadInput(model.status().ToString());
+  Result<stroke::Evaluation> e = stroke::Evaluate(*model, data->x, data->labels);
+  if (!e.ok()) return parser.BadInput(e.status().ToString());
+  std::printf("accuracy %.2f %% on %lld windows\n", 100.0 * e->accuracy, static_cast<long long>(data->x.cols()));
+  PrintConfusion(e->confusion);
+  return kExitOk;
+}
+
+}  // namespace
+
+int RunStrokes(const std::vector<std::string>& args) {
+  static const char* kUsage =
+      "usage: ttvision strokes dataset|train|test [options]   (each prints --help)\n"
+      "  dataset  labelled pose windows from rendered strokes through the racket pipeline\n"
+      "  train    train the stroke classifier on them\n"
+      "  test     a model's accuracy and confusion matrix on them\n";
+  if (args.empty() || args[0] == "--help" || args[0] == "-h") {
+    std::cout << kUsage;
+    return args.empty() ? kExitBadInput : kExitOk;
+  }
+  const std::vector<std::string> rest(args.begin() + 1, args.end());
+  if (args[0] == "dataset") return RunDataset(rest);
+  if (args[0] == "train") return RunTrain(rest);
+  if (args[0] == "test") return RunTest(rest);
+  std::cerr << "ttvision strokes: unknown subcommand '" << args[0] << "' (dataset | train | test)\n";
+  return kExitBadInput;
+}
+
+}  // namespace ttv
