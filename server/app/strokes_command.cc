@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 #include "app/app_config.h"
@@ -204,6 +205,12 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
   return w;
 }
 
+// --features; the exit code on a bad value.
+std::optional<int> FeaturesArg(const ArgParser& parser, stroke::WindowFeatures* features) {
+  if (stroke::ParseWindowFeatures(parser.Get("features"), features)) return std::nullopt;
+  return parser.BadInput("--features: expected pose | position | orientation, got '" + parser.Get("features") + "'");
+}
+
 void PrintConfusion(const Eigen::MatrixXi& confusion) {
   std::printf("confusion (rows true, columns predicted):\n%-12s", "");
   for (int c = 0; c < kTypes; ++c) std::printf(" %11s", kLabels[c] + 12);
@@ -238,9 +245,7 @@ int RunTrain(const std::vector<std::string>& args) {
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("data") || !parser.Has("out")) return parser.BadInput("--data and --out are required");
   stroke::WindowFeatures features;
-  if (!stroke::ParseWindowFeatures(parser.Get("features"), &features)) {
-    return parser.BadInput("--features: expected pose | position | orientation, got '" + parser.Get("features") + "'");
-  }
+  if (auto exit = FeaturesArg(parser, &features)) return *exit;
   stroke::TrainOptions options;
   char* end = nullptr;
   options.epochs = static_cast<int>(std::strtol(parser.Get("epochs").c_str(), &end, 10));
@@ -282,9 +287,7 @@ int RunTest(const std::vector<std::string>& args) {
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("data") || !parser.Has("model")) return parser.BadInput("--data and --model are required");
   stroke::WindowFeatures features;
-  if (!stroke::ParseWindowFeatures(parser.Get("features"), &features)) {
-    return parser.BadInput("--features: expected pose | position | orientation, got '" + parser.Get("features") + "'");
-  }
+  if (auto exit = FeaturesArg(parser, &features)) return *exit;
   Result<Windows> data = ReadWindows(Split(parser.Get("data")), features);
   if (!data.ok()) return parser.BadInput(data.status().ToString());
   stroke::MlpShape shape;

@@ -298,7 +298,6 @@ class RacketDetectorImpl final : public RacketDetector {
     }
     d.dark = dark;
     EdgePoints(colour, blob, outline, *ellipse, motion_px, offset, dark, &d.edge_points);
-    last_box_ = cv::Rect(d.box[0], d.box[1], d.box[2], d.box[3]);
     return d;
   }
 
@@ -481,7 +480,6 @@ class RacketDetectorImpl final : public RacketDetector {
   RedTest red_;
   cv::Mat background_, known_;
   int phase_ = 0;
-  cv::Rect last_box_;
   int static_frames_ = 0;
   Eigen::Vector2d last_centre_ = Eigen::Vector2d::Constant(-1e9);
 };

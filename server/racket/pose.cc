@@ -154,7 +154,7 @@ class ModelFit {
       }
       for (int j = 0; j < kParams; ++j) {
         Eigen::Matrix<double, kParams, 1> dx = Eigen::Matrix<double, kParams, 1>::Zero();
-        const double h = j < 3 ? 1e-6 : 1e-6;
+        constexpr double h = 1e-6;  // m for the position, rad for the rotation, 1 for the scale
         dx[j] = h;
         Residuals(Apply(*pose, dx), &r1);
         jac.col(j) = (r1 - r0) / h;
