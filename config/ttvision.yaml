@@ -64,3 +64,11 @@ racket:                    # the racket pipeline (server/pipeline/pipeline_confi
     jerk_psd: 1.0e4        # m^2/s^5, the 15-state Kalman filter's process noise (position)
     normal_accel_psd: 300  # 1/s^3 (normal)
     max_coast_s: 0.1       # predicted through occlusions this long
+
+stroke:                    # online stroke classification (server/stroke/online.h)
+  enabled: true            # needs the racket pipeline
+  model_path: config/models/strokes_pose.bin  # the classifier, 180-128-5 (config/models/README.md)
+  gate_path: config/models/strokes_gate.bin   # stroke or not at a swing's peak, 180-32-2
+  gate_threshold: 0.5      # without a ball: classify a swing peak when the gate's p(stroke) >= this
+  min_interval_s: 0.2      # never two strokes closer than this
+  ball_contact_distance_m: 0.5  # a ball leaving within this of the racket triggers at once

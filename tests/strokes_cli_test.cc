@@ -1,5 +1,6 @@
-// `ttvision strokes dataset|train|test` end to end: windows from rendered strokes through the
-// racket pipeline, a model trained and tested on them, and bad input.
+// `ttvision strokes dataset|train|test` and `ttvision classify` end to end: windows from rendered
+// strokes through the racket pipeline, a model and a gate trained and tested on them, the shipped
+// models classifying a pose sequence scored by `ttvision eval`, and bad input.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -21,7 +22,7 @@ class Strokes : public ::testing::Test {
     dir_ = fs::temp_directory_path() / ("ttv_strokes_test_" + std::to_string(::getpid()));
     fs::create_directories(dir_);
     const auto run = RunTtvision(dir_, "strokes dataset --seeds 3-4 --duration 10 --size 640x512 --out " +
-                                           (dir_ / "windows.csv").string());
+                                           (dir_ / "windows.csv").string() + " --poses-out " + (dir_ / "poses").string());
     ASSERT_EQ(run.exit_code, 0) << run.err;
     ASSERT_NE(run.out.find("wrote"), std::string::npos) << run.out;
   }
@@ -33,7 +34,9 @@ fs::path Strokes::dir_;
 TEST_F(Strokes, DatasetTrainTest) {
   const std::string csv = Slurp(dir_ / "windows.csv");
   ASSERT_GE(Lines(csv), 8u) << "a header and a window per stroke";
-  EXPECT_EQ(csv.rfind("seed,stroke,type,player,v0,", 0), 0u);
+  EXPECT_EQ(csv.rfind("seed,stroke,type,player,kind,v0,", 0), 0u);
+  EXPECT_NE(csv.find(",contact,"), std::string::npos);
+  EXPECT_NE(csv.find(",peak,"), std::string::npos);
   const std::string model = (dir_ / "model.bin").string();
   auto run = RunTtvision(dir_, "strokes train --data " + (dir_ / "windows.csv").string() + " --epochs 5 --out " + model);
   ASSERT_EQ(run.exit_code, 0) << run.err;
@@ -55,12 +58,78 @@ TEST_F(Strokes, DatasetTrainTest) {
   EXPECT_NE(run.err.find("90-128-5"), std::string::npos) << run.err;
 }
 
+TEST_F(Strokes, TheGateTrainsOnTheSwingPeaks) {
+  const std::string gate = (dir_ / "gate.bin").string();
+  auto run = RunTtvision(dir_, "strokes train --gate --epochs 5 --data " + (dir_ / "windows.csv").string() + " --out " + gate);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("trained 180-32-2"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("NO_STROKE"), std::string::npos) << run.out;
+  // The poses written by --poses-out give the same windows without rendering.
+  run = RunTtvision(dir_, "strokes dataset --seeds 3-4 --duration 10 --size 640x512 --poses-in " + (dir_ / "poses").string() +
+                              " --out " + (dir_ / "again.csv").string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_TRUE(Slurp(dir_ / "again.csv") == Slurp(dir_ / "windows.csv"));
+}
+
+// The shipped model and gate on the racket pipeline's poses of a scene they were not trained on
+// (seed 3 is a training seed at 1280x1024; here 640x512, 10 s), scored by `ttvision eval`
+// against the scene's truth.
+TEST_F(Strokes, ClassifyFindsTheStrokesOfAPoseSequence) {
+  const std::string out = (dir_ / "strokes.jsonl").string();
+  auto run = RunTtvision(dir_, "classify --poses " + (dir_ / "poses" / "seed_4.csv").string() + " --out " + out);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const std::string jsonl = Slurp(out);
+  ASSERT_GE(Lines(jsonl), 3u) << jsonl;
+  EXPECT_NE(jsonl.find("\"stroke\":"), std::string::npos);
+  EXPECT_NE(jsonl.find("\"trigger\":\"STROKE_TRIGGER_PEAK_SPEED\""), std::string::npos) << jsonl;
+  EXPECT_NE(jsonl.find("\"probabilities\":["), std::string::npos) << jsonl;
+  const fs::path truth = dir_ / "truth";
+  ASSERT_EQ(RunTtvision(dir_, "simulate --scenario strokes --seed 4 --duration 10 --size 640x512 --truth-only --out " +
+                                  truth.string()).exit_code, 0);
+  run = RunTtvision(dir_, "eval " + truth.string() + " --results " + out);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const size_t strokes = run.out.find("\"strokes\"");
+  ASSERT_NE(strokes, std::string::npos) << run.out;
+  const std::string section = run.out.substr(strokes);
+  EXPECT_NE(section.find("\"duplicates\": 0"), std::string::npos) << section;
+  // A floor far below what the shipped models score at 1280x1024 (README).
+  const size_t accuracy = section.find("\"accuracy\": ");
+  ASSERT_NE(accuracy, std::string::npos) << section;
+  EXPECT_GE(std::stod(section.substr(accuracy + 12)), 0.6) << section;
+}
+
+TEST_F(Strokes, ClassifyRefusesBadInput) {
+  const fs::path poses = dir_ / "bad_poses.csv";
+  std::ofstream(poses) << "t,x,y,z,nx,ny,nz\n1.0,0,0,0,1,0,0\n1.1,0,0,0,abc,0,0\n";
+  auto run = RunTtvision(dir_, "classify --poses " + poses.string() + " --out " + (dir_ / "c.jsonl").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("bad_poses.csv:3: nx: not a number"), std::string::npos) << run.err;
+  std::ofstream(poses, std::ios::trunc) << "t,x,y,z,nx,ny,nz\n1.0,0,0,0,1,0,0\n0.9,0,0,0,1,0,0\n";
+  run = RunTtvision(dir_, "classify --poses " + poses.string() + " --out " + (dir_ / "c.jsonl").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("bad_poses.csv:3: t = 0.9 is not after"), std::string::npos) << run.err;
+  std::ofstream(poses, std::ios::trunc) << "t,x,y,z,nx,ny\n";
+  run = RunTtvision(dir_, "classify --poses " + poses.string() + " --out " + (dir_ / "c.jsonl").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("expected the header t,x,y,z,nx,ny,nz"), std::string::npos) << run.err;
+  std::ofstream(poses, std::ios::trunc) << "t,x,y,z,nx,ny,nz\n1.0,0,0,0,0.1,0,0\n";
+  run = RunTtvision(dir_, "classify --poses " + poses.string() + " --out " + (dir_ / "c.jsonl").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("unit vector"), std::string::npos) << run.err;
+  // A classifier given as the gate: the shape is named.
+  run = RunTtvision(dir_, "classify --poses " + (dir_ / "poses" / "seed_4.csv").string() +
+                              " --gate config/models/strokes_pose.bin --out " + (dir_ / "c.jsonl").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("expected 180-*-2"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(dir_ / "c.jsonl"));
+}
+
 TEST_F(Strokes, BadInputNamesTheProblem) {
   // A row with a bad value names its line.
   const fs::path bad = dir_ / "bad.csv";
   std::string csv = Slurp(dir_ / "windows.csv");
   const size_t second = csv.find('\n', csv.find('\n') + 1);
-  std::ofstream(bad) << csv.substr(0, second + 1) << "3,9,2,club,x\n";
+  std::ofstream(bad) << csv.substr(0, second + 1) << "3,9,2,club,contact,x\n";
   auto run = RunTtvision(dir_, "strokes train --data " + bad.string() + " --out " + (dir_ / "m.bin").string());
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_EQ(Lines(run.err), 1u) << run.err;

@@ -1,5 +1,5 @@
 ttv_add_library(NAME app
-  SRCS app_config.cc cli.cc commands.cc eval_command.cc fit_bounce_command.cc predict_command.cc
+  SRCS app_config.cc classify_command.cc cli.cc commands.cc eval_command.cc fit_bounce_command.cc pose_csv.cc predict_command.cc
        process_command.cc rig_command.cc simulate_command.cc strokes_command.cc
   DEPS ttv_core ttv_msg ttv_eval ttv_sim ttv_ball ttv_capture ttv_pipeline ttv_stroke ttv_proto
   PRIVATE_DEPS yaml-cpp)

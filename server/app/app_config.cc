@@ -87,6 +87,7 @@ Result<AppConfig> LoadAppConfig(const std::string& path) {
   ReadPipelineOptions(root.Section("ball"), std::filesystem::path(path).parent_path().string(),
                       &config.pipeline);
   ReadRacketStageOptions(root.Section("racket"), &config.pipeline.racket);
+  ReadStrokeStageOptions(root.Section("stroke"), &config.pipeline.stroke);
 
   TTV_RETURN_IF_ERROR(reader->Finish());
   return config;
@@ -161,6 +162,14 @@ std::string FormatAppConfig(const AppConfig& config) {
   out << YAML::Key << "normal_accel_psd" << YAML::Value << r.tracker.normal_accel_psd;
   out << YAML::Key << "max_coast_s" << YAML::Value << r.tracker.max_coast_s;
   out << YAML::EndMap;
+  out << YAML::EndMap;
+  const StrokeStageOptions& st = p.stroke;
+  out << YAML::Key << "stroke" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "enabled" << YAML::Value << st.enabled;
+  out << YAML::Key << "model_path" << YAML::Value << st.model_path;
+  out << YAML::Key << "gate_path" << YAML::Value << st.gate_path;
+  out << YAML::Key << "gate_threshold" << YAML::Value << st.classifier.gate_threshold;
+  out << YAML::Key << "min_interval_s" << YAML::Value << st.classifier.min_interval_s;
   out << YAML::EndMap;
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";

@@ -15,6 +15,7 @@ int RunPredict(const std::vector<std::string>& args);
 int RunFitBounce(const std::vector<std::string>& args);
 int RunProcess(const std::vector<std::string>& args);
 int RunStrokes(const std::vector<std::string>& args);
+int RunClassify(const std::vector<std::string>& args);
 int RunVersion(const std::vector<std::string>& args);
 
 }  // namespace ttv

@@ -93,8 +93,8 @@ int RunProcess(const std::vector<std::string>& args) {
     if (!created.ok()) return parser.BadInput(created.status().ToString());
     simulator = std::move(*created);
   } else {
-    if (parser.Has("duration") || parser.Has("size") || parser.Has("seed")) {
-      return parser.BadInput("--duration, --size and --seed apply to --scenario only");
+    if (parser.Has("duration") || parser.Has("size") || parser.Has("seed") || parser.Has("fps")) {
+      return parser.BadInput("--duration, --size, --seed and --fps apply to --scenario only");
     }
     Result<Dataset> opened = Dataset::Open(parser.Get("DATASET"));
     if (!opened.ok()) return parser.BadInput(opened.status().ToString());

@@ -1,5 +1,5 @@
 // The scenario options shared by `simulate` and `process --scenario`: --duration, --size,
-// --seed.
+// --seed, --fps.
 #pragma once
 
 #include <optional>
@@ -9,7 +9,7 @@
 
 namespace ttv {
 
-// Declares --duration, --size and --seed on `parser`.
+// Declares --duration, --size, --seed and --fps on `parser`.
 void AddScenarioOverrides(ArgParser* parser);
 // Applies the ones given; returns the exit code on a bad value.
 std::optional<int> ApplyScenarioOverrides(const ArgParser& parser, sim::SimulatorOptions* options);

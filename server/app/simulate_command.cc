@@ -16,6 +16,7 @@ void AddScenarioOverrides(ArgParser* parser) {
   parser->Option("duration", "SECONDS", "override the scenario's duration");
   parser->Option("size", "WxH", "override the image size (5:4, e.g. 320x256)");
   parser->Option("seed", "N", "override the scenario's seed");
+  parser->Option("fps", "HZ", "override the rig's frame rate");
 }
 
 std::optional<int> ApplyScenarioOverrides(const ArgParser& parser, sim::SimulatorOptions* options) {
@@ -40,6 +41,11 @@ std::optional<int> ApplyScenarioOverrides(const ArgParser& parser, sim::Simulato
     const long long seed = std::strtoll(parser.Get("seed").c_str(), &end, 10);
     if (*end != '\0' || seed < 0) return parser.BadInput("--seed: expected an integer >= 0");
     options->scene.seed = static_cast<uint64_t>(seed);
+  }
+  if (parser.Has("fps")) {
+    char* end = nullptr;
+    options->rig.frame_rate = std::strtod(parser.Get("fps").c_str(), &end);
+    if (*end != '\0' || !(options->rig.frame_rate > 0.0)) return parser.BadInput("--fps: expected a positive frame rate");
   }
   return std::nullopt;
 }

@@ -6,12 +6,14 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <optional>
 #include <sstream>
 
 #include "app/app_config.h"
+#include "app/pose_csv.h"
 #include "app/cli.h"
 #include "app/commands.h"
 #include "app/scenario_args.h"
@@ -20,6 +22,7 @@
 #include "pipeline/pipeline.h"
 #include "sim/simulator.h"
 #include "stroke/mlp.h"
+#include "stroke/online.h"
 #include "stroke/window.h"
 
 namespace ttv {
@@ -45,13 +48,20 @@ bool ParseSeeds(const std::string& text, uint64_t* first, uint64_t* last) {
 int RunDataset(const std::vector<std::string>& args) {
   ArgParser parser("strokes dataset",
                    "Render a stroke scenario for each seed, run the racket pipeline on it and write one labelled "
-                   "30-sample pose window per stroke, ending at its contact (the swing's peak speed), as CSV: "
-                   "seed,stroke,type,player,v0..v179 (type 1..5 as ttvision.v1.StrokeType).");
+                   "30-sample pose window per stroke ending at its contact (the swing's peak speed), kind "
+                   "`contact`, and one at every swing peak the online segmenter finds, kind `peak` (type 0 when no "
+                   "contact lies within 3 frames: the gate's negatives), as CSV: seed,stroke,type,player,kind,v0..v179 "
+                   "(type 1..5 as ttvision.v1.StrokeType).");
   parser.Option("out", "FILE.csv", "windows to write (replaced atomically)");
   parser.Option("scenario", "NAME|FILE", "a stroke scenario", "strokes");
   parser.Option("seeds", "N|A-B", "the scenario seeds to render", "1");
   parser.Option("player", "club|pro", "override the scenario's player profile");
   parser.Option("config", "FILE", "server config whose `racket` section sets the pipeline");
+  parser.Option("poses-in", "DIR",
+                "instead of rendering, read each seed's poses from DIR/seed_N.csv (written by --poses-out)");
+  parser.Option("poses-out", "DIR",
+                "also write each seed's tracked racket poses as DIR/seed_N.csv (t,x,y,z,nx,ny,nz: the input of "
+                "`ttvision classify`)");
   AddScenarioOverrides(&parser);
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("out")) return parser.BadInput("--out FILE.csv is required");
@@ -66,14 +76,25 @@ int RunDataset(const std::vector<std::string>& args) {
     if (!config.ok()) return parser.BadInput(config.status().ToString());
     options = config->pipeline;
   }
+  options.stroke.enabled = false;  // the windows come from the racket's track alone
   const stroke::WindowOptions window;
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   std::ostringstream out;
-  out << "seed,stroke,type,player";
+  out << "seed,stroke,type,player,kind";
   for (int i = 0; i < window.size(); ++i) out << ",v" << i;
   out << "\n";
-  size_t written = 0, skipped = 0;
+  size_t written = 0, skipped = 0, peaks = 0, peaks_at_contact = 0;
   std::array<size_t, kTypes> per_type{};
+  const auto write_row = [&](uint64_t seed, long stroke_index, int type, const std::string& player, const char* kind,
+                             const Eigen::VectorXf& w) {
+    out << seed << "," << stroke_index << "," << type << "," << player << "," << kind;
+    char buffer[32];
+    for (Eigen::Index v = 0; v < w.size(); ++v) {
+      std::snprintf(buffer, sizeof(buffer), ",%.6g", static_cast<double>(w[v]));
+      out << buffer;
+    }
+    out << "\n";
+  };
   for (uint64_t seed = first; seed <= last; ++seed) {
     Result<sim::SimulatorOptions> scenario = sim::LoadScenario(parser.Get("scenario"));
     if (!scenario.ok()) return parser.BadInput(scenario.status().message());
@@ -84,11 +105,16 @@ int RunDataset(const std::vector<std::string>& args) {
     if (!simulator.ok()) return parser.BadInput(simulator.status().ToString());
     const sim::Simulator& sim = **simulator;
     if (sim.scene().strokes().empty()) return parser.BadInput("scenario '" + parser.Get("scenario") + "' has no strokes");
+    std::vector<stroke::PoseSample> poses;
+    if (parser.Has("poses-in")) {
+      Result<std::vector<stroke::PoseSample>> read = ReadPoseCsv(StrCat(parser.Get("poses-in"), "/seed_", seed, ".csv"));
+      if (!read.ok()) return parser.BadInput(read.status().ToString());
+      poses = std::move(*read);
+    }
     Result<std::unique_ptr<Pipeline>> pipeline = Pipeline::Create(options, sim.rig());
     if (!pipeline.ok()) return parser.BadInput(pipeline.status().ToString());
-    std::vector<stroke::PoseSample> poses;
     sim::FrameSet set;
-    const uint64_t frames = sim.num_frames();
+    const uint64_t frames = parser.Has("poses-in") ? 0 : sim.num_frames();
     for (uint64_t k = 0; k < frames; ++k) {
       sim.Render(k, &set);
       PipelineInput input;
@@ -107,6 +133,14 @@ int RunDataset(const std::vector<std::string>& args) {
                      static_cast<unsigned long long>(frames));
       }
     }
+    if (parser.Has("poses-out")) {
+      const std::string csv = FormatPoseCsv(poses);
+      const std::string path = StrCat(parser.Get("poses-out"), "/seed_", seed, ".csv");
+      std::error_code ignored;
+      std::filesystem::create_directories(parser.Get("poses-out"), ignored);
+      const Status saved = WriteFileAtomically(path, csv);
+      if (!saved.ok()) return parser.Failure(saved.ToString());
+    }
     const std::vector<sim::Stroke>& strokes = sim.scene().strokes();
     for (size_t i = 0; i < strokes.size(); ++i) {
       const int64_t contact_ns = scenario->start_time_ns + SecondsToNanos(strokes[i].contact_time_s);
@@ -116,24 +150,40 @@ int RunDataset(const std::vector<std::string>& args) {
         continue;
       }
       const int type = static_cast<int>(strokes[i].type);
-      out << seed << "," << i << "," << type << "," << scenario->scene.player;
-      char buffer[32];
-      for (Eigen::Index v = 0; v < w->size(); ++v) {
-        std::snprintf(buffer, sizeof(buffer), ",%.6g", static_cast<double>((*w)[v]));
-        out << buffer;
-      }
-      out << "\n";
+      if (getenv("TTV_DEBUG_PEAKS")) std::fprintf(stderr, "contact seed %llu t %.4f type %d speed %.2f\n", (unsigned long long)seed, strokes[i].contact_time_s, type, strokes[i].speed_mps);
+      write_row(seed, static_cast<long>(i), type, scenario->scene.player, "contact", *w);
       ++written;
       ++per_type[static_cast<size_t>(type - 1)];
+    }
+    // The swing peaks the online classifier would see, matched to the contacts.
+    const double tolerance_ns = 3.0e9 / sim.rig().frame_rate;
+    stroke::SwingSegmenter segmenter{stroke::SwingOptions{}};
+    std::vector<stroke::PoseSample> seen;
+    for (const stroke::PoseSample& pose : poses) {
+      seen.push_back(pose);
+      const std::optional<stroke::SwingPeak> peak = segmenter.Add(pose);
+      if (!peak) continue;
+      const std::optional<Eigen::VectorXf> w = stroke::MakeWindow(window, seen, peak->timestamp_ns);
+      if (!w) continue;
+      long matched = -1;
+      for (size_t i = 0; i < strokes.size(); ++i) {
+        const int64_t contact_ns = scenario->start_time_ns + SecondsToNanos(strokes[i].contact_time_s);
+        if (std::abs(static_cast<double>(peak->timestamp_ns - contact_ns)) <= tolerance_ns) matched = static_cast<long>(i);
+      }
+      const int type = matched >= 0 ? static_cast<int>(strokes[static_cast<size_t>(matched)].type) : 0;
+      write_row(seed, matched, type, scenario->scene.player, "peak", *w);
+      if (getenv("TTV_DEBUG_PEAKS")) std::fprintf(stderr, "peak seed %llu t %.4f speed %.2f matched %ld\n", (unsigned long long)seed, (peak->timestamp_ns - scenario->start_time_ns) * 1e-9, peak->speed_mps, matched);
+      ++peaks;
+      if (matched >= 0) ++peaks_at_contact;
     }
   }
   if (tty) std::fprintf(stderr, "\n");
   const Status saved = WriteFileAtomically(parser.Get("out"), out.str());
   if (!saved.ok()) return parser.Failure(saved.ToString());
-  std::printf("wrote %zu windows to %s (%zu strokes without a full window); per type:", written,
+  std::printf("wrote %zu contact windows to %s (%zu strokes without a full window); per type:", written,
               parser.Get("out").c_str(), skipped);
   for (int t = 0; t < kTypes; ++t) std::printf(" %s %zu", kLabels[t] + 12, per_type[static_cast<size_t>(t)]);
-  std::printf("\n");
+  std::printf("\nand %zu swing-peak windows, %zu of them within 3 frames of a contact\n", peaks, peaks_at_contact);
   return kExitOk;
 }
 
@@ -142,9 +192,10 @@ struct Windows {
   std::vector<int> labels;  // 0..4
 };
 
-// Reads the CSVs of `strokes dataset`, keeping the values of `features`. Errors name the file
-// and line.
-Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::WindowFeatures features) {
+// Reads the CSVs of `strokes dataset`, keeping the values of `features`: the contact windows
+// labelled by type (0..4), or with `gate` the swing-peak windows labelled 1 at a contact, else 0.
+// Errors name the file and line.
+Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::WindowFeatures features, bool gate) {
   const stroke::WindowOptions full;  // the file holds the 6D window
   stroke::WindowOptions chosen = full;
   chosen.features = features;
@@ -156,11 +207,16 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
     std::istringstream in(*text);
     std::string line;
     int number = 0;
+    size_t lead = 5;  // seed,stroke,type,player,kind; files before the kind column have 4
     while (std::getline(in, line)) {
       ++number;
       if (number == 1) {
-        if (line.rfind("seed,stroke,type,player,v0", 0) != 0) {
-          return Status::Invalid(StrCat(path, ":1: not a strokes dataset (header seed,stroke,type,player,v0..)"));
+        if (line.rfind("seed,stroke,type,player,kind,v0", 0) == 0) {
+          lead = 5;
+        } else if (line.rfind("seed,stroke,type,player,v0", 0) == 0) {
+          lead = 4;
+        } else {
+          return Status::Invalid(StrCat(path, ":1: not a strokes dataset (header seed,stroke,type,player,kind,v0..)"));
         }
         continue;
       }
@@ -169,19 +225,26 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
       std::stringstream cell_stream(line);
       std::string cell;
       while (std::getline(cell_stream, cell, ',')) cells.push_back(cell);
-      if (static_cast<int>(cells.size()) != 4 + full.size()) {
-        return Status::Invalid(StrCat(path, ":", number, ": ", cells.size(), " columns, expected ", 4 + full.size()));
+      if (cells.size() != lead + static_cast<size_t>(full.size())) {
+        return Status::Invalid(StrCat(path, ":", number, ": ", cells.size(), " columns, expected ", lead + full.size()));
+      }
+      const std::string kind = lead == 5 ? cells[4] : "contact";
+      if (kind != "contact" && kind != "peak") {
+        return Status::Invalid(StrCat(path, ":", number, ": kind '", kind, "' is not contact or peak"));
       }
       int type = 0;
       const auto [end, error] = std::from_chars(cells[2].data(), cells[2].data() + cells[2].size(), type);
-      if (error != std::errc() || end != cells[2].data() + cells[2].size() || type < 1 || type > kTypes) {
-        return Status::Invalid(StrCat(path, ":", number, ": type '", cells[2], "' is not 1..5"));
+      if (error != std::errc() || end != cells[2].data() + cells[2].size() || type < (kind == "peak" ? 0 : 1) ||
+          type > kTypes) {
+        return Status::Invalid(StrCat(path, ":", number, ": type '", cells[2], "' is not ", kind == "peak" ? "0" : "1",
+                                      "..5"));
       }
+      if ((kind == "peak") != gate) continue;
       std::vector<float> values(static_cast<size_t>(chosen.size()));
       const int k = stroke::ValuesPerSample(features);
       for (int i = 0; i < full.size(); ++i) {
         char* stop = nullptr;
-        const std::string& c = cells[static_cast<size_t>(4 + i)];
+        const std::string& c = cells[lead + static_cast<size_t>(i)];
         const float v = std::strtof(c.c_str(), &stop);
         if (c.empty() || *stop != '\0' || !std::isfinite(v)) {
           return Status::Invalid(StrCat(path, ":", number, ": v", i, " '", c, "' is not a number"));
@@ -192,10 +255,10 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
         else if (features == stroke::WindowFeatures::kOrientation && component >= 3) values[static_cast<size_t>(sample * k + component - 3)] = v;
       }
       rows.push_back(std::move(values));
-      labels.push_back(type - 1);
+      labels.push_back(gate ? (type > 0 ? 1 : 0) : type - 1);
     }
   }
-  if (rows.empty()) return Status::Invalid("no windows in the data");
+  if (rows.empty()) return Status::Invalid(gate ? "no swing-peak windows (kind peak) in the data" : "no contact windows in the data");
   Windows w;
   w.x.resize(chosen.size(), static_cast<Eigen::Index>(rows.size()));
   for (size_t j = 0; j < rows.size(); ++j) {
@@ -211,12 +274,16 @@ std::optional<int> FeaturesArg(const ArgParser& parser, stroke::WindowFeatures* 
   return parser.BadInput("--features: expected pose | position | orientation, got '" + parser.Get("features") + "'");
 }
 
+const char* const kGateLabels[2] = {"NO_STROKE", "STROKE"};
+
 void PrintConfusion(const Eigen::MatrixXi& confusion) {
+  const bool gate = confusion.rows() == 2;
+  const auto label = [&](int i) { return gate ? kGateLabels[i] : kLabels[i] + 12; };
   std::printf("confusion (rows true, columns predicted):\n%-12s", "");
-  for (int c = 0; c < kTypes; ++c) std::printf(" %11s", kLabels[c] + 12);
+  for (int c = 0; c < confusion.cols(); ++c) std::printf(" %11s", label(c));
   std::printf("\n");
   for (int r = 0; r < confusion.rows(); ++r) {
-    std::printf("%-12s", kLabels[r] + 12);
+    std::printf("%-12s", label(r));
     for (int c = 0; c < confusion.cols(); ++c) std::printf(" %11d", confusion(r, c));
     std::printf("\n");
   }
@@ -236,7 +303,9 @@ int RunTrain(const std::vector<std::string>& args) {
   ArgParser parser("strokes train",
                    "Train the stroke classifier (MLP inputs-128-5, Adam, dropout 0.2, 80/20 split) on windows "
                    "from `strokes dataset`; deterministic for a seed. Prints the accuracies and the validation "
-                   "confusion matrix and writes the model file.");
+                   "confusion matrix and writes the model file. With --gate: the online classifier's gate "
+                   "(MLP inputs-32-2) on the swing-peak windows, stroke or not (stroke/online.h).");
+  parser.Flag("gate", "train the gate instead of the classifier");
   parser.Option("data", "FILE.csv[,FILE.csv...]", "windows to train on");
   parser.Option("out", "MODEL", "model file to write (replaced atomically)");
   parser.Option("features", "pose|position|orientation", "the window's values (Table 2)", "pose");
@@ -252,10 +321,15 @@ int RunTrain(const std::vector<std::string>& args) {
   if (*end != '\0' || options.epochs < 1) return parser.BadInput("--epochs: expected a positive integer");
   options.seed = std::strtoull(parser.Get("seed").c_str(), &end, 10);
   if (*end != '\0') return parser.BadInput("--seed: expected an integer >= 0");
-  Result<Windows> data = ReadWindows(Split(parser.Get("data")), features);
+  const bool gate = parser.IsSet("gate");
+  Result<Windows> data = ReadWindows(Split(parser.Get("data")), features, gate);
   if (!data.ok()) return parser.BadInput(data.status().ToString());
   stroke::MlpShape shape;
   shape.inputs = static_cast<int>(data->x.rows());
+  if (gate) {
+    shape.hidden = 32;
+    shape.classes = 2;
+  }
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   Result<stroke::TrainedMlp> trained =
       stroke::Train(shape, options, data->x, data->labels, [&](int epoch, int epochs, double loss, double accuracy) {
@@ -266,7 +340,8 @@ int RunTrain(const std::vector<std::string>& args) {
   std::string command = "ttvision strokes train";
   for (const std::string& a : args) command += " " + a;
   trained->model.set_provenance(command);
-  std::vector<std::string> labels(kLabels, kLabels + kTypes);
+  std::vector<std::string> labels = gate ? std::vector<std::string>(kGateLabels, kGateLabels + 2)
+                                         : std::vector<std::string>(kLabels, kLabels + kTypes);
   const Status labelled = trained->model.SetLabels(labels);
   if (!labelled.ok()) return parser.Failure(labelled.ToString());
   const Status saved = trained->model.Save(parser.Get("out"));
@@ -283,15 +358,21 @@ int RunTest(const std::vector<std::string>& args) {
   ArgParser parser("strokes test", "The accuracy and confusion matrix of a model on windows from `strokes dataset`.");
   parser.Option("data", "FILE.csv[,FILE.csv...]", "windows to test on");
   parser.Option("model", "MODEL", "model file from `strokes train`");
+  parser.Flag("gate", "test a gate (from `strokes train --gate`) on the swing-peak windows");
   parser.Option("features", "pose|position|orientation", "the window's values the model was trained on", "pose");
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("data") || !parser.Has("model")) return parser.BadInput("--data and --model are required");
   stroke::WindowFeatures features;
   if (auto exit = FeaturesArg(parser, &features)) return *exit;
-  Result<Windows> data = ReadWindows(Split(parser.Get("data")), features);
+  const bool gate = parser.IsSet("gate");
+  Result<Windows> data = ReadWindows(Split(parser.Get("data")), features, gate);
   if (!data.ok()) return parser.BadInput(data.status().ToString());
   stroke::MlpShape shape;
   shape.inputs = static_cast<int>(data->x.rows());
+  if (gate) {
+    shape.hidden = 32;
+    shape.classes = 2;
+  }
   Result<stroke::Mlp> model = stroke::Mlp::Load(parser.Get("model"), shape);
   if (!model.ok()) return parser.BadInput(model.status().ToString());
   Result<stroke::Evaluation> e = stroke::Evaluate(*model, data->x, data->labels);

@@ -315,7 +315,7 @@ TEST(Eval, StrokeMatchingAndConfusion) {
     }
     truth.frames.push_back(frame);
   }
-  const std::vector<ResultRecord> results = {
+  std::vector<ResultRecord> results = {
       StrokeResult(FrameTime(12), ttvision::v1::STROKE_TYPE_TOP_SPIN),    // right, 20 ms late
       StrokeResult(FrameTime(29), ttvision::v1::STROKE_TYPE_BACK_SPIN),   // right, 10 ms early
       StrokeResult(FrameTime(33), ttvision::v1::STROKE_TYPE_BACK_SPIN),   // second: extra
@@ -323,6 +323,7 @@ TEST(Eval, StrokeMatchingAndConfusion) {
       StrokeResult(FrameTime(76), ttvision::v1::STROKE_TYPE_LEFT_SPIN),   // 6 frames: extra
       StrokeResult(FrameTime(90), ttvision::v1::STROKE_TYPE_RIGHT_SPIN),  // no stroke: extra
   };
+  for (ResultRecord& r : results) r.frame = static_cast<uint64_t>((r.timestamp_ns - FrameTime(0)) / (FrameTime(1) - FrameTime(0))) + 2;
   const EvalReport report = MustEvaluate(truth, results);
   const StrokeScore& strokes = report.strokes;
   EXPECT_EQ(strokes.truth, 4u);
@@ -330,6 +331,11 @@ TEST(Eval, StrokeMatchingAndConfusion) {
   EXPECT_EQ(strokes.matched, 3u);
   EXPECT_EQ(strokes.missed, 1u);
   EXPECT_EQ(strokes.extra, 3u);
+  EXPECT_EQ(strokes.duplicates, 1u);  // the second back spin, during the matched one's stroke
+  // Each classified two frames after its own instant: 4 (top spin, 2 late), 1, 2 frames of 10 ms.
+  ASSERT_EQ(strokes.delays_ms.size(), 3u);
+  EXPECT_NEAR(*strokes.delay_ms.max, 40.0, 1e-6);
+  EXPECT_NEAR(*strokes.delay_ms.median, 20.0, 1e-6);
   ASSERT_TRUE(strokes.accuracy.has_value());
   EXPECT_EQ(*strokes.accuracy, 0.5);
   std::array<std::array<size_t, 5>, 5> expected{};

@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <unordered_map>
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -74,11 +75,24 @@ void ScoreStrokes(const Truth& truth,
   struct Hit {
     int64_t timestamp_ns;
     int type;
+    int64_t frame;
+    int64_t start_ns, end_ns;  // the run of frames with this stroke under way
   };
   std::vector<Hit> hits;
-  for (const TruthFrame& frame : truth.frames) {
-    if (frame.stroke && frame.stroke->hit) hits.push_back({frame.timestamp_ns, frame.stroke->type});
+  for (size_t i = 0; i < truth.frames.size(); ++i) {
+    const TruthFrame& frame = truth.frames[i];
+    if (!frame.stroke || !frame.stroke->hit) continue;
+    size_t first = i, last = i;
+    while (first > 0 && truth.frames[first - 1].stroke && truth.frames[first - 1].stroke->type == frame.stroke->type) --first;
+    while (last + 1 < truth.frames.size() && truth.frames[last + 1].stroke &&
+           truth.frames[last + 1].stroke->type == frame.stroke->type && !truth.frames[last + 1].stroke->hit) {
+      ++last;
+    }
+    hits.push_back({frame.timestamp_ns, frame.stroke->type, frame.frame, truth.frames[first].timestamp_ns,
+                    truth.frames[last].timestamp_ns});
   }
+  std::unordered_map<int64_t, int64_t> frame_time;  // truth frame index -> timestamp
+  for (const TruthFrame& frame : truth.frames) frame_time[frame.frame] = frame.timestamp_ns;
   std::vector<const ResultRecord*> detections;
   for (const ResultRecord& result : results) {
     if (result.kind == ResultKind::kStroke) detections.push_back(&result);
@@ -104,6 +118,10 @@ void ScoreStrokes(const Truth& truth,
     detection_used[d] = hit_used[h] = true;
     ++score->matched;
     score->time_errors_ms.push_back(dt * 1e-6);
+    const auto decided = frame_time.find(static_cast<int64_t>(detections[d]->frame));
+    if (decided != frame_time.end()) {
+      score->delays_ms.push_back(static_cast<double>(decided->second - hits[h].timestamp_ns) * 1e-6);
+    }
     const int truth_type = hits[h].type;
     const int detected_type = detections[d]->stroke_type;
     if (detected_type == truth_type) ++correct;
@@ -113,10 +131,20 @@ void ScoreStrokes(const Truth& truth,
                         [static_cast<size_t>(detected_type - 1)];
     }
   }
+  for (size_t d = 0; d < detections.size(); ++d) {
+    if (detection_used[d]) continue;
+    for (size_t h = 0; h < hits.size(); ++h) {
+      if (hit_used[h] && detections[d]->timestamp_ns >= hits[h].start_ns && detections[d]->timestamp_ns <= hits[h].end_ns) {
+        ++score->duplicates;
+        break;
+      }
+    }
+  }
   score->missed = score->truth - score->matched;
   score->extra = score->detected - score->matched;
   score->accuracy = Ratio(correct, score->truth);
   score->time_error_ms = ComputeStats(score->time_errors_ms);
+  score->delay_ms = ComputeStats(score->delays_ms);
 }
 
 // The path at `timestamp_ns`, linearly interpolated; nullopt outside it.
@@ -425,6 +453,7 @@ std::string FormatReportJson(const EvalReport& report) {
   strokes["matched"] = s.matched;
   strokes["missed"] = s.missed;
   strokes["extra"] = s.extra;
+  strokes["duplicates"] = s.duplicates;
   strokes["accuracy"] = OptionalNumber(s.accuracy);
   Json labels = Json::array();
   for (int type = 1; type <= StrokeScore::kTypes; ++type) labels.push_back(StrokeTypeLabel(type));
@@ -433,6 +462,7 @@ std::string FormatReportJson(const EvalReport& report) {
   for (const auto& row : s.confusion) confusion.push_back(row);
   strokes["confusion"] = std::move(confusion);
   strokes["time_error_ms"] = StatsJson(s.time_error_ms);
+  strokes["delay_ms"] = StatsJson(s.delay_ms);
   strokes["window_frames"] = s.window_frames;
   json["strokes"] = std::move(strokes);
 

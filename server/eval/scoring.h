@@ -21,7 +21,7 @@ struct EvalOptions {
   double ball_gate_m = 0.10;
   double racket_gate_m = 0.10;
   // A detected stroke matches a truth hit at most this many frame periods away.
-  double stroke_window_frames = 5.0;
+  double stroke_window_frames = 3.0;
   // Predictions are scored as issued this long before each truth table bounce (the nearest
   // prediction, at most one frame period off), and their path this long after the bounce, s.
   double prediction_lead_s = 0.2;
@@ -84,12 +84,19 @@ struct StrokeScore {
   size_t matched = 0;
   size_t missed = 0;               // truth hits with no detection
   size_t extra = 0;                // detections with no truth hit
+  // Of the extra ones, those during a stroke (a run of truth frames with that stroke under way)
+  // that already has a matched detection: a second event for one swing.
+  size_t duplicates = 0;
   std::optional<double> accuracy;  // matches with the right type / truth; absent if no truth
   // confusion[truth type - 1][detected type - 1], matched pairs only (a detection of type
   // UNSPECIFIED is matched, counts as wrong and appears in no cell).
   std::array<std::array<size_t, kTypes>, kTypes> confusion{};
   std::vector<double> time_errors_ms;  // |detection - truth hit| per matched pair
   ErrorStats time_error_ms;
+  // Per matched pair: the frame the detection was classified at (ResultRecord::frame) minus the
+  // hit's frame, in ms (the decision's delay after the contact).
+  std::vector<double> delays_ms;
+  ErrorStats delay_ms;
 };
 
 // Ball prediction, per truth table bounce (`bounce` events): the prediction whose timestamp is

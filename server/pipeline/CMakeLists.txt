@@ -1,6 +1,7 @@
 ttv_add_library(NAME pipeline
   SRCS pipeline.cc pipeline_config.cc messages.cc
-  DEPS ttv_ball ttv_racket ttv_core opencv_core
+  DEPS ttv_ball ttv_racket ttv_stroke ttv_core opencv_core
   PRIVATE_DEPS ttv_proto)
 
 ttv_add_benchmark(NAME pipeline_benchmark SRCS pipeline_benchmark.cc DEPS ttv_pipeline ttv_sim)
+target_compile_definitions(ttv_pipeline PRIVATE TTV_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

@@ -1,10 +1,25 @@
 #include "pipeline/messages.h"
 
+#include <algorithm>
+
 #include "ball/messages.h"
 #include "racket/messages.h"
+#include "ttvision/v1/stroke.pb.h"
 #include "ttvision/v1/envelope.pb.h"
 
 namespace ttv {
+
+void ToMessage(const stroke::StrokeEvent& event, ttvision::v1::StrokeEvent* message) {
+  message->set_frame(event.frame);
+  message->set_timestamp_ns(static_cast<uint64_t>(std::max<int64_t>(0, event.timestamp_ns)));
+  message->set_type(static_cast<ttvision::v1::StrokeType>(event.type));
+  message->clear_probabilities();
+  for (const float p : event.probabilities) message->add_probabilities(p);
+  message->set_trigger(event.trigger == stroke::StrokeTrigger::kBallContact ? ttvision::v1::STROKE_TRIGGER_BALL_CONTACT
+                                                                            : ttvision::v1::STROKE_TRIGGER_PEAK_SPEED);
+  message->set_stroke_id(event.stroke_id);
+  message->set_racket_speed(event.racket_speed_mps);
+}
 
 void AppendEnvelopes(const PipelineResult& result, const Rig& rig,
                      std::vector<ttvision::v1::Envelope>* out) {
@@ -41,6 +56,15 @@ void AppendEnvelopes(const PipelineResult& result, const Rig& rig,
     ttvision::v1::Envelope& e = out->emplace_back();
     racket::ToMessage(*result.racket, e.mutable_racket());
     e.set_publish_time_ns(e.racket().timestamp_ns());
+  }
+  if (result.stroke) {
+    ttvision::v1::Envelope& e = out->emplace_back();
+    ToMessage(*result.stroke, e.mutable_stroke());
+    // Published when classified: the frame's newest timestamp, not the contact's.
+    int64_t published = result.stroke->timestamp_ns;
+    for (const CameraResult& c : result.cameras) published = std::max(published, c.timestamp_ns);
+    if (result.racket) published = std::max(published, result.racket->timestamp_ns);
+    e.set_publish_time_ns(static_cast<uint64_t>(published));
   }
 }
 

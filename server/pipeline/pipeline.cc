@@ -1,5 +1,7 @@
 #include "pipeline/pipeline.h"
 
+#include <filesystem>
+
 #include <algorithm>
 #include <chrono>
 #include <opencv2/core.hpp>
@@ -42,7 +44,27 @@ class PipelineImpl final : public Pipeline {
     Result<std::unique_ptr<racket::RacketTracker>> racket_tracker = racket::RacketTracker::Create(options_.racket.tracker);
     if (!racket_tracker.ok()) return racket_tracker.status();
     racket_tracker_ = std::move(*racket_tracker);
+    if (options_.stroke.enabled && options_.racket.enabled) {
+      Result<std::unique_ptr<stroke::StrokeClassifier>> classifier =
+          stroke::StrokeClassifier::Load(options_.stroke.classifier, ResolveConfigPath(options_.stroke.model_path),
+                                         ResolveConfigPath(options_.stroke.gate_path));
+      if (!classifier.ok()) {
+        return Status::Invalid(StrCat("stroke: ", classifier.status().message(), " (stroke.enabled: false runs without)"));
+      }
+      strokes_ = std::move(*classifier);
+    }
     return Status::Ok();
+  }
+
+  void ClassifyStroke(uint64_t frame, PipelineResult* result) {
+    std::optional<stroke::PoseSample> pose;
+    if (result->racket) pose = stroke::PoseSample{result->racket->timestamp_ns, result->racket->position, result->racket->normal};
+    std::optional<stroke::BallSample> ball;
+    if (result->ball && result->ball->track_id != 0) {
+      const ball::BallTrackState& b = *result->ball;
+      ball = stroke::BallSample{b.timestamp_ns, b.position, b.velocity, b.track_id, b.measured};
+    }
+    result->stroke = strokes_->Update(frame, pose ? &*pose : nullptr, ball ? &*ball : nullptr);
   }
 
   // The nearest and farthest a racket in the volume can be from the camera.
@@ -177,6 +199,7 @@ class PipelineImpl final : public Pipeline {
       result.ball = tracker_->Coast(input.frame, latest);
     }
     if (result.ball && result.ball->track_id != 0) result.forecast = tracker_->Forecast();
+    if (strokes_) ClassifyStroke(input.frame, &result);
     return result;
   }
 
@@ -344,6 +367,7 @@ class PipelineImpl final : public Pipeline {
   std::unique_ptr<ball::BallTracker> tracker_;
   std::vector<std::unique_ptr<racket::RacketDetector>> racket_detectors_;
   std::unique_ptr<racket::RacketTracker> racket_tracker_;
+  std::unique_ptr<stroke::StrokeClassifier> strokes_;
 };
 
 }  // namespace
@@ -364,8 +388,28 @@ Status RacketStageOptions::Check() const {
   return Status::Ok();
 }
 
+Status StrokeStageOptions::Check() const {
+  TTV_RETURN_IF_ERROR(classifier.Check());
+  if (enabled && (model_path.empty() || gate_path.empty())) {
+    return Status::BadField("model_path", "the stroke stage needs model_path and gate_path");
+  }
+  return Status::Ok();
+}
+
+std::string ResolveConfigPath(const std::string& path) {
+#ifdef TTV_CONFIG_DIR
+  std::error_code error;
+  if (!std::filesystem::exists(path, error) && path.rfind("config/", 0) == 0) {
+    const std::string built = std::string(TTV_CONFIG_DIR) + path.substr(6);
+    if (std::filesystem::exists(built, error)) return built;
+  }
+#endif
+  return path;
+}
+
 Status PipelineOptions::Check() const {
   TTV_RETURN_IF_ERROR(racket.Check());
+  TTV_RETURN_IF_ERROR(stroke.Check());
   TTV_RETURN_IF_ERROR(detector.Check());
   TTV_RETURN_IF_ERROR(fusion.Check());
   TTV_RETURN_IF_ERROR(tracker.Check());

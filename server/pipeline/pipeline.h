@@ -1,6 +1,7 @@
 // The per-frame pipeline that `ttvision process` and `ttvision serve` both run: per-camera ball
 // and racket detection (cameras in parallel), the ball's multi-camera fusion, tracking and
-// prediction, and the racket's pose (racket/pose.h) and tracking (racket/tracker.h). Stateful
+// prediction, the racket's pose (racket/pose.h) and tracking (racket/tracker.h), and the online
+// stroke classification (stroke/online.h). Stateful
 // (background models, tracks): one instance per rig, frames in time order. Deterministic: the
 // same frames give the same results whatever the thread timing.
 #pragma once
@@ -18,6 +19,7 @@
 #include "racket/detector.h"
 #include "racket/pose.h"
 #include "racket/tracker.h"
+#include "stroke/online.h"
 
 namespace cv {
 class Mat;
@@ -53,8 +55,24 @@ struct RacketStageOptions {
   Status Check() const;
 };
 
+// The stroke stage (stroke/online.h), on the racket's track and the ball's. Model paths that do
+// not exist as given and start with "config/" are also looked up in the source tree's config
+// folder the build came from.
+struct StrokeStageOptions {
+  bool enabled = true;  // needs the racket stage
+  std::string model_path = "config/models/strokes_pose.bin";
+  std::string gate_path = "config/models/strokes_gate.bin";
+  stroke::StrokeClassifierOptions classifier;
+
+  Status Check() const;
+};
+
+// `path`, or where the build's config folder has it (see StrokeStageOptions).
+std::string ResolveConfigPath(const std::string& path);
+
 struct PipelineOptions {
   RacketStageOptions racket;
+  StrokeStageOptions stroke;
   ball::BallDetectorOptions detector;
   ball::FusionOptions fusion;
   ball::BallTrackerOptions tracker;
@@ -90,6 +108,7 @@ struct PipelineResult {
   std::optional<ball::BallForecast> forecast;
   std::optional<racket::RacketTrackState> racket;         // measured or coasted
   std::optional<racket::RacketPoseEstimate> racket_pose;  // this frame's fit, if any
+  std::optional<stroke::StrokeEvent> stroke;              // a stroke classified at this frame
 };
 
 class Pipeline {

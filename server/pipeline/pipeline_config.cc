@@ -159,4 +159,25 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options) 
   }
 }
 
+void ReadStrokeStageOptions(ConfigSection section, StrokeStageOptions* options) {
+  section.Get("enabled", &options->enabled);
+  section.Get("model_path", &options->model_path);
+  section.Get("gate_path", &options->gate_path);
+  stroke::StrokeClassifierOptions& c = options->classifier;
+  section.Get("gate_threshold", &c.gate_threshold);
+  section.Get("min_interval_s", &c.min_interval_s);
+  section.Get("ball_min_vx_mps", &c.ball_min_vx_mps);
+  section.Get("ball_contact_distance_m", &c.ball_contact_distance_m);
+  ConfigSection w = section.Section("swing");
+  w.Get("rest_speed_mps", &c.swing.rest_speed_mps);
+  w.Get("min_peak_speed_mps", &c.swing.min_peak_speed_mps);
+  w.Get("confirm_drop_fraction", &c.swing.confirm_drop_fraction);
+  w.Get("confirm_samples", &c.swing.confirm_samples);
+  w.Get("confirm_after_s", &c.swing.confirm_after_s);
+  w.Get("fit_half_width_s", &c.swing.fit_half_width_s);
+  w.Get("knot_range_s", &c.swing.knot_range_s);
+  w.Check(c.swing.Check());
+  section.Check(options->Check());
+}
+
 }  // namespace ttv

@@ -48,4 +48,10 @@ void ReadPipelineOptions(ConfigSection section, const std::string& base_dir, Pip
 //               initial_acceleration_sigma_mps2, initial_normal_rate_sigma_per_s}
 void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options);
 
+// The `stroke` section: {enabled, model_path, gate_path, gate_threshold, min_interval_s,
+//   ball_min_vx_mps, ball_contact_distance_m,
+//   swing: {rest_speed_mps, min_peak_speed_mps, confirm_drop_fraction, confirm_samples,
+//           confirm_after_s, fit_half_width_s, knot_range_s}}
+void ReadStrokeStageOptions(ConfigSection section, StrokeStageOptions* options);
+
 }  // namespace ttv

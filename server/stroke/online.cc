@@ -1,0 +1,284 @@
+#include "stroke/online.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+namespace ttv::stroke {
+namespace {
+
+constexpr int64_t kKeepNs = 1'000'000'000;  // poses and speeds kept: 1 s
+
+double Seconds(int64_t ns) { return static_cast<double>(ns) * 1e-9; }
+
+}  // namespace
+
+Status SwingOptions::Check() const {
+  TTV_OPTION_GE(speed_span, 1);
+  TTV_OPTION_GT(max_gap_s, 0.0);
+  TTV_OPTION_GE(rest_speed_mps, 0.0);
+  TTV_OPTION_GT(min_peak_speed_mps, 0.0);
+  TTV_OPTION_GT(confirm_drop_fraction, 0.0);
+  TTV_OPTION_LT(confirm_drop_fraction, 1.0);
+  TTV_OPTION_GE(confirm_samples, 1);
+  TTV_OPTION_GE(confirm_after_s, 0.0);
+  TTV_OPTION_GT(rearm_fraction, 0.0);
+  TTV_OPTION_LT(rearm_fraction, 1.0);
+  TTV_OPTION_GT(fit_half_width_s, 0.0);
+  TTV_OPTION_GE(knot_range_s, 0.0);
+  return Status::Ok();
+}
+
+std::optional<SwingPeak> SwingSegmenter::Add(const PoseSample& pose) {
+  if (!poses_.empty() && pose.timestamp_ns <= poses_.back().timestamp_ns) return std::nullopt;
+  if (!poses_.empty()) {
+    const PoseSample& previous = poses_.back();
+    const int64_t step_ns = pose.timestamp_ns - previous.timestamp_ns;
+    if (Seconds(step_ns) <= options_.max_gap_s) {
+      fine_.push_back({previous.timestamp_ns + step_ns / 2, (pose.position - previous.position).norm() / Seconds(step_ns)});
+    }
+    while (!fine_.empty() && pose.timestamp_ns - fine_.front().timestamp_ns > kKeepNs) fine_.pop_front();
+  }
+  poses_.push_back(pose);
+  while (poses_.size() > 2 && pose.timestamp_ns - poses_.front().timestamp_ns > kKeepNs) poses_.pop_front();
+  const size_t span = static_cast<size_t>(options_.speed_span);
+  if (poses_.size() < 2 * span + 1) return std::nullopt;
+  const size_t m = poses_.size() - 1 - span;
+  const PoseSample& a = poses_[m - span];
+  const PoseSample& b = poses_.back();
+  const double dt = Seconds(b.timestamp_ns - a.timestamp_ns);
+  if (dt > 2.0 * static_cast<double>(span) * options_.max_gap_s) {
+    // Tracking was lost in between: whatever swing was under way is over.
+    armed_ = true;
+    taken_ = false;
+    peak_.reset();
+    below_ = 0;
+    valley_mps_ = 0.0;
+    return std::nullopt;
+  }
+  const Speed speed{poses_[m].timestamp_ns, (b.position - a.position).norm() / dt};
+  speeds_.push_back(speed);
+  while (speeds_.size() > 1 && speed.timestamp_ns - speeds_.front().timestamp_ns > kKeepNs) {
+    speeds_.pop_front();
+    if (peak_) {
+      if (*peak_ == 0) peak_.reset();
+      else --*peak_;
+    }
+  }
+  const size_t index = speeds_.size() - 1;
+
+  if (!armed_) {
+    if (speed.mps >= options_.rest_speed_mps && speed.mps >= options_.rearm_fraction * last_peak_mps_) {
+      return std::nullopt;
+    }
+    armed_ = true;
+    taken_ = false;
+    peak_.reset();
+    below_ = 0;
+    valley_mps_ = speed.mps;
+  }
+  if (!peak_) {
+    // Falling into the valley; the search begins when the speed rises again.
+    valley_mps_ = std::min(valley_mps_, speed.mps);
+    if (speed.mps >= options_.rest_speed_mps && speed.mps > valley_mps_) peak_ = index;
+    return std::nullopt;
+  }
+  const Speed& top = speeds_[*peak_];
+  if (speed.mps > top.mps) {
+    peak_ = index;
+    below_ = 0;
+    return std::nullopt;
+  }
+  below_ = speed.mps < (1.0 - options_.confirm_drop_fraction) * top.mps ? below_ + 1 : 0;
+  if (below_ < options_.confirm_samples || Seconds(speed.timestamp_ns - top.timestamp_ns) < options_.confirm_after_s) {
+    return std::nullopt;
+  }
+  if (top.mps * options_.rearm_fraction < valley_mps_) {
+    // A ripple on the way down, not a rise: keep looking.
+    peak_.reset();
+    below_ = 0;
+    valley_mps_ = speed.mps;
+    return std::nullopt;
+  }
+  std::optional<SwingPeak> peak = Refine(*peak_, pose.timestamp_ns);
+  const bool taken = taken_;
+  armed_ = false;
+  last_peak_mps_ = top.mps;
+  peak_.reset();
+  below_ = 0;
+  if (taken || !peak || peak->speed_mps < options_.min_peak_speed_mps) return std::nullopt;
+  return peak;
+}
+
+std::optional<SwingPeak> SwingSegmenter::CurrentPeak() const {
+  if (!armed_ || taken_ || !peak_ || poses_.empty()) return std::nullopt;
+  if (speeds_[*peak_].mps < options_.min_peak_speed_mps) return std::nullopt;
+  return Refine(*peak_, poses_.back().timestamp_ns);
+}
+
+void SwingSegmenter::TakeCurrent() { taken_ = true; }
+
+// Two-piece linear fit of the speeds around the fastest sample (header comment).
+namespace {
+
+struct KinkFit {
+  double knot = 0.0;  // s, relative to the samples' origin
+  double peak = 0.0, rise = 0.0, fall = 0.0;  // speed at the knot, m/s; slopes, m/s^2
+  double sse = std::numeric_limits<double>::infinity();
+};
+
+// The continuous two-piece line v = c + a1 min(t - knot, 0) + a2 max(t - knot, 0) through the
+// samples within [knot - before_s, knot + after_s], the knot on a 0.5 ms grid in
+// [centre - range_s, centre + range_s] (at least two samples each side).
+KinkFit FitKink(const std::vector<std::pair<double, double>>& samples, double centre, double range_s,
+                double before_s, double after_s) {
+  KinkFit best;
+  for (double knot = centre - range_s; knot <= centre + range_s + 1e-12; knot += 5e-4) {
+    int before = 0, after = 0;
+    Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d atb = Eigen::Vector3d::Zero();
+    for (const auto& [t, v] : samples) {
+      if (t < knot - before_s || t > knot + after_s) continue;
+      const Eigen::Vector3d row(1.0, std::min(t - knot, 0.0), std::max(t - knot, 0.0));
+      (t < knot ? before : after) += 1;
+      ata += row * row.transpose();
+      atb += row * v;
+    }
+    if (before < 2 || after < 2) continue;
+    const Eigen::Vector3d x = ata.ldlt().solve(atb);
+    double sse = 0.0;
+    for (const auto& [t, v] : samples) {
+      if (t < knot - before_s || t > knot + after_s) continue;
+      const double r = x[0] + x[1] * std::min(t - knot, 0.0) + x[2] * std::max(t - knot, 0.0) - v;
+      sse += r * r;
+    }
+    // Mean squared residual: windows that move with the knot hold different sample counts.
+    sse /= before + after;
+    if (sse < best.sse) best = {knot, x[0], x[1], x[2], sse};
+  }
+  return best;
+}
+
+}  // namespace
+
+std::optional<SwingPeak> SwingSegmenter::Refine(size_t peak_index, int64_t now_ns) const {
+  const Speed& top = speeds_[peak_index];
+  SwingPeak peak{top.timestamp_ns, top.mps, now_ns};
+  const double half = options_.fit_half_width_s;
+  std::vector<std::pair<double, double>> samples;  // (t - top, speed)
+  for (const Speed& s : fine_) {
+    const double t = Seconds(s.timestamp_ns - top.timestamp_ns);
+    if (std::abs(t) <= half + options_.knot_range_s) samples.emplace_back(t, s.mps);
+  }
+  const KinkFit fit = FitKink(samples, 0.0, options_.knot_range_s, half, half);
+  if (std::isfinite(fit.sse)) peak.timestamp_ns = top.timestamp_ns + std::llround(fit.knot * 1e9);
+  return peak;
+}
+
+const char* StrokeTypeLabel(int type) {
+  static const char* const kLabels[] = {"STROKE_TYPE_UNSPECIFIED", "STROKE_TYPE_COUNTER_HIT",
+                                        "STROKE_TYPE_LEFT_SPIN",   "STROKE_TYPE_RIGHT_SPIN",
+                                        "STROKE_TYPE_TOP_SPIN",    "STROKE_TYPE_BACK_SPIN"};
+  return type >= 1 && type <= kNumStrokeTypes ? kLabels[type] : kLabels[0];
+}
+
+Status StrokeClassifierOptions::Check() const {
+  TTV_RETURN_IF_ERROR(window.Check());
+  TTV_RETURN_IF_ERROR(swing.Check());
+  TTV_OPTION_GE(gate_threshold, 0.0);
+  TTV_OPTION_LE(gate_threshold, 1.0);
+  TTV_OPTION_GE(min_interval_s, 0.0);
+  TTV_OPTION_GE(ball_contact_distance_m, 0.0);
+  if (window.features != WindowFeatures::kPose) return Status::BadField("window.features", "must be pose");
+  return Status::Ok();
+}
+
+StrokeClassifier::StrokeClassifier(const StrokeClassifierOptions& options, Mlp model, Mlp gate)
+    : options_(options), model_(std::move(model)), gate_(std::move(gate)), swings_(options.swing) {}
+
+Result<std::unique_ptr<StrokeClassifier>> StrokeClassifier::Create(const StrokeClassifierOptions& options,
+                                                                   Mlp model,
+                                                                   Mlp gate) {
+  TTV_RETURN_IF_ERROR(options.Check());
+  const int inputs = options.window.size();
+  if (model.shape().inputs != inputs || model.shape().classes != kNumStrokeTypes) {
+    return Status::Invalid(StrCat("stroke model has ", model.shape().ToString(), ", expected ", inputs, "-*-",
+                                  kNumStrokeTypes));
+  }
+  if (gate.shape().inputs != inputs || gate.shape().classes != 2) {
+    return Status::Invalid(StrCat("stroke gate has ", gate.shape().ToString(), ", expected ", inputs, "-*-2"));
+  }
+  return std::unique_ptr<StrokeClassifier>(new StrokeClassifier(options, std::move(model), std::move(gate)));
+}
+
+Result<std::unique_ptr<StrokeClassifier>> StrokeClassifier::Load(const StrokeClassifierOptions& options,
+                                                                 const std::string& model_path,
+                                                                 const std::string& gate_path) {
+  TTV_RETURN_IF_ERROR(options.Check());
+  MlpShape shape;
+  shape.inputs = options.window.size();
+  Result<Mlp> model = Mlp::Load(model_path, shape);
+  if (!model.ok()) return model.status();
+  Result<Mlp> gate = Mlp::Load(gate_path);
+  if (!gate.ok()) return gate.status();
+  if (gate->shape().inputs != shape.inputs || gate->shape().classes != 2) {
+    return Status::Invalid(StrCat(gate_path, ": gate has ", gate->shape().ToString(), ", expected ", shape.inputs,
+                                  "-*-2 (from `ttvision strokes train --gate`)"));
+  }
+  return Create(options, std::move(*model), std::move(*gate));
+}
+
+std::optional<StrokeEvent> StrokeClassifier::Classify(uint64_t frame,
+                                                      const SwingPeak& peak,
+                                                      StrokeTrigger trigger,
+                                                      double gate_probability) {
+  if (last_event_ns_ && Seconds(peak.timestamp_ns - *last_event_ns_) < options_.min_interval_s) return std::nullopt;
+  const std::vector<PoseSample> poses(swings_.poses().begin(), swings_.poses().end());
+  const std::optional<Eigen::VectorXf> window = MakeWindow(options_.window, poses, peak.timestamp_ns);
+  if (!window) return std::nullopt;
+  const Eigen::VectorXf p = model_.Predict(*window);
+  StrokeEvent event;
+  event.frame = frame;
+  event.timestamp_ns = peak.timestamp_ns;
+  Eigen::Index best = 0;
+  p.maxCoeff(&best);
+  event.type = static_cast<int>(best) + 1;
+  for (int i = 0; i < kNumStrokeTypes; ++i) event.probabilities[static_cast<size_t>(i)] = p[i];
+  event.trigger = trigger;
+  event.stroke_id = next_id_++;
+  event.racket_speed_mps = peak.speed_mps;
+  event.gate_probability = gate_probability;
+  last_event_ns_ = peak.timestamp_ns;
+  return event;
+}
+
+std::optional<StrokeEvent> StrokeClassifier::Update(uint64_t frame, const PoseSample* racket, const BallSample* ball) {
+  std::optional<SwingPeak> confirmed;
+  if (racket) confirmed = swings_.Add(*racket);
+  bool ball_left = false;
+  if (ball && ball->measured && ball->velocity.x() >= options_.ball_min_vx_mps &&
+      (!last_ball_track_ || ball->track_id != *last_ball_track_) && !swings_.poses().empty()) {
+    const PoseSample& latest = swings_.poses().back();
+    ball_left = (ball->position - latest.position).norm() <= options_.ball_contact_distance_m &&
+                std::abs(Seconds(ball->timestamp_ns - latest.timestamp_ns)) <= 0.05;
+  }
+  if (ball_left) {
+    std::optional<SwingPeak> peak = confirmed ? confirmed : swings_.CurrentPeak();
+    if (peak) {
+      last_ball_track_ = ball->track_id;
+      if (!confirmed) swings_.TakeCurrent();
+      return Classify(frame, *peak, StrokeTrigger::kBallContact, 1.0);
+    }
+  }
+  if (!confirmed) return std::nullopt;
+  const std::vector<PoseSample> poses(swings_.poses().begin(), swings_.poses().end());
+  const std::optional<Eigen::VectorXf> window = MakeWindow(options_.window, poses, confirmed->timestamp_ns);
+  if (!window) return std::nullopt;
+  const double p = gate_.Predict(*window)[1];
+  if (p < options_.gate_threshold) return std::nullopt;
+  return Classify(frame, *confirmed, StrokeTrigger::kPeakSpeed, p);
+}
+
+}  // namespace ttv::stroke
