@@ -26,7 +26,8 @@ int RunProcess(const std::vector<std::string>& args) {
   ArgParser parser("process",
                    "Run the pipeline (the same code as `serve`) over a dataset folder and write "
                    "one ttvision.v1.Envelope per line as JSON: each camera's observations, then "
-                   "the ball state and its prediction, then the racket pose, per frame. Deterministic.");
+                   "the ball state and its prediction, then the racket pose, per frame, and each stroke when it is classified. "
+                   "Deterministic.");
   parser.Positional("DATASET", "dataset folder (rig.yaml, frames.csv, images)", /*optional=*/true);
   parser.Option("scenario", "NAME|FILE",
                 "instead of a dataset: render this scenario in memory, frame by frame (the images "
@@ -38,7 +39,8 @@ int RunProcess(const std::vector<std::string>& args) {
                 "override ball.detector.centre_method: moments | seed_lsq | fit_ellipse | ams | direct");
   parser.Flag("no-shadow-correction", "report the streak's centre, not its leading end");
   parser.Flag("no-roi", "search every full frame (no window around the prediction), ball and racket");
-  parser.Flag("no-racket", "leave out the racket (racket.enabled: false)");
+  parser.Flag("no-racket", "leave out the racket and the strokes (racket.enabled: false)");
+  parser.Flag("no-strokes", "leave out the stroke classification (stroke.enabled: false)");
   parser.Option("racket-fit", "FIT", "override racket.detector.fit: ls | ams | direct");
   parser.Flag("no-racket-refine", "the racket seed paper's matching alone (no model fit)");
   parser.Flag("compare-ellipse-fits",
@@ -66,6 +68,7 @@ int RunProcess(const std::vector<std::string>& args) {
     options.racket.roi = false;
   }
   if (parser.IsSet("no-racket")) options.racket.enabled = false;
+  if (parser.IsSet("no-strokes")) options.stroke.enabled = false;
   if (parser.Has("racket-fit") && !racket::ParseEllipseFit(parser.Get("racket-fit"), &options.racket.detector.fit)) {
     return parser.BadInput("--racket-fit: expected ls | ams | direct, got '" + parser.Get("racket-fit") + "'");
   }
@@ -109,7 +112,7 @@ int RunProcess(const std::vector<std::string>& args) {
   const int64_t start = NowMonotonicNs();
   std::string out;
   uint64_t seq = 0;
-  size_t measured = 0, racket_measured = 0;
+  size_t measured = 0, racket_measured = 0, strokes = 0;
   std::array<double, 3> overlap_sum{};
   size_t overlap_count = 0;
   double detection_s = 0.0;
@@ -143,6 +146,7 @@ int RunProcess(const std::vector<std::string>& args) {
     if (parser.IsSet("no-observations")) result->cameras.clear();
     if (result->ball && result->ball->measured) ++measured;
     if (result->racket && result->racket->measured) ++racket_measured;
+    if (result->stroke) ++strokes;
     envelopes.clear();
     AppendEnvelopes(*result, rig, &envelopes);
     for (ttvision::v1::Envelope& e : envelopes) {
@@ -160,8 +164,8 @@ int RunProcess(const std::vector<std::string>& args) {
   const Status written = WriteFileAtomically(parser.Get("out"), out);
   if (!written.ok()) return parser.Failure(written.ToString());
   const double elapsed = NanosToSeconds(NowMonotonicNs() - start);
-  std::printf("processed %zu frames: ball measured in %zu, racket in %zu; %.2f ms per frame set (detection %.2f ms per image), wrote %s\n",
-              total, measured, racket_measured, total > 0 ? 1e3 * elapsed / total : 0.0,
+  std::printf("processed %zu frames: ball measured in %zu, racket in %zu, %zu strokes; %.2f ms per frame set (detection %.2f ms per image), wrote %s\n",
+              total, measured, racket_measured, strokes, total > 0 ? 1e3 * elapsed / total : 0.0,
               total > 0 ? 1e3 * detection_s / std::max<size_t>(1, total * rig.cameras.size()) : 0.0,
               parser.Get("out").c_str());
   if (overlap_count > 0) {

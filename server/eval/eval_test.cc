@@ -323,7 +323,7 @@ TEST(Eval, StrokeMatchingAndConfusion) {
       StrokeResult(FrameTime(76), ttvision::v1::STROKE_TYPE_LEFT_SPIN),   // 6 frames: extra
       StrokeResult(FrameTime(90), ttvision::v1::STROKE_TYPE_RIGHT_SPIN),  // no stroke: extra
   };
-  for (ResultRecord& r : results) r.frame = static_cast<uint64_t>((r.timestamp_ns - FrameTime(0)) / (FrameTime(1) - FrameTime(0))) + 2;
+  for (ResultRecord& r : results) r.publish_time_ns = r.timestamp_ns + 2 * (FrameTime(1) - FrameTime(0));
   const EvalReport report = MustEvaluate(truth, results);
   const StrokeScore& strokes = report.strokes;
   EXPECT_EQ(strokes.truth, 4u);

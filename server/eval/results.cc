@@ -67,6 +67,9 @@ Result<std::vector<ResultRecord>> ParseResults(std::string_view text,
         record.stroke_type = static_cast<int>(stroke.type());
         record.probabilities.assign(stroke.probabilities().begin(), stroke.probabilities().end());
         TTV_RETURN_IF_ERROR(ToTimestamp(stroke.timestamp_ns(), name, line, &record.timestamp_ns));
+        if (envelope.publish_time_ns() > 0) {
+          TTV_RETURN_IF_ERROR(ToTimestamp(envelope.publish_time_ns(), name, line, &record.publish_time_ns));
+        }
         break;
       }
       case Envelope::kPrediction: {

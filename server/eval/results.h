@@ -27,6 +27,8 @@ struct ResultRecord {
   std::vector<double> probabilities;  // stroke only: [i] belongs to StrokeType i + 1
   int line = 0;                       // line in the results file (0 when built in code)
   uint32_t track_id = 0;              // ball only
+  int64_t publish_time_ns = 0;        // stroke only: the Envelope's publish_time_ns (when it was
+                                      // classified); 0 when absent
 };
 
 // A `prediction` payload (ttvision.v1.BallPrediction), for the prediction scores.

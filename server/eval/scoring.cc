@@ -2,7 +2,6 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <unordered_map>
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -75,7 +74,6 @@ void ScoreStrokes(const Truth& truth,
   struct Hit {
     int64_t timestamp_ns;
     int type;
-    int64_t frame;
     int64_t start_ns, end_ns;  // the run of frames with this stroke under way
   };
   std::vector<Hit> hits;
@@ -88,11 +86,9 @@ void ScoreStrokes(const Truth& truth,
            truth.frames[last + 1].stroke->type == frame.stroke->type && !truth.frames[last + 1].stroke->hit) {
       ++last;
     }
-    hits.push_back({frame.timestamp_ns, frame.stroke->type, frame.frame, truth.frames[first].timestamp_ns,
+    hits.push_back({frame.timestamp_ns, frame.stroke->type, truth.frames[first].timestamp_ns,
                     truth.frames[last].timestamp_ns});
   }
-  std::unordered_map<int64_t, int64_t> frame_time;  // truth frame index -> timestamp
-  for (const TruthFrame& frame : truth.frames) frame_time[frame.frame] = frame.timestamp_ns;
   std::vector<const ResultRecord*> detections;
   for (const ResultRecord& result : results) {
     if (result.kind == ResultKind::kStroke) detections.push_back(&result);
@@ -118,9 +114,8 @@ void ScoreStrokes(const Truth& truth,
     detection_used[d] = hit_used[h] = true;
     ++score->matched;
     score->time_errors_ms.push_back(dt * 1e-6);
-    const auto decided = frame_time.find(static_cast<int64_t>(detections[d]->frame));
-    if (decided != frame_time.end()) {
-      score->delays_ms.push_back(static_cast<double>(decided->second - hits[h].timestamp_ns) * 1e-6);
+    if (detections[d]->publish_time_ns > 0) {
+      score->delays_ms.push_back(static_cast<double>(detections[d]->publish_time_ns - hits[h].timestamp_ns) * 1e-6);
     }
     const int truth_type = hits[h].type;
     const int detected_type = detections[d]->stroke_type;

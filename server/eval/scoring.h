@@ -93,8 +93,8 @@ struct StrokeScore {
   std::array<std::array<size_t, kTypes>, kTypes> confusion{};
   std::vector<double> time_errors_ms;  // |detection - truth hit| per matched pair
   ErrorStats time_error_ms;
-  // Per matched pair: the frame the detection was classified at (ResultRecord::frame) minus the
-  // hit's frame, in ms (the decision's delay after the contact).
+  // Per matched pair with a publish time: when the detection was published (classified) minus
+  // the truth hit's time, in ms (the decision's delay after the contact).
   std::vector<double> delays_ms;
   ErrorStats delay_ms;
 };

@@ -1,12 +1,18 @@
 // Speed of the stroke classifier's network (racket seed paper section 3.4, 180-128-5): one
 // window's class probabilities (the target is <= 20 us), a batch per window, and one training
-// epoch on 1000 windows (800 trained, the defaults). Single-threaded (Eigen without OpenMP).
+// epoch on 1000 windows (800 trained, the defaults); and the online classifier (stroke/online.h):
+// a window resampled from the pose history, the whole classification at a swing's peak (window,
+// gate and classifier), and one ordinary frame's update. Single-threaded (Eigen without OpenMP).
 // Run: build-bench/server/stroke/stroke_benchmark
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <random>
+#include <vector>
 
 #include "stroke/mlp.h"
+#include "stroke/online.h"
+#include "stroke/window.h"
 
 namespace ttv::stroke {
 namespace {
@@ -75,6 +81,73 @@ void BM_TrainEpoch(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * 800);
 }
 BENCHMARK(BM_TrainEpoch)->Unit(benchmark::kMillisecond);
+
+// A second of poses at 150 fps: a swing through (-2, -0.2, 0.2) peaking at 4 m/s at t = 0.6 s.
+std::vector<PoseSample> SwingPoses() {
+  std::vector<PoseSample> poses;
+  for (int k = 0; k < 150; ++k) {
+    const double t = k / 150.0, tau = t - 0.6;
+    const double travel = tau < 0 ? 4.0 * tau + 0.5 * 20.0 * tau * tau * (tau > -0.2) : 4.0 * tau - 20.0 * tau * tau;
+    PoseSample p;
+    p.timestamp_ns = static_cast<int64_t>(t * 1e9);
+    p.position = Eigen::Vector3d(-2.0 + travel, -0.2, 0.2);
+    p.normal = Eigen::Vector3d(std::cos(tau), std::sin(tau), 0.0).normalized();
+    poses.push_back(p);
+  }
+  return poses;
+}
+
+void BM_MakeWindow(benchmark::State& state) {
+  const std::vector<PoseSample> poses = SwingPoses();
+  const WindowOptions options;
+  for (auto _ : state) {
+    std::optional<Eigen::VectorXf> w = MakeWindow(options, poses, poses[90].timestamp_ns + 1234567);
+    benchmark::DoNotOptimize(w->data());
+  }
+}
+BENCHMARK(BM_MakeWindow);
+
+Mlp Gate() {
+  MlpShape shape;
+  shape.hidden = 32;
+  shape.classes = 2;
+  return Mlp::Create(shape, 2).value();
+}
+
+// Window, gate and classifier, as at a confirmed swing peak (the inference target: <= 20 us).
+void BM_ClassifyWindow(benchmark::State& state) {
+  const std::vector<PoseSample> poses = SwingPoses();
+  const Mlp model = Model(), gate = Gate();
+  const WindowOptions options;
+  for (auto _ : state) {
+    const std::optional<Eigen::VectorXf> w = MakeWindow(options, poses, poses[90].timestamp_ns + 1234567);
+    const Eigen::VectorXf g = gate.Predict(*w);
+    Eigen::VectorXf p = model.Predict(*w);
+    benchmark::DoNotOptimize(g.data());
+    benchmark::DoNotOptimize(p.data());
+  }
+}
+BENCHMARK(BM_ClassifyWindow);
+
+// The classifier's cost per frame over a whole swing (mostly speed updates; one classification).
+void BM_ClassifierFrame(benchmark::State& state) {
+  const std::vector<PoseSample> poses = SwingPoses();
+  StrokeClassifierOptions options;
+  options.gate_threshold = 0.0;
+  int64_t frames = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    std::unique_ptr<StrokeClassifier> classifier = StrokeClassifier::Create(options, Model(), Gate()).value();
+    state.ResumeTiming();
+    for (size_t k = 0; k < poses.size(); ++k) {
+      std::optional<StrokeEvent> e = classifier->Update(k, &poses[k], nullptr);
+      benchmark::DoNotOptimize(e);
+    }
+    frames += static_cast<int64_t>(poses.size());
+  }
+  state.SetItemsProcessed(frames);
+}
+BENCHMARK(BM_ClassifierFrame)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace ttv::stroke
