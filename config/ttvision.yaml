@@ -70,5 +70,5 @@ stroke:                    # online stroke classification (server/stroke/online.
   model_path: config/models/strokes_pose.bin  # the classifier, 180-128-5 (config/models/README.md)
   gate_path: config/models/strokes_gate.bin   # stroke or not at a swing's peak, 180-32-2
   gate_threshold: 0.5      # without a ball: classify a swing peak when the gate's p(stroke) >= this
-  min_interval_s: 0.2      # never two strokes closer than this
+  min_interval_s: 0.5      # never two strokes closer than this (a return swing comes sooner)
   ball_contact_distance_m: 0.5  # a ball leaving within this of the racket triggers at once

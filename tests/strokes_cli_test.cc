@@ -57,7 +57,7 @@ TEST_F(Strokes, DatasetTrainTest) {
                                   " --out " + position).exit_code, 0);
   run = RunTtvision(dir_, "strokes test --data " + (dir_ / "windows.csv").string() + " --model " + position);
   EXPECT_EQ(run.exit_code, 2);
-  EXPECT_NE(run.err.find("90-128-5"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("model has 90-128-5, expected 180-*-5"), std::string::npos) << run.err;
 }
 
 TEST_F(Strokes, TheGateTrainsOnTheSwingPeaks) {

@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -49,8 +50,8 @@ int RunDataset(const std::vector<std::string>& args) {
   ArgParser parser("strokes dataset",
                    "Render a stroke scenario for each seed, run the racket pipeline on it and write one labelled "
                    "30-sample pose window per stroke ending at its contact (the swing's peak speed), kind "
-                   "`contact`, and one at every swing peak the online segmenter finds, kind `peak` (type 0 when no "
-                   "contact lies within 3 frames: the gate's negatives), as CSV: seed,stroke,type,player,kind,v0..v179 "
+                   "`contact`, and for the gate one at every swing peak the online segmenter finds, kind `peak` "
+                   "(type 0 when no contact lies within 3 frames); as CSV: seed,stroke,type,player,kind,v0..v179 "
                    "(type 1..5 as ttvision.v1.StrokeType).");
   parser.Option("out", "FILE.csv", "windows to write (replaced atomically)");
   parser.Option("scenario", "NAME|FILE", "a stroke scenario", "strokes");
@@ -155,7 +156,7 @@ int RunDataset(const std::vector<std::string>& args) {
       ++written;
       ++per_type[static_cast<size_t>(type - 1)];
     }
-    // The swing peaks the online classifier would see, matched to the contacts.
+    // The swing peaks the online classifier would see, matched to the contacts within 3 frames.
     const double tolerance_ns = 3.0e9 / sim.rig().frame_rate;
     stroke::SwingSegmenter segmenter{stroke::SwingOptions{}};
     std::vector<stroke::PoseSample> seen;
@@ -190,6 +191,7 @@ int RunDataset(const std::vector<std::string>& args) {
 struct Windows {
   Eigen::MatrixXf x;  // inputs x n
   std::vector<int> labels;  // 0..4
+  std::vector<std::string> names;  // per window: "FILE:LINE (seed S, stroke K)"
 };
 
 // Reads the CSVs of `strokes dataset`, keeping the values of `features`: the contact windows
@@ -201,6 +203,7 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
   chosen.features = features;
   std::vector<std::vector<float>> rows;
   std::vector<int> labels;
+  std::vector<std::string> names;
   for (const std::string& path : paths) {
     Result<std::string> text = ReadFileToString(path);
     if (!text.ok()) return text.status();
@@ -234,12 +237,12 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
       }
       int type = 0;
       const auto [end, error] = std::from_chars(cells[2].data(), cells[2].data() + cells[2].size(), type);
-      if (error != std::errc() || end != cells[2].data() + cells[2].size() || type < (kind == "peak" ? 0 : 1) ||
+      if (error != std::errc() || end != cells[2].data() + cells[2].size() || type < (kind == "contact" ? 1 : 0) ||
           type > kTypes) {
-        return Status::Invalid(StrCat(path, ":", number, ": type '", cells[2], "' is not ", kind == "peak" ? "0" : "1",
+        return Status::Invalid(StrCat(path, ":", number, ": type '", cells[2], "' is not ", kind == "contact" ? "1" : "0",
                                       "..5"));
       }
-      if ((kind == "peak") != gate) continue;
+      if ((kind != "contact") != gate) continue;
       std::vector<float> values(static_cast<size_t>(chosen.size()));
       const int k = stroke::ValuesPerSample(features);
       for (int i = 0; i < full.size(); ++i) {
@@ -255,6 +258,7 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
         else if (features == stroke::WindowFeatures::kOrientation && component >= 3) values[static_cast<size_t>(sample * k + component - 3)] = v;
       }
       rows.push_back(std::move(values));
+      names.push_back(StrCat(path, ":", number, " (seed ", cells[0], ", stroke ", cells[1], ")"));
       labels.push_back(gate ? (type > 0 ? 1 : 0) : type - 1);
     }
   }
@@ -265,6 +269,7 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
     w.x.col(static_cast<Eigen::Index>(j)) = Eigen::Map<const Eigen::VectorXf>(rows[j].data(), chosen.size());
   }
   w.labels = std::move(labels);
+  w.names = std::move(names);
   return w;
 }
 
@@ -310,6 +315,7 @@ int RunTrain(const std::vector<std::string>& args) {
   parser.Option("out", "MODEL", "model file to write (replaced atomically)");
   parser.Option("features", "pose|position|orientation", "the window's values (Table 2)", "pose");
   parser.Option("epochs", "N", "training epochs", "60");
+  parser.Option("hidden", "N", "hidden units (default: 128, the gate 32)");
   parser.Option("seed", "N", "split, initialisation, shuffling and dropout seed", "1");
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("data") || !parser.Has("out")) return parser.BadInput("--data and --out are required");
@@ -329,6 +335,10 @@ int RunTrain(const std::vector<std::string>& args) {
   if (gate) {
     shape.hidden = 32;
     shape.classes = 2;
+  }
+  if (parser.Has("hidden")) {
+    shape.hidden = static_cast<int>(std::strtol(parser.Get("hidden").c_str(), &end, 10));
+    if (*end != '\0' || shape.hidden < 1) return parser.BadInput("--hidden: expected a positive integer");
   }
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   Result<stroke::TrainedMlp> trained =
@@ -359,6 +369,7 @@ int RunTest(const std::vector<std::string>& args) {
   parser.Option("data", "FILE.csv[,FILE.csv...]", "windows to test on");
   parser.Option("model", "MODEL", "model file from `strokes train`");
   parser.Flag("gate", "test a gate (from `strokes train --gate`) on the swing-peak windows");
+  parser.Flag("errors", "also list the windows classified wrongly, with the probabilities");
   parser.Option("features", "pose|position|orientation", "the window's values the model was trained on", "pose");
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("data") || !parser.Has("model")) return parser.BadInput("--data and --model are required");
@@ -367,18 +378,28 @@ int RunTest(const std::vector<std::string>& args) {
   const bool gate = parser.IsSet("gate");
   Result<Windows> data = ReadWindows(Split(parser.Get("data")), features, gate);
   if (!data.ok()) return parser.BadInput(data.status().ToString());
-  stroke::MlpShape shape;
-  shape.inputs = static_cast<int>(data->x.rows());
-  if (gate) {
-    shape.hidden = 32;
-    shape.classes = 2;
-  }
-  Result<stroke::Mlp> model = stroke::Mlp::Load(parser.Get("model"), shape);
+  Result<stroke::Mlp> model = stroke::Mlp::Load(parser.Get("model"));
   if (!model.ok()) return parser.BadInput(model.status().ToString());
+  const int classes = gate ? 2 : kTypes;
+  if (model->shape().inputs != data->x.rows() || model->shape().classes != classes) {
+    return parser.BadInput(StrCat(parser.Get("model"), ": model has ", model->shape().ToString(), ", expected ",
+                                  data->x.rows(), "-*-", classes, gate ? " (a gate)" : ""));
+  }
   Result<stroke::Evaluation> e = stroke::Evaluate(*model, data->x, data->labels);
   if (!e.ok()) return parser.BadInput(e.status().ToString());
   std::printf("accuracy %.2f %% on %lld windows\n", 100.0 * e->accuracy, static_cast<long long>(data->x.cols()));
   PrintConfusion(e->confusion);
+  if (parser.IsSet("errors")) {
+    const Eigen::MatrixXf p = model->PredictBatch(data->x);
+    for (Eigen::Index j = 0; j < p.cols(); ++j) {
+      Eigen::Index best = 0;
+      p.col(j).maxCoeff(&best);
+      if (static_cast<int>(best) == data->labels[static_cast<size_t>(j)]) continue;
+      const auto label = [&](Eigen::Index i) { return gate ? kGateLabels[i] : kLabels[i] + 12; };
+      std::printf("%s: %s taken for %s (p %.3f, true class p %.3f)\n", data->names[static_cast<size_t>(j)].c_str(),
+                  label(data->labels[static_cast<size_t>(j)]), label(best), p(best, j), p(data->labels[static_cast<size_t>(j)], j));
+    }
+  }
   return kExitOk;
 }
 

@@ -169,11 +169,14 @@ void ReadStrokeStageOptions(ConfigSection section, StrokeStageOptions* options) 
   section.Get("ball_min_vx_mps", &c.ball_min_vx_mps);
   section.Get("ball_contact_distance_m", &c.ball_contact_distance_m);
   ConfigSection w = section.Section("swing");
+  w.Get("speed_span", &c.swing.speed_span);
   w.Get("rest_speed_mps", &c.swing.rest_speed_mps);
   w.Get("min_peak_speed_mps", &c.swing.min_peak_speed_mps);
   w.Get("confirm_drop_fraction", &c.swing.confirm_drop_fraction);
   w.Get("confirm_samples", &c.swing.confirm_samples);
   w.Get("confirm_after_s", &c.swing.confirm_after_s);
+  w.Get("fit_above_fraction", &c.swing.fit_above_fraction);
+  w.Get("max_fit_half_width_s", &c.swing.max_fit_half_width_s);
   w.Get("fit_half_width_s", &c.swing.fit_half_width_s);
   w.Get("knot_range_s", &c.swing.knot_range_s);
   w.Check(c.swing.Check());

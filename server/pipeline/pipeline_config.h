@@ -50,8 +50,9 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options);
 
 // The `stroke` section: {enabled, model_path, gate_path, gate_threshold, min_interval_s,
 //   ball_min_vx_mps, ball_contact_distance_m,
-//   swing: {rest_speed_mps, min_peak_speed_mps, confirm_drop_fraction, confirm_samples,
-//           confirm_after_s, fit_half_width_s, knot_range_s}}
+//   swing: {speed_span, rest_speed_mps, min_peak_speed_mps, confirm_drop_fraction, confirm_samples,
+//           confirm_after_s, fit_above_fraction, max_fit_half_width_s, fit_half_width_s,
+//           knot_range_s}}
 void ReadStrokeStageOptions(ConfigSection section, StrokeStageOptions* options);
 
 }  // namespace ttv

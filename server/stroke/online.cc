@@ -28,6 +28,9 @@ Status SwingOptions::Check() const {
   TTV_OPTION_LT(rearm_fraction, 1.0);
   TTV_OPTION_GT(fit_half_width_s, 0.0);
   TTV_OPTION_GE(knot_range_s, 0.0);
+  TTV_OPTION_GE(fit_above_fraction, 0.0);
+  TTV_OPTION_LT(fit_above_fraction, 1.0);
+  TTV_OPTION_GT(max_fit_half_width_s, 0.0);
   return Status::Ok();
 }
 
@@ -168,6 +171,22 @@ std::optional<SwingPeak> SwingSegmenter::Refine(size_t peak_index, int64_t now_n
   SwingPeak peak{top.timestamp_ns, top.mps, now_ns};
   const double half = options_.fit_half_width_s;
   std::vector<std::pair<double, double>> samples;  // (t - top, speed)
+  if (options_.fit_above_fraction > 0.0) {
+    // The samples around the peak above the fraction of its speed, contiguous.
+    const double floor = options_.fit_above_fraction * top.mps;
+    size_t nearest = 0;
+    for (size_t i = 0; i < fine_.size(); ++i) {
+      if (std::abs(fine_[i].timestamp_ns - top.timestamp_ns) < std::abs(fine_[nearest].timestamp_ns - top.timestamp_ns)) nearest = i;
+    }
+    size_t first = nearest, last = nearest;
+    const int64_t reach = static_cast<int64_t>(options_.max_fit_half_width_s * 1e9);
+    while (first > 0 && fine_[first - 1].mps >= floor && top.timestamp_ns - fine_[first - 1].timestamp_ns <= reach) --first;
+    while (last + 1 < fine_.size() && fine_[last + 1].mps >= floor && fine_[last + 1].timestamp_ns - top.timestamp_ns <= reach) ++last;
+    for (size_t i = first; i <= last; ++i) samples.emplace_back(Seconds(fine_[i].timestamp_ns - top.timestamp_ns), fine_[i].mps);
+    const KinkFit fit = FitKink(samples, 0.0, options_.knot_range_s, 1e9, 1e9);
+    if (std::isfinite(fit.sse)) peak.timestamp_ns = top.timestamp_ns + std::llround(fit.knot * 1e9);
+    return peak;
+  }
   for (const Speed& s : fine_) {
     const double t = Seconds(s.timestamp_ns - top.timestamp_ns);
     if (std::abs(t) <= half + options_.knot_range_s) samples.emplace_back(t, s.mps);

@@ -11,8 +11,10 @@
 //   refined by fitting a continuous two-piece linear speed (constant acceleration into the peak,
 //   constant deceleration out of it) to the speeds between consecutive poses (at their
 //   midpoints, exact for a constant acceleration; the smoothed speed would move the knot towards
-//   the gentler slope) within fit_half_width_s of it, the knot on a 0.5 ms grid within knot_range_s of
-//   the fastest sample. Peaks below min_peak_speed_mps are ignored.
+//   the gentler slope) around the peak that stay above fit_above_fraction of its speed, the knot
+//   on a 0.5 ms grid within knot_range_s of the fastest sample. Fitting most of the swing rather
+//   than the top alone matters on a slow swing, whose hand tremor (a few mm at ~10 Hz) moves the
+//   fastest instant by tens of ms. Peaks below min_peak_speed_mps are ignored.
 // - Not every swing is a stroke: the back-swing and the return to the ready pose are swings too,
 //   and in our simulator (as in play) they can be as fast as a slow stroke. Without a ball, a
 //   confirmed peak goes to the gate, a second MLP (180-32-2, trained by `ttvision strokes train
@@ -52,8 +54,13 @@ struct SwingOptions {
   int confirm_samples = 2;
   double confirm_after_s = 0.02;
   double rearm_fraction = 0.75;       // a peak after a dip below this share of the previous one
+  // The fit's samples: those around the peak whose speed is at least fit_above_fraction of the
+  // peak's, at most max_fit_half_width_s from it; with fit_above_fraction 0, those within
+  // fit_half_width_s.
+  double fit_above_fraction = 0.3;
+  double max_fit_half_width_s = 0.3;
   double fit_half_width_s = 0.04;
-  double knot_range_s = 0.01;         // the knot's search range around the fastest sample
+  double knot_range_s = 0.04;         // the knot's search range around the fastest sample
 
   Status Check() const;
 };
@@ -128,7 +135,7 @@ struct StrokeClassifierOptions {
   WindowOptions window;  // must be the one the model was trained on (kPose)
   SwingOptions swing;
   double gate_threshold = 0.5;
-  double min_interval_s = 0.2;
+  double min_interval_s = 0.5;  // players need longer between two strokes; a return swing comes sooner
   double ball_min_vx_mps = 1.0;
   double ball_contact_distance_m = 0.5;
 

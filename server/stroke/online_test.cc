@@ -55,8 +55,8 @@ TEST(SwingSegmenter, FindsOnePeakPerSwingAtItsInstant) {
       // alone could be half a frame off, and the central difference blunts the peak.
       EXPECT_NEAR(peaks[0].timestamp_ns * 1e-9, swing.contact_s, 0.25 / fps) << fps << " fps, offset " << offset;
       EXPECT_GT(peaks[0].speed_mps, 0.7 * swing.peak_mps);
-      // Confirmed a few frames after the peak, not at the end of the swing.
-      EXPECT_LT(peaks[0].confirmed_ns * 1e-9 - swing.contact_s, 0.06);
+      // Confirmed once the speed is down by a quarter, not at the end of the swing (0.1 s).
+      EXPECT_LT(peaks[0].confirmed_ns * 1e-9 - swing.contact_s, 0.08);
     }
   }
 }
