@@ -220,6 +220,12 @@ TEST_F(Process, RacketDuringStrokesIsTrackedBySpeed) {
   EXPECT_LE(racket["below_3_mps"]["position_error_m"]["mean"].as<double>(), 0.006) << run.out;
   ASSERT_EQ(racket["by_speed"].size(), 5u) << run.out;
   EXPECT_GT(racket["by_speed"][0]["frames_visible"].as<int>() + racket["by_speed"][1]["frames_visible"].as<int>(), 100);
+  // The pipeline classifies the strokes online (no ball: at the swing's peak speed).
+  const YAML::Node strokes = YAML::Load(run.out)["strokes"];
+  ASSERT_GE(strokes["truth"].as<int>(), 2) << run.out;
+  EXPECT_GE(strokes["matched"].as<int>(), strokes["truth"].as<int>() - 1) << run.out;
+  EXPECT_EQ(strokes["duplicates"].as<int>(), 0) << run.out;
+  EXPECT_NE(Slurp(out).find("STROKE_TRIGGER_PEAK_SPEED"), std::string::npos);
 }
 
 }  // namespace

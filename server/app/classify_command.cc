@@ -49,7 +49,7 @@ int RunClassify(const std::vector<std::string>& args) {
   int per_type[stroke::kNumStrokeTypes + 1] = {};
   for (size_t row = 0; row < poses->size(); ++row) {
     const stroke::PoseSample& pose = (*poses)[row];
-    const std::optional<stroke::StrokeEvent> event = (*classifier)->Update(row, &pose, nullptr);
+    const std::optional<stroke::StrokeEvent> event = (*classifier)->Update(row, pose.timestamp_ns, &pose, nullptr);
     if (!event) continue;
     ttvision::v1::Envelope envelope;
     ToMessage(*event, envelope.mutable_stroke());

@@ -64,7 +64,10 @@ class PipelineImpl final : public Pipeline {
       const ball::BallTrackState& b = *result->ball;
       ball = stroke::BallSample{b.timestamp_ns, b.position, b.velocity, b.track_id, b.measured};
     }
-    result->stroke = strokes_->Update(frame, pose ? &*pose : nullptr, ball ? &*ball : nullptr);
+    int64_t now_ns = pose ? pose->timestamp_ns : 0;
+    for (const CameraResult& c : result->cameras) now_ns = std::max(now_ns, c.timestamp_ns);
+    if (result->ball) now_ns = std::max(now_ns, result->ball->timestamp_ns);
+    result->stroke = strokes_->Update(frame, now_ns, pose ? &*pose : nullptr, ball ? &*ball : nullptr);
   }
 
   // The nearest and farthest a racket in the volume can be from the camera.

@@ -140,7 +140,7 @@ void BM_ClassifierFrame(benchmark::State& state) {
     std::unique_ptr<StrokeClassifier> classifier = StrokeClassifier::Create(options, Model(), Gate()).value();
     state.ResumeTiming();
     for (size_t k = 0; k < poses.size(); ++k) {
-      std::optional<StrokeEvent> e = classifier->Update(k, &poses[k], nullptr);
+      std::optional<StrokeEvent> e = classifier->Update(k, poses[k].timestamp_ns, &poses[k], nullptr);
       benchmark::DoNotOptimize(e);
     }
     frames += static_cast<int64_t>(poses.size());

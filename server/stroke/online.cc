@@ -35,6 +35,16 @@ Status SwingOptions::Check() const {
 }
 
 std::optional<SwingPeak> SwingSegmenter::Add(const PoseSample& pose) {
+  std::optional<SwingPeak> flushed;
+  if (!poses_.empty() && pose.timestamp_ns > poses_.back().timestamp_ns &&
+      Seconds(pose.timestamp_ns - poses_.back().timestamp_ns) > options_.max_gap_s) {
+    flushed = Flush();
+  }
+  std::optional<SwingPeak> confirmed = AddPose(pose);
+  return flushed ? flushed : confirmed;
+}
+
+std::optional<SwingPeak> SwingSegmenter::AddPose(const PoseSample& pose) {
   if (!poses_.empty() && pose.timestamp_ns <= poses_.back().timestamp_ns) return std::nullopt;
   if (!poses_.empty()) {
     const PoseSample& previous = poses_.back();
@@ -122,6 +132,19 @@ std::optional<SwingPeak> SwingSegmenter::CurrentPeak() const {
 }
 
 void SwingSegmenter::TakeCurrent() { taken_ = true; }
+
+std::optional<SwingPeak> SwingSegmenter::Flush() {
+  std::optional<SwingPeak> peak;
+  if (armed_ && !taken_ && peak_ && !poses_.empty() && speeds_[*peak_].mps >= options_.min_peak_speed_mps) {
+    peak = Refine(*peak_, poses_.back().timestamp_ns);
+  }
+  armed_ = true;
+  taken_ = false;
+  peak_.reset();
+  below_ = 0;
+  valley_mps_ = 0.0;
+  return peak;
+}
 
 // Two-piece linear fit of the speeds around the fastest sample (header comment).
 namespace {
@@ -273,9 +296,17 @@ std::optional<StrokeEvent> StrokeClassifier::Classify(uint64_t frame,
   return event;
 }
 
-std::optional<StrokeEvent> StrokeClassifier::Update(uint64_t frame, const PoseSample* racket, const BallSample* ball) {
+std::optional<StrokeEvent> StrokeClassifier::Update(uint64_t frame,
+                                                    int64_t now_ns,
+                                                    const PoseSample* racket,
+                                                    const BallSample* ball) {
   std::optional<SwingPeak> confirmed;
-  if (racket) confirmed = swings_.Add(*racket);
+  if (racket) {
+    confirmed = swings_.Add(*racket);
+  } else if (!swings_.poses().empty() &&
+             Seconds(now_ns - swings_.poses().back().timestamp_ns) > options_.swing.max_gap_s) {
+    confirmed = swings_.Flush();
+  }
   bool ball_left = false;
   if (ball && ball->measured && ball->velocity.x() >= options_.ball_min_vx_mps &&
       (!last_ball_track_ || ball->track_id != *last_ball_track_) && !swings_.poses().empty()) {

@@ -29,6 +29,9 @@
 // - Never two events for one swing: a peak within min_interval_s of the previous event's is
 //   dropped.
 //
+// - Tracking lost (a gap over max_gap_s) ends the swing under way: its peak so far is taken as
+//   confirmed.
+//
 // Deterministic; not thread-safe (one per racket stream). Poses must come in time order.
 #pragma once
 
@@ -83,6 +86,9 @@ class SwingSegmenter {
   std::optional<SwingPeak> CurrentPeak() const;
   // Marks the swing under way as classified: its peak will not be confirmed again.
   void TakeCurrent();
+  // Tracking was lost: the swing under way ends. Returns its peak (refined over the speeds
+  // known), if one above min_peak_speed_mps was pending. Add does this itself on a gap.
+  std::optional<SwingPeak> Flush();
   // The poses kept (about the last second), oldest first.
   const std::deque<PoseSample>& poses() const { return poses_; }
 
@@ -92,6 +98,7 @@ class SwingSegmenter {
     double mps;
   };
   std::optional<SwingPeak> Refine(size_t peak_index, int64_t now_ns) const;
+  std::optional<SwingPeak> AddPose(const PoseSample& pose);
 
   SwingOptions options_;
   std::deque<PoseSample> poses_;
@@ -153,9 +160,11 @@ class StrokeClassifier {
                                                         const std::string& model_path,
                                                         const std::string& gate_path);
 
-  // One frame: the racket's measured pose (nullptr if none this frame) and the ball's state
-  // (nullptr if none). Returns the stroke classified at this frame, if any.
-  std::optional<StrokeEvent> Update(uint64_t frame, const PoseSample* racket, const BallSample* ball);
+  // One frame at `now_ns` (its newest timestamp): the racket's pose (nullptr if none this
+  // frame) and the ball's state (nullptr if none). Returns the stroke classified at this frame,
+  // if any. Without a pose for swing.max_gap_s, the swing under way ends (SwingSegmenter::Flush)
+  // and its peak goes to the gate: a racket lost from view right after a fast contact.
+  std::optional<StrokeEvent> Update(uint64_t frame, int64_t now_ns, const PoseSample* racket, const BallSample* ball);
 
  private:
   StrokeClassifier(const StrokeClassifierOptions& options, Mlp model, Mlp gate);

@@ -92,7 +92,7 @@ TEST(StrokeClassifier, OneEventPerSwingAtThePeak) {
   uint64_t frame = 0;
   for (double t = 0.0; t < 2.0; t += 1.0 / 150.0, ++frame) {
     const PoseSample pose = PoseAt(swing, t);
-    if (std::optional<StrokeEvent> e = classifier->Update(frame, &pose, nullptr)) events.push_back(*e);
+    if (std::optional<StrokeEvent> e = classifier->Update(frame, pose.timestamp_ns, &pose, nullptr)) events.push_back(*e);
   }
   ASSERT_EQ(events.size(), 1u);
   EXPECT_EQ(events[0].type, 4);
@@ -112,7 +112,7 @@ TEST(StrokeClassifier, TheGateRejectsASwingThatIsNoStroke) {
   uint64_t frame = 0;
   for (double t = 0.0; t < 2.0; t += 1.0 / 150.0, ++frame) {
     const PoseSample pose = PoseAt(swing, t);
-    EXPECT_FALSE(classifier->Update(frame, &pose, nullptr).has_value()) << t;
+    EXPECT_FALSE(classifier->Update(frame, pose.timestamp_ns, &pose, nullptr).has_value()) << t;
   }
 }
 
@@ -132,13 +132,32 @@ TEST(StrokeClassifier, TheBallLeavingTheRacketTriggersAtOnceAndOnlyOnce) {
       ball->track_id = 7;
       ball->measured = true;
     }
-    if (std::optional<StrokeEvent> e = classifier->Update(frame, &pose, ball ? &*ball : nullptr)) events.push_back(*e);
+    if (std::optional<StrokeEvent> e = classifier->Update(frame, pose.timestamp_ns, &pose, ball ? &*ball : nullptr)) events.push_back(*e);
   }
   ASSERT_EQ(events.size(), 1u);
   EXPECT_EQ(events[0].trigger, StrokeTrigger::kBallContact);
   EXPECT_EQ(events[0].type, 2);
   EXPECT_LE(events[0].frame, static_cast<uint64_t>(std::ceil((swing.contact_s + 0.015) * 150.0)) + 1);
   EXPECT_NEAR(events[0].timestamp_ns * 1e-9, swing.contact_s, 1.0 / 150.0);
+}
+
+TEST(StrokeClassifier, ARacketLostRightAfterTheContactStillGivesItsStroke) {
+  std::unique_ptr<StrokeClassifier> classifier = Classifier(3, true);
+  const Swing swing;
+  std::vector<StrokeEvent> events;
+  uint64_t frame = 0;
+  for (double t = 0.0; t < 2.0; t += 1.0 / 150.0, ++frame) {
+    const PoseSample pose = PoseAt(swing, t);
+    const bool seen = t < swing.contact_s + 0.02;  // lost three frames after the contact
+    if (std::optional<StrokeEvent> e = classifier->Update(frame, pose.timestamp_ns, seen ? &pose : nullptr, nullptr)) {
+      events.push_back(*e);
+    }
+  }
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(events[0].type, 3);
+  EXPECT_NEAR(events[0].timestamp_ns * 1e-9, swing.contact_s, 2.0 / 150.0);
+  // Decided once the racket has been gone for max_gap_s.
+  EXPECT_LE(events[0].frame, static_cast<uint64_t>((swing.contact_s + 0.02 + 0.06) * 150.0));
 }
 
 TEST(StrokeClassifier, RefusesModelsOfTheWrongShape) {
