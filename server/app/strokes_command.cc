@@ -20,6 +20,8 @@
 #include "app/scenario_args.h"
 #include "core/file_util.h"
 #include "core/time.h"
+#include "eval/plots.h"
+#include "eval/scoring.h"
 #include "pipeline/pipeline.h"
 #include "sim/simulator.h"
 #include "stroke/mlp.h"
@@ -370,6 +372,7 @@ int RunTest(const std::vector<std::string>& args) {
   parser.Option("model", "MODEL", "model file from `strokes train`");
   parser.Flag("gate", "test a gate (from `strokes train --gate`) on the swing-peak windows");
   parser.Flag("errors", "also list the windows classified wrongly, with the probabilities");
+  parser.Option("plot", "FILE.png", "also draw the confusion matrix (the classifier's five types)");
   parser.Option("features", "pose|position|orientation", "the window's values the model was trained on", "pose");
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("data") || !parser.Has("model")) return parser.BadInput("--data and --model are required");
@@ -389,6 +392,16 @@ int RunTest(const std::vector<std::string>& args) {
   if (!e.ok()) return parser.BadInput(e.status().ToString());
   std::printf("accuracy %.2f %% on %lld windows\n", 100.0 * e->accuracy, static_cast<long long>(data->x.cols()));
   PrintConfusion(e->confusion);
+  if (parser.Has("plot") && !gate) {
+    StrokeScore score;
+    for (int r = 0; r < kTypes; ++r) {
+      for (int c = 0; c < kTypes; ++c) score.confusion[static_cast<size_t>(r)][static_cast<size_t>(c)] = static_cast<size_t>(e->confusion(r, c));
+    }
+    score.truth = score.detected = score.matched = static_cast<size_t>(data->x.cols());
+    score.accuracy = e->accuracy;
+    const Status plotted = WriteConfusionPlot(score, parser.Get("plot"));
+    if (!plotted.ok()) return parser.Failure(plotted.ToString());
+  }
   if (parser.IsSet("errors")) {
     const Eigen::MatrixXf p = model->PredictBatch(data->x);
     for (Eigen::Index j = 0; j < p.cols(); ++j) {

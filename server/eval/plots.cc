@@ -202,6 +202,10 @@ cv::Mat SpeedBinsImage(const RacketScore& racket) {
 
 }  // namespace
 
+Status WriteConfusionPlot(const StrokeScore& strokes, const std::string& path) {
+  return WritePng(ConfusionImage(strokes), path);
+}
+
 Result<std::vector<std::string>> WritePlots(const EvalReport& report, const std::string& dir) {
   std::error_code error;
   std::filesystem::create_directories(dir, error);

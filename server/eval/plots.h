@@ -18,5 +18,7 @@ namespace ttv {
 // Histograms span the 99th percentile; rarer outliers are counted in the last bin.
 // Returns the paths written, in that order.
 Result<std::vector<std::string>> WritePlots(const EvalReport& report, const std::string& dir);
+// The 5x5 stroke confusion matrix alone (as stroke_confusion.png), e.g. for `strokes test`.
+Status WriteConfusionPlot(const StrokeScore& strokes, const std::string& path);
 
 }  // namespace ttv
