@@ -121,6 +121,10 @@ TEST_F(Strokes, ClassifyRefusesBadInput) {
   run = RunTtvision(dir_, "classify --poses " + poses.string() + " --out " + (dir_ / "c.jsonl").string());
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("bad_poses.csv:3: t = 0.9 is not after"), std::string::npos) << run.err;
+  std::ofstream(poses, std::ios::trunc) << "t,x,y,z,nx,ny,nz\n1750000000000000000,0,0,0,1,0,0\n";
+  run = RunTtvision(dir_, "classify --poses " + poses.string() + " --out " + (dir_ / "c.jsonl").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("bad_poses.csv:2: t: 1750000000000000000 is too large (t is in seconds)"), std::string::npos) << run.err;
   std::ofstream(poses, std::ios::trunc) << "t,x,y,z,nx,ny\n";
   run = RunTtvision(dir_, "classify --poses " + poses.string() + " --out " + (dir_ / "c.jsonl").string());
   EXPECT_EQ(run.exit_code, 2);

@@ -47,9 +47,13 @@ int RunClassify(const std::vector<std::string>& args) {
   std::string out;
   uint64_t seq = 0;
   int per_type[stroke::kNumStrokeTypes + 1] = {};
-  for (size_t row = 0; row < poses->size(); ++row) {
-    const stroke::PoseSample& pose = (*poses)[row];
-    const std::optional<stroke::StrokeEvent> event = (*classifier)->Update(row, pose.timestamp_ns, &pose, nullptr);
+  for (size_t row = 0; row <= poses->size(); ++row) {
+    // After the last row, one more step without a pose ends a swing still under way.
+    const bool end = row == poses->size();
+    const stroke::PoseSample& pose = (*poses)[end ? row - 1 : row];
+    const int64_t now_ns = end ? pose.timestamp_ns + 1'000'000'000 : pose.timestamp_ns;
+    if (poses->empty()) break;
+    const std::optional<stroke::StrokeEvent> event = (*classifier)->Update(row, now_ns, end ? nullptr : &pose, nullptr);
     if (!event) continue;
     ttvision::v1::Envelope envelope;
     ToMessage(*event, envelope.mutable_stroke());

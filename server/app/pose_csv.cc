@@ -33,9 +33,14 @@ std::vector<std::string> Cells(std::string_view line) {
 // Seconds to nanoseconds without losing the digits of epoch times: the integer and fractional
 // parts separately.
 bool ParseSeconds(const std::string& text, int64_t* ns) {
+  if (text.find_first_not_of("0123456789.eE+-") != std::string::npos) return false;  // no hex, inf, nan
   char* end = nullptr;
   const double value = std::strtod(text.c_str(), &end);
   if (text.empty() || *end != '\0' || !std::isfinite(value) || value < 0.0 || value > 9.2e9) return false;
+  if (text[0] == '-') {
+    *ns = 0;  // "-0"
+    return true;
+  }
   const size_t dot = text.find('.');
   if (dot == std::string::npos || text.find_first_of("eE") != std::string::npos) {
     *ns = std::llround(value * 1e9);
@@ -68,6 +73,11 @@ Result<std::vector<stroke::PoseSample>> ParsePoseCsv(std::string_view text, cons
     }
     stroke::PoseSample pose;
     if (!ParseSeconds(cells[0], &pose.timestamp_ns)) {
+      char* end = nullptr;
+      const double value = std::strtod(cells[0].c_str(), &end);
+      if (!cells[0].empty() && *end == '\0' && value > 9.2e9) {
+        return Status::Invalid(StrCat(where, "t: ", cells[0], " is too large (t is in seconds)"));
+      }
       return Status::Invalid(StrCat(where, "t: not a time in seconds >= 0: \"", cells[0], "\""));
     }
     double v[6];

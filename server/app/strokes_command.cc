@@ -126,7 +126,8 @@ int RunDataset(const std::vector<std::string>& args) {
       for (const cv::Mat& image : set.images) input.images.push_back(&image);
       Result<PipelineResult> result = (*pipeline)->Process(input);
       if (!result.ok()) return parser.Failure(result.status().ToString());
-      if (result->racket && (poses.empty() || result->racket->timestamp_ns > poses.back().timestamp_ns)) {
+      if (result->racket && result->racket->track_id != 0 &&
+          (poses.empty() || result->racket->timestamp_ns > poses.back().timestamp_ns)) {
         poses.push_back({result->racket->timestamp_ns, result->racket->position, result->racket->normal});
       }
       if (tty && (k % 50 == 49 || k + 1 == frames)) {
@@ -153,14 +154,13 @@ int RunDataset(const std::vector<std::string>& args) {
         continue;
       }
       const int type = static_cast<int>(strokes[i].type);
-      if (getenv("TTV_DEBUG_PEAKS")) std::fprintf(stderr, "contact seed %llu t %.4f type %d speed %.2f\n", (unsigned long long)seed, strokes[i].contact_time_s, type, strokes[i].speed_mps);
       write_row(seed, static_cast<long>(i), type, scenario->scene.player, "contact", *w);
       ++written;
       ++per_type[static_cast<size_t>(type - 1)];
     }
     // The swing peaks the online classifier would see, matched to the contacts within 3 frames.
     const double tolerance_ns = 3.0e9 / sim.rig().frame_rate;
-    stroke::SwingSegmenter segmenter{stroke::SwingOptions{}};
+    stroke::SwingSegmenter segmenter{options.stroke.classifier.swing};
     std::vector<stroke::PoseSample> seen;
     for (const stroke::PoseSample& pose : poses) {
       seen.push_back(pose);
@@ -175,7 +175,6 @@ int RunDataset(const std::vector<std::string>& args) {
       }
       const int type = matched >= 0 ? static_cast<int>(strokes[static_cast<size_t>(matched)].type) : 0;
       write_row(seed, matched, type, scenario->scene.player, "peak", *w);
-      if (getenv("TTV_DEBUG_PEAKS")) std::fprintf(stderr, "peak seed %llu t %.4f speed %.2f matched %ld\n", (unsigned long long)seed, (peak->timestamp_ns - scenario->start_time_ns) * 1e-9, peak->speed_mps, matched);
       ++peaks;
       if (matched >= 0) ++peaks_at_contact;
     }

@@ -81,7 +81,10 @@ void ScoreStrokes(const Truth& truth,
     const TruthFrame& frame = truth.frames[i];
     if (!frame.stroke || !frame.stroke->hit) continue;
     size_t first = i, last = i;
-    while (first > 0 && truth.frames[first - 1].stroke && truth.frames[first - 1].stroke->type == frame.stroke->type) --first;
+    while (first > 0 && truth.frames[first - 1].stroke && truth.frames[first - 1].stroke->type == frame.stroke->type &&
+           !truth.frames[first - 1].stroke->hit) {
+      --first;
+    }
     while (last + 1 < truth.frames.size() && truth.frames[last + 1].stroke &&
            truth.frames[last + 1].stroke->type == frame.stroke->type && !truth.frames[last + 1].stroke->hit) {
       ++last;

@@ -58,7 +58,9 @@ class PipelineImpl final : public Pipeline {
 
   void ClassifyStroke(uint64_t frame, PipelineResult* result) {
     std::optional<stroke::PoseSample> pose;
-    if (result->racket) pose = stroke::PoseSample{result->racket->timestamp_ns, result->racket->position, result->racket->normal};
+    if (result->racket && result->racket->track_id != 0) {
+      pose = stroke::PoseSample{result->racket->timestamp_ns, result->racket->position, result->racket->normal};
+    }
     std::optional<stroke::BallSample> ball;
     if (result->ball && result->ball->track_id != 0) {
       const ball::BallTrackState& b = *result->ball;
@@ -393,9 +395,8 @@ Status RacketStageOptions::Check() const {
 
 Status StrokeStageOptions::Check() const {
   TTV_RETURN_IF_ERROR(classifier.Check());
-  if (enabled && (model_path.empty() || gate_path.empty())) {
-    return Status::BadField("model_path", "the stroke stage needs model_path and gate_path");
-  }
+  if (enabled && model_path.empty()) return Status::BadField("model_path", "the stroke stage needs a classifier file");
+  if (enabled && gate_path.empty()) return Status::BadField("gate_path", "the stroke stage needs a gate file");
   return Status::Ok();
 }
 

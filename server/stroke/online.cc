@@ -62,7 +62,11 @@ std::optional<SwingPeak> SwingSegmenter::AddPose(const PoseSample& pose) {
   const PoseSample& a = poses_[m - span];
   const PoseSample& b = poses_.back();
   const double dt = Seconds(b.timestamp_ns - a.timestamp_ns);
-  if (dt > 2.0 * static_cast<double>(span) * options_.max_gap_s) {
+  bool gap = false;
+  for (size_t i = m - span + 1; i < poses_.size(); ++i) {
+    gap = gap || Seconds(poses_[i].timestamp_ns - poses_[i - 1].timestamp_ns) > options_.max_gap_s;
+  }
+  if (gap) {
     // Tracking was lost in between: whatever swing was under way is over.
     armed_ = true;
     taken_ = false;
@@ -76,8 +80,12 @@ std::optional<SwingPeak> SwingSegmenter::AddPose(const PoseSample& pose) {
   while (speeds_.size() > 1 && speed.timestamp_ns - speeds_.front().timestamp_ns > kKeepNs) {
     speeds_.pop_front();
     if (peak_) {
-      if (*peak_ == 0) peak_.reset();
-      else --*peak_;
+      if (*peak_ == 0) {
+        peak_.reset();
+        taken_ = false;
+      } else {
+        --*peak_;
+      }
     }
   }
   const size_t index = speeds_.size() - 1;
@@ -109,8 +117,10 @@ std::optional<SwingPeak> SwingSegmenter::AddPose(const PoseSample& pose) {
     return std::nullopt;
   }
   if (top.mps * options_.rearm_fraction < valley_mps_) {
-    // A ripple on the way down, not a rise: keep looking.
+    // A ripple on the way down, not a rise: keep looking (min_interval_s still keeps a swing
+    // already classified from a second event).
     peak_.reset();
+    taken_ = false;
     below_ = 0;
     valley_mps_ = speed.mps;
     return std::nullopt;
@@ -194,6 +204,7 @@ std::optional<SwingPeak> SwingSegmenter::Refine(size_t peak_index, int64_t now_n
   SwingPeak peak{top.timestamp_ns, top.mps, now_ns};
   const double half = options_.fit_half_width_s;
   std::vector<std::pair<double, double>> samples;  // (t - top, speed)
+  if (fine_.empty()) return peak;
   if (options_.fit_above_fraction > 0.0) {
     // The samples around the peak above the fraction of its speed, contiguous.
     const double floor = options_.fit_above_fraction * top.mps;
@@ -203,8 +214,15 @@ std::optional<SwingPeak> SwingSegmenter::Refine(size_t peak_index, int64_t now_n
     }
     size_t first = nearest, last = nearest;
     const int64_t reach = static_cast<int64_t>(options_.max_fit_half_width_s * 1e9);
-    while (first > 0 && fine_[first - 1].mps >= floor && top.timestamp_ns - fine_[first - 1].timestamp_ns <= reach) --first;
-    while (last + 1 < fine_.size() && fine_[last + 1].mps >= floor && fine_[last + 1].timestamp_ns - top.timestamp_ns <= reach) ++last;
+    const int64_t max_step = static_cast<int64_t>(options_.max_gap_s * 1e9);
+    while (first > 0 && fine_[first - 1].mps >= floor && top.timestamp_ns - fine_[first - 1].timestamp_ns <= reach &&
+           fine_[first].timestamp_ns - fine_[first - 1].timestamp_ns <= max_step) {
+      --first;
+    }
+    while (last + 1 < fine_.size() && fine_[last + 1].mps >= floor && fine_[last + 1].timestamp_ns - top.timestamp_ns <= reach &&
+           fine_[last + 1].timestamp_ns - fine_[last].timestamp_ns <= max_step) {
+      ++last;
+    }
     for (size_t i = first; i <= last; ++i) samples.emplace_back(Seconds(fine_[i].timestamp_ns - top.timestamp_ns), fine_[i].mps);
     const KinkFit fit = FitKink(samples, 0.0, options_.knot_range_s, 1e9, 1e9);
     if (std::isfinite(fit.sse)) peak.timestamp_ns = top.timestamp_ns + std::llround(fit.knot * 1e9);
@@ -233,6 +251,7 @@ Status StrokeClassifierOptions::Check() const {
   TTV_OPTION_LE(gate_threshold, 1.0);
   TTV_OPTION_GE(min_interval_s, 0.0);
   TTV_OPTION_GE(ball_contact_distance_m, 0.0);
+  TTV_OPTION_GE(ball_min_vx_mps, 0.0);
   if (window.features != WindowFeatures::kPose) return Status::BadField("window.features", "must be pose");
   return Status::Ok();
 }
@@ -259,14 +278,17 @@ Result<std::unique_ptr<StrokeClassifier>> StrokeClassifier::Load(const StrokeCla
                                                                  const std::string& model_path,
                                                                  const std::string& gate_path) {
   TTV_RETURN_IF_ERROR(options.Check());
-  MlpShape shape;
-  shape.inputs = options.window.size();
-  Result<Mlp> model = Mlp::Load(model_path, shape);
+  const int inputs = options.window.size();
+  Result<Mlp> model = Mlp::Load(model_path);
   if (!model.ok()) return model.status();
+  if (model->shape().inputs != inputs || model->shape().classes != kNumStrokeTypes) {
+    return Status::Invalid(StrCat(model_path, ": model has ", model->shape().ToString(), ", expected ", inputs, "-*-",
+                                  kNumStrokeTypes, " (from `ttvision strokes train`)"));
+  }
   Result<Mlp> gate = Mlp::Load(gate_path);
   if (!gate.ok()) return gate.status();
-  if (gate->shape().inputs != shape.inputs || gate->shape().classes != 2) {
-    return Status::Invalid(StrCat(gate_path, ": gate has ", gate->shape().ToString(), ", expected ", shape.inputs,
+  if (gate->shape().inputs != inputs || gate->shape().classes != 2) {
+    return Status::Invalid(StrCat(gate_path, ": gate has ", gate->shape().ToString(), ", expected ", inputs,
                                   "-*-2 (from `ttvision strokes train --gate`)"));
   }
   return Create(options, std::move(*model), std::move(*gate));
@@ -312,7 +334,7 @@ std::optional<StrokeEvent> StrokeClassifier::Update(uint64_t frame,
       (!last_ball_track_ || ball->track_id != *last_ball_track_) && !swings_.poses().empty()) {
     const PoseSample& latest = swings_.poses().back();
     ball_left = (ball->position - latest.position).norm() <= options_.ball_contact_distance_m &&
-                std::abs(Seconds(ball->timestamp_ns - latest.timestamp_ns)) <= 0.05;
+                std::abs(Seconds(ball->timestamp_ns - latest.timestamp_ns)) <= options_.swing.max_gap_s;
   }
   if (ball_left) {
     std::optional<SwingPeak> peak = confirmed ? confirmed : swings_.CurrentPeak();

@@ -23,7 +23,7 @@
 //   at the peak: trigger PEAK_SPEED.
 // - With a ball: when a ball state moving towards the robot (velocity x >= ball_min_vx_mps)
 //   under a track id not seen before lies within ball_contact_distance_m of the racket's newest
-//   pose while a swing is under way (its peak so far above min_peak_speed_mps), the ball has
+//   pose (at most swing.max_gap_s apart in time) while a swing is under way (its peak so far above min_peak_speed_mps), the ball has
 //   left the racket: the stroke is classified at once, its window ending at the swing's peak so
 //   far, with no gate: trigger BALL_CONTACT. That swing's peak gives no second event.
 // - Never two events for one swing: a peak within min_interval_s of the previous event's is
@@ -50,7 +50,7 @@ namespace ttv::stroke {
 
 struct SwingOptions {
   int speed_span = 2;                 // samples each side of the central difference
-  double max_gap_s = 0.05;            // poses farther apart than this do not give a speed
+  double max_gap_s = 0.05;            // poses farther apart: tracking was lost (no speed across)
   double rest_speed_mps = 0.5;        // below this the racket is at rest: a new swing may start
   double min_peak_speed_mps = 1.0;    // slower peaks are no swing
   double confirm_drop_fraction = 0.25;
