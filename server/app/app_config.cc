@@ -87,7 +87,8 @@ Result<AppConfig> LoadAppConfig(const std::string& path) {
   ReadPipelineOptions(root.Section("ball"), std::filesystem::path(path).parent_path().string(),
                       &config.pipeline);
   ReadRacketStageOptions(root.Section("racket"), &config.pipeline.racket);
-  ReadStrokeStageOptions(root.Section("stroke"), &config.pipeline.stroke);
+  ReadStrokeStageOptions(root.Section("stroke"), std::filesystem::path(path).parent_path().string(),
+                         &config.pipeline.stroke);
 
   TTV_RETURN_IF_ERROR(reader->Finish());
   return config;

@@ -20,6 +20,12 @@ TEST(AppConfig, ShippedConfigIsValidAndHoldsTheDefaults) {
   EXPECT_EQ(config->source.type, SourceType::kSim);
   EXPECT_EQ(config->source.rig, defaults.source.rig);
   EXPECT_EQ(config->log_level, LogLevel::kInfo);
+  // The stroke models are named relative to the config file, so a copied config folder
+  // (docker/Dockerfile's /etc/ttvision) finds its own.
+  EXPECT_EQ(config->pipeline.stroke.model_path, "config/models/strokes_pose.bin");
+  EXPECT_EQ(config->pipeline.stroke.gate_path, "config/models/strokes_gate.bin");
+  EXPECT_TRUE(fs::exists(config->pipeline.stroke.model_path));
+  EXPECT_TRUE(fs::exists(config->pipeline.stroke.gate_path));
 }
 
 // Each tests/fixtures/config/bad_*.yaml starts with "# expect: <message>".

@@ -1,5 +1,7 @@
 #include "pipeline/pipeline_config.h"
 
+#include <filesystem>
+
 #include "ball/tracker_config.h"
 
 namespace ttv {
@@ -159,10 +161,17 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options) 
   }
 }
 
-void ReadStrokeStageOptions(ConfigSection section, StrokeStageOptions* options) {
+void ReadStrokeStageOptions(ConfigSection section, const std::string& base_dir, StrokeStageOptions* options) {
   section.Get("enabled", &options->enabled);
-  section.Get("model_path", &options->model_path);
-  section.Get("gate_path", &options->gate_path);
+  for (const auto& [key, path] : {std::pair<const char*, std::string*>{"model_path", &options->model_path},
+                                  std::pair<const char*, std::string*>{"gate_path", &options->gate_path}}) {
+    std::string given;
+    section.Get(key, &given);
+    if (given.empty()) continue;
+    std::filesystem::path resolved(given);
+    if (resolved.is_relative() && !base_dir.empty()) resolved = std::filesystem::path(base_dir) / resolved;
+    *path = resolved.string();
+  }
   stroke::StrokeClassifierOptions& c = options->classifier;
   section.Get("gate_threshold", &c.gate_threshold);
   section.Get("min_interval_s", &c.min_interval_s);

@@ -53,6 +53,7 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options);
 //   swing: {speed_span, rest_speed_mps, min_peak_speed_mps, confirm_drop_fraction, confirm_samples,
 //           confirm_after_s, fit_above_fraction, max_fit_half_width_s, fit_half_width_s,
 //           knot_range_s}}
-void ReadStrokeStageOptions(ConfigSection section, StrokeStageOptions* options);
+// model_path and gate_path, when given, are relative to `base_dir` (the config file's folder).
+void ReadStrokeStageOptions(ConfigSection section, const std::string& base_dir, StrokeStageOptions* options);
 
 }  // namespace ttv
