@@ -113,28 +113,23 @@ TEST_F(Strokes, ClassifyFindsTheStrokesOfAPoseSequence) {
 
 TEST_F(Strokes, ClassifyRefusesBadInput) {
   const fs::path poses = dir_ / "bad_poses.csv";
-  std::ofstream(poses) << "t,x,y,z,nx,ny,nz\n1.0,0,0,0,1,0,0\n1.1,0,0,0,abc,0,0\n";
-  auto run = RunTtvision(dir_, "classify --poses " + poses.string() + " --out " + (dir_ / "c.jsonl").string());
-  EXPECT_EQ(run.exit_code, 2);
-  EXPECT_NE(run.err.find("bad_poses.csv:3: nx: not a number"), std::string::npos) << run.err;
-  std::ofstream(poses, std::ios::trunc) << "t,x,y,z,nx,ny,nz\n1.0,0,0,0,1,0,0\n0.9,0,0,0,1,0,0\n";
-  run = RunTtvision(dir_, "classify --poses " + poses.string() + " --out " + (dir_ / "c.jsonl").string());
-  EXPECT_EQ(run.exit_code, 2);
-  EXPECT_NE(run.err.find("bad_poses.csv:3: t = 0.9 is not after"), std::string::npos) << run.err;
-  std::ofstream(poses, std::ios::trunc) << "t,x,y,z,nx,ny,nz\n1750000000000000000,0,0,0,1,0,0\n";
-  run = RunTtvision(dir_, "classify --poses " + poses.string() + " --out " + (dir_ / "c.jsonl").string());
-  EXPECT_EQ(run.exit_code, 2);
-  EXPECT_NE(run.err.find("bad_poses.csv:2: t: 1750000000000000000 is too large (t is in seconds)"), std::string::npos) << run.err;
-  std::ofstream(poses, std::ios::trunc) << "t,x,y,z,nx,ny\n";
-  run = RunTtvision(dir_, "classify --poses " + poses.string() + " --out " + (dir_ / "c.jsonl").string());
-  EXPECT_EQ(run.exit_code, 2);
-  EXPECT_NE(run.err.find("expected the header t,x,y,z,nx,ny,nz"), std::string::npos) << run.err;
-  std::ofstream(poses, std::ios::trunc) << "t,x,y,z,nx,ny,nz\n1.0,0,0,0,0.1,0,0\n";
-  run = RunTtvision(dir_, "classify --poses " + poses.string() + " --out " + (dir_ / "c.jsonl").string());
-  EXPECT_EQ(run.exit_code, 2);
-  EXPECT_NE(run.err.find("unit vector"), std::string::npos) << run.err;
+  // Each pose CSV is refused (exit 2) with an error that contains the message.
+  const std::pair<const char*, const char*> cases[] = {
+      {"t,x,y,z,nx,ny,nz\n1.0,0,0,0,1,0,0\n1.1,0,0,0,abc,0,0\n", "bad_poses.csv:3: nx: not a number"},
+      {"t,x,y,z,nx,ny,nz\n1.0,0,0,0,1,0,0\n0.9,0,0,0,1,0,0\n", "bad_poses.csv:3: t = 0.9 is not after"},
+      {"t,x,y,z,nx,ny,nz\n1750000000000000000,0,0,0,1,0,0\n",
+       "bad_poses.csv:2: t: 1750000000000000000 is too large (t is in seconds)"},
+      {"t,x,y,z,nx,ny\n", "expected the header t,x,y,z,nx,ny,nz"},
+      {"t,x,y,z,nx,ny,nz\n1.0,0,0,0,0.1,0,0\n", "unit vector"},
+  };
+  for (const auto& [csv, message] : cases) {
+    std::ofstream(poses, std::ios::trunc) << csv;
+    const auto run = RunTtvision(dir_, "classify --poses " + poses.string() + " --out " + (dir_ / "c.jsonl").string());
+    EXPECT_EQ(run.exit_code, 2) << csv;
+    EXPECT_NE(run.err.find(message), std::string::npos) << run.err;
+  }
   // A classifier given as the gate: the shape is named.
-  run = RunTtvision(dir_, "classify --poses " + (dir_ / "poses" / "seed_4.csv").string() +
+  const auto run = RunTtvision(dir_, "classify --poses " + (dir_ / "poses" / "seed_4.csv").string() +
                               " --gate config/models/strokes_pose.bin --out " + (dir_ / "c.jsonl").string());
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("expected 180-*-2"), std::string::npos) << run.err;

@@ -47,21 +47,28 @@ int RunClassify(const std::vector<std::string>& args) {
   std::string out;
   uint64_t seq = 0;
   int per_type[stroke::kNumStrokeTypes + 1] = {};
-  for (size_t row = 0; row <= poses->size(); ++row) {
-    // After the last row, one more step without a pose ends a swing still under way.
-    const bool end = row == poses->size();
-    const stroke::PoseSample& pose = (*poses)[end ? row - 1 : row];
-    const int64_t now_ns = end ? pose.timestamp_ns + 1'000'000'000 : pose.timestamp_ns;
-    if (poses->empty()) break;
-    const std::optional<stroke::StrokeEvent> event = (*classifier)->Update(row, now_ns, end ? nullptr : &pose, nullptr);
-    if (!event) continue;
+  const auto write = [&](const stroke::StrokeEvent& event, int64_t published_ns) {
     ttvision::v1::Envelope envelope;
-    ToMessage(*event, envelope.mutable_stroke());
+    ToMessage(event, envelope.mutable_stroke());
     envelope.set_seq(seq++);
-    envelope.set_publish_time_ns(static_cast<uint64_t>(pose.timestamp_ns));
+    envelope.set_publish_time_ns(static_cast<uint64_t>(published_ns));
     out += EnvelopeToJson(envelope);
     out += '\n';
-    ++per_type[event->type];
+    ++per_type[event.type];
+  };
+  for (size_t row = 0; row < poses->size(); ++row) {
+    const stroke::PoseSample& pose = (*poses)[row];
+    if (const std::optional<stroke::StrokeEvent> event = (*classifier)->Update(row, pose.timestamp_ns, &pose, nullptr)) {
+      write(*event, pose.timestamp_ns);
+    }
+  }
+  if (!poses->empty()) {
+    // A step without a pose after the last row ends a swing still under way.
+    const int64_t last_ns = poses->back().timestamp_ns;
+    if (const std::optional<stroke::StrokeEvent> event =
+            (*classifier)->Update(poses->size(), last_ns + 1'000'000'000, nullptr, nullptr)) {
+      write(*event, last_ns);
+    }
   }
   const Status written = WriteFileAtomically(parser.Get("out"), out);
   if (!written.ok()) return parser.Failure(written.ToString());

@@ -12,24 +12,6 @@ namespace {
 constexpr const char* kColumns[] = {"t", "x", "y", "z", "nx", "ny", "nz"};
 constexpr size_t kNumColumns = 7;
 
-std::string Trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
-  return std::string(s);
-}
-
-std::vector<std::string> Cells(std::string_view line) {
-  std::vector<std::string> cells;
-  size_t start = 0;
-  while (true) {
-    const size_t comma = line.find(',', start);
-    cells.push_back(Trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
-    if (comma == std::string_view::npos) break;
-    start = comma + 1;
-  }
-  return cells;
-}
-
 // Seconds to nanoseconds without losing the digits of epoch times: the integer and fractional
 // parts separately.
 bool ParseSeconds(const std::string& text, int64_t* ns) {
@@ -60,10 +42,10 @@ Result<std::vector<stroke::PoseSample>> ParsePoseCsv(std::string_view text, cons
   bool header = false;
   const Status status = ForEachLine(text, [&](int line, std::string_view content) -> Status {
     const std::string where = StrCat(name, ":", line, ": ");
-    const std::vector<std::string> cells = Cells(content);
+    const std::vector<std::string> cells = SplitCsvLine(content);
     if (!header) {
       if (cells != std::vector<std::string>(kColumns, kColumns + kNumColumns)) {
-        return Status::Invalid(StrCat(where, "expected the header t,x,y,z,nx,ny,nz, got \"", Trim(content), "\""));
+        return Status::Invalid(StrCat(where, "expected the header t,x,y,z,nx,ny,nz, got \"", TrimSpace(content), "\""));
       }
       header = true;
       return Status::Ok();

@@ -20,26 +20,6 @@ namespace {
 
 constexpr int kMaxWarnings = 20;
 
-std::string Trim(std::string_view text) {
-  size_t begin = 0, end = text.size();
-  while (begin < end && std::isspace(static_cast<unsigned char>(text[begin]))) ++begin;
-  while (end > begin && std::isspace(static_cast<unsigned char>(text[end - 1]))) --end;
-  return std::string(text.substr(begin, end - begin));
-}
-
-std::vector<std::string> SplitCells(std::string_view line) {
-  std::vector<std::string> cells;
-  size_t start = 0;
-  while (true) {
-    const size_t comma = line.find(',', start);
-    cells.push_back(
-        Trim(line.substr(start, comma == std::string_view::npos ? comma : comma - start)));
-    if (comma == std::string_view::npos) break;
-    start = comma + 1;
-  }
-  return cells;
-}
-
 struct Row {
   double t = 0.0;
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
@@ -48,7 +28,7 @@ struct Row {
 // One data row, or why it is unusable.
 Result<Row> ParseRow(std::string_view line) {
   static const char* kNames[] = {"t", "x", "y", "z"};
-  const std::vector<std::string> cells = SplitCells(line);
+  const std::vector<std::string> cells = SplitCsvLine(line);
   if (cells.size() != 4) {
     return Status::Invalid(StrCat("expected 4 values (t,x,y,z), got ", cells.size()));
   }
@@ -161,10 +141,10 @@ int RunPredict(const std::vector<std::string>& args) {
   const Status status = ForEachLine(*text, [&](int line, std::string_view content) -> Status {
     const std::string where = StrCat(path, ":", line, ": ");
     if (!header) {
-      const std::vector<std::string> cells = SplitCells(content);
+      const std::vector<std::string> cells = SplitCsvLine(content);
       if (cells != std::vector<std::string>{"t", "x", "y", "z"}) {
         return Status::Invalid(
-            StrCat(where, "expected the header t,x,y,z, got \"", Trim(content), "\""));
+            StrCat(where, "expected the header t,x,y,z, got \"", TrimSpace(content), "\""));
       }
       header = true;
       return Status::Ok();

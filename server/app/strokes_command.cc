@@ -31,9 +31,11 @@
 namespace ttv {
 namespace {
 
-constexpr int kTypes = 5;
-const char* const kLabels[kTypes] = {"STROKE_TYPE_COUNTER_HIT", "STROKE_TYPE_LEFT_SPIN", "STROKE_TYPE_RIGHT_SPIN",
-                                     "STROKE_TYPE_TOP_SPIN", "STROKE_TYPE_BACK_SPIN"};
+constexpr int kTypes = stroke::kNumStrokeTypes;
+// "STROKE_TYPE_TOP_SPIN" for class index 3 (type 4); `short_name`: "TOP_SPIN".
+const char* TypeLabel(int index, bool short_name = true) {
+  return stroke::StrokeTypeLabel(index + 1) + (short_name ? 12 : 0);
+}
 
 // "3" or "1-5".
 bool ParseSeeds(const std::string& text, uint64_t* first, uint64_t* last) {
@@ -98,13 +100,14 @@ int RunDataset(const std::vector<std::string>& args) {
     }
     out << "\n";
   };
+  Result<sim::SimulatorOptions> loaded = sim::LoadScenario(parser.Get("scenario"));
+  if (!loaded.ok()) return parser.BadInput(loaded.status().message());
+  if (auto exit = ApplyScenarioOverrides(parser, &*loaded)) return *exit;
+  if (parser.Has("player")) loaded->scene.player = parser.Get("player");
   for (uint64_t seed = first; seed <= last; ++seed) {
-    Result<sim::SimulatorOptions> scenario = sim::LoadScenario(parser.Get("scenario"));
-    if (!scenario.ok()) return parser.BadInput(scenario.status().message());
-    if (auto exit = ApplyScenarioOverrides(parser, &*scenario)) return *exit;
-    scenario->scene.seed = seed;
-    if (parser.Has("player")) scenario->scene.player = parser.Get("player");
-    Result<std::unique_ptr<sim::Simulator>> simulator = sim::Simulator::Create(*scenario);
+    sim::SimulatorOptions scenario = *loaded;
+    scenario.scene.seed = seed;
+    Result<std::unique_ptr<sim::Simulator>> simulator = sim::Simulator::Create(scenario);
     if (!simulator.ok()) return parser.BadInput(simulator.status().ToString());
     const sim::Simulator& sim = **simulator;
     if (sim.scene().strokes().empty()) return parser.BadInput("scenario '" + parser.Get("scenario") + "' has no strokes");
@@ -114,17 +117,21 @@ int RunDataset(const std::vector<std::string>& args) {
       if (!read.ok()) return parser.BadInput(read.status().ToString());
       poses = std::move(*read);
     }
-    Result<std::unique_ptr<Pipeline>> pipeline = Pipeline::Create(options, sim.rig());
-    if (!pipeline.ok()) return parser.BadInput(pipeline.status().ToString());
+    std::unique_ptr<Pipeline> pipeline;
+    if (!parser.Has("poses-in")) {
+      Result<std::unique_ptr<Pipeline>> created = Pipeline::Create(options, sim.rig());
+      if (!created.ok()) return parser.BadInput(created.status().ToString());
+      pipeline = std::move(*created);
+    }
     sim::FrameSet set;
-    const uint64_t frames = parser.Has("poses-in") ? 0 : sim.num_frames();
+    const uint64_t frames = pipeline ? sim.num_frames() : 0;
     for (uint64_t k = 0; k < frames; ++k) {
       sim.Render(k, &set);
       PipelineInput input;
       input.frame = set.frame;
       input.timestamps_ns = set.timestamps_ns;
       for (const cv::Mat& image : set.images) input.images.push_back(&image);
-      Result<PipelineResult> result = (*pipeline)->Process(input);
+      Result<PipelineResult> result = pipeline->Process(input);
       if (!result.ok()) return parser.Failure(result.status().ToString());
       if (result->racket && result->racket->track_id != 0 &&
           (poses.empty() || result->racket->timestamp_ns > poses.back().timestamp_ns)) {
@@ -146,35 +153,35 @@ int RunDataset(const std::vector<std::string>& args) {
       if (!saved.ok()) return parser.Failure(saved.ToString());
     }
     const std::vector<sim::Stroke>& strokes = sim.scene().strokes();
+    std::vector<int64_t> contacts_ns;
+    for (const sim::Stroke& s : strokes) contacts_ns.push_back(scenario.start_time_ns + SecondsToNanos(s.contact_time_s));
     for (size_t i = 0; i < strokes.size(); ++i) {
-      const int64_t contact_ns = scenario->start_time_ns + SecondsToNanos(strokes[i].contact_time_s);
-      const std::optional<Eigen::VectorXf> w = stroke::MakeWindow(window, poses, contact_ns);
+      const std::optional<Eigen::VectorXf> w = stroke::MakeWindow(window, poses, contacts_ns[i]);
       if (!w) {
         ++skipped;
         continue;
       }
       const int type = static_cast<int>(strokes[i].type);
-      write_row(seed, static_cast<long>(i), type, scenario->scene.player, "contact", *w);
+      write_row(seed, static_cast<long>(i), type, scenario.scene.player, "contact", *w);
       ++written;
       ++per_type[static_cast<size_t>(type - 1)];
     }
     // The swing peaks the online classifier would see, matched to the contacts within 3 frames.
+    // (A peak's window ends before the pose that confirms it, so the whole sequence gives the
+    // same window as the poses seen so far.)
     const double tolerance_ns = 3.0e9 / sim.rig().frame_rate;
     stroke::SwingSegmenter segmenter{options.stroke.classifier.swing};
-    std::vector<stroke::PoseSample> seen;
     for (const stroke::PoseSample& pose : poses) {
-      seen.push_back(pose);
       const std::optional<stroke::SwingPeak> peak = segmenter.Add(pose);
       if (!peak) continue;
-      const std::optional<Eigen::VectorXf> w = stroke::MakeWindow(window, seen, peak->timestamp_ns);
+      const std::optional<Eigen::VectorXf> w = stroke::MakeWindow(window, poses, peak->timestamp_ns);
       if (!w) continue;
       long matched = -1;
       for (size_t i = 0; i < strokes.size(); ++i) {
-        const int64_t contact_ns = scenario->start_time_ns + SecondsToNanos(strokes[i].contact_time_s);
-        if (std::abs(static_cast<double>(peak->timestamp_ns - contact_ns)) <= tolerance_ns) matched = static_cast<long>(i);
+        if (std::abs(static_cast<double>(peak->timestamp_ns - contacts_ns[i])) <= tolerance_ns) matched = static_cast<long>(i);
       }
       const int type = matched >= 0 ? static_cast<int>(strokes[static_cast<size_t>(matched)].type) : 0;
-      write_row(seed, matched, type, scenario->scene.player, "peak", *w);
+      write_row(seed, matched, type, scenario.scene.player, "peak", *w);
       ++peaks;
       if (matched >= 0) ++peaks_at_contact;
     }
@@ -184,7 +191,7 @@ int RunDataset(const std::vector<std::string>& args) {
   if (!saved.ok()) return parser.Failure(saved.ToString());
   std::printf("wrote %zu contact windows to %s (%zu strokes without a full window); per type:", written,
               parser.Get("out").c_str(), skipped);
-  for (int t = 0; t < kTypes; ++t) std::printf(" %s %zu", kLabels[t] + 12, per_type[static_cast<size_t>(t)]);
+  for (int t = 0; t < kTypes; ++t) std::printf(" %s %zu", TypeLabel(t), per_type[static_cast<size_t>(t)]);
   std::printf("\nand %zu swing-peak windows, %zu of them within 3 frames of a contact\n", peaks, peaks_at_contact);
   return kExitOk;
 }
@@ -225,10 +232,7 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
         continue;
       }
       if (line.empty()) continue;
-      std::vector<std::string> cells;
-      std::stringstream cell_stream(line);
-      std::string cell;
-      while (std::getline(cell_stream, cell, ',')) cells.push_back(cell);
+      const std::vector<std::string> cells = SplitCsvLine(line);
       if (cells.size() != lead + static_cast<size_t>(full.size())) {
         return Status::Invalid(StrCat(path, ":", number, ": ", cells.size(), " columns, expected ", lead + full.size()));
       }
@@ -284,7 +288,7 @@ const char* const kGateLabels[2] = {"NO_STROKE", "STROKE"};
 
 void PrintConfusion(const Eigen::MatrixXi& confusion) {
   const bool gate = confusion.rows() == 2;
-  const auto label = [&](int i) { return gate ? kGateLabels[i] : kLabels[i] + 12; };
+  const auto label = [&](int i) { return gate ? kGateLabels[i] : TypeLabel(i); };
   std::printf("confusion (rows true, columns predicted):\n%-12s", "");
   for (int c = 0; c < confusion.cols(); ++c) std::printf(" %11s", label(c));
   std::printf("\n");
@@ -351,8 +355,8 @@ int RunTrain(const std::vector<std::string>& args) {
   std::string command = "ttvision strokes train";
   for (const std::string& a : args) command += " " + a;
   trained->model.set_provenance(command);
-  std::vector<std::string> labels = gate ? std::vector<std::string>(kGateLabels, kGateLabels + 2)
-                                         : std::vector<std::string>(kLabels, kLabels + kTypes);
+  std::vector<std::string> labels;
+  for (int c = 0; c < shape.classes; ++c) labels.push_back(gate ? kGateLabels[c] : TypeLabel(c, false));
   const Status labelled = trained->model.SetLabels(labels);
   if (!labelled.ok()) return parser.Failure(labelled.ToString());
   const Status saved = trained->model.Save(parser.Get("out"));
@@ -407,7 +411,7 @@ int RunTest(const std::vector<std::string>& args) {
       Eigen::Index best = 0;
       p.col(j).maxCoeff(&best);
       if (static_cast<int>(best) == data->labels[static_cast<size_t>(j)]) continue;
-      const auto label = [&](Eigen::Index i) { return gate ? kGateLabels[i] : kLabels[i] + 12; };
+      const auto label = [&](Eigen::Index i) { return gate ? kGateLabels[i] : TypeLabel(i); };
       std::printf("%s: %s taken for %s (p %.3f, true class p %.3f)\n", data->names[static_cast<size_t>(j)].c_str(),
                   label(data->labels[static_cast<size_t>(j)]), label(best), p(best, j), p(data->labels[static_cast<size_t>(j)], j));
     }

@@ -2,6 +2,8 @@
 
 #include <filesystem>
 
+#include "core/file_util.h"
+
 namespace ttv::ball {
 
 void ReadBallTrackerOptions(ConfigSection section,
@@ -14,9 +16,7 @@ void ReadBallTrackerOptions(ConfigSection section,
   std::string coefficients;
   section.Get("bounce_coefficients", &coefficients);
   if (!coefficients.empty()) {
-    std::filesystem::path path(coefficients);
-    if (path.is_relative() && !base_dir.empty()) path = std::filesystem::path(base_dir) / path;
-    const Result<LinearBounceOptions> linear = ReadLinearBounceFile(path.string());
+    const Result<LinearBounceOptions> linear = ReadLinearBounceFile(PathRelativeTo(base_dir, coefficients));
     if (linear.ok()) {
       model.linear = *linear;
     } else {

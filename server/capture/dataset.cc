@@ -12,20 +12,6 @@
 namespace ttv {
 namespace {
 
-std::vector<std::string_view> SplitCsv(std::string_view line) {
-  std::vector<std::string_view> cells;
-  size_t start = 0;
-  for (;;) {
-    const size_t comma = line.find(',', start);
-    std::string_view cell = line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
-    while (!cell.empty() && (cell.back() == '\r' || cell.back() == ' ')) cell.remove_suffix(1);
-    while (!cell.empty() && cell.front() == ' ') cell.remove_prefix(1);
-    cells.push_back(cell);
-    if (comma == std::string_view::npos) return cells;
-    start = comma + 1;
-  }
-}
-
 template <typename T>
 bool ParseInt(std::string_view text, T* value) {
   const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), *value);
@@ -73,7 +59,7 @@ Result<Dataset> Dataset::Open(const std::string& dir) {
   bool header = true;
   size_t columns = 0;
   const Status parsed = ForEachLine(*csv, [&](int line_number, std::string_view line) -> Status {
-    const std::vector<std::string_view> cells = SplitCsv(line);
+    const std::vector<std::string> cells = SplitCsvLine(line);
     const std::string where = StrCat(csv_path, ":", line_number, ": ");
     if (header) {
       header = false;

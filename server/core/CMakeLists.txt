@@ -3,6 +3,7 @@ ttv_add_library(NAME core
        status.cc time.cc triangulation.cc
   DEPS Eigen3::Eigen Threads::Threads
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_calib3d yaml-cpp)
+target_compile_definitions(ttv_core PRIVATE TTV_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 
 ttv_add_test(NAME core_tests
   SRCS ball_physics_test.cc camera_test.cc config_reader_test.cc plane_fit_test.cc ransac_test.cc

@@ -3,9 +3,11 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -67,6 +69,40 @@ Status ForEachLine(std::string_view text,
     TTV_RETURN_IF_ERROR(visit(line_number, line));
   }
   return Status::Ok();
+}
+
+std::string_view TrimSpace(std::string_view text) {
+  while (!text.empty() && std::isspace(static_cast<unsigned char>(text.front()))) text.remove_prefix(1);
+  while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back()))) text.remove_suffix(1);
+  return text;
+}
+
+std::vector<std::string> SplitCsvLine(std::string_view line) {
+  std::vector<std::string> cells;
+  size_t start = 0;
+  while (true) {
+    const size_t comma = line.find(',', start);
+    cells.emplace_back(TrimSpace(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
+    if (comma == std::string_view::npos) return cells;
+    start = comma + 1;
+  }
+}
+
+std::string PathRelativeTo(const std::string& base_dir, const std::string& path) {
+  const std::filesystem::path p(path);
+  if (p.is_absolute() || base_dir.empty()) return path;
+  return (std::filesystem::path(base_dir) / p).string();
+}
+
+std::string ResolveConfigPath(const std::string& path) {
+#ifdef TTV_CONFIG_DIR
+  std::error_code error;
+  if (!std::filesystem::exists(path, error) && path.rfind("config/", 0) == 0) {
+    const std::string built = std::string(TTV_CONFIG_DIR) + path.substr(6);
+    if (std::filesystem::exists(built, error)) return built;
+  }
+#endif
+  return path;
 }
 
 }  // namespace ttv

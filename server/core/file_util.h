@@ -4,6 +4,7 @@
 #include <functional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "core/status.h"
 
@@ -19,5 +20,17 @@ Status WriteFileAtomically(const std::string& path, const std::string& contents)
 // for JSONL and CSV readers; stops at and returns the first error.
 Status ForEachLine(std::string_view text,
                    const std::function<Status(int line_number, std::string_view line)>& visit);
+
+// `text` without leading and trailing whitespace (spaces, tabs, \r, \n).
+std::string_view TrimSpace(std::string_view text);
+// The comma-separated cells of one CSV line, each trimmed (no quoting); "" gives one empty cell.
+std::vector<std::string> SplitCsvLine(std::string_view line);
+
+// `path` when it is absolute or `base_dir` is empty; else `base_dir`/`path`.
+// (Files a config file names are relative to that file's folder.)
+std::string PathRelativeTo(const std::string& base_dir, const std::string& path);
+// `path`, or, when it does not exist as given and starts with "config/", the same file in the
+// source tree's config folder the build came from (for runs outside the source tree).
+std::string ResolveConfigPath(const std::string& path);
 
 }  // namespace ttv

@@ -4,4 +4,3 @@ ttv_add_library(NAME pipeline
   PRIVATE_DEPS ttv_proto)
 
 ttv_add_benchmark(NAME pipeline_benchmark SRCS pipeline_benchmark.cc DEPS ttv_pipeline ttv_sim)
-target_compile_definitions(ttv_pipeline PRIVATE TTV_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

@@ -60,11 +60,8 @@ void AppendEnvelopes(const PipelineResult& result, const Rig& rig,
   if (result.stroke) {
     ttvision::v1::Envelope& e = out->emplace_back();
     ToMessage(*result.stroke, e.mutable_stroke());
-    // Published when classified: the frame's newest timestamp, not the contact's.
-    int64_t published = result.stroke->timestamp_ns;
-    for (const CameraResult& c : result.cameras) published = std::max(published, c.timestamp_ns);
-    if (result.racket) published = std::max(published, result.racket->timestamp_ns);
-    e.set_publish_time_ns(static_cast<uint64_t>(published));
+    // Published when classified, not at the contact.
+    e.set_publish_time_ns(static_cast<uint64_t>(std::max<int64_t>(0, result.stroke->decided_ns)));
   }
 }
 

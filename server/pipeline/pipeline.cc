@@ -1,13 +1,12 @@
 #include "pipeline/pipeline.h"
 
-#include <filesystem>
-
 #include <algorithm>
 #include <chrono>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utility.hpp>
 
 #include "core/ball_physics.h"
+#include "core/file_util.h"
 #include "core/time.h"
 
 namespace ttv {
@@ -398,17 +397,6 @@ Status StrokeStageOptions::Check() const {
   if (enabled && model_path.empty()) return Status::BadField("model_path", "the stroke stage needs a classifier file");
   if (enabled && gate_path.empty()) return Status::BadField("gate_path", "the stroke stage needs a gate file");
   return Status::Ok();
-}
-
-std::string ResolveConfigPath(const std::string& path) {
-#ifdef TTV_CONFIG_DIR
-  std::error_code error;
-  if (!std::filesystem::exists(path, error) && path.rfind("config/", 0) == 0) {
-    const std::string built = std::string(TTV_CONFIG_DIR) + path.substr(6);
-    if (std::filesystem::exists(built, error)) return built;
-  }
-#endif
-  return path;
 }
 
 Status PipelineOptions::Check() const {

@@ -55,9 +55,8 @@ struct RacketStageOptions {
   Status Check() const;
 };
 
-// The stroke stage (stroke/online.h), on the racket's track and the ball's. Model paths that do
-// not exist as given and start with "config/" are also looked up in the source tree's config
-// folder the build came from.
+// The stroke stage (stroke/online.h), on the racket's track and the ball's. The model paths go
+// through ResolveConfigPath (core/file_util.h).
 struct StrokeStageOptions {
   bool enabled = true;  // needs the racket stage
   std::string model_path = "config/models/strokes_pose.bin";
@@ -66,9 +65,6 @@ struct StrokeStageOptions {
 
   Status Check() const;
 };
-
-// `path`, or where the build's config folder has it (see StrokeStageOptions).
-std::string ResolveConfigPath(const std::string& path);
 
 struct PipelineOptions {
   RacketStageOptions racket;

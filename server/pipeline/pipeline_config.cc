@@ -1,8 +1,7 @@
 #include "pipeline/pipeline_config.h"
 
-#include <filesystem>
-
 #include "ball/tracker_config.h"
+#include "core/file_util.h"
 
 namespace ttv {
 
@@ -163,15 +162,11 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options) 
 
 void ReadStrokeStageOptions(ConfigSection section, const std::string& base_dir, StrokeStageOptions* options) {
   section.Get("enabled", &options->enabled);
-  for (const auto& [key, path] : {std::pair<const char*, std::string*>{"model_path", &options->model_path},
-                                  std::pair<const char*, std::string*>{"gate_path", &options->gate_path}}) {
-    std::string given;
-    section.Get(key, &given);
-    if (given.empty()) continue;
-    std::filesystem::path resolved(given);
-    if (resolved.is_relative() && !base_dir.empty()) resolved = std::filesystem::path(base_dir) / resolved;
-    *path = resolved.string();
-  }
+  std::string model_path, gate_path;
+  section.Get("model_path", &model_path);
+  section.Get("gate_path", &gate_path);
+  if (!model_path.empty()) options->model_path = PathRelativeTo(base_dir, model_path);
+  if (!gate_path.empty()) options->gate_path = PathRelativeTo(base_dir, gate_path);
   stroke::StrokeClassifierOptions& c = options->classifier;
   section.Get("gate_threshold", &c.gate_threshold);
   section.Get("min_interval_s", &c.min_interval_s);
@@ -186,7 +181,6 @@ void ReadStrokeStageOptions(ConfigSection section, const std::string& base_dir, 
   w.Get("confirm_after_s", &c.swing.confirm_after_s);
   w.Get("fit_above_fraction", &c.swing.fit_above_fraction);
   w.Get("max_fit_half_width_s", &c.swing.max_fit_half_width_s);
-  w.Get("fit_half_width_s", &c.swing.fit_half_width_s);
   w.Get("knot_range_s", &c.swing.knot_range_s);
   w.Check(c.swing.Check());
   section.Check(options->Check());

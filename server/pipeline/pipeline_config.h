@@ -51,8 +51,7 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options);
 // The `stroke` section: {enabled, model_path, gate_path, gate_threshold, min_interval_s,
 //   ball_min_vx_mps, ball_contact_distance_m,
 //   swing: {speed_span, rest_speed_mps, min_peak_speed_mps, confirm_drop_fraction, confirm_samples,
-//           confirm_after_s, fit_above_fraction, max_fit_half_width_s, fit_half_width_s,
-//           knot_range_s}}
+//           confirm_after_s, fit_above_fraction, max_fit_half_width_s, knot_range_s}}
 // model_path and gate_path, when given, are relative to `base_dir` (the config file's folder).
 void ReadStrokeStageOptions(ConfigSection section, const std::string& base_dir, StrokeStageOptions* options);
 

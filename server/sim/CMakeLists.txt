@@ -11,4 +11,3 @@ ttv_add_test(NAME sim_tests SRCS ball_world_test.cc live_simulator_test.cc rende
 ttv_add_benchmark(NAME sim_benchmark SRCS sim_benchmark.cc DEPS ttv_sim opencv_core)
 # The per-pixel loops of the renderer want the vectoriser.
 set_source_files_properties(renderer.cc PROPERTIES COMPILE_OPTIONS "-O3")
-target_compile_definitions(ttv_sim PRIVATE TTV_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

@@ -66,14 +66,8 @@ Result<SimulatorOptions> LoadScenario(const std::string& name_or_file,
   std::string path = name_or_file;
   if (!fs::exists(path) && name_or_file.find('/') == std::string::npos &&
       name_or_file.find(".yaml") == std::string::npos) {
-    std::string dir = scenarios_dir;
-#ifdef TTV_CONFIG_DIR
     // Outside the source tree, fall back to the scenarios the build came from.
-    if (!fs::is_directory(dir) && scenarios_dir == "config/scenarios") {
-      dir = std::string(TTV_CONFIG_DIR) + "/scenarios";
-    }
-#endif
-    const std::string& scenarios_dir_used = dir;
+    const std::string scenarios_dir_used = ResolveConfigPath(scenarios_dir);
     path = scenarios_dir_used + "/" + name_or_file + ".yaml";
     if (!fs::exists(path)) {
       std::string known;

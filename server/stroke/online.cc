@@ -26,9 +26,8 @@ Status SwingOptions::Check() const {
   TTV_OPTION_GE(confirm_after_s, 0.0);
   TTV_OPTION_GT(rearm_fraction, 0.0);
   TTV_OPTION_LT(rearm_fraction, 1.0);
-  TTV_OPTION_GT(fit_half_width_s, 0.0);
   TTV_OPTION_GE(knot_range_s, 0.0);
-  TTV_OPTION_GE(fit_above_fraction, 0.0);
+  TTV_OPTION_GT(fit_above_fraction, 0.0);
   TTV_OPTION_LT(fit_above_fraction, 1.0);
   TTV_OPTION_GT(max_fit_half_width_s, 0.0);
   return Status::Ok();
@@ -66,15 +65,7 @@ std::optional<SwingPeak> SwingSegmenter::AddPose(const PoseSample& pose) {
   for (size_t i = m - span + 1; i < poses_.size(); ++i) {
     gap = gap || Seconds(poses_[i].timestamp_ns - poses_[i - 1].timestamp_ns) > options_.max_gap_s;
   }
-  if (gap) {
-    // Tracking was lost in between: whatever swing was under way is over.
-    armed_ = true;
-    taken_ = false;
-    peak_.reset();
-    below_ = 0;
-    valley_mps_ = 0.0;
-    return std::nullopt;
-  }
+  if (gap) return std::nullopt;  // no speed across it (Add ended the swing at the gap)
   const Speed speed{poses_[m].timestamp_ns, (b.position - a.position).norm() / dt};
   speeds_.push_back(speed);
   while (speeds_.size() > 1 && speed.timestamp_ns - speeds_.front().timestamp_ns > kKeepNs) {
@@ -94,11 +85,7 @@ std::optional<SwingPeak> SwingSegmenter::AddPose(const PoseSample& pose) {
     if (speed.mps >= options_.rest_speed_mps && speed.mps >= options_.rearm_fraction * last_peak_mps_) {
       return std::nullopt;
     }
-    armed_ = true;
-    taken_ = false;
-    peak_.reset();
-    below_ = 0;
-    valley_mps_ = speed.mps;
+    Rearm(speed.mps);
   }
   if (!peak_) {
     // Falling into the valley; the search begins when the speed rises again.
@@ -148,35 +135,31 @@ std::optional<SwingPeak> SwingSegmenter::Flush() {
   if (armed_ && !taken_ && peak_ && !poses_.empty() && speeds_[*peak_].mps >= options_.min_peak_speed_mps) {
     peak = Refine(*peak_, poses_.back().timestamp_ns);
   }
+  Rearm(0.0);
+  return peak;
+}
+
+void SwingSegmenter::Rearm(double valley_mps) {
   armed_ = true;
   taken_ = false;
   peak_.reset();
   below_ = 0;
-  valley_mps_ = 0.0;
-  return peak;
+  valley_mps_ = valley_mps;
 }
 
-// Two-piece linear fit of the speeds around the fastest sample (header comment).
 namespace {
 
-struct KinkFit {
-  double knot = 0.0;  // s, relative to the samples' origin
-  double peak = 0.0, rise = 0.0, fall = 0.0;  // speed at the knot, m/s; slopes, m/s^2
-  double sse = std::numeric_limits<double>::infinity();
-};
-
-// The continuous two-piece line v = c + a1 min(t - knot, 0) + a2 max(t - knot, 0) through the
-// samples within [knot - before_s, knot + after_s], the knot on a 0.5 ms grid in
-// [centre - range_s, centre + range_s] (at least two samples each side).
-KinkFit FitKink(const std::vector<std::pair<double, double>>& samples, double centre, double range_s,
-                double before_s, double after_s) {
-  KinkFit best;
-  for (double knot = centre - range_s; knot <= centre + range_s + 1e-12; knot += 5e-4) {
+// The knot of the continuous two-piece line v = c + a1 min(t - knot, 0) + a2 max(t - knot, 0)
+// that fits the samples (t, v) best in least squares, on a 0.5 ms grid in [-range_s, range_s]
+// with at least two samples each side; nullopt if no knot has that.
+std::optional<double> FitKink(const std::vector<std::pair<double, double>>& samples, double range_s) {
+  std::optional<double> best;
+  double best_sse = std::numeric_limits<double>::infinity();
+  for (double knot = -range_s; knot <= range_s + 1e-12; knot += 5e-4) {
     int before = 0, after = 0;
     Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
     Eigen::Vector3d atb = Eigen::Vector3d::Zero();
     for (const auto& [t, v] : samples) {
-      if (t < knot - before_s || t > knot + after_s) continue;
       const Eigen::Vector3d row(1.0, std::min(t - knot, 0.0), std::max(t - knot, 0.0));
       (t < knot ? before : after) += 1;
       ata += row * row.transpose();
@@ -186,13 +169,13 @@ KinkFit FitKink(const std::vector<std::pair<double, double>>& samples, double ce
     const Eigen::Vector3d x = ata.ldlt().solve(atb);
     double sse = 0.0;
     for (const auto& [t, v] : samples) {
-      if (t < knot - before_s || t > knot + after_s) continue;
       const double r = x[0] + x[1] * std::min(t - knot, 0.0) + x[2] * std::max(t - knot, 0.0) - v;
       sse += r * r;
     }
-    // Mean squared residual: windows that move with the knot hold different sample counts.
-    sse /= before + after;
-    if (sse < best.sse) best = {knot, x[0], x[1], x[2], sse};
+    if (sse < best_sse) {
+      best_sse = sse;
+      best = knot;
+    }
   }
   return best;
 }
@@ -202,38 +185,27 @@ KinkFit FitKink(const std::vector<std::pair<double, double>>& samples, double ce
 std::optional<SwingPeak> SwingSegmenter::Refine(size_t peak_index, int64_t now_ns) const {
   const Speed& top = speeds_[peak_index];
   SwingPeak peak{top.timestamp_ns, top.mps, now_ns};
-  const double half = options_.fit_half_width_s;
-  std::vector<std::pair<double, double>> samples;  // (t - top, speed)
   if (fine_.empty()) return peak;
-  if (options_.fit_above_fraction > 0.0) {
-    // The samples around the peak above the fraction of its speed, contiguous.
-    const double floor = options_.fit_above_fraction * top.mps;
-    size_t nearest = 0;
-    for (size_t i = 0; i < fine_.size(); ++i) {
-      if (std::abs(fine_[i].timestamp_ns - top.timestamp_ns) < std::abs(fine_[nearest].timestamp_ns - top.timestamp_ns)) nearest = i;
-    }
-    size_t first = nearest, last = nearest;
-    const int64_t reach = static_cast<int64_t>(options_.max_fit_half_width_s * 1e9);
-    const int64_t max_step = static_cast<int64_t>(options_.max_gap_s * 1e9);
-    while (first > 0 && fine_[first - 1].mps >= floor && top.timestamp_ns - fine_[first - 1].timestamp_ns <= reach &&
-           fine_[first].timestamp_ns - fine_[first - 1].timestamp_ns <= max_step) {
-      --first;
-    }
-    while (last + 1 < fine_.size() && fine_[last + 1].mps >= floor && fine_[last + 1].timestamp_ns - top.timestamp_ns <= reach &&
-           fine_[last + 1].timestamp_ns - fine_[last].timestamp_ns <= max_step) {
-      ++last;
-    }
-    for (size_t i = first; i <= last; ++i) samples.emplace_back(Seconds(fine_[i].timestamp_ns - top.timestamp_ns), fine_[i].mps);
-    const KinkFit fit = FitKink(samples, 0.0, options_.knot_range_s, 1e9, 1e9);
-    if (std::isfinite(fit.sse)) peak.timestamp_ns = top.timestamp_ns + std::llround(fit.knot * 1e9);
-    return peak;
+  // The speeds around the peak above fit_above_fraction of it, contiguous, without a gap.
+  const double floor = options_.fit_above_fraction * top.mps;
+  const int64_t reach = static_cast<int64_t>(options_.max_fit_half_width_s * 1e9);
+  const int64_t max_step = static_cast<int64_t>(options_.max_gap_s * 1e9);
+  const auto keep = [&](size_t inner, size_t outer) {
+    return fine_[outer].mps >= floor && std::abs(fine_[outer].timestamp_ns - top.timestamp_ns) <= reach &&
+           std::abs(fine_[inner].timestamp_ns - fine_[outer].timestamp_ns) <= max_step;
+  };
+  size_t nearest = 0;
+  for (size_t i = 0; i < fine_.size(); ++i) {
+    if (std::abs(fine_[i].timestamp_ns - top.timestamp_ns) < std::abs(fine_[nearest].timestamp_ns - top.timestamp_ns)) nearest = i;
   }
-  for (const Speed& s : fine_) {
-    const double t = Seconds(s.timestamp_ns - top.timestamp_ns);
-    if (std::abs(t) <= half + options_.knot_range_s) samples.emplace_back(t, s.mps);
+  size_t first = nearest, last = nearest;
+  while (first > 0 && keep(first, first - 1)) --first;
+  while (last + 1 < fine_.size() && keep(last, last + 1)) ++last;
+  std::vector<std::pair<double, double>> samples;  // (t - top, speed)
+  for (size_t i = first; i <= last; ++i) samples.emplace_back(Seconds(fine_[i].timestamp_ns - top.timestamp_ns), fine_[i].mps);
+  if (const std::optional<double> knot = FitKink(samples, options_.knot_range_s)) {
+    peak.timestamp_ns = top.timestamp_ns + std::llround(*knot * 1e9);
   }
-  const KinkFit fit = FitKink(samples, 0.0, options_.knot_range_s, half, half);
-  if (std::isfinite(fit.sse)) peak.timestamp_ns = top.timestamp_ns + std::llround(fit.knot * 1e9);
   return peak;
 }
 
@@ -294,18 +266,22 @@ Result<std::unique_ptr<StrokeClassifier>> StrokeClassifier::Load(const StrokeCla
   return Create(options, std::move(*model), std::move(*gate));
 }
 
-std::optional<StrokeEvent> StrokeClassifier::Classify(uint64_t frame,
-                                                      const SwingPeak& peak,
-                                                      StrokeTrigger trigger,
-                                                      double gate_probability) {
-  if (last_event_ns_ && Seconds(peak.timestamp_ns - *last_event_ns_) < options_.min_interval_s) return std::nullopt;
+std::optional<Eigen::VectorXf> StrokeClassifier::WindowAt(int64_t end_ns) const {
   const std::vector<PoseSample> poses(swings_.poses().begin(), swings_.poses().end());
-  const std::optional<Eigen::VectorXf> window = MakeWindow(options_.window, poses, peak.timestamp_ns);
-  if (!window) return std::nullopt;
-  const Eigen::VectorXf p = model_.Predict(*window);
+  return MakeWindow(options_.window, poses, end_ns);
+}
+
+StrokeEvent StrokeClassifier::Classify(uint64_t frame,
+                                       int64_t now_ns,
+                                       const SwingPeak& peak,
+                                       const Eigen::VectorXf& window,
+                                       StrokeTrigger trigger,
+                                       double gate_probability) {
+  const Eigen::VectorXf p = model_.Predict(window);
   StrokeEvent event;
   event.frame = frame;
   event.timestamp_ns = peak.timestamp_ns;
+  event.decided_ns = now_ns;
   Eigen::Index best = 0;
   p.maxCoeff(&best);
   event.type = static_cast<int>(best) + 1;
@@ -336,21 +312,20 @@ std::optional<StrokeEvent> StrokeClassifier::Update(uint64_t frame,
     ball_left = (ball->position - latest.position).norm() <= options_.ball_contact_distance_m &&
                 std::abs(Seconds(ball->timestamp_ns - latest.timestamp_ns)) <= options_.swing.max_gap_s;
   }
+  std::optional<SwingPeak> peak = confirmed;
+  if (ball_left && !peak) peak = swings_.CurrentPeak();
+  if (!peak) return std::nullopt;
   if (ball_left) {
-    std::optional<SwingPeak> peak = confirmed ? confirmed : swings_.CurrentPeak();
-    if (peak) {
-      last_ball_track_ = ball->track_id;
-      if (!confirmed) swings_.TakeCurrent();
-      return Classify(frame, *peak, StrokeTrigger::kBallContact, 1.0);
-    }
+    last_ball_track_ = ball->track_id;
+    if (!confirmed) swings_.TakeCurrent();
   }
-  if (!confirmed) return std::nullopt;
-  const std::vector<PoseSample> poses(swings_.poses().begin(), swings_.poses().end());
-  const std::optional<Eigen::VectorXf> window = MakeWindow(options_.window, poses, confirmed->timestamp_ns);
+  if (last_event_ns_ && Seconds(peak->timestamp_ns - *last_event_ns_) < options_.min_interval_s) return std::nullopt;
+  const std::optional<Eigen::VectorXf> window = WindowAt(peak->timestamp_ns);
   if (!window) return std::nullopt;
+  if (ball_left) return Classify(frame, now_ns, *peak, *window, StrokeTrigger::kBallContact, 1.0);
   const double p = gate_.Predict(*window)[1];
   if (p < options_.gate_threshold) return std::nullopt;
-  return Classify(frame, *confirmed, StrokeTrigger::kPeakSpeed, p);
+  return Classify(frame, now_ns, *peak, *window, StrokeTrigger::kPeakSpeed, p);
 }
 
 }  // namespace ttv::stroke

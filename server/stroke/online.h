@@ -58,11 +58,9 @@ struct SwingOptions {
   double confirm_after_s = 0.02;
   double rearm_fraction = 0.75;       // a peak after a dip below this share of the previous one
   // The fit's samples: those around the peak whose speed is at least fit_above_fraction of the
-  // peak's, at most max_fit_half_width_s from it; with fit_above_fraction 0, those within
-  // fit_half_width_s.
+  // peak's, at most max_fit_half_width_s from it.
   double fit_above_fraction = 0.3;
   double max_fit_half_width_s = 0.3;
-  double fit_half_width_s = 0.04;
   double knot_range_s = 0.04;         // the knot's search range around the fastest sample
 
   Status Check() const;
@@ -99,6 +97,7 @@ class SwingSegmenter {
   };
   std::optional<SwingPeak> Refine(size_t peak_index, int64_t now_ns) const;
   std::optional<SwingPeak> AddPose(const PoseSample& pose);
+  void Rearm(double valley_mps);  // look for a new peak, from a valley at this speed
 
   SwingOptions options_;
   std::deque<PoseSample> poses_;
@@ -121,6 +120,7 @@ enum class StrokeTrigger { kBallContact = 1, kPeakSpeed = 2 };  // as ttvision.v
 struct StrokeEvent {
   uint64_t frame = 0;        // frame at which it was classified
   int64_t timestamp_ns = 0;  // the contact: the swing's peak speed
+  int64_t decided_ns = 0;    // the `now_ns` of the Update that classified it
   int type = 0;              // 1..5
   std::array<float, kNumStrokeTypes> probabilities{};  // [i] belongs to type i + 1
   StrokeTrigger trigger = StrokeTrigger::kPeakSpeed;
@@ -168,8 +168,14 @@ class StrokeClassifier {
 
  private:
   StrokeClassifier(const StrokeClassifierOptions& options, Mlp model, Mlp gate);
-  std::optional<StrokeEvent> Classify(uint64_t frame, const SwingPeak& peak, StrokeTrigger trigger,
-                                      double gate_probability);
+  // The window of the poses kept, ending at `end_ns`; nullopt if they do not cover it.
+  std::optional<Eigen::VectorXf> WindowAt(int64_t end_ns) const;
+  StrokeEvent Classify(uint64_t frame,
+                       int64_t now_ns,
+                       const SwingPeak& peak,
+                       const Eigen::VectorXf& window,
+                       StrokeTrigger trigger,
+                       double gate_probability);
 
   StrokeClassifierOptions options_;
   Mlp model_;

@@ -85,15 +85,38 @@ std::unique_ptr<StrokeClassifier> Classifier(int type, bool gate_says_stroke) {
       .value();
 }
 
-TEST(StrokeClassifier, OneEventPerSwingAtThePeak) {
-  std::unique_ptr<StrokeClassifier> classifier = Classifier(4, true);
-  const Swing swing;
+// Two seconds of `swing` at 150 fps through `classifier`: the racket seen until `lost_after_s`
+// after the contact and, with `ball`, the ball's new track leaving the racket from 15 ms after it
+// (confirmed 2-3 frames after the contact).
+std::vector<StrokeEvent> Events(StrokeClassifier* classifier,
+                                const Swing& swing,
+                                double lost_after_s = 1e9,
+                                bool ball = false) {
   std::vector<StrokeEvent> events;
   uint64_t frame = 0;
   for (double t = 0.0; t < 2.0; t += 1.0 / 150.0, ++frame) {
     const PoseSample pose = PoseAt(swing, t);
-    if (std::optional<StrokeEvent> e = classifier->Update(frame, pose.timestamp_ns, &pose, nullptr)) events.push_back(*e);
+    std::optional<BallSample> b;
+    if (ball && t > swing.contact_s + 0.015) {
+      b.emplace();
+      b->timestamp_ns = pose.timestamp_ns;
+      b->position = PoseAt(swing, swing.contact_s).position + Eigen::Vector3d(8.0 * (t - swing.contact_s), 0, 0.02);
+      b->velocity = Eigen::Vector3d(8.0, 0.0, 0.5);
+      b->track_id = 7;
+      b->measured = true;
+    }
+    const bool seen = t < swing.contact_s + lost_after_s;
+    if (std::optional<StrokeEvent> e = classifier->Update(frame, pose.timestamp_ns, seen ? &pose : nullptr, b ? &*b : nullptr)) {
+      events.push_back(*e);
+    }
   }
+  return events;
+}
+
+TEST(StrokeClassifier, OneEventPerSwingAtThePeak) {
+  std::unique_ptr<StrokeClassifier> classifier = Classifier(4, true);
+  const Swing swing;
+  const std::vector<StrokeEvent> events = Events(classifier.get(), swing);
   ASSERT_EQ(events.size(), 1u);
   EXPECT_EQ(events[0].type, 4);
   EXPECT_EQ(events[0].trigger, StrokeTrigger::kPeakSpeed);
@@ -108,32 +131,13 @@ TEST(StrokeClassifier, OneEventPerSwingAtThePeak) {
 
 TEST(StrokeClassifier, TheGateRejectsASwingThatIsNoStroke) {
   std::unique_ptr<StrokeClassifier> classifier = Classifier(1, false);
-  const Swing swing;
-  uint64_t frame = 0;
-  for (double t = 0.0; t < 2.0; t += 1.0 / 150.0, ++frame) {
-    const PoseSample pose = PoseAt(swing, t);
-    EXPECT_FALSE(classifier->Update(frame, pose.timestamp_ns, &pose, nullptr).has_value()) << t;
-  }
+  EXPECT_TRUE(Events(classifier.get(), Swing{}).empty());
 }
 
 TEST(StrokeClassifier, TheBallLeavingTheRacketTriggersAtOnceAndOnlyOnce) {
   std::unique_ptr<StrokeClassifier> classifier = Classifier(2, false);  // the gate would refuse
   const Swing swing;
-  std::vector<StrokeEvent> events;
-  uint64_t frame = 0;
-  for (double t = 0.0; t < 2.0; t += 1.0 / 150.0, ++frame) {
-    const PoseSample pose = PoseAt(swing, t);
-    std::optional<BallSample> ball;
-    if (t > swing.contact_s + 0.015) {  // the ball's new track, confirmed 2-3 frames after contact
-      ball.emplace();
-      ball->timestamp_ns = pose.timestamp_ns;
-      ball->position = PoseAt(swing, swing.contact_s).position + Eigen::Vector3d(8.0 * (t - swing.contact_s), 0, 0.02);
-      ball->velocity = Eigen::Vector3d(8.0, 0.0, 0.5);
-      ball->track_id = 7;
-      ball->measured = true;
-    }
-    if (std::optional<StrokeEvent> e = classifier->Update(frame, pose.timestamp_ns, &pose, ball ? &*ball : nullptr)) events.push_back(*e);
-  }
+  const std::vector<StrokeEvent> events = Events(classifier.get(), swing, 1e9, /*ball=*/true);
   ASSERT_EQ(events.size(), 1u);
   EXPECT_EQ(events[0].trigger, StrokeTrigger::kBallContact);
   EXPECT_EQ(events[0].type, 2);
@@ -144,15 +148,7 @@ TEST(StrokeClassifier, TheBallLeavingTheRacketTriggersAtOnceAndOnlyOnce) {
 TEST(StrokeClassifier, ARacketLostRightAfterTheContactStillGivesItsStroke) {
   std::unique_ptr<StrokeClassifier> classifier = Classifier(3, true);
   const Swing swing;
-  std::vector<StrokeEvent> events;
-  uint64_t frame = 0;
-  for (double t = 0.0; t < 2.0; t += 1.0 / 150.0, ++frame) {
-    const PoseSample pose = PoseAt(swing, t);
-    const bool seen = t < swing.contact_s + 0.02;  // lost three frames after the contact
-    if (std::optional<StrokeEvent> e = classifier->Update(frame, pose.timestamp_ns, seen ? &pose : nullptr, nullptr)) {
-      events.push_back(*e);
-    }
-  }
+  const std::vector<StrokeEvent> events = Events(classifier.get(), swing, /*lost_after_s=*/0.02);  // 3 frames
   ASSERT_EQ(events.size(), 1u);
   EXPECT_EQ(events[0].type, 3);
   EXPECT_NEAR(events[0].timestamp_ns * 1e-9, swing.contact_s, 2.0 / 150.0);
