@@ -1,8 +1,8 @@
 ttv_add_library(NAME app
   SRCS app_config.cc classify_command.cc cli.cc commands.cc eval_command.cc fit_bounce_command.cc pose_csv.cc predict_command.cc
-       process_command.cc rig_command.cc simulate_command.cc strokes_command.cc
-  DEPS ttv_core ttv_msg ttv_eval ttv_sim ttv_ball ttv_capture ttv_pipeline ttv_stroke ttv_proto
-  PRIVATE_DEPS yaml-cpp)
+       openapi.cc process_command.cc rig_command.cc server_app.cc simulate_command.cc strokes_command.cc
+  DEPS ttv_core ttv_msg ttv_eval ttv_sim ttv_ball ttv_capture ttv_pipeline ttv_stroke ttv_record ttv_net ttv_proto
+  PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json)
 target_compile_definitions(ttv_app PRIVATE TTV_VERSION="${PROJECT_VERSION}")
 
 add_executable(ttvision main.cc)

@@ -5,6 +5,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "core/config_reader.h"
+#include "core/file_util.h"
 #include "pipeline/pipeline_config.h"
 
 namespace ttv {
@@ -13,43 +14,35 @@ Status ServerOptions::Check() const {
   if (host.empty()) return Status::BadField("host", "must not be empty");
   TTV_OPTION_GE(port, 1);
   TTV_OPTION_LE(port, 65535);
-  return Status::Ok();
-}
-
-std::string_view SourceTypeName(SourceType type) {
-  switch (type) {
-    case SourceType::kSim: return "sim";
-    case SourceType::kDataset: return "dataset";
-    case SourceType::kAravis: return "aravis";
-    case SourceType::kVideo: return "video";
-    case SourceType::kImages: return "images";
-    case SourceType::kReplay: return "replay";
-  }
-  return "sim";
-}
-
-Status SourceOptions::Check() const {
-  if (type == SourceType::kSim) {
-    if (scenario.empty()) return Status::BadField("scenario", "must not be empty for type sim");
-    if (rig.empty()) return Status::BadField("rig", "must not be empty for type sim");
-  } else if (type != SourceType::kAravis && path.empty()) {
-    return Status::BadField("path", StrCat("is required for type ", SourceTypeName(type)));
-  }
-  TTV_OPTION_GE(seed, 0);
-  TTV_OPTION_GE(image_width, 64);
-  TTV_OPTION_GE(image_height, 48);
-  if (image_width * 4 != image_height * 5) {
-    return Status::BadField("image_width", StrCat("the simulated rig is 5:4, got ", image_width,
-                                                  "x", image_height));
-  }
+  if (recordings_dir.empty()) return Status::BadField("recordings_dir", "must not be empty");
+  TTV_OPTION_GE(threads, 1);
+  TTV_OPTION_LE(threads, 16);
+  TTV_OPTION_GE(max_body_bytes, 1024);
+  TTV_OPTION_GE(max_ws_message_bytes, 256);
+  TTV_OPTION_GE(client_queue_bytes, 64 * 1024);
+  TTV_OPTION_GT(preview_rate_hz, 0.0);
+  TTV_OPTION_LE(preview_rate_hz, 60.0);
+  TTV_OPTION_GE(preview_width, 32);
+  TTV_OPTION_GE(preview_quality, 1);
+  TTV_OPTION_LE(preview_quality, 100);
+  TTV_OPTION_GT(status_interval_s, 0.0);
   return Status::Ok();
 }
 
 Result<AppConfig> LoadAppConfig(const std::string& path) {
-  Result<ConfigReader> reader = ConfigReader::FromFile(path);
+  Result<std::string> text = ReadFileToString(path);
+  if (!text.ok()) return text.status();
+  return LoadAppConfigFromText(*text, path, std::filesystem::path(path).parent_path().string());
+}
+
+Result<AppConfig> LoadAppConfigFromText(const std::string& text, const std::string& name,
+                                        const std::string& base_dir) {
+  Result<ConfigReader> reader = ConfigReader::FromString(text, name);
   if (!reader.ok()) return reader.status();
   AppConfig config;
-  config.file = path;
+  config.file = name;
+  config.text = text;
+  config.base_dir = base_dir;
   ConfigSection root = reader->Root();
 
   root.GetEnum("log_level",
@@ -66,6 +59,15 @@ Result<AppConfig> LoadAppConfig(const std::string& path) {
   server.Get("port", &config.server.port);
   server.Get("web_root", &config.server.web_root);
   server.Get("token", &config.server.token);
+  server.Get("recordings_dir", &config.server.recordings_dir);
+  server.Get("threads", &config.server.threads);
+  server.Get("max_body_bytes", &config.server.max_body_bytes);
+  server.Get("max_ws_message_bytes", &config.server.max_ws_message_bytes);
+  server.Get("client_queue_bytes", &config.server.client_queue_bytes);
+  server.Get("preview_rate_hz", &config.server.preview_rate_hz);
+  server.Get("preview_width", &config.server.preview_width);
+  server.Get("preview_quality", &config.server.preview_quality);
+  server.Get("status_interval_s", &config.server.status_interval_s);
   server.Check(config.server.Check());
 
   ConfigSection source = root.Section("source");
@@ -83,12 +85,37 @@ Result<AppConfig> LoadAppConfig(const std::string& path) {
   source.Get("seed", &config.source.seed);
   source.Get("image_width", &config.source.image_width);
   source.Get("image_height", &config.source.image_height);
+  source.Get("frame_rate", &config.source.frame_rate);
+  source.Get("realtime", &config.source.realtime);
+  source.Get("loop", &config.source.loop);
+  for (ConfigSection camera : source.List("cameras")) {
+    AravisCameraOptions c;
+    camera.Get("name", &c.name);
+    camera.Get("address", &c.address);
+    camera.Get("serial", &c.serial);
+    camera.Get("device_id", &c.device_id);
+    camera.Get("pixel_format", &c.pixel_format);
+    camera.Get("exposure_s", &c.exposure_s);
+    camera.Get("gain_db", &c.gain_db);
+    camera.Get("frame_rate", &c.frame_rate);
+    camera.Get("trigger", &c.trigger);
+    camera.Get("packet_size", &c.packet_size);
+    camera.Get("buffers", &c.buffers);
+    camera.Get("roi_x", &c.roi_x);
+    camera.Get("roi_y", &c.roi_y);
+    camera.Get("roi_width", &c.roi_width);
+    camera.Get("roi_height", &c.roi_height);
+    camera.Get("binning", &c.binning);
+    camera.Check(c.Check());
+    config.source.cameras.push_back(std::move(c));
+  }
+  // Paths in the config are relative to its file.
+  if (config.source.rig.ends_with(".yaml")) config.source.rig = PathRelativeTo(base_dir, config.source.rig);
+  if (!config.source.path.empty()) config.source.path = PathRelativeTo(base_dir, config.source.path);
   source.Check(config.source.Check());
-  ReadPipelineOptions(root.Section("ball"), std::filesystem::path(path).parent_path().string(),
-                      &config.pipeline);
+  ReadPipelineOptions(root.Section("ball"), base_dir, &config.pipeline);
   ReadRacketStageOptions(root.Section("racket"), &config.pipeline.racket);
-  ReadStrokeStageOptions(root.Section("stroke"), std::filesystem::path(path).parent_path().string(),
-                         &config.pipeline.stroke);
+  ReadStrokeStageOptions(root.Section("stroke"), base_dir, &config.pipeline.stroke);
 
   TTV_RETURN_IF_ERROR(reader->Finish());
   return config;
@@ -107,6 +134,15 @@ std::string FormatAppConfig(const AppConfig& config) {
   out << YAML::Key << "web_root" << YAML::Value << config.server.web_root;
   out << YAML::Key << "token" << YAML::Value
       << (config.server.token.empty() ? "" : "<redacted>");
+  out << YAML::Key << "recordings_dir" << YAML::Value << config.server.recordings_dir;
+  out << YAML::Key << "threads" << YAML::Value << config.server.threads;
+  out << YAML::Key << "max_body_bytes" << YAML::Value << config.server.max_body_bytes;
+  out << YAML::Key << "max_ws_message_bytes" << YAML::Value << config.server.max_ws_message_bytes;
+  out << YAML::Key << "client_queue_bytes" << YAML::Value << config.server.client_queue_bytes;
+  out << YAML::Key << "preview_rate_hz" << YAML::Value << config.server.preview_rate_hz;
+  out << YAML::Key << "preview_width" << YAML::Value << config.server.preview_width;
+  out << YAML::Key << "preview_quality" << YAML::Value << config.server.preview_quality;
+  out << YAML::Key << "status_interval_s" << YAML::Value << config.server.status_interval_s;
   out << YAML::EndMap;
   out << YAML::Key << "source" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "type" << YAML::Value << std::string(SourceTypeName(config.source.type));
@@ -116,6 +152,33 @@ std::string FormatAppConfig(const AppConfig& config) {
   out << YAML::Key << "seed" << YAML::Value << config.source.seed;
   out << YAML::Key << "image_width" << YAML::Value << config.source.image_width;
   out << YAML::Key << "image_height" << YAML::Value << config.source.image_height;
+  out << YAML::Key << "frame_rate" << YAML::Value << config.source.frame_rate;
+  out << YAML::Key << "realtime" << YAML::Value << config.source.realtime;
+  out << YAML::Key << "loop" << YAML::Value << config.source.loop;
+  if (!config.source.cameras.empty()) {
+    out << YAML::Key << "cameras" << YAML::Value << YAML::BeginSeq;
+    for (const AravisCameraOptions& c : config.source.cameras) {
+      out << YAML::BeginMap;
+      out << YAML::Key << "name" << YAML::Value << c.name;
+      if (!c.address.empty()) out << YAML::Key << "address" << YAML::Value << c.address;
+      if (!c.serial.empty()) out << YAML::Key << "serial" << YAML::Value << c.serial;
+      if (!c.device_id.empty()) out << YAML::Key << "device_id" << YAML::Value << c.device_id;
+      out << YAML::Key << "pixel_format" << YAML::Value << c.pixel_format;
+      out << YAML::Key << "exposure_s" << YAML::Value << c.exposure_s;
+      out << YAML::Key << "gain_db" << YAML::Value << c.gain_db;
+      out << YAML::Key << "frame_rate" << YAML::Value << c.frame_rate;
+      out << YAML::Key << "trigger" << YAML::Value << c.trigger;
+      out << YAML::Key << "packet_size" << YAML::Value << c.packet_size;
+      out << YAML::Key << "buffers" << YAML::Value << c.buffers;
+      out << YAML::Key << "roi_x" << YAML::Value << c.roi_x;
+      out << YAML::Key << "roi_y" << YAML::Value << c.roi_y;
+      out << YAML::Key << "roi_width" << YAML::Value << c.roi_width;
+      out << YAML::Key << "roi_height" << YAML::Value << c.roi_height;
+      out << YAML::Key << "binning" << YAML::Value << c.binning;
+      out << YAML::EndMap;
+    }
+    out << YAML::EndSeq;
+  }
   out << YAML::EndMap;
   const PipelineOptions& p = config.pipeline;
   out << YAML::Key << "ball" << YAML::Value << YAML::BeginMap;

@@ -5,39 +5,38 @@
 #include <string>
 
 #include "core/logging.h"
+#include "capture/frame_source.h"
 #include "core/status.h"
 #include "pipeline/pipeline.h"
 
 namespace ttv {
 
 struct ServerOptions {
-  std::string host = "0.0.0.0";   // address to listen on
-  int port = 8080;                // HTTP and WebSocket port
+  // Address to listen on. Loopback: GETs are open and POST/PATCH/DELETE need the token; any
+  // other address: every endpoint, /ws and downloads included, needs it (or the session cookie).
+  std::string host = "127.0.0.1";
+  int port = 8080;                    // HTTP and WebSocket port; 0 picks a free one
   std::string web_root = "web/dist";  // the dashboard's built files
-  std::string token;              // control-endpoint token; empty: generated at start and logged
-
-  Status Check() const;
-};
-
-enum class SourceType { kSim, kDataset, kAravis, kVideo, kImages, kReplay };
-std::string_view SourceTypeName(SourceType type);
-
-struct SourceOptions {
-  SourceType type = SourceType::kSim;
-  std::string scenario = "rally";  // simulated rig: scenario name or file
-  std::string rig = "corners4";    // simulated rig preset name, or a rig.yaml path
-  std::string path;                // dataset folder, video, image folder or recording
-  int64_t seed = 1;                // simulator seed
-  // Simulated rig image size. 480x384 keeps the live simulator at about 17 % of two cores at
-  // 150 fps (~1.2 ms per 4-camera frame set), leaving the rest to the pipeline.
-  int image_width = 480;
-  int image_height = 384;
+  // Control token; empty: the TTVISION_TOKEN environment variable, else one is generated at
+  // start and printed once.
+  std::string token;
+  std::string recordings_dir = "recordings";  // where recordings are written
+  int threads = 1;                    // network threads
+  int max_body_bytes = 64 * 1024;     // REST request bodies; larger: 413
+  int max_ws_message_bytes = 4096;    // inbound WebSocket messages; larger closes that client
+  int client_queue_bytes = 1 << 20;   // per client and topic; older stream messages are dropped
+  double preview_rate_hz = 5.0;       // JPEG camera previews (topic preview)
+  int preview_width = 320;            // pixels
+  int preview_quality = 70;           // JPEG quality, 1..100
+  double status_interval_s = 1.0;     // /status every this
 
   Status Check() const;
 };
 
 struct AppConfig {
   std::string file;                  // where it was read from (empty: built-in defaults)
+  std::string text;                  // the file's YAML as read (live changes are merged into it)
+  std::string base_dir;              // relative paths in it are relative to this
   LogLevel log_level = LogLevel::kInfo;
   ServerOptions server;
   SourceOptions source;
@@ -46,6 +45,9 @@ struct AppConfig {
 
 // Reads and checks a config file. Errors are one line: "FILE:LINE: key.path: reason".
 Result<AppConfig> LoadAppConfig(const std::string& path);
+// The same from YAML text; `name` stands for the file in errors, `base_dir` resolves its paths.
+Result<AppConfig> LoadAppConfigFromText(const std::string& text, const std::string& name,
+                                        const std::string& base_dir);
 // The effective configuration as YAML, secrets redacted.
 std::string FormatAppConfig(const AppConfig& config);
 

@@ -1,10 +1,13 @@
 // serve, config and version.
+#include <csignal>
 #include <filesystem>
+#include <pthread.h>
 #include <iostream>
 
 #include "app/app_config.h"
 #include "app/cli.h"
 #include "app/commands.h"
+#include "app/server_app.h"
 #include "core/rig.h"
 
 #ifndef TTV_VERSION
@@ -57,27 +60,51 @@ int RunConfig(const std::vector<std::string>& args) {
 int RunServe(const std::vector<std::string>& args) {
   ArgParser parser("serve",
                    "Run the live server: capture, ball/racket/stroke pipeline, dashboard, "
-                   "WebSocket stream and REST API. Default source: the simulated rig.");
+                   "WebSocket stream (/ws) and REST API (/api/openapi.json). Default source: the "
+                   "simulated rig. SIGINT or SIGTERM finalise a running recording and close the "
+                   "clients.");
   parser.Option("config", "FILE", "configuration file", kDefaultConfig);
+  parser.Option("port", "N", "listen on this port instead of the config's (0: a free one)");
   if (auto exit = parser.Parse(args)) return *exit;
-  const Result<AppConfig> config = ResolveConfig(parser);
+  Result<AppConfig> config = ResolveConfig(parser);
   if (!config.ok()) return parser.BadInput(config.status().message());
-  SetLogLevel(config->log_level);
-  const SourceOptions& source = config->source;
-  if (source.type == SourceType::kSim && source.rig.ends_with(".yaml")) {
-    const Result<Rig> rig = ReadRig(source.rig);
-    if (!rig.ok()) return parser.BadInput(rig.status().message());
-    TTV_LOG(INFO) << "rig " << source.rig << ": " << rig->cameras.size() << " cameras at "
-                  << rig->frame_rate << " fps";
+  if (parser.Has("port")) {
+    char* end = nullptr;
+    const long port = std::strtol(parser.Get("port").c_str(), &end, 10);
+    if (*end != '\0' || port < 0 || port > 65535) return parser.BadInput("--port: expected 0..65535");
+    config->server.port = static_cast<int>(port);
   }
-  TTV_LOG(INFO) << "config " << (config->file.empty() ? "(defaults)" : config->file)
-                << ": source " << SourceTypeName(source.type) << ", listening address "
-                << config->server.host << ":" << config->server.port;
-  // The frame sources, pipeline and network layer are the next modules to land (issues 3-7);
-  // until then serve validates its configuration and says so rather than pretending to run.
-  return parser.Failure(
-      "the live pipeline and network server are not built yet (see the README's roadmap); "
-      "configuration checked and valid");
+  SetLogLevel(config->log_level);
+  // Signals go to the thread that waits for them, not to the worker threads started below.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);
+
+  Result<std::unique_ptr<ServerApp>> app = ServerApp::Start(*config);
+  if (!app.ok()) {
+    const bool bad_input = app.status().code() == StatusCode::kInvalidArgument ||
+                           app.status().code() == StatusCode::kNotFound;
+    return bad_input ? parser.BadInput(app.status().ToString()) : parser.Failure(app.status().ToString());
+  }
+  const std::string url = StrCat("http://", config->server.host, ":", (*app)->port());
+  std::cout << "ttvision serve: listening on " << url << " (dashboard), "
+            << "ws://" << config->server.host << ":" << (*app)->port() << "/ws (stream), "
+            << url << "/api/openapi.json (REST)" << std::endl;
+  if ((*app)->token_generated()) {
+    std::cout << "ttvision serve: control token (generated; set server.token or TTVISION_TOKEN): "
+              << (*app)->token() << std::endl;
+  }
+  TTV_LOG(INFO) << "config " << (config->file.empty() ? "(defaults)" : config->file) << ": source "
+                << SourceTypeName(config->source.type);
+  int signal_number = 0;
+  sigwait(&signals, &signal_number);
+  TTV_LOG(INFO) << "signal " << signal_number << ": shutting down";
+  (*app)->Stop();
+  std::cout << "ttvision serve: stopped" << std::endl;
+  return kExitOk;
 }
 
 }  // namespace ttv

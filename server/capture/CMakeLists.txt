@@ -1,4 +1,14 @@
 ttv_add_library(NAME capture
-  SRCS dataset.cc
-  DEPS ttv_core
+  SRCS aravis_options.cc dataset.cc frame_source.cc
+  DEPS ttv_core ttv_sim opencv_core
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+
+# The Aravis camera source: its clock mapping and frame-set assembly are pure and always built;
+# aravis_source.cc holds the cameras (an error stub when ARAVIS_ENABLED is off).
+target_sources(ttv_capture PRIVATE aravis_source.cc clock_mapper.cc frame_set_assembler.cc)
+if(ARAVIS_ENABLED)
+  target_link_libraries(ttv_capture PRIVATE PkgConfig::ARAVIS)
+  target_compile_definitions(ttv_capture PUBLIC TTV_ARAVIS_ENABLED)
+endif()
+ttv_add_test(NAME capture_sync_tests SRCS clock_mapper_test.cc frame_set_assembler_test.cc
+  DEPS ttv_capture opencv_core)

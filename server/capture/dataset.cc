@@ -8,6 +8,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/file_util.h"
+#include "core/time.h"
 
 namespace ttv {
 namespace {
@@ -41,7 +42,7 @@ Dataset::~Dataset() = default;
 Dataset::Dataset(Dataset&&) noexcept = default;
 Dataset& Dataset::operator=(Dataset&&) noexcept = default;
 
-Result<Dataset> Dataset::Open(const std::string& dir) {
+Result<Dataset> Dataset::Open(const std::string& dir, bool require_frames_csv) {
   if (!std::filesystem::is_directory(dir)) return Status::NotFound(StrCat(dir, ": not a dataset folder"));
   Dataset d;
   d.dir_ = dir;
@@ -53,6 +54,32 @@ Result<Dataset> Dataset::Open(const std::string& dir) {
     if (c.source.empty()) c.source = c.model.name + "/%06d.png";
   }
   const std::string csv_path = (std::filesystem::path(dir) / "frames.csv").string();
+  if (!require_frames_csv && !std::filesystem::exists(csv_path)) {
+    int64_t count = -1;
+    for (const RigCamera& c : d.rig_.cameras) {
+      int64_t n = 0;
+      if (IsVideo(c.source)) {
+        cv::VideoCapture capture((std::filesystem::path(dir) / c.source).string());
+        if (!capture.isOpened()) return Status::NotFound(StrCat(dir, "/", c.source, ": cannot open the video"));
+        n = static_cast<int64_t>(capture.get(cv::CAP_PROP_FRAME_COUNT));
+      } else {
+        while (std::filesystem::exists(std::filesystem::path(dir) / FormatSource(c.source, static_cast<uint64_t>(n)))) ++n;
+      }
+      if (n == 0) return Status::NotFound(StrCat(dir, ": camera ", c.model.name, " has no frames at ", c.source));
+      count = count < 0 ? n : std::min(count, n);
+    }
+    const double fps = d.rig_.frame_rate > 0 ? d.rig_.frame_rate : 150.0;
+    for (int64_t k = 0; k < count; ++k) {
+      DatasetFrame f;
+      f.frame = static_cast<uint64_t>(k);
+      for (const RigCamera& c : d.rig_.cameras) {
+        f.timestamps_ns.push_back(SecondsToNanos(static_cast<double>(k) / fps + c.exposure_s));
+      }
+      d.frames_.push_back(std::move(f));
+    }
+    d.videos_ = std::make_unique<Videos>();
+    return d;
+  }
   Result<std::string> csv = ReadFileToString(csv_path);
   if (!csv.ok()) return csv.status();
   std::vector<int> column_of_camera(d.rig_.cameras.size(), -1);

@@ -28,8 +28,10 @@ class Dataset {
   Dataset& operator=(Dataset&&) noexcept;
 
   // Reads rig.yaml and frames.csv (whose header must name the rig's cameras, in any order).
-  // Errors name the file and line.
-  static Result<Dataset> Open(const std::string& dir);
+  // Errors name the file and line. Without require_frames_csv a folder with no frames.csv is
+  // read too (videos and image folders from elsewhere): every camera has every frame, as many
+  // as the shortest camera holds, stamped at the rig's frame rate from 0.
+  static Result<Dataset> Open(const std::string& dir, bool require_frames_csv = true);
 
   const std::string& dir() const { return dir_; }
   const Rig& rig() const { return rig_; }

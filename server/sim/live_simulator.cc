@@ -48,6 +48,24 @@ FrameSet LiveSimulator::Next() {
   return set;
 }
 
+uint64_t LiveSimulator::CatchUp(int64_t now_ns) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const double fps = current_->rig().frame_rate;
+  const int64_t period_ns = SecondsToNanos(1.0 / fps);
+  const int64_t next_ns = epoch_ns_ + SecondsToNanos(static_cast<double>(frame_ + 1) / fps);
+  if (now_ns - next_ns <= period_ns) return 0;
+  const uint64_t skip = static_cast<uint64_t>((now_ns - next_ns) / period_ns);
+  uint64_t skipped = 0;
+  for (uint64_t k = 0; k < skip; ++k) {
+    if (++frame_ >= current_->num_frames()) {
+      frame_ = 0;
+      epoch_ns_ += SecondsToNanos(current_->num_frames() / fps);
+    }
+    ++skipped;
+  }
+  return skipped;
+}
+
 Status LiveSimulator::SwitchScenario(const SimulatorOptions& options) {
   TTV_RETURN_IF_ERROR(options.Check());
   if (building_.exchange(true)) {

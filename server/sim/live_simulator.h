@@ -20,6 +20,10 @@ class LiveSimulator {
   // The next frame set; timestamps are on the host's realtime clock (scene time mapped onto
   // the instant the live source started, plus the loops played so far).
   FrameSet Next();
+  // Skips the frame sets whose end of exposure is already more than one period before now_ns
+  // (a renderer that fell behind real time catches up instead of lagging more and more).
+  // Returns how many were skipped.
+  uint64_t CatchUp(int64_t now_ns);
   // Validates `options` now (error returned), builds the new scenario in the background and
   // switches to it at the next frame set after it is ready. The rig may change with it.
   Status SwitchScenario(const SimulatorOptions& options);

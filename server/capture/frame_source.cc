@@ -1,0 +1,325 @@
+#include "capture/frame_source.h"
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+
+#include "capture/aravis_source.h"
+#include "capture/dataset.h"
+#ifdef TTV_HAVE_REPLAY_SOURCE
+#include "capture/replay_source.h"
+#endif
+#include "core/file_util.h"
+#include "core/time.h"
+#include "sim/live_simulator.h"
+
+namespace ttv {
+
+std::string_view SourceTypeName(SourceType type) {
+  switch (type) {
+    case SourceType::kSim: return "sim";
+    case SourceType::kDataset: return "dataset";
+    case SourceType::kAravis: return "aravis";
+    case SourceType::kVideo: return "video";
+    case SourceType::kImages: return "images";
+    case SourceType::kReplay: return "replay";
+  }
+  return "sim";
+}
+
+std::string_view CameraStateName(CameraState state) {
+  switch (state) {
+    case CameraState::kStarting: return "starting";
+    case CameraState::kStreaming: return "streaming";
+    case CameraState::kStalled: return "stalled";
+    case CameraState::kDisconnected: return "disconnected";
+    case CameraState::kError: return "error";
+  }
+  return "starting";
+}
+
+Status SourceOptions::Check() const {
+  if (type == SourceType::kSim) {
+    if (scenario.empty()) return Status::BadField("scenario", "must not be empty for type sim");
+    if (rig.empty()) return Status::BadField("rig", "must not be empty for type sim");
+    if (rig.ends_with(".yaml")) {
+      return Status::BadField("rig", "the simulated rig takes a preset name (corners4 | parallel2)");
+    }
+  } else if (type == SourceType::kAravis) {
+    if (!rig.ends_with(".yaml")) {
+      return Status::BadField("rig", "type aravis needs the rig's calibration: a rig.yaml path");
+    }
+    if (cameras.empty()) return Status::BadField("cameras", "type aravis needs at least one camera");
+    for (size_t i = 0; i < cameras.size(); ++i) {
+      const Status status = cameras[i].Check();
+      if (!status.ok()) {
+        return Status::BadField(StrCat("cameras[", i, "].", status.field()), status.message());
+      }
+      for (size_t j = 0; j < i; ++j) {
+        if (cameras[j].name == cameras[i].name) {
+          return Status::BadField(StrCat("cameras[", i, "].name"),
+                                  StrCat("camera ", cameras[i].name, " is listed twice"));
+        }
+      }
+    }
+  } else if (path.empty()) {
+    return Status::BadField("path", StrCat("is required for type ", SourceTypeName(type)));
+  }
+  TTV_OPTION_GE(seed, 0);
+  TTV_OPTION_GE(image_width, 64);
+  TTV_OPTION_GE(image_height, 48);
+  if (image_width * 4 != image_height * 5) {
+    return Status::BadField("image_width", StrCat("the simulated rig is 5:4, got ", image_width,
+                                                  "x", image_height));
+  }
+  TTV_OPTION_GE(frame_rate, 0.0);
+  TTV_OPTION_LE(frame_rate, 1000.0);
+  return Status::Ok();
+}
+
+Status FrameSource::SetControl(const std::string& camera, const CameraControl&) {
+  return Status(StatusCode::kFailedPrecondition,
+                StrCat("camera ", camera, ": the ", SourceTypeName(type()),
+                       " source has no live exposure or gain (only aravis cameras do)"));
+}
+
+Status FrameSource::SwitchScenario(const std::string&, int64_t) {
+  return Status(StatusCode::kFailedPrecondition,
+                StrCat("scenarios exist only for the simulated rig; the source is ",
+                       SourceTypeName(type())));
+}
+
+namespace {
+
+void SleepUntilRealtime(int64_t t_ns) {
+  const int64_t wait_ns = t_ns - NowRealtimeNs();
+  if (wait_ns > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(wait_ns));
+}
+
+// Per-camera counters shared by the file and simulator sources.
+class HealthBook {
+ public:
+  explicit HealthBook(const Rig& rig) { Reset(rig); }
+
+  void Reset(const Rig& rig) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    health_.clear();
+    recent_.clear();
+    for (const RigCamera& c : rig.cameras) {
+      CameraHealth h;
+      h.name = c.model.name;
+      h.exposure_s = c.exposure_s;
+      health_.push_back(h);
+    }
+    recent_.resize(health_.size());
+  }
+
+  void Count(const std::vector<int64_t>& timestamps_ns, uint64_t skipped) {
+    const int64_t now = NowMonotonicNs();
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (size_t i = 0; i < health_.size() && i < timestamps_ns.size(); ++i) {
+      CameraHealth& h = health_[i];
+      h.frames_dropped += skipped;
+      if (timestamps_ns[i] < 0) {
+        ++h.frames_dropped;
+        continue;
+      }
+      ++h.frames;
+      h.state = CameraState::kStreaming;
+      h.last_timestamp_ns = timestamps_ns[i];
+      std::vector<int64_t>& r = recent_[i];
+      r.push_back(now);
+      r.erase(r.begin(), std::lower_bound(r.begin(), r.end(), now - kNanosPerSecond));
+    }
+  }
+
+  std::vector<CameraHealth> Get() const {
+    const int64_t now = NowMonotonicNs();
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<CameraHealth> out = health_;
+    for (size_t i = 0; i < out.size(); ++i) {
+      const std::vector<int64_t>& r = recent_[i];
+      const auto first = std::lower_bound(r.begin(), r.end(), now - kNanosPerSecond);
+      out[i].fps = static_cast<double>(r.end() - first);
+    }
+    return out;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::vector<CameraHealth> health_;
+  std::vector<std::vector<int64_t>> recent_;  // monotonic receipt instants, last second
+};
+
+// The simulated rig, rendered on demand and released at the end of each frame's exposure on
+// the host clock, as a camera would deliver it.
+class SimSource final : public FrameSource {
+ public:
+  static Result<std::unique_ptr<FrameSource>> Create(const SourceOptions& options) {
+    Result<sim::SimulatorOptions> sim_options = MakeOptions(options, options.scenario, options.seed);
+    if (!sim_options.ok()) return sim_options.status();
+    Result<std::unique_ptr<sim::LiveSimulator>> live = sim::LiveSimulator::Create(*sim_options);
+    if (!live.ok()) return live.status();
+    return std::unique_ptr<FrameSource>(new SimSource(options, std::move(live).value()));
+  }
+
+  SourceType type() const override { return SourceType::kSim; }
+  Rig rig() const override { return live_->rig(); }
+  bool live() const override { return true; }
+  std::vector<CameraHealth> Health() const override { return health_.Get(); }
+
+  Next Read(int64_t timeout_ns, SourceFrameSet* out) override {
+    if (stopped_) return Next::kEnd;
+    const uint64_t skipped = live_->CatchUp(NowRealtimeNs());
+    sim::FrameSet set = live_->Next();
+    const int64_t ready_ns = *std::max_element(set.timestamps_ns.begin(), set.timestamps_ns.end());
+    const int64_t deadline_ns = NowRealtimeNs() + timeout_ns;
+    SleepUntilRealtime(std::min(ready_ns, deadline_ns));
+    const Rig now_rig = live_->rig();
+    if (now_rig.cameras.size() != rig_cameras_) {
+      rig_cameras_ = now_rig.cameras.size();
+      health_.Reset(now_rig);
+    }
+    health_.Count(set.timestamps_ns, skipped);
+    out->frame = frame_++;
+    out->images = std::move(set.images);
+    out->timestamps_ns = std::move(set.timestamps_ns);
+    out->received_ns = NowRealtimeNs();
+    return Next::kFrameSet;
+  }
+
+  Status SwitchScenario(const std::string& scenario, int64_t seed) override {
+    Result<sim::SimulatorOptions> sim_options = MakeOptions(options_, scenario, seed);
+    if (!sim_options.ok()) return sim_options.status();
+    return live_->SwitchScenario(*sim_options);
+  }
+
+  void Stop() override { stopped_ = true; }
+
+ private:
+  SimSource(const SourceOptions& options, std::unique_ptr<sim::LiveSimulator> live)
+      : options_(options), live_(std::move(live)), health_(live_->rig()) {
+    rig_cameras_ = live_->rig().cameras.size();
+  }
+
+  static Result<sim::SimulatorOptions> MakeOptions(const SourceOptions& options,
+                                                   const std::string& scenario, int64_t seed) {
+    Result<sim::SimulatorOptions> sim_options =
+        sim::LoadScenario(scenario, ResolveConfigPath("config/scenarios"));
+    if (!sim_options.ok()) return sim_options.status();
+    sim_options->rig.name = options.rig;
+    sim_options->rig.image_width = options.image_width;
+    sim_options->rig.image_height = options.image_height;
+    if (options.frame_rate > 0.0) sim_options->rig.frame_rate = options.frame_rate;
+    sim_options->scene.seed = static_cast<uint64_t>(seed);
+    TTV_RETURN_IF_ERROR(sim_options->Check());
+    return sim_options;
+  }
+
+  SourceOptions options_;
+  std::unique_ptr<sim::LiveSimulator> live_;
+  HealthBook health_;
+  size_t rig_cameras_ = 0;
+  uint64_t frame_ = 0;
+  std::atomic<bool> stopped_{false};
+};
+
+// A dataset folder (datasets, videos and image folders alike: frames.csv is optional for the
+// latter two), paced at its recorded intervals and stamped on the host clock when realtime,
+// else handed out as fast as taken with its own timestamps (shifted by a whole dataset's length
+// on each loop so that time never goes back).
+class DatasetSource final : public FrameSource {
+ public:
+  static Result<std::unique_ptr<FrameSource>> Create(const SourceOptions& options) {
+    Result<Dataset> dataset = Dataset::Open(options.path, options.type == SourceType::kDataset);
+    if (!dataset.ok()) return dataset.status();
+    if (dataset->frames().empty()) return Status::Invalid(options.path + ": the dataset has no frames");
+    return std::unique_ptr<FrameSource>(new DatasetSource(options, std::move(dataset).value()));
+  }
+
+  SourceType type() const override { return options_.type; }
+  Rig rig() const override { return dataset_.rig(); }
+  bool live() const override { return options_.realtime; }
+  std::vector<CameraHealth> Health() const override { return health_.Get(); }
+
+  Next Read(int64_t timeout_ns, SourceFrameSet* out) override {
+    if (stopped_) return Next::kEnd;
+    if (index_ >= dataset_.frames().size()) {
+      if (!options_.loop) return Next::kEnd;
+      index_ = 0;
+      loop_shift_ns_ += span_ns_;
+    }
+    const DatasetFrame& f = dataset_.frames()[index_];
+    const Status loaded = dataset_.Load(index_, &out->images);
+    if (!loaded.ok()) {
+      TTV_LOG(ERROR) << "source " << options_.path << ": " << loaded.ToString();
+      stopped_ = true;
+      return Next::kEnd;
+    }
+    const int64_t shift = loop_shift_ns_ + (options_.realtime ? host_shift_ns_ : 0);
+    out->timestamps_ns = f.timestamps_ns;
+    for (int64_t& t : out->timestamps_ns) {
+      if (t >= 0) t += shift;
+    }
+    if (options_.realtime) {
+      const int64_t ready_ns = *std::max_element(out->timestamps_ns.begin(), out->timestamps_ns.end());
+      SleepUntilRealtime(std::min(ready_ns, NowRealtimeNs() + timeout_ns));
+    }
+    health_.Count(out->timestamps_ns, 0);
+    out->frame = frame_++;
+    out->received_ns = NowRealtimeNs();
+    ++index_;
+    return Next::kFrameSet;
+  }
+
+  void Stop() override { stopped_ = true; }
+
+ private:
+  DatasetSource(const SourceOptions& options, Dataset dataset)
+      : options_(options), dataset_(std::move(dataset)), health_(dataset_.rig()) {
+    int64_t first = -1, last = -1;
+    for (const DatasetFrame& f : dataset_.frames()) {
+      for (int64_t t : f.timestamps_ns) {
+        if (t < 0) continue;
+        if (first < 0 || t < first) first = t;
+        last = std::max(last, t);
+      }
+    }
+    const double fps = dataset_.rig().frame_rate > 0 ? dataset_.rig().frame_rate : 150.0;
+    span_ns_ = std::max<int64_t>(last - first, 0) + SecondsToNanos(1.0 / fps);
+    host_shift_ns_ = NowRealtimeNs() + SecondsToNanos(0.05) - first;
+  }
+
+  SourceOptions options_;
+  Dataset dataset_;
+  HealthBook health_;
+  size_t index_ = 0;
+  uint64_t frame_ = 0;
+  int64_t span_ns_ = 0;
+  int64_t host_shift_ns_ = 0;
+  int64_t loop_shift_ns_ = 0;
+  std::atomic<bool> stopped_{false};
+};
+
+}  // namespace
+
+Result<std::unique_ptr<FrameSource>> FrameSource::Create(const SourceOptions& options) {
+  TTV_RETURN_IF_ERROR(options.Check());
+  switch (options.type) {
+    case SourceType::kSim: return SimSource::Create(options);
+    case SourceType::kDataset:
+    case SourceType::kVideo:
+    case SourceType::kImages: return DatasetSource::Create(options);
+#ifdef TTV_HAVE_REPLAY_SOURCE
+    case SourceType::kReplay: return CreateReplaySource(options);
+#else
+    case SourceType::kReplay: return Status::Invalid("replay is not built yet");
+#endif
+    case SourceType::kAravis: return CreateAravisSource(options);
+  }
+  return Status::Invalid("unknown source type");
+}
+
+}  // namespace ttv

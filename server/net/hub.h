@@ -1,0 +1,91 @@
+// The fan-out of the WebSocket stream (Beast's chat-multi pattern without Beast in the header):
+// each Envelope is serialised once into a shared string and handed to every subscribed client
+// outside the lock. Each client keeps its own bounded queues (websocket_session.cc).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "pipeline/live_pipeline.h"
+
+namespace ttv::net {
+
+// WebSocket topics (?topics=...). Control topics are never dropped from a client's queue.
+enum class Topic : int {
+  kBall,
+  kPrediction,
+  kRacket,
+  kStroke,
+  kStatus,
+  kCalibration,
+  kRecording,
+  kPreview,
+  kObservations,
+  kServerInfo,
+  kCount
+};
+constexpr int kTopicCount = static_cast<int>(Topic::kCount);
+std::string_view TopicName(Topic topic);
+std::optional<Topic> TopicFromName(std::string_view name);
+// Stream topics lose their oldest messages when a client falls behind; the others never do.
+bool IsDroppable(Topic topic);
+using TopicMask = uint32_t;
+constexpr TopicMask Bit(Topic t) { return TopicMask{1} << static_cast<int>(t); }
+// Everything but preview and observations, plus server_info.
+TopicMask DefaultTopics();
+// "ball,racket" -> mask (server_info always included); an error names the unknown topic.
+bool ParseTopics(std::string_view list, TopicMask* mask, std::string* error);
+
+// One connected client, as the hub sees it.
+class ClientSink {
+ public:
+  virtual ~ClientSink() = default;
+  virtual TopicMask topics() const = 0;
+  // Must not block: queue, drop the oldest if over the limit, start a write.
+  virtual void Enqueue(Topic topic, std::shared_ptr<const std::string> body) = 0;
+  virtual uint64_t dropped() const = 0;
+  // Closes the connection (1001 going away) after what is queued.
+  virtual void Shutdown() = 0;
+};
+
+struct HubStats {
+  uint32_t clients = 0;
+  uint64_t messages_published = 0;
+  uint64_t messages_dropped = 0;  // over all clients, past and present
+};
+
+class Hub final : public Publisher {
+ public:
+  // The first message of every connection (its seq and publish time are set per client).
+  void SetServerInfo(std::shared_ptr<const std::string> server_info_body);
+  std::shared_ptr<const std::string> server_info() const;
+
+  void Publish(std::shared_ptr<const ttvision::v1::Envelope> envelope) override;
+  bool Wants(std::string_view topic) const override;
+
+  void Join(const std::shared_ptr<ClientSink>& client);
+  void Leave(const ClientSink* client);
+  // A client changed its topics.
+  void TopicsChanged();
+  void ShutdownAll();
+  HubStats stats() const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::vector<std::shared_ptr<ClientSink>> clients_;
+  std::shared_ptr<const std::string> server_info_;
+  std::atomic<uint64_t> published_{0};
+  uint64_t dropped_by_departed_ = 0;
+  std::atomic<TopicMask> wanted_{0};
+};
+
+// The topic of an envelope's payload (kCount when none).
+Topic TopicOfEnvelope(const ttvision::v1::Envelope& envelope);
+
+}  // namespace ttv::net

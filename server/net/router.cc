@@ -1,0 +1,151 @@
+#include "net/router.h"
+
+#include <cstdio>
+
+namespace ttv::net {
+namespace {
+
+std::vector<std::string> Split(std::string_view path) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (start <= path.size()) {
+    const size_t slash = path.find('/', start);
+    const size_t end = slash == std::string_view::npos ? path.size() : slash;
+    if (end > start) out.emplace_back(path.substr(start, end - start));
+    if (slash == std::string_view::npos) break;
+    start = slash + 1;
+  }
+  return out;
+}
+
+int HexValue(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+
+}  // namespace
+
+HttpResponse HttpResponse::Json(int status, std::string body) {
+  HttpResponse r;
+  r.status = status;
+  r.body = std::move(body);
+  return r;
+}
+
+HttpResponse HttpResponse::Error(int status, std::string_view code, std::string_view message) {
+  return Json(status, "{\"error\": {\"code\": \"" + JsonEscape(code) + "\", \"message\": \"" +
+                          JsonEscape(message) + "\"}}");
+}
+
+std::string JsonEscape(std::string_view text) {
+  std::string out;
+  out.reserve(text.size() + 8);
+  for (const char c : text) {
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\r': out += "\\r"; break;
+      case '\t': out += "\\t"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buffer[8];
+          std::snprintf(buffer, sizeof(buffer), "\\u%04x", c);
+          out += buffer;
+        } else {
+          out += c;
+        }
+    }
+  }
+  return out;
+}
+
+bool PercentDecode(std::string_view in, std::string* out) {
+  out->clear();
+  for (size_t i = 0; i < in.size(); ++i) {
+    char c = in[i];
+    if (c == '%') {
+      if (i + 2 >= in.size()) return false;
+      const int hi = HexValue(in[i + 1]), lo = HexValue(in[i + 2]);
+      if (hi < 0 || lo < 0) return false;
+      c = static_cast<char>(hi * 16 + lo);
+      i += 2;
+    }
+    if (c == '\0') return false;
+    *out += c;
+  }
+  return true;
+}
+
+bool ParseQuery(std::string_view in, std::map<std::string, std::string>* out) {
+  size_t start = 0;
+  while (start < in.size()) {
+    size_t end = in.find('&', start);
+    if (end == std::string_view::npos) end = in.size();
+    std::string_view pair = in.substr(start, end - start);
+    const size_t eq = pair.find('=');
+    std::string key, value;
+    std::string raw_value(eq == std::string_view::npos ? "" : pair.substr(eq + 1));
+    for (char& c : raw_value) {
+      if (c == '+') c = ' ';
+    }
+    if (!PercentDecode(pair.substr(0, eq), &key) || !PercentDecode(raw_value, &value)) return false;
+    if (!key.empty()) (*out)[key] = value;
+    start = end + 1;
+  }
+  return true;
+}
+
+void Router::Add(std::string method, std::string pattern, Handler handler) {
+  routes_.push_back({std::move(method), Split(pattern), std::move(handler)});
+}
+
+bool Router::Match(const Route& route, const std::vector<std::string>& segments,
+                   std::map<std::string, std::string>* params) {
+  if (route.segments.size() != segments.size()) return false;
+  std::map<std::string, std::string> found;
+  for (size_t i = 0; i < segments.size(); ++i) {
+    const std::string& s = route.segments[i];
+    if (s.size() > 2 && s.front() == '{' && s.back() == '}') {
+      found[s.substr(1, s.size() - 2)] = segments[i];
+    } else if (s != segments[i]) {
+      return false;
+    }
+  }
+  if (params != nullptr) *params = std::move(found);
+  return true;
+}
+
+bool Router::Matches(std::string_view path) const {
+  const std::vector<std::string> segments = Split(path);
+  for (const Route& route : routes_) {
+    if (Match(route, segments, nullptr)) return true;
+  }
+  return false;
+}
+
+HttpResponse Router::Dispatch(HttpRequest request) const {
+  const std::vector<std::string> segments = Split(request.path);
+  std::string allow;
+  for (const Route& route : routes_) {
+    std::map<std::string, std::string> params;
+    if (!Match(route, segments, &params)) continue;
+    if (route.method != request.method) {
+      allow += allow.empty() ? route.method : ", " + route.method;
+      continue;
+    }
+    request.params = std::move(params);
+    return route.handler(request);
+  }
+  if (!allow.empty()) {
+    HttpResponse r = HttpResponse::Error(405, "method_not_allowed",
+                                         request.method + " is not allowed on " + request.path + " (" + allow + ")");
+    r.headers.emplace_back("Allow", allow);
+    return r;
+  }
+  return HttpResponse::Error(404, "not_found", "no such endpoint: " + request.path);
+}
+
+}  // namespace ttv::net

@@ -1,0 +1,116 @@
+// Beast's side of the server (private to net/*.cc): the listener, one HttpSession per TCP
+// connection, upgraded to a WebSocketSession on /ws. The shape of Beast's chat-multi example.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <deque>
+#include <memory>
+#include <mutex>
+
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include "net/server.h"
+
+namespace ttv::net {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+
+struct ServerContext {
+  NetOptions options;
+  const Router* router = nullptr;
+  Hub* hub = nullptr;
+  Authenticator* auth = nullptr;
+  std::string web_root_canonical;  // empty: no static files
+};
+
+class Listener : public std::enable_shared_from_this<Listener> {
+ public:
+  Listener(asio::io_context& ioc, const ServerContext* context);
+  beast::error_code Open(const tcp::endpoint& endpoint);
+  void Run() { DoAccept(); }
+  void Close();
+  uint16_t port() const { return port_; }
+
+ private:
+  void DoAccept();
+  void OnAccept(beast::error_code ec, tcp::socket socket);
+
+  asio::io_context& ioc_;
+  tcp::acceptor acceptor_;
+  const ServerContext* context_;
+  uint16_t port_ = 0;
+};
+
+class HttpSession : public std::enable_shared_from_this<HttpSession> {
+ public:
+  HttpSession(tcp::socket&& socket, const ServerContext* context);
+  void Run();
+
+ private:
+  void DoRead();
+  void OnRead(beast::error_code ec, size_t bytes);
+  void Handle(http::request<http::string_body>&& request);
+  void SendError(int status, std::string_view code, std::string_view message, bool keep_alive);
+  template <typename Response>
+  void Send(std::shared_ptr<Response> response);
+
+  beast::tcp_stream stream_;
+  beast::flat_buffer buffer_;
+  const ServerContext* context_;
+  std::optional<http::request_parser<http::string_body>> parser_;
+};
+
+class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, public ClientSink {
+ public:
+  WebSocketSession(tcp::socket&& socket, const ServerContext* context, TopicMask topics);
+  ~WebSocketSession() override;
+  void Run(http::request<http::string_body> request);
+
+  TopicMask topics() const override { return topics_.load(); }
+  void Enqueue(Topic topic, std::shared_ptr<const std::string> body) override;
+  uint64_t dropped() const override { return dropped_.load(); }
+  void Shutdown() override;
+
+ private:
+  struct Item {
+    Topic topic;
+    std::shared_ptr<const std::string> body;
+    std::array<unsigned char, 11> prefix;  // the per-connection seq field
+    size_t prefix_size = 0;
+  };
+  void OnAccept(beast::error_code ec);
+  void DoRead();
+  void OnRead(beast::error_code ec, size_t bytes);
+  void DoWrite();
+  void OnWrite(beast::error_code ec, size_t bytes);
+  void CloseWith(websocket::close_code code, std::string reason);
+  void DoClose();
+  void Leave();
+
+  websocket::stream<beast::tcp_stream> ws_;
+  beast::flat_buffer buffer_;
+  const ServerContext* context_;
+  std::atomic<TopicMask> topics_;
+  std::atomic<uint64_t> dropped_{0};
+  std::atomic<bool> joined_{false};
+
+  std::mutex mutex_;
+  std::deque<Item> queue_;
+  std::array<size_t, kTopicCount> bytes_{};
+  size_t control_bytes_ = 0;
+  bool writing_ = false;  // a write (or the close) is under way on the strand
+  Item in_flight_;        // the message being written (strand only)
+  websocket::close_reason close_reason_;
+  bool closing_ = false;
+  uint64_t next_seq_ = 0;
+};
+
+}  // namespace ttv::net

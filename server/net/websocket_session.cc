@@ -1,0 +1,229 @@
+#include <nlohmann/json.hpp>
+
+#include "net/sessions.h"
+
+namespace ttv::net {
+namespace {
+
+// A client whose never-dropped messages pile up this far past its queue limit is gone.
+constexpr size_t kControlBacklogFactor = 8;
+
+size_t EncodeSeq(uint64_t seq, std::array<unsigned char, 11>* out) {
+  size_t n = 0;
+  (*out)[n++] = 0x08;  // Envelope.seq: field 1, varint
+  do {
+    unsigned char byte = seq & 0x7f;
+    seq >>= 7;
+    if (seq != 0) byte |= 0x80;
+    (*out)[n++] = byte;
+  } while (seq != 0);
+  return n;
+}
+
+}  // namespace
+
+WebSocketSession::WebSocketSession(tcp::socket&& socket, const ServerContext* context, TopicMask topics)
+    : ws_(std::move(socket)), context_(context), topics_(topics) {}
+
+WebSocketSession::~WebSocketSession() = default;
+
+void WebSocketSession::Run(http::request<http::string_body> request) {
+  beast::get_lowest_layer(ws_).expires_never();
+  beast::error_code ec;
+  beast::get_lowest_layer(ws_).socket().set_option(tcp::no_delay(true), ec);
+  websocket::stream_base::timeout timeout;
+  timeout.handshake_timeout = std::chrono::seconds(10);
+  timeout.idle_timeout = std::chrono::seconds(30);
+  timeout.keep_alive_pings = true;
+  ws_.set_option(timeout);
+  ws_.set_option(websocket::stream_base::decorator([](websocket::response_type& response) {
+    response.set(http::field::server, "ttvision");
+  }));
+  ws_.read_message_max(context_->options.max_ws_message_bytes);
+  ws_.binary(true);
+  auto shared_request = std::make_shared<http::request<http::string_body>>(std::move(request));
+  ws_.async_accept(*shared_request, [self = shared_from_this(), shared_request](beast::error_code e) {
+    self->OnAccept(e);
+  });
+}
+
+void WebSocketSession::OnAccept(beast::error_code ec) {
+  if (ec) {
+    TTV_LOG(DEBUG) << "websocket accept: " << ec.message();
+    return;
+  }
+  if (std::shared_ptr<const std::string> info = context_->hub->server_info()) {
+    Enqueue(Topic::kServerInfo, std::move(info));
+  }
+  joined_ = true;
+  context_->hub->Join(shared_from_this());
+  DoRead();
+}
+
+void WebSocketSession::DoRead() {
+  ws_.async_read(buffer_, beast::bind_front_handler(&WebSocketSession::OnRead, shared_from_this()));
+}
+
+void WebSocketSession::OnRead(beast::error_code ec, size_t) {
+  if (ec == websocket::error::message_too_big) {
+    return CloseWith(websocket::close_code::too_big,
+                     StrCat("messages are limited to ", context_->options.max_ws_message_bytes, " bytes"));
+  }
+  if (ec) return Leave();
+  const std::string text = beast::buffers_to_string(buffer_.data());
+  buffer_.consume(buffer_.size());
+  // The one message a client may send: {"topics": "ball,racket"} or {"topics": ["ball", ...]}.
+  std::string error = "expected a JSON text message {\"topics\": [\"ball\", ...]}";
+  if (ws_.got_text()) {
+    const nlohmann::json message = nlohmann::json::parse(text, nullptr, false);
+    if (message.is_object() && message.size() == 1 && message.contains("topics")) {
+      const nlohmann::json& topics = message["topics"];
+      std::string list;
+      bool ok = topics.is_string();
+      if (ok) list = topics.get<std::string>();
+      if (topics.is_array()) {
+        ok = true;
+        for (const auto& t : topics) {
+          if (!t.is_string()) ok = false;
+          else list += (list.empty() ? "" : ",") + t.get<std::string>();
+        }
+      }
+      TopicMask mask = 0;
+      if (ok && ParseTopics(list, &mask, &error)) {
+        topics_ = mask;
+        context_->hub->TopicsChanged();
+        return DoRead();
+      }
+      if (!ok) error = "\"topics\" must be a string or a list of strings";
+    }
+  } else {
+    error = "binary messages are not accepted; " + error;
+  }
+  TTV_LOG(INFO) << "websocket client closed: " << error;
+  CloseWith(websocket::close_code::policy_error, error);
+}
+
+void WebSocketSession::CloseWith(websocket::close_code code, std::string reason) {
+  if (reason.size() > 120) reason.resize(120);  // a close frame's reason is short
+  bool now = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (closing_) return;
+    closing_ = true;
+    queue_.clear();
+    bytes_.fill(0);
+    control_bytes_ = 0;
+    close_reason_ = websocket::close_reason(code, reason);
+    if (!writing_) {
+      writing_ = true;  // no write may start after the close
+      now = true;
+    }
+  }
+  Leave();
+  if (now) DoClose();
+}
+
+void WebSocketSession::DoClose() {
+  ws_.async_close(close_reason_, [self = shared_from_this()](beast::error_code) {});
+}
+
+void WebSocketSession::Leave() {
+  if (joined_.exchange(false)) context_->hub->Leave(this);
+}
+
+void WebSocketSession::Shutdown() {
+  asio::post(ws_.get_executor(), [self = shared_from_this()] {
+    self->CloseWith(websocket::close_code::going_away, "server shutting down");
+  });
+}
+
+void WebSocketSession::Enqueue(Topic topic, std::shared_ptr<const std::string> body) {
+  bool start = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (closing_) return;
+    Item item;
+    item.topic = topic;
+    item.prefix_size = EncodeSeq(next_seq_++, &item.prefix);
+    item.body = std::move(body);
+    const size_t size = item.body->size() + item.prefix_size;
+    queue_.push_back(std::move(item));
+    const size_t limit = context_->options.client_queue_bytes;
+    if (IsDroppable(topic)) {
+      bytes_[static_cast<int>(topic)] += size;
+      // Drop this topic's oldest messages, never the one being written.
+      for (size_t i = 0; bytes_[static_cast<int>(topic)] > limit && i + 1 < queue_.size();) {
+        if (queue_[i].topic == topic) {
+          bytes_[static_cast<int>(topic)] -= queue_[i].body->size() + queue_[i].prefix_size;
+          queue_.erase(queue_.begin() + static_cast<std::ptrdiff_t>(i));
+          ++dropped_;
+        } else {
+          ++i;
+        }
+      }
+    } else {
+      control_bytes_ += size;
+    }
+    if (!writing_) {
+      writing_ = true;
+      start = true;
+    }
+    if (control_bytes_ > kControlBacklogFactor * limit) {
+      closing_ = true;
+      TTV_LOG(WARNING) << "websocket client stopped reading: closing it";
+      asio::post(ws_.get_executor(), [self = shared_from_this()] {
+        self->Leave();
+        beast::error_code ec;
+        beast::get_lowest_layer(self->ws_).socket().close(ec);
+      });
+      return;
+    }
+  }
+  if (start) {
+    asio::post(ws_.get_executor(), beast::bind_front_handler(&WebSocketSession::DoWrite, shared_from_this()));
+  }
+}
+
+void WebSocketSession::DoWrite() {
+  bool close = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (queue_.empty()) {
+      if (closing_) {
+        close = true;  // writing_ stays true: nothing is written after the close
+      } else {
+        writing_ = false;
+        return;
+      }
+    } else {
+      in_flight_ = std::move(queue_.front());
+      queue_.pop_front();
+      const size_t size = in_flight_.body->size() + in_flight_.prefix_size;
+      if (IsDroppable(in_flight_.topic)) {
+        bytes_[static_cast<int>(in_flight_.topic)] -= size;
+      } else {
+        control_bytes_ -= size;
+      }
+    }
+  }
+  if (close) return DoClose();
+  const std::array<asio::const_buffer, 2> buffers = {
+      asio::const_buffer(in_flight_.prefix.data(), in_flight_.prefix_size),
+      asio::const_buffer(in_flight_.body->data(), in_flight_.body->size())};
+  ws_.async_write(buffers, beast::bind_front_handler(&WebSocketSession::OnWrite, shared_from_this()));
+}
+
+void WebSocketSession::OnWrite(beast::error_code ec, size_t) {
+  in_flight_.body.reset();
+  if (ec) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      closing_ = true;
+      queue_.clear();
+    }
+    return Leave();
+  }
+  DoWrite();
+}
+
+}  // namespace ttv::net

@@ -1,0 +1,106 @@
+// The live pipeline of `ttvision serve`: a capture thread reads frame sets from a FrameSource
+// into a bounded queue; a processing thread runs the Pipeline on them (cameras detected in
+// parallel inside it) and publishes each result's Envelopes, with JPEG camera previews at a
+// reduced rate and size. When processing falls behind a live source, the capture thread drops
+// whole frame sets (the oldest queued) and counts them, so latency never grows; a file source
+// read with realtime = false is blocked instead, so nothing is dropped.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "capture/frame_source.h"
+#include "core/status.h"
+#include "pipeline/pipeline.h"
+
+namespace ttvision::v1 {
+class Envelope;
+}
+
+namespace ttv {
+
+// Where the live pipeline's messages go. No Beast here: the network hub implements it.
+class Publisher {
+ public:
+  virtual ~Publisher() = default;
+  // Called from the pipeline's thread; must not block. The envelope's seq is left 0.
+  virtual void Publish(std::shared_ptr<const ttvision::v1::Envelope> envelope) = 0;
+  // Whether anyone listens to a topic ("preview"), so that unwanted work is skipped.
+  virtual bool Wants(std::string_view topic) const = 0;
+};
+
+// Where a recording's frame sets and messages go (the app adapts record/recorder.h to it).
+class RecordingSink {
+ public:
+  virtual ~RecordingSink() = default;
+  // Each processed frame set, in processing order, before its messages. Must not block.
+  virtual void WriteFrameSet(uint64_t frame, const std::vector<cv::Mat>& images,
+                             const std::vector<int64_t>& timestamps_ns, int64_t received_ns) = 0;
+  // Every message, observations and previews included. Must not block.
+  virtual void Write(std::shared_ptr<const ttvision::v1::Envelope> envelope) = 0;
+  virtual bool wants_previews() const = 0;
+};
+
+struct LivePipelineOptions {
+  int queue_frame_sets = 2;     // frame sets waiting for processing; more are dropped (live)
+  double preview_rate_hz = 5.0; // camera previews (topic "preview"), per camera
+  int preview_width = 320;      // pixels
+  int preview_quality = 70;     // JPEG quality
+  int latency_window = 2048;    // samples behind the p50 / p99 figures
+
+  Status Check() const;
+};
+
+// Percentiles over the latest samples, seconds.
+struct LatencyFigures {
+  double p50_s = 0.0;
+  double p99_s = 0.0;
+};
+
+struct LiveStats {
+  double uptime_s = 0.0;
+  double fps = 0.0;                  // frame sets processed over the last second
+  uint64_t frame_sets_read = 0;      // from the source
+  uint64_t frame_sets_processed = 0;
+  uint64_t frame_sets_dropped = 0;   // dropped because processing fell behind
+  uint64_t frame_sets_failed = 0;    // the pipeline refused (wrong image size or format)
+  LatencyFigures latency;            // newest end of exposure of a set to its publication
+  LatencyFigures capture_latency;    // newest end of exposure to entering the pipeline
+  LatencyFigures processing;         // Pipeline::Process and message building
+  bool source_ended = false;
+};
+
+class LivePipeline {
+ public:
+  // Starts the threads. The pipeline is built for the source's rig (rebuilt when the rig
+  // changes, e.g. a new simulated scenario).
+  static Result<std::unique_ptr<LivePipeline>> Start(const LivePipelineOptions& options,
+                                                     const PipelineOptions& pipeline,
+                                                     std::unique_ptr<FrameSource> source,
+                                                     Publisher* publisher);
+  ~LivePipeline();
+
+  void Stop();
+  LiveStats stats() const;
+  FrameSource& source() { return *source_; }
+  PipelineOptions pipeline_options() const;
+  // New pipeline options (a live PATCH): the pipeline is rebuilt with them before the next
+  // frame set (tracks and background models restart). Checked here.
+  Status Reconfigure(const PipelineOptions& options);
+  // Every processed frame set and published message also goes to the recorder (nullptr: none).
+  void SetRecorder(std::shared_ptr<RecordingSink> recorder);
+
+ private:
+  struct Impl;
+  explicit LivePipeline(std::unique_ptr<Impl> impl, std::unique_ptr<FrameSource> source);
+  std::unique_ptr<Impl> impl_;
+  std::unique_ptr<FrameSource> source_;
+};
+
+}  // namespace ttv
