@@ -335,9 +335,10 @@ Status LivePipeline::Reconfigure(const PipelineOptions& options) {
   return Status::Ok();
 }
 
-void LivePipeline::SetRecorder(std::shared_ptr<RecordingSink> recorder) {
+void LivePipeline::SetRecorder(std::shared_ptr<RecordingSink> recorder, bool restart_pipeline) {
   std::lock_guard<std::mutex> lock(impl_->control_mutex);
   impl_->recorder = std::move(recorder);
+  if (restart_pipeline) impl_->rebuild = true;
 }
 
 }  // namespace ttv

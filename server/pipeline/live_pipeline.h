@@ -94,7 +94,9 @@ class LivePipeline {
   // frame set (tracks and background models restart). Checked here.
   Status Reconfigure(const PipelineOptions& options);
   // Every processed frame set and published message also goes to the recorder (nullptr: none).
-  void SetRecorder(std::shared_ptr<RecordingSink> recorder);
+  // restart_pipeline: the pipeline starts afresh at the first frame set recorded, so that a
+  // replay of a lossless recording (which starts afresh too) gives exactly the same results.
+  void SetRecorder(std::shared_ptr<RecordingSink> recorder, bool restart_pipeline = false);
 
  private:
   struct Impl;
