@@ -26,3 +26,31 @@ add_test(NAME serve_e2e
   COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/serve_test.py
           --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
 set_tests_properties(serve_e2e PROPERTIES LABELS e2e TIMEOUT 300)
+
+if(ARAVIS_ENABLED)
+  # A simulated GigE Vision camera: Aravis' GV fake camera serving one camera of the simulated
+  # rig (also for trying `ttvision serve` with source type aravis without cameras).
+  add_executable(fake_gige_camera fake_gige_camera.cc)
+  target_compile_options(fake_gige_camera PRIVATE ${TTV_WARNING_FLAGS})
+  target_link_libraries(fake_gige_camera PRIVATE ttv_sim ttv_core opencv_core opencv_imgproc
+    PkgConfig::ARAVIS ${CMAKE_DL_LIBS})
+
+  ttv_add_test(NAME aravis_source_tests SRCS aravis_source_test.cc
+    DEPS ttv_capture ttv_sim opencv_core opencv_imgproc LABELS e2e)
+  target_compile_definitions(aravis_source_tests
+    PRIVATE TTV_FAKE_GIGE_CAMERA="$<TARGET_FILE:fake_gige_camera>")
+  add_dependencies(aravis_source_tests fake_gige_camera)
+endif()
+
+# Recordings read by the MCAP project's own readers (node, tests/mcap installed by scripts/setup.sh).
+ttv_add_test(NAME record_cli_tests SRCS record_cli_test.cc
+  DEPS ttv_record nlohmann_json::nlohmann_json LABELS e2e)
+add_test(NAME serve_record_e2e
+  COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/record_test.py
+          --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
+set_tests_properties(serve_record_e2e PROPERTIES LABELS e2e TIMEOUT 600)
+# 50 readers and a stalled client against the live server; the figures go to the log.
+add_test(NAME serve_load_e2e
+  COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/load_test.py
+          --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
+set_tests_properties(serve_load_e2e PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)

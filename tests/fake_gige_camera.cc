@@ -9,9 +9,12 @@
 //   fake_gige_camera --write-rig rig.yaml [--scenario ...] [--size ...] [--fps ...]
 //       [--pixel-format ...]
 //
-// Prints "ready ..." on stdout once it serves, then runs until SIGINT or SIGTERM. Each image is
-// the simulator's frame of the rig camera --camera whose index is
-//     round(host realtime at the end of exposure / frame period) mod (scenario frames, or --frames)
+// Prints "ready ..." on stdout once it serves, then runs until SIGINT or SIGTERM. Frames are due
+// on multiples of the frame period of the host's realtime clock (Aravis' fake camera schedules
+// them so; its thread sends each a few milliseconds later, as a camera's readout would). A frame
+// due at T ends its exposure at T and shows the simulator's frame of the rig camera --camera
+// whose index is
+//     round(T / frame period) mod (the scenario's frames, or --frames)
 // so that several fake cameras show the same instant of the scene, and a test can render the
 // frame a timestamp stands for. The frame's GVSP timestamp is the start of its exposure on the
 // fake camera's own clock: CLOCK_MONOTONIC x (1 + drift) + offset, in nanoseconds (tick
@@ -282,14 +285,19 @@ int64_t MonotonicNs() {
   return static_cast<int64_t>(ts.tv_sec) * ttv::kNanosPerSecond + ts.tv_nsec;
 }
 
-// Aravis' fill-pattern callback, in the fake camera's thread, at the end of each exposure.
+// Aravis' fill-pattern callback, in the fake camera's thread, once per frame.
 void Fill(ArvBuffer* buffer, void* data, guint32 exposure_us, guint32, ArvPixelFormat format) {
   auto* camera = static_cast<Camera*>(data);
   if (buffer == nullptr) return;
   const int64_t now_rt = ttv::NowRealtimeNs();
   const int64_t now_mono = MonotonicNs();
+  // Aravis stamps the frame with the instant it was due (host realtime, on the period's grid);
+  // its thread runs a few milliseconds later. That instant is the end of exposure, and the
+  // delay to the first packet plays the camera's readout.
+  int64_t end_rt = static_cast<int64_t>(arv_buffer_get_timestamp(buffer));
+  if (std::abs(end_rt - now_rt) > ttv::kNanosPerSecond) end_rt = now_rt;
   const uint64_t index =
-      static_cast<uint64_t>((now_rt + camera->period_ns / 2) / camera->period_ns) % camera->num_frames;
+      static_cast<uint64_t>((end_rt + camera->period_ns / 2) / camera->period_ns) % camera->num_frames;
   if (index != camera->cached_index || format != camera->cached_format) {
     camera->cached = Convert(Render(camera, index), format);
     camera->cached_index = index;
@@ -300,8 +308,12 @@ void Fill(ArvBuffer* buffer, void* data, guint32 exposure_us, guint32, ArvPixelF
   arv_fake_camera_read_register(camera->fake, ARV_FAKE_CAMERA_REGISTER_HEIGHT, &height);
   arv_fake_camera_read_register(camera->fake, ARV_FAKE_CAMERA_REGISTER_X_OFFSET, &x0);
   arv_fake_camera_read_register(camera->fake, ARV_FAKE_CAMERA_REGISTER_Y_OFFSET, &y0);
+  // Aravis 0.8.26 answers the buffer's received size (0 here, before sending) with its data:
+  // the allocation is the fake camera's payload, as its stream thread sized it.
   size_t size = 0;
   auto* out = static_cast<uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, &size)));
+  if (out == nullptr) return;
+  if (size == 0) size = arv_fake_camera_get_payload(camera->fake);
   const size_t bytes = ARV_PIXEL_FORMAT_BIT_PER_PIXEL(format) / 8;
   std::memset(out, 0, size);
   const cv::Mat& image = camera->cached;
@@ -313,8 +325,8 @@ void Fill(ArvBuffer* buffer, void* data, guint32 exposure_us, guint32, ArvPixelF
       std::memcpy(out + row, image.ptr<uint8_t>(static_cast<int>(y + y0)) + x0 * bytes, n * bytes);
     }
   }
-  // Start of exposure on the camera's clock: the exposure ends now.
-  const double camera_clock = static_cast<double>(now_mono - camera->mono_epoch_ns) *
+  // Start of exposure on the camera's clock.
+  const double camera_clock = static_cast<double>(now_mono - (now_rt - end_rt) - camera->mono_epoch_ns) *
                                   (1.0 + camera->args.drift_ppm * 1e-6) +
                               camera->args.clock_offset_s * 1e9;
   const int64_t start = static_cast<int64_t>(camera_clock) - static_cast<int64_t>(exposure_us) * 1000;

@@ -116,6 +116,7 @@ const std::vector<Command>& Commands() {
       {"serve", "run the live server (cameras, pipeline, dashboard, WebSocket, REST)", RunServe},
       {"simulate", "render a simulated scenario into a dataset with ground truth", RunSimulate},
       {"process", "run the pipeline over a dataset; one Envelope per line (JSONL)", RunProcess},
+      {"recording", "what an MCAP recording holds; its messages as Envelope JSONL", RunRecording},
       {"config", "check or print a configuration file", RunConfig},
       {"rig", "show a rig, import OpenCV stereo_calib output, export ROS camera_info", RunRig},
       {"eval", "score results against a dataset's truth.jsonl; prints JSON", RunEval},

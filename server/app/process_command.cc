@@ -12,6 +12,7 @@
 #include "app/commands.h"
 #include "app/scenario_args.h"
 #include "capture/dataset.h"
+#include "capture/frame_source.h"
 #include "core/file_util.h"
 #include "core/time.h"
 #include "msg/json.h"
@@ -28,7 +29,7 @@ int RunProcess(const std::vector<std::string>& args) {
                    "one ttvision.v1.Envelope per line as JSON: each camera's observations, then "
                    "the ball state and its prediction, then the racket pose, per frame, and each stroke when it is classified. "
                    "Deterministic.");
-  parser.Positional("DATASET", "dataset folder (rig.yaml, frames.csv, images)", /*optional=*/true);
+  parser.Positional("DATASET", "dataset folder (rig.yaml, frames.csv, images), or a recording (.mcap) made with lossless images", /*optional=*/true);
   parser.Option("scenario", "NAME|FILE",
                 "instead of a dataset: render this scenario in memory, frame by frame (the images "
                 "`ttvision simulate` would write; score with `simulate --truth-only`)");
@@ -85,6 +86,8 @@ int RunProcess(const std::vector<std::string>& args) {
   // Frames from a dataset folder, or rendered by the simulator.
   std::optional<Dataset> dataset;
   std::unique_ptr<sim::Simulator> simulator;
+  std::unique_ptr<FrameSource> replay;
+  Rig replay_rig;
   if (parser.Has("scenario") == parser.Has("DATASET")) {
     return parser.BadInput("give a DATASET folder or --scenario NAME|FILE (one of them)");
   }
@@ -99,16 +102,29 @@ int RunProcess(const std::vector<std::string>& args) {
     if (parser.Has("duration") || parser.Has("size") || parser.Has("seed") || parser.Has("fps")) {
       return parser.BadInput("--duration, --size, --seed and --fps apply to --scenario only");
     }
-    Result<Dataset> opened = Dataset::Open(parser.Get("DATASET"));
-    if (!opened.ok()) return parser.BadInput(opened.status().ToString());
-    dataset = std::move(*opened);
+    if (parser.Get("DATASET").ends_with(".mcap")) {
+      // A recording made with lossless images: the frame sets the live pipeline processed.
+      SourceOptions source;
+      source.type = SourceType::kReplay;
+      source.path = parser.Get("DATASET");
+      source.realtime = false;
+      source.loop = false;
+      Result<std::unique_ptr<FrameSource>> opened = FrameSource::Create(source);
+      if (!opened.ok()) return parser.BadInput(opened.status().ToString());
+      replay = std::move(*opened);
+      replay_rig = replay->rig();
+    } else {
+      Result<Dataset> opened = Dataset::Open(parser.Get("DATASET"));
+      if (!opened.ok()) return parser.BadInput(opened.status().ToString());
+      dataset = std::move(*opened);
+    }
   }
-  const Rig& rig = simulator ? simulator->rig() : dataset->rig();
+  const Rig& rig = simulator ? simulator->rig() : replay ? replay_rig : dataset->rig();
   Result<std::unique_ptr<Pipeline>> pipeline = Pipeline::Create(options, rig);
   if (!pipeline.ok()) return parser.BadInput(pipeline.status().ToString());
 
   const bool tty = ::isatty(STDERR_FILENO) != 0;
-  const size_t total = std::min<size_t>(limit, simulator ? simulator->num_frames() : dataset->frames().size());
+  size_t total = std::min<size_t>(limit, simulator ? simulator->num_frames() : replay ? SIZE_MAX : dataset->frames().size());
   const int64_t start = NowMonotonicNs();
   std::string out;
   uint64_t seq = 0;
@@ -118,10 +134,19 @@ int RunProcess(const std::vector<std::string>& args) {
   double detection_s = 0.0;
   std::vector<cv::Mat> images;
   sim::FrameSet rendered;
+  SourceFrameSet replayed;
   std::vector<ttvision::v1::Envelope> envelopes;
   for (size_t k = 0; k < total; ++k) {
     PipelineInput input;
-    if (simulator) {
+    if (replay) {
+      if (replay->Read(kNanosPerSecond, &replayed) != FrameSource::Next::kFrameSet) {
+        total = k;
+        break;
+      }
+      input.frame = replayed.frame;
+      input.timestamps_ns = replayed.timestamps_ns;
+      for (const cv::Mat& image : replayed.images) input.images.push_back(&image);
+    } else if (simulator) {
       simulator->Render(k, &rendered);
       input.frame = rendered.frame;
       input.timestamps_ns = rendered.timestamps_ns;
@@ -154,7 +179,9 @@ int RunProcess(const std::vector<std::string>& args) {
       out += EnvelopeToJson(e);
       out += '\n';
     }
-    if (tty && (k % 10 == 9 || k + 1 == total)) {
+    if (tty && replay && k % 10 == 9) {
+      std::fprintf(stderr, "\rprocess: frame set %zu of the recording   ", k + 1);
+    } else if (tty && !replay && (k % 10 == 9 || k + 1 == total)) {
       const double elapsed = NanosToSeconds(NowMonotonicNs() - start);
       std::fprintf(stderr, "\rprocess: frame %zu/%zu (%3.0f %%), %.1f s left   ", k + 1, total,
                    100.0 * (k + 1) / total, elapsed / (k + 1) * (total - k - 1));

@@ -626,7 +626,7 @@ HttpResponse ServerApp::Impl::StartRecording(const HttpRequest& request) {
   Result<std::unique_ptr<Recorder>> recorder = Recorder::Start(dir, id, r, rig);
   if (!recorder.ok()) return ErrorFrom(recorder.status());
   recording = std::make_shared<RecorderSink>(std::move(recorder).value(), r.images == RecordImages::kPreview);
-  live->SetRecorder(recording);
+  live->SetRecorder(recording, r.images == RecordImages::kLossless);
   const RecorderStats stats = recording->recorder().stats();
   PublishRecordingStatus(stats);
   TTV_LOG(INFO) << "recording " << id << " started (" << RecordImagesName(r.images) << " images)";

@@ -61,6 +61,29 @@ std::string TakeError(GError** error) {
   return message;
 }
 
+// A GError of the camera's link (timeouts, lost control, busy) rather than of the value asked.
+bool IsLinkError(const GError* error) {
+  if (error == nullptr || error->domain != arv_device_error_quark()) return false;
+  switch (error->code) {
+    case ARV_DEVICE_ERROR_NOT_CONNECTED:
+    case ARV_DEVICE_ERROR_TRANSFER_ERROR:
+    case ARV_DEVICE_ERROR_TIMEOUT:
+    case ARV_DEVICE_ERROR_NOT_CONTROLLER:
+    case ARV_DEVICE_ERROR_PROTOCOL_ERROR_ACCESS_DENIED:
+    case ARV_DEVICE_ERROR_PROTOCOL_ERROR_BUSY: return true;
+    default: return false;
+  }
+}
+
+// The status of a setting that failed with `error` (consumed): the camera rejects the value
+// (kInvalidArgument naming `field`), or its link failed (kUnavailable: retried later).
+Status SettingFailed(const char* field, const std::string& what, GError** error) {
+  const bool link = IsLinkError(*error);
+  const std::string message = StrCat(what, ": ", TakeError(error));
+  if (link) return Status(StatusCode::kUnavailable, StrCat(field, ": ", message));
+  return Status::BadField(field, message);
+}
+
 bool ParseIpv4(const std::string& text, in_addr* address) {
   return inet_pton(AF_INET, text.c_str(), address) == 1;
 }
@@ -244,7 +267,8 @@ class CameraWorker {
   void Run();
   Status Connect(Connection* connection);
   Status Configure(Connection* connection);
-  void Stream(Connection* connection);
+  // Streams until stopped, lost or the images do not fit; returns the state to show then.
+  CameraState Stream(Connection* connection, std::string* message);
   void Release(Connection* connection, bool alive);
   bool HandleBuffer(ArvBuffer* buffer, std::string* error);
   void ApplyPendingControl(Connection* connection);
@@ -474,7 +498,8 @@ void CameraWorker::Run() {
       if (!SleepFor(rejected ? kErrorRetryNs : kRetryNs)) break;
       continue;
     }
-    Stream(&connection);
+    std::string message;
+    const CameraState end = Stream(&connection, &message);
     {
       std::lock_guard<std::mutex> lock(mutex_);
       connected_ = false;
@@ -482,7 +507,8 @@ void CameraWorker::Run() {
     changed_.notify_all();
     source_->OnLost(rig_index_);
     if (stop_) break;
-    SleepFor(kRetryNs / 4);
+    SetState(end, message);
+    if (!SleepFor(end == CameraState::kError ? kErrorRetryNs : kRetryNs / 4)) break;
   }
 }
 
@@ -535,6 +561,16 @@ Status CameraWorker::Connect(Connection* c) {
   if (c->camera == nullptr) {
     return Status(StatusCode::kUnavailable, StrCat("cannot open ", id, ": ", TakeError(&error)));
   }
+  if (arv_camera_is_gv_device(c->camera) &&
+      !arv_gv_device_is_controller(ARV_GV_DEVICE(arv_camera_get_device(c->camera)))) {
+    Release(c, false);  // not ours to stop; its release waits for GVCP timeouts
+    return Status(StatusCode::kUnavailable,
+                  StrCat("another application controls the camera at ", id,
+                         " (GigE Vision control channel taken)"));
+  }
+  // Out-of-range values fail with an error instead of being written as they are (Aravis' default
+  // is not to check).
+  arv_camera_set_range_check_policy(c->camera, ARV_RANGE_CHECK_POLICY_ENABLE);
   const char* vendor = arv_camera_get_vendor_name(c->camera, nullptr);
   const char* model = arv_camera_get_model_name(c->camera, nullptr);
   const char* serial = arv_camera_get_device_serial_number(c->camera, nullptr);
@@ -595,12 +631,13 @@ Status CameraWorker::ApplyExposure(ArvCamera* camera, double exposure_s) {
   arv_camera_set_exposure_time(camera, exposure_s * 1e6, &error);
   if (error != nullptr) {
     double lo = 0.0, hi = 0.0;
-    const std::string message = TakeError(&error);
-    arv_camera_get_exposure_time_bounds(camera, &lo, &hi, &error);
-    g_clear_error(&error);
-    return Status::BadField("exposure_s", StrCat("camera ", options_.name, " rejects ", exposure_s,
-                                                 " s (range ", lo * 1e-6, " to ", hi * 1e-6,
-                                                 " s): ", message));
+    GError* bounds_error = nullptr;
+    arv_camera_get_exposure_time_bounds(camera, &lo, &hi, &bounds_error);
+    g_clear_error(&bounds_error);
+    return SettingFailed("exposure_s",
+                         StrCat("camera ", options_.name, " rejects ", exposure_s, " s (range ",
+                                lo * 1e-6, " to ", hi * 1e-6, " s)"),
+                         &error);
   }
   return Status::Ok();
 }
@@ -619,11 +656,13 @@ Status CameraWorker::ApplyGain(ArvCamera* camera, double gain_db) {
   arv_camera_set_gain(camera, gain_db, &error);
   if (error != nullptr) {
     double lo = 0.0, hi = 0.0;
-    const std::string message = TakeError(&error);
-    arv_camera_get_gain_bounds(camera, &lo, &hi, &error);
-    g_clear_error(&error);
-    return Status::BadField("gain_db", StrCat("camera ", options_.name, " rejects ", gain_db,
-                                              " (range ", lo, " to ", hi, "): ", message));
+    GError* bounds_error = nullptr;
+    arv_camera_get_gain_bounds(camera, &lo, &hi, &bounds_error);
+    g_clear_error(&bounds_error);
+    return SettingFailed("gain_db",
+                         StrCat("camera ", options_.name, " rejects ", gain_db, " (range ", lo,
+                                " to ", hi, ")"),
+                         &error);
   }
   return Status::Ok();
 }
@@ -657,8 +696,8 @@ Status CameraWorker::Configure(Connection* c) {
     if (arv_camera_is_binning_available(camera, nullptr)) {
       arv_camera_set_binning(camera, options_.binning, options_.binning, &error);
       if (error != nullptr) {
-        return Status::BadField("binning", StrCat("camera ", options_.name, " rejects ",
-                                                  options_.binning, ": ", TakeError(&error)));
+        return SettingFailed("binning", StrCat("camera ", options_.name, " rejects ", options_.binning),
+                             &error);
       }
     } else {
       TTV_LOG(WARNING) << "aravis: camera " << options_.name << " has no binning; binning ignored";
@@ -686,8 +725,8 @@ Status CameraWorker::Configure(Connection* c) {
   if (!format.empty()) {
     arv_camera_set_pixel_format_from_string(camera, format.c_str(), &error);
     if (error != nullptr) {
-      return Status::BadField("pixel_format", StrCat("camera ", options_.name, " rejects ", format,
-                                                     ": ", TakeError(&error)));
+      return SettingFailed("pixel_format", StrCat("camera ", options_.name, " rejects ", format),
+                           &error);
     }
   }
 
@@ -709,9 +748,9 @@ Status CameraWorker::Configure(Connection* c) {
     if (width > 0 && height > 0) {
       arv_camera_set_region(camera, x, y, width, height, &error);
       if (error != nullptr) {
-        return Status::BadField("roi_width", StrCat("camera ", options_.name, " rejects the region ",
-                                                    width, "x", height, "+", x, "+", y, ": ",
-                                                    TakeError(&error)));
+        return SettingFailed("roi_width", StrCat("camera ", options_.name, " rejects the region ",
+                                                 width, "x", height, "+", x, "+", y),
+                             &error);
       }
     }
   }
@@ -738,20 +777,21 @@ Status CameraWorker::Configure(Connection* c) {
       if (trigger_mode) {
         arv_camera_clear_triggers(camera, &error);
         if (error != nullptr) {
-          return Status::BadField("trigger", StrCat("camera ", options_.name,
-                                                    " cannot free-run: ", TakeError(&error)));
+          return SettingFailed("trigger", StrCat("camera ", options_.name, " cannot free-run"),
+                               &error);
         }
       }
       if (arv_camera_is_frame_rate_available(camera, nullptr)) {
         arv_camera_set_frame_rate(camera, frame_rate_, &error);
         if (error != nullptr) {
           double lo = 0.0, hi = 0.0;
-          const std::string message = TakeError(&error);
-          arv_camera_get_frame_rate_bounds(camera, &lo, &hi, &error);
-          g_clear_error(&error);
-          return Status::BadField("frame_rate", StrCat("camera ", options_.name, " rejects ",
-                                                       frame_rate_, " Hz (range ", lo, " to ", hi,
-                                                       "): ", message));
+          GError* bounds_error = nullptr;
+          arv_camera_get_frame_rate_bounds(camera, &lo, &hi, &bounds_error);
+          g_clear_error(&bounds_error);
+          return SettingFailed("frame_rate",
+                               StrCat("camera ", options_.name, " rejects ", frame_rate_,
+                                      " Hz (range ", lo, " to ", hi, ")"),
+                               &error);
         }
         const double actual = arv_camera_get_frame_rate(camera, &error);
         g_clear_error(&error);
@@ -774,15 +814,22 @@ Status CameraWorker::Configure(Connection* c) {
       }
       arv_camera_set_trigger(camera, source, &error);
       if (error != nullptr) {
-        return Status::BadField("trigger", StrCat("camera ", options_.name, " rejects the ", source,
-                                                  " trigger: ", TakeError(&error)));
+        return SettingFailed("trigger",
+                             StrCat("camera ", options_.name, " rejects the ", source, " trigger"),
+                             &error);
       }
       break;
     }
   }
 
-  if (options_.exposure_s > 0.0) TTV_RETURN_IF_ERROR(ApplyExposure(camera, options_.exposure_s));
-  if (options_.gain_db >= 0.0) TTV_RETURN_IF_ERROR(ApplyGain(camera, options_.gain_db));
+  double exposure_s = 0.0, gain_db = 0.0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);  // SetControl may change them
+    exposure_s = options_.exposure_s;
+    gain_db = options_.gain_db;
+  }
+  if (exposure_s > 0.0) TTV_RETURN_IF_ERROR(ApplyExposure(camera, exposure_s));
+  if (gain_db >= 0.0) TTV_RETURN_IF_ERROR(ApplyGain(camera, gain_db));
   exposure_s_ = rig_camera_.exposure_s;
   ReadBack(camera);
 
@@ -790,9 +837,9 @@ Status CameraWorker::Configure(Connection* c) {
     arv_camera_gv_set_packet_size_adjustment(camera, ARV_GV_PACKET_SIZE_ADJUSTMENT_ON_FAILURE);
     arv_camera_gv_set_packet_size(camera, options_.packet_size, &error);
     if (error != nullptr) {
-      return Status::BadField("packet_size", StrCat("camera ", options_.name, " rejects ",
-                                                    options_.packet_size, " bytes: ",
-                                                    TakeError(&error)));
+      return SettingFailed("packet_size",
+                           StrCat("camera ", options_.name, " rejects ", options_.packet_size, " bytes"),
+                           &error);
     }
   }
   const char* pixel_format = arv_camera_get_pixel_format_as_string(camera, nullptr);
@@ -846,7 +893,11 @@ bool CameraWorker::HandleBuffer(ArvBuffer* buffer, std::string* error) {
   const uint64_t id = arv_buffer_get_frame_id(buffer);
   if (last_frame_id_) {
     const uint64_t step = FrameIdStep(*last_frame_id_, id);
-    if (step > 1) dropped += step - 1;
+    if (step > 1) {
+      dropped += step - 1;
+      TTV_LOG(DEBUG) << "aravis: camera " << options_.name << ": frames " << *last_frame_id_ + 1
+                     << " to " << id - 1 << " missing";
+    }
   }
   last_frame_id_ = id;
   const ArvBufferStatus status = arv_buffer_get_status(buffer);
@@ -889,6 +940,9 @@ bool CameraWorker::HandleBuffer(ArvBuffer* buffer, std::string* error) {
     }
   } else {
     ++dropped;
+    TTV_LOG(DEBUG) << "aravis: camera " << options_.name << ": frame " << id << " dropped (status "
+                   << static_cast<int>(status) << ", payload type " << static_cast<int>(payload)
+                   << ")";
   }
   const int64_t now = NowMonotonicNs();
   {
@@ -931,11 +985,10 @@ void CameraWorker::ApplyPendingControl(Connection* c) {
   changed_.notify_all();
 }
 
-void CameraWorker::Stream(Connection* c) {
+CameraState CameraWorker::Stream(Connection* c, std::string* message) {
   int64_t next_trigger = NowMonotonicNs();
   int64_t last_alive = NowMonotonicNs();  // the newest buffer of any status
   int64_t last_check = last_alive;
-  std::string lost;
   while (!stop_) {
     ApplyPendingControl(c);
     int64_t now = NowMonotonicNs();
@@ -960,28 +1013,30 @@ void CameraWorker::Stream(Connection* c) {
       const bool ok = HandleBuffer(buffer, &error);
       arv_stream_push_buffer(c->stream, buffer);
       if (!ok) {
-        // The camera delivers images that do not fit its rig camera: not worth retrying soon.
+        // Images that do not fit the rig camera: not worth retrying soon.
         Release(c, true);
-        SetState(CameraState::kError, error);
-        SleepFor(kErrorRetryNs);
-        return;
+        *message = error;
+        return CameraState::kError;
       }
     }
     if (control_lost_) {
-      lost = "control lost (Aravis heartbeat)";
-      break;
+      *message = "control lost (Aravis heartbeat)";
+      Release(c, false);
+      return CameraState::kDisconnected;
     }
     if (now - last_alive > lost_ns_) {
       if (trigger_ != Trigger::kLine0) {
-        lost = StrCat("no frame for ", (now - last_alive) / kMs, " ms");
-        break;
+        *message = StrCat("no frame for ", (now - last_alive) / kMs, " ms");
+        Release(c, false);
+        return CameraState::kDisconnected;
       }
       // A hardware trigger may just have stopped: check the camera itself once a second.
       if (now - last_check > kRetryNs) {
         last_check = now;
         if (c->gige_address && !ProbeGigE(*c->gige_address, kProbeTimeoutNs)) {
-          lost = StrCat("no frame for ", (now - last_alive) / kMs, " ms and no answer to GVCP");
-          break;
+          *message = StrCat("no frame for ", (now - last_alive) / kMs, " ms and no answer to GVCP");
+          Release(c, false);
+          return CameraState::kDisconnected;
         }
       }
     }
@@ -990,12 +1045,10 @@ void CameraWorker::Stream(Connection* c) {
       ReadBack(c->camera);
     }
   }
-  if (stop_) {
-    Release(c, true);
-    return;
-  }
-  SetState(CameraState::kDisconnected, lost);
-  Release(c, false);
+  // Stopping: a camera that went quiet may be gone, and stopping it would wait for GVCP
+  // timeouts; it is released in the background instead.
+  Release(c, NowMonotonicNs() - last_alive < std::max<int64_t>(3 * period_ns_, 300 * kMs));
+  return CameraState::kDisconnected;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1064,7 +1117,6 @@ Result<std::unique_ptr<FrameSource>> AravisSource::Create(const SourceOptions& o
 void AravisSource::Stop() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (stopped_ && workers_.empty() && !reaper_.joinable()) return;
     stopped_ = true;
   }
   ready_cv_.notify_all();
@@ -1122,7 +1174,10 @@ void AravisSource::OnFrame(size_t rig_index, int64_t timestamp_ns, cv::Mat image
     frame.timestamp_ns = timestamp_ns;
     frame.arrival_ns = now;
     frame.image = std::move(image);
-    assembler_->Add(static_cast<int>(rig_index), std::move(frame));
+    if (!assembler_->Add(static_cast<int>(rig_index), std::move(frame))) {
+      TTV_LOG(DEBUG) << "aravis: camera " << rig_.cameras[rig_index].model.name
+                     << ": a frame came too late for its set (dropped)";
+    }
     PollLocked(now);
   }
   ready_cv_.notify_all();

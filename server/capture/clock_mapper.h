@@ -7,10 +7,16 @@
 // transfer plus a positive jitter, so
 //     offset = min over recent frames of (arrival - (camera_stamp + exposure))
 // tracks the clocks' offset plus the shortest latency, and a frame's end of exposure on the host
-// clock is camera_stamp + exposure + offset. The minima are kept per bucket over a sliding
-// window; with enough buckets a line through their minima follows the cameras' clock drift
-// (tens of ppm) instead of lagging it by drift x window. A jump of either clock (a camera that
-// rebooted, a host clock stepped) restarts the estimate.
+// clock is camera_stamp + exposure + offset. The result is late by that shortest latency (for
+// GigE Vision, the time from the end of exposure to the first packet: well under a millisecond
+// for cameras that stream while they read out).
+//
+// The minimum is taken per bucket (0.25 s) over a short sliding window (2 s), which follows the
+// offset closely. The clocks drift apart by tens of ppm, which a plain minimum would lag by drift
+// x window; so the drift is the least-squares slope of per-second minima over a long window
+// (30 s, once 5 s are in), and the estimate is the lowest line of that slope under the short
+// window's minima. A jump of either clock (a camera that rebooted, a host clock stepped)
+// restarts the estimate.
 //
 // Pure and single-threaded: one mapper per camera, called from that camera's thread.
 #pragma once
@@ -23,11 +29,13 @@
 namespace ttv {
 
 struct ClockMapperOptions {
-  int64_t window_ns = 2'000'000'000;      // the minimum is taken over this much host time
-  int64_t bucket_ns = 250'000'000;        // minima per bucket of this much host time
-  bool fit_drift = true;                  // fit the drift through the bucket minima
-  int min_drift_buckets = 4;              // buckets needed before the drift is fitted
-  double max_drift_ppm = 300.0;           // a fitted drift beyond this is ignored (0 used)
+  int64_t window_ns = 2'000'000'000;         // the offset: minima over this much host time
+  int64_t bucket_ns = 250'000'000;           //   per bucket of this much
+  bool fit_drift = true;                     // follow the drift of the camera's clock
+  int64_t drift_window_ns = 30'000'000'000;  // the drift: minima over this much host time
+  int64_t drift_bucket_ns = 1'000'000'000;   //   per bucket of this much
+  int min_drift_buckets = 5;                 // complete drift buckets before a drift is fitted
+  double max_drift_ppm = 300.0;              // a fitted drift beyond this is ignored (0 used)
   // A sample this far below the estimate (impossible by jitter: arrival before exposure), or
   // `jump_count` samples in a row this far above it, restart the estimate.
   int64_t jump_ns = 200'000'000;
@@ -62,15 +70,22 @@ class ClockMapper {
 
  private:
   struct Bucket {
-    int64_t index = 0;       // arrival_ns / bucket_ns
+    int64_t index = 0;       // arrival_ns / bucket length
     int64_t min_offset = 0;  // the smallest arrival - camera end of exposure
     int64_t camera_ns = 0;   // the camera end of exposure of that sample
   };
+  // Adds a sample to `buckets` (of `bucket_ns`, over `window_ns`).
+  static void AddTo(std::deque<Bucket>* buckets,
+                    int64_t bucket_ns,
+                    int64_t window_ns,
+                    int64_t camera_end_ns,
+                    int64_t arrival_ns);
   void AddSample(int64_t camera_end_ns, int64_t arrival_ns);
   void Fit();
 
   ClockMapperOptions options_;
-  std::deque<Bucket> buckets_;
+  std::deque<Bucket> buckets_;        // the short window
+  std::deque<Bucket> drift_buckets_;  // the long window
   double slope_ = 0.0;        // d(offset)/d(camera time)
   int64_t intercept_ = 0;     // offset at reference_ns_
   int64_t reference_ns_ = 0;  // camera time of the newest bucket's minimum

@@ -82,20 +82,44 @@ TEST(ClockMapperTest, FollowsDrift) {
     no_fit.fit_drift = false;
     ClockMapper plain(no_fit);
     double worst = 0.0, worst_plain = 0.0;
-    for (int k = 0; k < 150 * 30; ++k) {
+    for (int k = 0; k < 150 * 60; ++k) {
       const int64_t start = cam.CameraStart(k), arrival = cam.Arrival(k);
       const int64_t error = mapper.Map(start, arrival, cam.exposure) - cam.HostEnd(k);
       const int64_t error_plain = plain.Map(start, arrival, cam.exposure) - cam.HostEnd(k);
-      if (k >= 150 * 3) {
+      if (k >= 150 * 7) {  // the drift is fitted from 6 s on
         worst = std::max(worst, std::abs(static_cast<double>(error - cam.min_latency)));
+      }
+      if (k >= 150 * 3) {
         worst_plain = std::max(worst_plain, std::abs(static_cast<double>(error_plain - cam.min_latency)));
       }
     }
-    EXPECT_LT(worst, 60.0 * kUs) << ppm << " ppm";
-    EXPECT_NEAR(mapper.drift_ppm(), -ppm, 5.0) << ppm << " ppm";
-    // Without the fit, a window of 2 s lags by up to drift x window (200 us at 100 ppm).
+    EXPECT_LT(worst, 40.0 * kUs) << ppm << " ppm";
+    EXPECT_NEAR(mapper.drift_ppm(), -ppm, 2.0) << ppm << " ppm";
+    // Without the fit, the 2 s window lags by up to drift x window (200 us at 100 ppm) when the
+    // camera's clock is slow (the offset grows: the window's oldest minimum holds it back).
     EXPECT_LT(worst_plain, std::abs(ppm) * 1e-6 * 2.3e9 + 60.0 * kUs) << ppm << " ppm";
+    if (ppm < 0) {
+      EXPECT_GT(worst_plain, -ppm * 1e-6 * 1.5e9) << ppm << " ppm";
+    }
   }
+}
+
+// 30 Hz and a latency jitter of milliseconds (as Aravis' fake camera's): the fit must not tilt
+// the estimate beyond what the plain minimum does.
+TEST(ClockMapperTest, NoisyLowRate) {
+  SimCamera cam;
+  cam.period = 33'333'333;
+  cam.min_latency = 1'400 * kUs;
+  cam.jitter_mean_ns = 2e6;
+  cam.drift = 40e-6;
+  ClockMapper mapper;
+  double worst = 0.0;
+  for (int k = 0; k < 30 * 60; ++k) {
+    const int64_t error = mapper.Map(cam.CameraStart(k), cam.Arrival(k), cam.exposure) - cam.HostEnd(k);
+    if (k >= 30 * 3) worst = std::max(worst, std::abs(static_cast<double>(error - cam.min_latency)));
+  }
+  EXPECT_LT(worst, 300.0 * kUs);
+  EXPECT_NEAR(mapper.drift_ppm(), -40.0, 15.0);
 }
 
 TEST(ClockMapperTest, OutputStrictlyIncreases) {

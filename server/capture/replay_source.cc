@@ -83,13 +83,13 @@ class ReplaySource final : public FrameSource {
     if (stopped_ || failed_) return Next::kEnd;
     if (!next_ && !Prepare()) return Next::kEnd;
     if (options_.realtime) {
-      int64_t now = NowRealtimeNs();
-      if (next_->received_ns - now > kMaxLagNs + timeout_ns || now - next_->received_ns > kMaxLagNs) {
-        // Far ahead (the first set) or far behind (a slow reader): pace from now.
-        Shift(*next_, now - next_->received_ns);
-        host_shift_ns_ += now - next_->received_ns;
+      const int64_t now = NowRealtimeNs();
+      if (handed_ == 0 || now - next_->received_ns > kMaxLagNs) {
+        // The first set, or a reader far behind: pace from now on.
+        const int64_t delta = now - next_->received_ns;
+        Shift(*next_, delta);
+        host_shift_ns_ += delta;
       }
-      now = NowRealtimeNs();
       if (next_->received_ns > now + timeout_ns) {
         std::this_thread::sleep_for(std::chrono::nanoseconds(timeout_ns));
         return Next::kTimeout;
@@ -100,6 +100,7 @@ class ReplaySource final : public FrameSource {
     }
     *out = std::move(*next_);
     next_.reset();
+    ++handed_;
     Count(*out);
     return Next::kFrameSet;
   }
@@ -121,7 +122,7 @@ class ReplaySource final : public FrameSource {
     period_ns_ = SecondsToNanos(1.0 / (rig_.frame_rate > 0 ? rig_.frame_rate : 150.0));
   }
 
-  void Shift(SourceFrameSet& set, int64_t shift) {
+  static void Shift(SourceFrameSet& set, int64_t shift) {
     for (int64_t& t : set.timestamps_ns) {
       if (t >= 0) t += shift;
     }
@@ -196,7 +197,8 @@ class ReplaySource final : public FrameSource {
       } else if (image.pixel_format() == "mono8" || image.pixel_format() == "bayer_rg8") {
         type = CV_8UC1;
       }
-      const uint64_t expected = uint64_t{image.width()} * image.height() * (type == CV_8UC3 ? 3 : 1);
+      const uint64_t expected =
+          uint64_t{image.width()} * image.height() * (type == CV_8UC3 ? 3 : 1);
       if (type < 0 || image.data().size() != expected || image.width() == 0 ||
           image.height() == 0) {
         Fail(StrCat(topic, " frame ", image.frame(), ": ", image.data().size(), " bytes for a ",
@@ -214,7 +216,10 @@ class ReplaySource final : public FrameSource {
 
   void BuildSet(const ttvision::v1::FrameSetRecord& record) {
     SourceFrameSet set;
-    set.frame = frame_++;
+    // The recorded frame numbers (so that a replay's results name the same frames), counting
+    // on from there when looping.
+    set.frame = std::max<uint64_t>(frame_, record.frame());
+    frame_ = set.frame + 1;
     set.images.resize(rig_.cameras.size());
     set.timestamps_ns.assign(rig_.cameras.size(), -1);
     const auto images = pending_.find(record.frame());
@@ -229,9 +234,6 @@ class ReplaySource final : public FrameSource {
     pending_.erase(pending_.begin(), pending_.upper_bound(record.frame()));
     set.received_ns = static_cast<int64_t>(record.received_ns());
     if (sets_total_ == 0) first_received_ns_ = set.received_ns;
-    if (sets_this_pass_ == 0 && sets_total_ > 0) {
-      // A new pass: the recording's first set again.
-    }
     last_received_ns_ = std::max(last_received_ns_, set.received_ns);
     ++sets_this_pass_;
     ++sets_total_;
@@ -248,6 +250,7 @@ class ReplaySource final : public FrameSource {
   std::map<uint64_t, std::vector<cv::Mat>> pending_;  // by recorded frame
   std::optional<SourceFrameSet> next_;
   uint64_t frame_ = 0;
+  uint64_t handed_ = 0;
   uint64_t sets_this_pass_ = 0;
   uint64_t sets_total_ = 0;
   int64_t first_received_ns_ = 0;

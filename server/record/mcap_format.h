@@ -33,7 +33,7 @@ enum Opcode : uint8_t {
 };
 
 inline constexpr std::string_view kMagic{"\x89MCAP0\r\n", 8};
-inline constexpr size_t kRecordPrefix = 1 + 8;                 // opcode, content length
+inline constexpr size_t kRecordPrefix = 1 + 8;                   // opcode, content length
 inline constexpr size_t kFooterRecordSize = kRecordPrefix + 20;  // two offsets and a CRC
 inline constexpr size_t kDataEndRecordSize = kRecordPrefix + 4;
 // Message record content before its data: channel_id, sequence, log_time, publish_time.

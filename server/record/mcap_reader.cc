@@ -31,26 +31,42 @@ struct ChunkRef {
 
 // A decompressed chunk larger than this is taken as corrupt (McapWriter's are chunk_size plus
 // one message).
-constexpr uint64_t kMaxChunkBytes = uint64_t{4} << 30;
+constexpr uint64_t kMaxChunkBytes = uint64_t{2} << 30;
 
 std::string OpcodeName(uint8_t opcode) {
   switch (opcode) {
-    case kHeader: return "Header";
-    case kFooter: return "Footer";
-    case kSchema: return "Schema";
-    case kChannel: return "Channel";
-    case kMessage: return "Message";
-    case kChunk: return "Chunk";
-    case kMessageIndex: return "MessageIndex";
-    case kChunkIndex: return "ChunkIndex";
-    case kAttachment: return "Attachment";
-    case kAttachmentIndex: return "AttachmentIndex";
-    case kStatistics: return "Statistics";
-    case kMetadata: return "Metadata";
-    case kMetadataIndex: return "MetadataIndex";
-    case kSummaryOffset: return "SummaryOffset";
-    case kDataEnd: return "DataEnd";
-    default: return StrCat("opcode 0x", std::hex, static_cast<int>(opcode));
+    case kHeader:
+      return "Header";
+    case kFooter:
+      return "Footer";
+    case kSchema:
+      return "Schema";
+    case kChannel:
+      return "Channel";
+    case kMessage:
+      return "Message";
+    case kChunk:
+      return "Chunk";
+    case kMessageIndex:
+      return "MessageIndex";
+    case kChunkIndex:
+      return "ChunkIndex";
+    case kAttachment:
+      return "Attachment";
+    case kAttachmentIndex:
+      return "AttachmentIndex";
+    case kStatistics:
+      return "Statistics";
+    case kMetadata:
+      return "Metadata";
+    case kMetadataIndex:
+      return "MetadataIndex";
+    case kSummaryOffset:
+      return "SummaryOffset";
+    case kDataEnd:
+      return "DataEnd";
+    default:
+      return StrCat("opcode 0x", std::hex, static_cast<int>(opcode));
   }
 }
 
@@ -159,14 +175,14 @@ struct McapReader::Impl {
 
   Status ReadAt(uint64_t offset, uint64_t length, std::string* out) const {
     if (offset > size || length > size - offset) {
-      return Error(offset, StrCat("read of ", length, " bytes past the end of the file (", size,
-                                  " bytes)"));
+      return Error(
+          offset, StrCat("read of ", length, " bytes past the end of the file (", size, " bytes)"));
     }
     out->resize(length);
     uint64_t done = 0;
     while (done < length) {
-      const ssize_t n = ::pread(fd, out->data() + done, length - done,
-                                static_cast<off_t>(offset + done));
+      const ssize_t n =
+          ::pread(fd, out->data() + done, length - done, static_cast<off_t>(offset + done));
       if (n < 0) {
         if (errno == EINTR) continue;
         return Error(offset + done, StrCat("read failed: ", std::strerror(errno)));
@@ -206,8 +222,8 @@ struct McapReader::Impl {
       return Status::Ok();
     }
     if (static_cast<uint8_t>(raw[0]) != kChunk) {
-      return Error(chunk.offset, "expected a Chunk record, found " +
-                                     OpcodeName(static_cast<uint8_t>(raw[0])));
+      return Error(chunk.offset,
+                   "expected a Chunk record, found " + OpcodeName(static_cast<uint8_t>(raw[0])));
     }
     const std::string_view content = std::string_view(raw).substr(kRecordPrefix);
     ChunkHeader header;
@@ -217,8 +233,8 @@ struct McapReader::Impl {
     }
     const std::string_view stored = content.substr(header.records_at, header.records_size);
     if (header.uncompressed_size > kMaxChunkBytes) {
-      return Error(chunk.offset, StrCat("chunk claims ", header.uncompressed_size,
-                                        " uncompressed bytes"));
+      return Error(chunk.offset,
+                   StrCat("chunk claims ", header.uncompressed_size, " uncompressed bytes"));
     }
     if (header.compression.empty()) {
       if (stored.size() != header.uncompressed_size) {
@@ -226,9 +242,21 @@ struct McapReader::Impl {
       }
       records->assign(stored);
     } else if (header.compression == "zstd") {
+      // The frame says its size (McapWriter's always do): a damaged header allocates nothing.
+      const unsigned long long frame_size = ZSTD_getFrameContentSize(stored.data(), stored.size());
+      if (frame_size == ZSTD_CONTENTSIZE_ERROR) {
+        return Error(chunk.offset, "chunk records are not a zstd frame");
+      }
+      const bool one_frame =
+          ZSTD_findFrameCompressedSize(stored.data(), stored.size()) == stored.size();
+      if (frame_size != ZSTD_CONTENTSIZE_UNKNOWN && one_frame &&
+          frame_size != header.uncompressed_size) {
+        return Error(chunk.offset, StrCat("chunk header says ", header.uncompressed_size,
+                                          " uncompressed bytes, its zstd frame ", frame_size));
+      }
       records->resize(header.uncompressed_size);
-      const size_t n = ZSTD_decompress(records->data(), records->size(), stored.data(),
-                                       stored.size());
+      const size_t n =
+          ZSTD_decompress(records->data(), records->size(), stored.data(), stored.size());
       if (ZSTD_isError(n)) {
         return Error(chunk.offset, StrCat("zstd: ", ZSTD_getErrorName(n)));
       }
@@ -275,8 +303,7 @@ struct McapReader::Impl {
       return false;
     }
     std::string summary;
-    if (!ReadAt(summary_start, footer_offset + kRecordPrefix + 16 - summary_start, &summary)
-             .ok()) {
+    if (!ReadAt(summary_start, footer_offset + kRecordPrefix + 16 - summary_start, &summary).ok()) {
       note = "summary unreadable";
       return false;
     }
@@ -307,8 +334,7 @@ struct McapReader::Impl {
         note = StrCat("malformed summary record at offset ", summary_start + at);
         return false;
       }
-      const std::string_view content =
-          std::string_view(summary).substr(at + kRecordPrefix, length);
+      const std::string_view content = std::string_view(summary).substr(at + kRecordPrefix, length);
       FieldReader in(content);
       bool parsed = true;
       switch (opcode) {
@@ -349,9 +375,9 @@ struct McapReader::Impl {
           chunk.end_time = in.U64();
           chunk.offset = in.U64();
           chunk.length = in.U64();
-          if (in.ok() && (chunk.offset < data_start || chunk.offset > summary_start ||
-                          chunk.length > summary_start - chunk.offset ||
-                          chunk.length < kRecordPrefix)) {
+          if (in.ok() &&
+              (chunk.offset < data_start || chunk.offset > summary_start ||
+               chunk.length > summary_start - chunk.offset || chunk.length < kRecordPrefix)) {
             note = StrCat("chunk index at offset ", summary_start + at, " points outside the data");
             return false;
           }
@@ -367,7 +393,8 @@ struct McapReader::Impl {
           info.data_size = in.U64();
           info.name = in.String();
           info.media_type = in.String();
-          if (in.ok() && (info.offset > summary_start || info.length > summary_start - info.offset)) {
+          if (in.ok() &&
+              (info.offset > summary_start || info.length > summary_start - info.offset)) {
             note = StrCat("attachment index at offset ", summary_start + at,
                           " points outside the data");
             return false;
@@ -380,14 +407,15 @@ struct McapReader::Impl {
           const uint64_t record_length = in.U64();
           if (in.ok() && (offset > summary_start || record_length > summary_start - offset ||
                           record_length < kRecordPrefix)) {
-            note = StrCat("metadata index at offset ", summary_start + at,
-                          " points outside the data");
+            note =
+                StrCat("metadata index at offset ", summary_start + at, " points outside the data");
             return false;
           }
           metadata_records.emplace_back(offset, record_length);
           break;
         }
-        default: break;  // other and unknown records: not needed
+        default:
+          break;  // other and unknown records: not needed
       }
       if (!in.ok() || !parsed) {
         note = StrCat("malformed ", OpcodeName(opcode), " record in the summary at offset ",
@@ -441,7 +469,7 @@ struct McapReader::Impl {
     uint64_t at = data_start;
     std::map<uint16_t, uint64_t> pending_counts;  // message indexes after the last chunk
     bool after_chunk = false;
-    std::vector<bool> counted;                     // per chunk: counts from its message indexes
+    std::vector<bool> counted;  // per chunk: counts from its message indexes
     auto commit_counts = [&] {
       if (!after_chunk) return;
       uint64_t total = 0;
@@ -485,7 +513,8 @@ struct McapReader::Impl {
       bool bad = false;
       switch (opcode) {
         case kChunk: {
-          TTV_RETURN_IF_ERROR(ReadAt(at + kRecordPrefix, std::min<uint64_t>(length, 4096), &record));
+          TTV_RETURN_IF_ERROR(
+              ReadAt(at + kRecordPrefix, std::min<uint64_t>(length, 4096), &record));
           ChunkHeader header;
           bad = !ParseChunkHeader(record, &header) ||
                 header.records_size > length - header.records_at;
@@ -572,7 +601,8 @@ struct McapReader::Impl {
         case kFooter:
           data_end = true;  // a file without DataEnd
           break;
-        default: break;  // records this reader does not need, and unknown ones
+        default:
+          break;  // records this reader does not need, and unknown ones
       }
       if (bad) {
         stop = StrCat("malformed ", OpcodeName(opcode), " record at offset ", at);
@@ -635,10 +665,10 @@ struct McapReader::Impl {
       if (!chunk.loose_message) ++stats.chunk_count;
       stats.message_count += chunk.messages;
       if (chunk.messages == 0) continue;
-      stats.message_start_time = any ? std::min(stats.message_start_time, chunk.start_time)
-                                     : chunk.start_time;
-      stats.message_end_time = any ? std::max(stats.message_end_time, chunk.end_time)
-                                   : chunk.end_time;
+      stats.message_start_time =
+          any ? std::min(stats.message_start_time, chunk.start_time) : chunk.start_time;
+      stats.message_end_time =
+          any ? std::max(stats.message_end_time, chunk.end_time) : chunk.end_time;
       any = true;
     }
     have_stats = true;
@@ -737,10 +767,12 @@ struct McapMessageCursor::Impl {
           if (!ParseChannel(content, &channel)) {
             return reader->Error(ref.offset, StrCat("malformed Channel record at ", at));
           }
-          if (!reader->FindChannel(channel.id)) chunk_channels.emplace(channel.id, std::move(channel));
+          if (!reader->FindChannel(channel.id))
+            chunk_channels.emplace(channel.id, std::move(channel));
           break;
         }
-        default: break;
+        default:
+          break;
       }
     }
     if (order == McapReadOrder::kLogTime) {
@@ -829,8 +861,8 @@ bool McapMessageCursor::Next(McapMessageView* view) {
   Impl& c = *impl_;
   if (c.done) return false;
   c.released.reset();
-  const bool more = c.order == McapReadOrder::kFile ? c.NextInFileOrder(view)
-                                                     : c.NextInLogTimeOrder(view);
+  const bool more =
+      c.order == McapReadOrder::kFile ? c.NextInFileOrder(view) : c.NextInLogTimeOrder(view);
   if (!more) {
     c.done = true;
     c.loaded.clear();
@@ -845,8 +877,7 @@ const Status& McapMessageCursor::status() const { return impl_->status; }
 McapReader::McapReader(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 McapReader::~McapReader() = default;
 
-std::unique_ptr<McapMessageCursor> McapReader::MakeCursor(const Impl* reader,
-                                                          McapReadOrder order) {
+std::unique_ptr<McapMessageCursor> McapReader::MakeCursor(const Impl* reader, McapReadOrder order) {
   auto cursor = std::make_unique<McapMessageCursor::Impl>();
   cursor->reader = reader;
   cursor->order = order;
@@ -854,8 +885,9 @@ std::unique_ptr<McapMessageCursor> McapReader::MakeCursor(const Impl* reader,
   for (size_t i = 0; i < reader->chunks.size(); ++i) cursor->chunk_order[i] = i;
   if (order == McapReadOrder::kLogTime) {
     const std::vector<ChunkRef>& chunks = reader->chunks;
-    std::stable_sort(cursor->chunk_order.begin(), cursor->chunk_order.end(),
-                     [&](size_t a, size_t b) { return chunks[a].start_time < chunks[b].start_time; });
+    std::stable_sort(
+        cursor->chunk_order.begin(), cursor->chunk_order.end(),
+        [&](size_t a, size_t b) { return chunks[a].start_time < chunks[b].start_time; });
   }
   return std::unique_ptr<McapMessageCursor>(new McapMessageCursor(std::move(cursor)));
 }
@@ -963,8 +995,8 @@ uint64_t McapReader::MessageCount(std::string_view topic) const {
 std::vector<McapChunkInfo> McapReader::chunks() const {
   std::vector<McapChunkInfo> out;
   for (const ChunkRef& chunk : impl_->chunks) {
-    out.push_back({chunk.offset, chunk.length, chunk.start_time, chunk.end_time,
-                   chunk.loose_message});
+    out.push_back(
+        {chunk.offset, chunk.length, chunk.start_time, chunk.end_time, chunk.loose_message});
   }
   return out;
 }

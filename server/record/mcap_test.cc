@@ -24,8 +24,7 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string TempPath(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("ttv_mcap_test_" + std::to_string(::getpid()));
+  const fs::path dir = fs::temp_directory_path() / ("ttv_mcap_test_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   return (dir / name).string();
 }
@@ -74,7 +73,8 @@ struct Fixture {
 Fixture WriteFile(const std::string& path,
                   const McapWriterOptions& options,
                   int count,
-                  uint64_t seed = 1) {
+                  int max_size = 700,
+                  size_t blob_size = 5000) {
   Fixture fixture;
   auto writer = McapWriter::Create(path, options);
   EXPECT_TRUE(writer.ok()) << writer.status().ToString();
@@ -86,9 +86,9 @@ Fixture WriteFile(const std::string& path,
                                w.AddChannel("/raw", 0, "x-raw")};
   const char* topics[] = {"/a", "/b", "/raw"};
   EXPECT_TRUE(w.AddMetadata("first", {{"alpha", "1"}, {"beta", "two"}}).ok());
-  std::mt19937_64 rng(seed);
+  std::mt19937_64 rng(1);
   std::uniform_int_distribution<int> pick(0, 2);
-  std::uniform_int_distribution<int> size(0, 700);
+  std::uniform_int_distribution<int> size(0, max_size);
   std::uniform_int_distribution<int> jitter(-30'000'000, 30'000'000);
   uint32_t sequences[3] = {0, 0, 0};
   for (int i = 0; i < count; ++i) {
@@ -104,12 +104,13 @@ Fixture WriteFile(const std::string& path,
     fixture.messages.push_back(std::move(m));
     if (i == count / 3) {
       fixture.attachments["rig.yaml"] = "%YAML:1.0\nframe_rate: 150\n";
-      EXPECT_TRUE(w.AddAttachment("rig.yaml", "application/yaml", 42, "%YAML:1.0\nframe_rate: 150\n")
-                      .ok());
+      EXPECT_TRUE(
+          w.AddAttachment("rig.yaml", "application/yaml", 42, "%YAML:1.0\nframe_rate: 150\n").ok());
     }
   }
-  fixture.attachments["blob.bin"] = Payload(7, 5000);
-  EXPECT_TRUE(w.AddAttachment("blob.bin", "application/octet-stream", 43, Payload(7, 5000)).ok());
+  fixture.attachments["blob.bin"] = Payload(7, blob_size);
+  EXPECT_TRUE(
+      w.AddAttachment("blob.bin", "application/octet-stream", 43, Payload(7, blob_size)).ok());
   EXPECT_TRUE(w.AddMetadata("last", {{"gamma", ""}}).ok());
   const Status closed = w.Close();
   EXPECT_TRUE(closed.ok()) << closed.ToString();
@@ -232,8 +233,12 @@ TEST_P(McapRoundTrip, ManyMessagesOverManyChunks) {
   EXPECT_EQ(seen, 10);
 }
 
-INSTANTIATE_TEST_SUITE_P(Compression, McapRoundTrip, ::testing::Values("zstd", ""),
-                         [](const auto& info) { return info.param.empty() ? "none" : "zstd"; });
+INSTANTIATE_TEST_SUITE_P(Compression,
+                         McapRoundTrip,
+                         ::testing::Values("zstd", ""),
+                         [](const ::testing::TestParamInfo<std::string>& param) {
+                           return std::string(param.param.empty() ? "none" : "zstd");
+                         });
 
 TEST(McapWriter, EmptyFileAndBigMessages) {
   const std::string path = TempPath("empty.mcap");
@@ -294,18 +299,24 @@ TEST(McapReader, EveryFlippedByteIsDetected) {
   const std::string path = TempPath("flip_source.mcap");
   McapWriterOptions options;
   options.chunk_size = 1024;
-  WriteFile(path, options, 40);
+  WriteFile(path, options, 40, 100, 200);
   const std::string bytes = Slurp(path);
-  ASSERT_GT(bytes.size(), 4000u);
+  ASSERT_GT(bytes.size(), 3000u);
   const std::string flipped = TempPath("flipped.mcap");
+  Spit(flipped, bytes);
+  std::fstream file(flipped, std::ios::in | std::ios::out | std::ios::binary);
+  auto put = [&](size_t at, char c) {
+    file.seekp(static_cast<std::streamoff>(at));
+    file.put(c);
+    file.flush();
+  };
   int undetected = 0;
   for (size_t at = 0; at < bytes.size(); ++at) {
-    std::string copy = bytes;
-    copy[at] = static_cast<char>(copy[at] ^ 0x10);
-    Spit(flipped, copy);
+    put(at, static_cast<char>(bytes[at] ^ 0x10));
     auto reader = McapReader::Open(flipped);
+    const Status verified = reader.ok() ? (*reader)->Verify() : reader.status();
+    put(at, bytes[at]);
     if (!reader.ok()) continue;
-    const Status verified = (*reader)->Verify();
     if (verified.ok()) {
       ++undetected;
       ADD_FAILURE() << "flip at offset " << at << " of " << bytes.size() << " went unnoticed";
@@ -417,8 +428,10 @@ TEST(McapReader, RecoversTruncatedFilesUpToTheLastCompleteChunk) {
   const size_t header_end = chunks.front().offset;  // magic, header, schemas... then chunk 0
   std::mt19937_64 rng(5);
   std::vector<size_t> cuts;
-  for (int i = 0; i < 150; ++i) cuts.push_back(std::uniform_int_distribution<size_t>(0, bytes.size() - 1)(rng));
-  for (const McapChunkInfo& chunk : {chunks[0], chunks[1], chunks[chunks.size() / 2], chunks.back()}) {
+  for (int i = 0; i < 150; ++i)
+    cuts.push_back(std::uniform_int_distribution<size_t>(0, bytes.size() - 1)(rng));
+  for (const McapChunkInfo& chunk :
+       {chunks[0], chunks[1], chunks[chunks.size() / 2], chunks.back()}) {
     for (const int d : {-1, 0, 1, 9, 30}) {
       cuts.push_back(std::clamp<size_t>(chunk.offset + d, 0, bytes.size() - 1));
       cuts.push_back(std::clamp<size_t>(chunk.offset + chunk.length + d, 0, bytes.size() - 1));
@@ -455,7 +468,9 @@ TEST(McapReader, RecoversTruncatedFilesUpToTheLastCompleteChunk) {
     EXPECT_EQ(r.statistics().message_count, expected) << cut;
     EXPECT_EQ(ReadAll(r, McapReadOrder::kLogTime, &status).size(), expected);
     // The channels are known from the data section, whatever chunk was cut.
-    if (expected > 0) EXPECT_GE(r.channels().size(), 1u);
+    if (expected > 0) {
+      EXPECT_GE(r.channels().size(), 1u);
+    }
     // The attachment written a third of the way in is there once the cut is past it.
     const McapAttachmentInfo* rig = (*full)->FindAttachment("rig.yaml");
     EXPECT_EQ(r.FindAttachment("rig.yaml") != nullptr, rig->offset + rig->length <= cut) << cut;

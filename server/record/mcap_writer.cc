@@ -107,7 +107,7 @@ struct McapWriter::Impl {
   bool closed = false;
   Status close_status;
 
-  uint64_t offset = 0;         // bytes in the file
+  uint64_t offset = 0;             // bytes in the file
   uint32_t data_crc = kCrc32Init;  // over the data section so far (magic included, as the
                                    // reference writers do)
   bool in_data_section = true;
@@ -217,11 +217,11 @@ struct McapWriter::Impl {
     std::string_view records = chunk;
     if (options.compression == "zstd") {
       compressed.resize(ZSTD_compressBound(chunk.size()));
-      const size_t size = ZSTD_compressCCtx(zstd, compressed.data(), compressed.size(), chunk.data(),
-                                            chunk.size(), options.zstd_level);
+      const size_t size = ZSTD_compressCCtx(zstd, compressed.data(), compressed.size(),
+                                            chunk.data(), chunk.size(), options.zstd_level);
       if (ZSTD_isError(size)) {
-        status = Status::Internal(
-            StrCat(path, ": zstd compression failed: ", ZSTD_getErrorName(size)));
+        status =
+            Status::Internal(StrCat(path, ": zstd compression failed: ", ZSTD_getErrorName(size)));
         return status;
       }
       records = std::string_view(compressed.data(), size);

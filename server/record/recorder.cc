@@ -3,6 +3,7 @@
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/descriptor.pb.h>
 
+#include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <deque>
@@ -15,6 +16,7 @@
 #include "core/logging.h"
 #include "core/time.h"
 #include "msg/json.h"
+#include "record/mcap_reader.h"
 #include "ttvision/v1/camera.pb.h"
 #include "ttvision/v1/envelope.pb.h"
 
@@ -26,9 +28,12 @@ namespace ttv {
 
 std::string_view RecordImagesName(RecordImages images) {
   switch (images) {
-    case RecordImages::kNone: return "none";
-    case RecordImages::kPreview: return "preview";
-    case RecordImages::kLossless: return "lossless";
+    case RecordImages::kNone:
+      return "none";
+    case RecordImages::kPreview:
+      return "preview";
+    case RecordImages::kLossless:
+      return "lossless";
   }
   return "none";
 }
@@ -46,9 +51,12 @@ bool ParseRecordImages(std::string_view text, RecordImages* images) {
 
 std::string_view RecorderStateName(RecorderState state) {
   switch (state) {
-    case RecorderState::kRecording: return "recording";
-    case RecorderState::kStopped: return "stopped";
-    case RecorderState::kFailed: return "failed";
+    case RecorderState::kRecording:
+      return "recording";
+    case RecorderState::kStopped:
+      return "stopped";
+    case RecorderState::kFailed:
+      return "failed";
   }
   return "failed";
 }
@@ -73,8 +81,12 @@ void FillRecordingStatus(const RecorderStats& stats, ttvision::v1::RecordingStat
     case RecorderState::kRecording:
       status->set_state(ttvision::v1::RECORDING_STATE_RECORDING);
       break;
-    case RecorderState::kStopped: status->set_state(ttvision::v1::RECORDING_STATE_STOPPED); break;
-    case RecorderState::kFailed: status->set_state(ttvision::v1::RECORDING_STATE_FAILED); break;
+    case RecorderState::kStopped:
+      status->set_state(ttvision::v1::RECORDING_STATE_STOPPED);
+      break;
+    case RecorderState::kFailed:
+      status->set_state(ttvision::v1::RECORDING_STATE_FAILED);
+      break;
   }
   status->set_start_time_ns(static_cast<uint64_t>(std::max<int64_t>(stats.start_ns, 0)));
   status->set_stop_time_ns(static_cast<uint64_t>(std::max<int64_t>(stats.stop_ns, 0)));
@@ -86,6 +98,56 @@ void FillRecordingStatus(const RecorderStats& stats, ttvision::v1::RecordingStat
   status->set_images_dropped(stats.images_dropped);
   status->set_images_mode(std::string(RecordImagesName(stats.images_mode)));
   for (const std::string& camera : stats.cameras) status->add_cameras(camera);
+}
+
+Result<RecorderStats> ReadRecordingStats(const std::string& path) {
+  Result<std::unique_ptr<McapReader>> reader = McapReader::Open(path);
+  if (!reader.ok()) return reader.status();
+  const McapReader& r = **reader;
+  RecorderStats stats;
+  stats.path = path;
+  stats.id = std::filesystem::path(path).stem().string();
+  stats.state = r.recovered() ? RecorderState::kFailed : RecorderState::kStopped;
+  stats.message = r.recovered() ? "not closed: " + r.note() : "";
+  stats.bytes = r.file_size();
+  stats.messages = r.statistics().message_count;
+  auto number = [](const std::map<std::string, std::string>& map, const char* key) -> int64_t {
+    const auto it = map.find(key);
+    if (it == map.end()) return 0;
+    try {
+      return std::stoll(it->second);
+    } catch (...) {
+      return 0;
+    }
+  };
+  if (const McapMetadata* start = r.FindMetadata("recording")) {
+    const auto& m = start->metadata;
+    if (m.count("id")) stats.id = m.at("id");
+    stats.start_ns = number(m, "start_time_ns");
+    if (m.count("images_mode")) (void)ParseRecordImages(m.at("images_mode"), &stats.images_mode);
+    if (m.count("image_cameras")) {
+      std::string list = m.at("image_cameras");
+      for (size_t at = 0; at < list.size();) {
+        const size_t comma = std::min(list.find(',', at), list.size());
+        if (comma > at) stats.cameras.push_back(list.substr(at, comma - at));
+        at = comma + 1;
+      }
+    }
+  }
+  if (const McapMetadata* end = r.FindMetadata("recording_end")) {
+    stats.stop_ns = number(end->metadata, "stop_time_ns");
+    stats.images_dropped = static_cast<uint64_t>(number(end->metadata, "images_dropped"));
+  } else {
+    stats.stop_ns = static_cast<int64_t>(r.statistics().message_end_time);
+  }
+  for (const McapChannel& channel : r.channels()) {
+    const std::string suffix = "/image";
+    if (channel.topic.size() > suffix.size() &&
+        channel.topic.compare(channel.topic.size() - suffix.size(), suffix.size(), suffix) == 0) {
+      stats.images += r.MessageCount(channel.topic);
+    }
+  }
+  return stats;
 }
 
 namespace {
@@ -107,7 +169,9 @@ void AddFileWithDependencies(const FileDescriptor* file,
   for (int i = 0; i < file->dependency_count(); ++i) {
     AddFileWithDependencies(file->dependency(i), seen, set);
   }
-  file->CopyTo(set->add_file());
+  google::protobuf::FileDescriptorProto* proto = set->add_file();
+  file->CopyTo(proto);
+  file->CopyJsonNameTo(proto);  // as protoc hands descriptors to plugins; JSON decoders want it
 }
 
 std::string SchemaData(const Descriptor* descriptor) {
@@ -275,9 +339,9 @@ struct Recorder::Impl {
     const std::string name(descriptor->full_name());
     auto schema = schema_by_name.find(name);
     if (schema == schema_by_name.end()) {
-      schema = schema_by_name
-                   .emplace(name, writer->AddSchema(name, "protobuf", SchemaData(descriptor)))
-                   .first;
+      schema =
+          schema_by_name.emplace(name, writer->AddSchema(name, "protobuf", SchemaData(descriptor)))
+              .first;
     }
     const uint16_t channel = writer->AddChannel(topic, schema->second, "protobuf");
     channel_by_topic.emplace(topic, channel);
@@ -350,10 +414,9 @@ struct Recorder::Impl {
     }
     const uint16_t channel =
         Channel("/" + camera.model.name + "/image", ttvision::v1::CameraImage::descriptor());
-    TTV_RETURN_IF_ERROR(writer->Write(channel, sequences[channel]++, item.log_time,
-                                      header.timestamp_ns() != 0 ? header.timestamp_ns()
-                                                                 : item.log_time,
-                                      parts));
+    TTV_RETURN_IF_ERROR(
+        writer->Write(channel, sequences[channel]++, item.log_time,
+                      header.timestamp_ns() != 0 ? header.timestamp_ns() : item.log_time, parts));
     ++images;
     return Status::Ok();
   }
@@ -371,8 +434,7 @@ struct Recorder::Impl {
     const uint16_t channel = Channel("/frame_sets", ttvision::v1::FrameSetRecord::descriptor());
     ++frame_sets;
     return writer->Write(channel, sequences[channel]++, item.log_time,
-                         record.received_ns() != 0 ? record.received_ns() : item.log_time,
-                         buffer);
+                         record.received_ns() != 0 ? record.received_ns() : item.log_time, buffer);
   }
 
   void SampleRate(bool force) {
@@ -384,6 +446,9 @@ struct Recorder::Impl {
       rate_samples.pop_front();
     }
   }
+
+  static constexpr int64_t kFlushIntervalNs = 1'000'000'000;
+  int64_t last_flush_ns = NowMonotonicNs();
 
   void Run() {
     std::deque<Item> batch;
@@ -400,9 +465,15 @@ struct Recorder::Impl {
         if (state.load() == RecorderState::kRecording) {
           Status status;
           switch (item.kind) {
-            case Item::Kind::kEnvelope: status = WriteEnvelope(item); break;
-            case Item::Kind::kImage: status = WriteImage(item); break;
-            case Item::Kind::kFrameSet: status = WriteFrameSetRecord(item); break;
+            case Item::Kind::kEnvelope:
+              status = WriteEnvelope(item);
+              break;
+            case Item::Kind::kImage:
+              status = WriteImage(item);
+              break;
+            case Item::Kind::kFrameSet:
+              status = WriteFrameSetRecord(item);
+              break;
           }
           if (status.ok()) {
             ++messages;
@@ -415,18 +486,24 @@ struct Recorder::Impl {
         item = Item();  // release the image now
       }
       batch.clear();
+      // A chunk at least every second: a killed server loses at most the last second.
+      if (NowMonotonicNs() - last_flush_ns > kFlushIntervalNs && state.load() == RecorderState::kRecording) {
+        const Status flushed = writer->Flush();
+        if (!flushed.ok()) Fail(flushed.message());
+        bytes = writer->bytes_written();
+        last_flush_ns = NowMonotonicNs();
+      }
       SampleRate(false);
       if (stop) break;
     }
     Status status = writer->status();
     if (status.ok()) {
-      status = writer->AddMetadata(
-          "recording_end",
-          {{"stop_time_ns", std::to_string(NowRealtimeNs())},
-           {"messages", std::to_string(messages.load())},
-           {"frame_sets", std::to_string(frame_sets)},
-           {"images", std::to_string(images.load())},
-           {"images_dropped", std::to_string(images_dropped.load())}});
+      status = writer->AddMetadata("recording_end",
+                                   {{"stop_time_ns", std::to_string(NowRealtimeNs())},
+                                    {"messages", std::to_string(messages.load())},
+                                    {"frame_sets", std::to_string(frame_sets)},
+                                    {"images", std::to_string(images.load())},
+                                    {"images_dropped", std::to_string(images_dropped.load())}});
     }
     const Status closed = writer->Close();
     if (status.ok()) status = closed;
@@ -455,8 +532,10 @@ Result<std::unique_ptr<Recorder>> Recorder::Start(const std::string& dir,
   TTV_RETURN_IF_ERROR(request.Check());
   TTV_RETURN_IF_ERROR(options.Check());
   if (!ValidId(id)) {
-    return Status::BadField("id", "recording id must be 1-128 letters, digits, '-', '_' or '.', "
-                                  "not starting with '.' or '-', got '" + id + "'");
+    return Status::BadField("id",
+                            "recording id must be 1-128 letters, digits, '-', '_' or '.', "
+                            "not starting with '.' or '-', got '" +
+                                id + "'");
   }
   if (rig.cameras.empty()) return Status::Invalid("the rig has no cameras");
   auto impl = std::make_unique<Impl>();
@@ -474,9 +553,9 @@ Result<std::unique_ptr<Recorder>> Recorder::Start(const std::string& dir,
   if (request.images != RecordImages::kNone) {
     for (size_t i = 0; i < rig.cameras.size(); ++i) {
       const std::string& name = rig.cameras[i].model.name;
-      const bool chosen = request.cameras.empty() ||
-                          std::find(request.cameras.begin(), request.cameras.end(), name) !=
-                              request.cameras.end();
+      const bool chosen =
+          request.cameras.empty() ||
+          std::find(request.cameras.begin(), request.cameras.end(), name) != request.cameras.end();
       r.image_camera[i] = chosen;
       if (chosen) r.image_cameras.push_back(name);
     }
@@ -672,5 +751,6 @@ RecorderStats Recorder::stats() const {
 
 const std::string& Recorder::id() const { return impl_->id; }
 const std::string& Recorder::path() const { return impl_->path; }
+const RecordingRequest& Recorder::request() const { return impl_->request; }
 
 }  // namespace ttv

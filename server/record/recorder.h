@@ -15,11 +15,10 @@
 
 #include <cstdint>
 #include <memory>
+#include <opencv2/core/mat.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <opencv2/core/mat.hpp>
 
 #include "core/rig.h"
 #include "core/status.h"
@@ -56,9 +55,9 @@ struct RecorderStats {
   std::string id;
   std::string path;
   RecorderState state = RecorderState::kRecording;
-  int64_t start_ns = 0;  // host realtime, ns since the Unix epoch
-  int64_t stop_ns = 0;   // 0 while recording
-  uint64_t bytes = 0;    // in the file so far
+  int64_t start_ns = 0;   // host realtime, ns since the Unix epoch
+  int64_t stop_ns = 0;    // 0 while recording
+  uint64_t bytes = 0;     // in the file so far
   uint64_t messages = 0;  // written to the file (images and frame-set records included)
   uint64_t images = 0;
   uint64_t images_dropped = 0;
@@ -70,6 +69,11 @@ struct RecorderStats {
 
 // Fills the /recording message (and GET /api/recordings) from the stats.
 void FillRecordingStatus(const RecorderStats& stats, ttvision::v1::RecordingStatus* status);
+
+// What a recording file on disk holds (for listing finished recordings): its "recording" and
+// "recording_end" metadata and statistics. state: kStopped when the file is complete, kFailed
+// when it was never closed (a killed server; `message` says where it ends). The stats' rate is 0.
+Result<RecorderStats> ReadRecordingStats(const std::string& path);
 
 class Recorder {
  public:
@@ -106,6 +110,9 @@ class Recorder {
   RecorderStats stats() const;
   const std::string& id() const;
   const std::string& path() const;
+  const RecordingRequest& request() const;
+  // True in preview mode: the stream's /<camera>/image previews are wanted.
+  bool wants_previews() const { return request().images == RecordImages::kPreview; }
 
  private:
   struct Impl;

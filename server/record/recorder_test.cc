@@ -12,6 +12,7 @@
 
 #include <array>
 #include <filesystem>
+#include <opencv2/core.hpp>
 #include <random>
 #include <thread>
 
@@ -28,8 +29,8 @@ namespace fs = std::filesystem;
 using ttvision::v1::Envelope;
 
 std::string TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("ttv_recorder_test_" + std::to_string(::getpid())) / name;
+  const fs::path dir =
+      fs::temp_directory_path() / ("ttv_recorder_test_" + std::to_string(::getpid())) / name;
   fs::remove_all(dir);
   return dir.string();
 }
@@ -122,7 +123,7 @@ TEST(Recorder, StreamMessagesLandOnTheirTopicsWithLogAndPublishTimes) {
   status->set_publish_time_ns(99);
   status->mutable_recording()->set_id("x");
   (*recorder)->Write(status);
-  (*recorder)->Write(Preview("cam0", 5));  // images: none -> not recorded
+  (*recorder)->Write(Preview("cam0", 5));            // images: none -> not recorded
   (*recorder)->Write(std::make_shared<Envelope>());  // no payload -> nothing
   (*recorder)->Write(nullptr);
   ASSERT_TRUE((*recorder)->Stop().ok());
@@ -330,8 +331,8 @@ TEST(Recorder, ATooSmallQueueDropsImagesAndSaysSo) {
   // 1280x1024 bgr8 frames (3.9 MB) into a 1 MiB queue: none fits.
   auto recorder = Recorder::Start(dir, "small", request, TestRig(1280, 1024), {}, 1 << 20);
   ASSERT_TRUE(recorder.ok());
-  const std::vector<cv::Mat> images = {cv::Mat(1024, 1280, CV_8UC3, cv::Scalar::all(1)),
-                                       cv::Mat(), cv::Mat()};
+  const std::vector<cv::Mat> images = {cv::Mat(1024, 1280, CV_8UC3, cv::Scalar::all(1)), cv::Mat(),
+                                       cv::Mat()};
   for (int i = 0; i < 20; ++i) (*recorder)->WriteFrameSet(i, images, {i, -1, -1}, i + 1);
   RecorderStats stats = (*recorder)->stats();
   EXPECT_EQ(stats.state, RecorderState::kRecording);
@@ -341,6 +342,17 @@ TEST(Recorder, ATooSmallQueueDropsImagesAndSaysSo) {
   stats = (*recorder)->stats();
   EXPECT_EQ(stats.images, 0u);
   EXPECT_EQ(stats.messages, 20u);  // the frame-set records
+  const Result<RecorderStats> on_disk = ReadRecordingStats(stats.path);
+  ASSERT_TRUE(on_disk.ok()) << on_disk.status().ToString();
+  EXPECT_EQ(on_disk->id, "small");
+  EXPECT_EQ(on_disk->state, RecorderState::kStopped);
+  EXPECT_EQ(on_disk->start_ns, stats.start_ns);
+  EXPECT_GE(on_disk->stop_ns, stats.start_ns);
+  EXPECT_EQ(on_disk->bytes, stats.bytes);
+  EXPECT_EQ(on_disk->messages, 20u);
+  EXPECT_EQ(on_disk->images_dropped, 20u);
+  EXPECT_EQ(on_disk->images_mode, RecordImages::kLossless);
+  EXPECT_EQ(on_disk->cameras, (std::vector<std::string>{"cam0", "cam1", "cam2"}));
   ttvision::v1::RecordingStatus proto;
   FillRecordingStatus(stats, &proto);
   EXPECT_EQ(proto.images_dropped(), 20u);
@@ -392,6 +404,11 @@ TEST(Recorder, ADiskThatFillsUpFailsTheRecordingNotTheProcess) {
   ASSERT_TRUE(reader.ok()) << reader.status().ToString();
   EXPECT_TRUE((*reader)->recovered());
   EXPECT_GE((*reader)->MessageCount("/cam0/image"), 4u);
+  const Result<RecorderStats> on_disk = ReadRecordingStats(stats.path);
+  ASSERT_TRUE(on_disk.ok());
+  EXPECT_EQ(on_disk->state, RecorderState::kFailed);
+  EXPECT_NE(on_disk->message.find("not closed"), std::string::npos);
+  EXPECT_EQ(on_disk->images, (*reader)->MessageCount("/cam0/image"));
   EXPECT_NE((*reader)->FindAttachment("rig.yaml"), nullptr);
 }
 

@@ -1,0 +1,535 @@
+// The Aravis source against Aravis' real GigE Vision stack: fake_gige_camera processes (Aravis'
+// GV fake camera serving the simulator's images over loopback) as the rig's cameras.
+#include <fcntl.h>
+#include <sys/resource.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <sstream>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
+
+#include "capture/aravis_source.h"
+#include "core/rig.h"
+#include "core/time.h"
+#include "sim/simulator.h"
+
+namespace ttv {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int64_t kMs = 1'000'000;
+constexpr char kScenario[] = "ball_parallel2";  // two cameras, cam0 and cam1
+constexpr int kWidth = 320, kHeight = 256;
+constexpr int kFrames = 90;                      // the fake cameras loop this many frames
+
+// A loopback address of this test process's own (any 127.x reaches lo), so that tests running
+// side by side, here or in another checkout, do not compete for UDP port 3956.
+std::string Address(int camera) {
+  const int pid = static_cast<int>(::getpid());
+  return StrCat("127.", 100 + pid % 100, ".", (pid / 100) % 250, ".", 1 + camera);
+}
+std::string Serial(int camera) { return StrCat("T", ::getpid() % 100000, "C", camera); }
+
+// A fake_gige_camera process.
+class FakeCamera {
+ public:
+  FakeCamera() = default;
+  FakeCamera(const FakeCamera&) = delete;
+  ~FakeCamera() { Kill(SIGKILL); }
+
+  // Starts it and waits for its "ready" line (or fails the test).
+  void Start(const std::vector<std::string>& args) {
+    int out[2];
+    ASSERT_EQ(::pipe2(out, O_CLOEXEC), 0);
+    pid_ = ::fork();
+    ASSERT_GE(pid_, 0);
+    if (pid_ == 0) {
+      ::dup2(out[1], STDOUT_FILENO);
+      std::vector<char*> argv;
+      std::string binary = TTV_FAKE_GIGE_CAMERA;
+      argv.push_back(binary.data());
+      std::vector<std::string> copy = args;
+      for (std::string& a : copy) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      ::execv(binary.c_str(), argv.data());
+      ::_exit(127);
+    }
+    ::close(out[1]);
+    std::string line;
+    const int64_t deadline = NowMonotonicNs() + 30 * kNanosPerSecond;
+    while (line.find('\n') == std::string::npos && NowMonotonicNs() < deadline) {
+      pollfd p{out[0], POLLIN, 0};
+      if (::poll(&p, 1, 100) <= 0) continue;
+      char buffer[256];
+      const ssize_t n = ::read(out[0], buffer, sizeof(buffer));
+      if (n <= 0) break;
+      line.append(buffer, static_cast<size_t>(n));
+    }
+    ::close(out[0]);
+    ASSERT_EQ(line.rfind("ready", 0), 0u) << "fake_gige_camera did not start: " << line;
+  }
+
+  pid_t pid() const { return pid_; }
+
+  void Kill(int signal) {
+    if (pid_ <= 0) return;
+    ::kill(pid_, signal);
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    pid_ = -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+std::vector<std::string> CameraArgs(int camera,
+                                    const std::string& pixel_format,
+                                    double fps,
+                                    int width = kWidth,
+                                    int height = kHeight,
+                                    int frames = kFrames) {
+  return {"--address", Address(camera),   "--serial", Serial(camera),
+          "--camera",  StrCat("cam", camera), "--scenario", kScenario,
+          "--size",    StrCat(width, "x", height), "--fps", StrCat(fps),
+          "--pixel-format", pixel_format, "--frames", StrCat(frames),
+          // Camera clocks far from each other and from the host's, one of them drifting.
+          "--clock-offset-s", StrCat(1000 + 500 * camera), "--drift-ppm", camera == 1 ? "40" : "0"};
+}
+
+// The simulator the fake cameras run, to render what each frame should show.
+class Expected {
+ public:
+  Expected(double fps, bool bayer, int width = kWidth, int height = kHeight) {
+    Result<sim::SimulatorOptions> options = sim::LoadScenario(kScenario);
+    TTV_CHECK(options.ok()) << options.status().ToString();
+    options->rig.image_width = width;
+    options->rig.image_height = height;
+    options->rig.frame_rate = fps;
+    options->drop_probability = 0.0;
+    options->render.bayer = bayer;
+    Result<std::unique_ptr<sim::Simulator>> simulator = sim::Simulator::Create(*options);
+    TTV_CHECK(simulator.ok()) << simulator.status().ToString();
+    simulator_ = std::move(simulator).value();
+    period_ns_ = SecondsToNanos(1.0 / fps);
+  }
+
+  // Writes the rig (cameras of `format`) to `path`.
+  void WriteRig(PixelFormat format, const std::string& path) const {
+    Rig rig = simulator_->rig();
+    for (RigCamera& camera : rig.cameras) camera.pixel_format = format;
+    ASSERT_TRUE(ttv::WriteRig(rig, path).ok());
+  }
+
+  // The simulator's image of `camera` for a frame whose exposure ended at `timestamp_ns`.
+  const cv::Mat& At(size_t camera, int64_t timestamp_ns, int shift = 0) {
+    const int64_t index =
+        ((timestamp_ns + period_ns_ / 2) / period_ns_ + shift) % kFrames;
+    auto it = cache_.find(index);
+    if (it == cache_.end()) it = cache_.emplace(index, simulator_->Render(static_cast<uint64_t>(index))).first;
+    return it->second.images[camera];
+  }
+  int64_t period_ns() const { return period_ns_; }
+
+ private:
+  std::unique_ptr<sim::Simulator> simulator_;
+  int64_t period_ns_ = 0;
+  std::map<int64_t, sim::FrameSet> cache_;
+};
+
+// CPU time of a process (user + system), seconds.
+double CpuSeconds(pid_t pid) {
+  FILE* f = std::fopen(StrCat("/proc/", pid, "/stat").c_str(), "r");
+  if (f == nullptr) return 0.0;
+  char buffer[1024] = {};
+  const size_t n = std::fread(buffer, 1, sizeof(buffer) - 1, f);
+  std::fclose(f);
+  std::string stat(buffer, n);
+  // Fields after the command's closing parenthesis: state is field 3, utime 14, stime 15.
+  std::istringstream rest(stat.substr(stat.rfind(')') + 2));
+  std::string field;
+  double utime = 0, stime = 0;
+  for (int i = 3; i <= 15 && rest >> field; ++i) {
+    if (i == 14) utime = std::stod(field);
+    if (i == 15) stime = std::stod(field);
+  }
+  return (utime + stime) / static_cast<double>(::sysconf(_SC_CLK_TCK));
+}
+
+double Psnr(const cv::Mat& a, const cv::Mat& b) {
+  if (a.size() != b.size() || a.type() != b.type()) return 0.0;
+  const double mse = cv::norm(a, b, cv::NORM_L2SQR) / static_cast<double>(a.total() * a.channels());
+  return mse == 0.0 ? 99.0 : 10.0 * std::log10(255.0 * 255.0 / mse);
+}
+
+// How well a received image matches the frame its timestamp names (or a neighbour).
+struct Match {
+  double psnr = 0.0;
+  int shift = 0;
+};
+Match MatchFrame(Expected* expected, size_t camera, int64_t timestamp_ns, const cv::Mat& image,
+                 int code) {
+  Match best;
+  for (const int shift : {0, -1, 1}) {
+    cv::Mat want = expected->At(camera, timestamp_ns, shift);
+    if (code >= 0) cv::cvtColor(want, want, code);
+    const double psnr = Psnr(image, want);
+    if (psnr > best.psnr) best = {psnr, shift};
+  }
+  return best;
+}
+
+class AravisSourceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (std::getenv("TTV_TEST_DEBUG") != nullptr) SetLogLevel(LogLevel::kDebug);
+    dir_ = fs::temp_directory_path() / StrCat("ttv_aravis_", ::getpid(), "_",
+                                              ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  SourceOptions Options(const std::string& rig, int cameras) const {
+    SourceOptions options;
+    options.type = SourceType::kAravis;
+    options.rig = rig;
+    for (int c = 0; c < cameras; ++c) {
+      AravisCameraOptions camera;
+      camera.name = StrCat("cam", c);
+      camera.address = Address(c);
+      options.cameras.push_back(camera);
+    }
+    return options;
+  }
+
+  static CameraHealth HealthOf(const FrameSource& source, size_t camera) { return source.Health()[camera]; }
+
+  fs::path dir_;
+};
+
+// Two cameras stream Mono8: images of the right size and content, stamped on the host clock at
+// their end of exposure; one camera is killed (it shows as disconnected, the other keeps
+// streaming), restarted (it reconnects and streams again).
+TEST_F(AravisSourceTest, StreamsLosesAndRecoversACamera) {
+  constexpr double kFps = 30.0;
+  Expected expected(kFps, false);
+  const std::string rig = (dir_ / "rig.yaml").string();
+  expected.WriteRig(PixelFormat::kMono8, rig);
+  FakeCamera cam0, cam1;
+  cam0.Start(CameraArgs(0, "Mono8", kFps));
+  cam1.Start(CameraArgs(1, "Mono8", kFps));
+  if (HasFatalFailure()) return;
+
+  const int64_t t_open = NowMonotonicNs();
+  Result<std::unique_ptr<FrameSource>> opened = CreateAravisSource(Options(rig, 2));
+  ASSERT_TRUE(opened.ok()) << opened.status().ToString();
+  std::printf("open: %.0f ms\n", NanosToSeconds(NowMonotonicNs() - t_open) * 1e3);
+  FrameSource& source = **opened;
+  EXPECT_EQ(source.type(), SourceType::kAravis);
+  EXPECT_TRUE(source.live());
+  ASSERT_EQ(source.rig().cameras.size(), 2u);
+
+  // 3 s of streaming.
+  SourceFrameSet set;
+  int sets = 0, complete = 0, matched = 0, images = 0;
+  std::vector<int64_t> last(2, 0);
+  std::vector<double> latency_ms, phase_ms;  // received - timestamp; timestamp - frame instant
+  int shifted = 0;
+  const int64_t t_stream = NowMonotonicNs();
+  while (NowMonotonicNs() - t_stream < 3 * kNanosPerSecond) {
+    const FrameSource::Next next = source.Read(500 * kMs, &set);
+    ASSERT_EQ(next, FrameSource::Next::kFrameSet);
+    ASSERT_EQ(set.images.size(), 2u);
+    ASSERT_EQ(set.timestamps_ns.size(), 2u);
+    EXPECT_EQ(set.frame, static_cast<uint64_t>(sets));
+    ++sets;
+    int present = 0;
+    for (size_t c = 0; c < 2; ++c) {
+      if (set.timestamps_ns[c] < 0) {
+        EXPECT_TRUE(set.images[c].empty());
+        continue;
+      }
+      ++present;
+      ++images;
+      const cv::Mat& image = set.images[c];
+      ASSERT_EQ(image.type(), CV_8UC1);
+      ASSERT_EQ(image.cols, kWidth);
+      ASSERT_EQ(image.rows, kHeight);
+      const int64_t ts = set.timestamps_ns[c];
+      EXPECT_GT(ts, last[c]) << "camera " << c;
+      last[c] = ts;
+      latency_ms.push_back(NanosToSeconds(set.received_ns - ts) * 1e3);
+      // Aravis' fake camera ends its exposures (wakes) on multiples of the period of the host's
+      // realtime clock: the distance to the nearest one is the error of the time mapping.
+      const int64_t instant = (ts + expected.period_ns() / 2) / expected.period_ns() * expected.period_ns();
+      if (NowMonotonicNs() - t_stream > kNanosPerSecond) {  // the mapping has settled
+        phase_ms.push_back(NanosToSeconds(ts - instant) * 1e3);
+      }
+      const Match match = MatchFrame(&expected, c, ts, image, cv::COLOR_BGR2GRAY);
+      matched += match.psnr > 40.0;
+      shifted += match.psnr > 40.0 && match.shift != 0;
+    }
+    complete += present == 2;
+  }
+  std::sort(latency_ms.begin(), latency_ms.end());
+  std::sort(phase_ms.begin(), phase_ms.end());
+  ASSERT_FALSE(latency_ms.empty());
+  const auto quantile = [](const std::vector<double>& v, double q) {
+    return v[static_cast<size_t>(q * static_cast<double>(v.size() - 1))];
+  };
+  std::printf("3 s: %d sets, %d complete, %d images, %d match the simulator (PSNR > 40 dB; %d "
+              "one frame off)\n",
+              sets, complete, images, matched, shifted);
+  std::printf("set received - end of exposure: min %.2f median %.2f max %.2f ms\n", latency_ms.front(),
+              quantile(latency_ms, 0.5), latency_ms.back());
+  std::printf("after 1 s, end of exposure - true instant: min %.3f median %.3f p95 %.3f max %.3f ms\n",
+              phase_ms.front(), quantile(phase_ms, 0.5), quantile(phase_ms, 0.95), phase_ms.back());
+  EXPECT_GT(sets, 3 * kFps * 0.8);
+  EXPECT_GT(complete, sets * 0.9);
+  EXPECT_GT(matched, images * 0.95);
+  EXPECT_GT(latency_ms.front(), -1.0);  // a frame is never stamped after its set was complete
+  EXPECT_LT(quantile(latency_ms, 0.5), 15.0);
+  EXPECT_LT(std::abs(quantile(phase_ms, 0.5)), 2.0);
+  for (size_t c = 0; c < 2; ++c) {
+    const CameraHealth health = HealthOf(source, c);
+    EXPECT_EQ(health.state, CameraState::kStreaming) << health.message;
+    EXPECT_NEAR(health.fps, kFps, kFps * 0.2) << c;
+    EXPECT_GT(health.frames, 60u);
+    EXPECT_LT(health.frames_dropped, 5u);
+    EXPECT_NEAR(health.exposure_s, 0.004, 1e-6);
+    EXPECT_GT(health.last_timestamp_ns, 0);
+    std::printf("cam%zu: %s, %.1f fps, %llu frames, %llu dropped\n", c,
+                std::string(CameraStateName(health.state)).c_str(), health.fps,
+                static_cast<unsigned long long>(health.frames),
+                static_cast<unsigned long long>(health.frames_dropped));
+  }
+
+  // cam1 dies: disconnected within 2 s; cam0's frames keep coming.
+  cam1.Kill(SIGKILL);
+  const int64_t t_kill = NowMonotonicNs();
+  int64_t t_lost = 0;
+  int alone = 0;
+  while (NowMonotonicNs() - t_kill < 4 * kNanosPerSecond) {
+    if (source.Read(500 * kMs, &set) == FrameSource::Next::kFrameSet && set.timestamps_ns[0] >= 0 &&
+        set.timestamps_ns[1] < 0) {
+      ++alone;
+    }
+    if (t_lost == 0 && HealthOf(source, 1).state == CameraState::kDisconnected) t_lost = NowMonotonicNs();
+    if (t_lost != 0 && NowMonotonicNs() - t_lost > kNanosPerSecond) break;
+  }
+  ASSERT_NE(t_lost, 0) << "cam1 still " << CameraStateName(HealthOf(source, 1).state);
+  const double lost_s = NanosToSeconds(t_lost - t_kill);
+  std::printf("cam1 killed: disconnected after %.2f s (%s); %d sets with cam0 alone meanwhile\n",
+              lost_s, HealthOf(source, 1).message.c_str(), alone);
+  EXPECT_LT(lost_s, 2.0);
+  EXPECT_GT(alone, 20);
+  EXPECT_EQ(HealthOf(source, 0).state, CameraState::kStreaming);
+  EXPECT_FALSE(HealthOf(source, 1).message.empty());
+
+  // cam1 comes back: streaming again.
+  const int64_t t_restart = NowMonotonicNs();
+  cam1.Start(CameraArgs(1, "Mono8", kFps));
+  if (HasFatalFailure()) return;
+  const int64_t t_ready = NowMonotonicNs();
+  int64_t t_back = 0;
+  while (NowMonotonicNs() - t_ready < 8 * kNanosPerSecond) {
+    if (source.Read(500 * kMs, &set) == FrameSource::Next::kFrameSet && set.timestamps_ns[1] >= 0) {
+      t_back = NowMonotonicNs();
+      break;
+    }
+  }
+  ASSERT_NE(t_back, 0) << "cam1 did not come back: " << HealthOf(source, 1).message;
+  std::printf("cam1 restarted: process ready after %.2f s, frames again %.2f s after ready\n",
+              NanosToSeconds(t_ready - t_restart), NanosToSeconds(t_back - t_ready));
+  EXPECT_LT(NanosToSeconds(t_back - t_ready), 3.0);
+  int both = 0;
+  for (int i = 0; i < 30; ++i) {
+    ASSERT_EQ(source.Read(500 * kMs, &set), FrameSource::Next::kFrameSet);
+    if (set.timestamps_ns[0] >= 0 && set.timestamps_ns[1] >= 0) {
+      ++both;
+      EXPECT_GT(MatchFrame(&expected, 1, set.timestamps_ns[1], set.images[1], cv::COLOR_BGR2GRAY).psnr,
+                40.0);
+    }
+  }
+  EXPECT_GT(both, 25);
+  EXPECT_EQ(HealthOf(source, 1).state, CameraState::kStreaming);
+
+  source.Stop();
+  EXPECT_EQ(source.Read(10 * kMs, &set), FrameSource::Next::kEnd);
+}
+
+// RGB8 into a bgr8 rig camera, found by serial number, triggered by software; exposure and gain
+// changed live.
+TEST_F(AravisSourceTest, SoftwareTriggerSerialAndControls) {
+  constexpr double kFps = 20.0;
+  Expected expected(kFps, false);
+  const std::string rig = (dir_ / "rig.yaml").string();
+  expected.WriteRig(PixelFormat::kBgr8, rig);
+  FakeCamera cam0;
+  cam0.Start(CameraArgs(0, "RGB8", kFps));
+  if (HasFatalFailure()) return;
+  SourceOptions options = Options(rig, 1);
+  options.cameras[0].address.clear();
+  options.cameras[0].serial = Serial(0);
+  options.cameras[0].trigger = "software";
+  options.cameras[0].exposure_s = 0.003;
+  Result<std::unique_ptr<FrameSource>> opened = CreateAravisSource(options);
+  ASSERT_TRUE(opened.ok()) << opened.status().ToString();
+  FrameSource& source = **opened;
+
+  SourceFrameSet set;
+  int images = 0, matched = 0;
+  const int64_t t0 = NowMonotonicNs();
+  while (NowMonotonicNs() - t0 < 2 * kNanosPerSecond) {
+    if (source.Read(500 * kMs, &set) != FrameSource::Next::kFrameSet) continue;
+    ASSERT_EQ(set.images.size(), 2u);
+    EXPECT_LT(set.timestamps_ns[1], 0);  // cam1 has no source.cameras entry
+    if (set.timestamps_ns[0] < 0) continue;
+    ++images;
+    ASSERT_EQ(set.images[0].type(), CV_8UC3);
+    // The software trigger's instants are not on the period grid: match any nearby frame.
+    matched += MatchFrame(&expected, 0, set.timestamps_ns[0], set.images[0], -1).psnr > 40.0;
+  }
+  const CameraHealth health = HealthOf(source, 0);
+  std::printf("software trigger at %.0f Hz: %d images in 2 s, %d match, fps %.1f\n", kFps, images,
+              matched, health.fps);
+  EXPECT_EQ(health.state, CameraState::kStreaming) << health.message;
+  EXPECT_NEAR(health.fps, kFps, kFps * 0.25);
+  EXPECT_GT(images, 30);
+  EXPECT_GT(matched, images * 0.9);
+  EXPECT_NEAR(health.exposure_s, 0.003, 1e-6);
+  EXPECT_EQ(HealthOf(source, 1).state, CameraState::kDisconnected);
+
+  CameraControl control;
+  control.exposure_s = 0.002;
+  control.gain_db = 3.0;
+  const Status set_status = source.SetControl("cam0", control);
+  EXPECT_TRUE(set_status.ok()) << set_status.ToString();
+  EXPECT_NEAR(HealthOf(source, 0).exposure_s, 0.002, 1e-6);
+  EXPECT_NEAR(HealthOf(source, 0).gain_db, 3.0, 1e-6);
+  control = {};
+  control.gain_db = 50.0;  // GainRaw is 0..10 on the fake camera
+  const Status rejected = source.SetControl("cam0", control);
+  EXPECT_EQ(rejected.field(), "gain_db") << rejected.ToString();
+  EXPECT_EQ(source.SetControl("cam7", control).code(), StatusCode::kNotFound);
+  EXPECT_EQ(source.Read(500 * kMs, &set), FrameSource::Next::kFrameSet);  // still streaming
+}
+
+// Errors at the start: a camera the rig lacks, a pixel format the camera lacks; an absent camera
+// is no error (it shows as disconnected), and a BayerRG8 camera delivers its mosaic.
+TEST_F(AravisSourceTest, StartErrorsAbsentCameraAndBayer) {
+  constexpr double kFps = 25.0;
+  Expected expected(kFps, true);
+  const std::string rig = (dir_ / "rig.yaml").string();
+  expected.WriteRig(PixelFormat::kBayerRg8, rig);
+
+  SourceOptions options = Options(rig, 2);
+  options.cameras[1].name = "cam9";
+  Result<std::unique_ptr<FrameSource>> bad = CreateAravisSource(options);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().field(), "cameras[1].name");
+  EXPECT_NE(bad.status().message().find("cam9"), std::string::npos) << bad.status().message();
+
+  FakeCamera cam0;
+  cam0.Start(CameraArgs(0, "BayerRG8", kFps));
+  if (HasFatalFailure()) return;
+  options = Options(rig, 2);
+  options.cameras[0].pixel_format = "YUV422_8";
+  bad = CreateAravisSource(options);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().field(), "cameras[0].pixel_format") << bad.status().ToString();
+  std::printf("rejected: %s\n", bad.status().ToString().c_str());
+
+  // cam1 is absent: no error; it is disconnected and cam0 streams its mosaic.
+  options = Options(rig, 2);
+  const int64_t t_open = NowMonotonicNs();
+  Result<std::unique_ptr<FrameSource>> opened = CreateAravisSource(options);
+  ASSERT_TRUE(opened.ok()) << opened.status().ToString();
+  std::printf("open with an absent camera: %.0f ms\n", NanosToSeconds(NowMonotonicNs() - t_open) * 1e3);
+  FrameSource& source = **opened;
+  SourceFrameSet set;
+  int images = 0, matched = 0;
+  const int64_t t0 = NowMonotonicNs();
+  while (NowMonotonicNs() - t0 < 1500 * kMs) {
+    if (source.Read(500 * kMs, &set) != FrameSource::Next::kFrameSet || set.timestamps_ns[0] < 0) continue;
+    ASSERT_EQ(set.images[0].type(), CV_8UC1);
+    ++images;
+    matched += MatchFrame(&expected, 0, set.timestamps_ns[0], set.images[0], -1).psnr > 40.0;
+  }
+  EXPECT_GT(images, 25);
+  EXPECT_GT(matched, images * 0.95);
+  const CameraHealth absent = HealthOf(source, 1);
+  EXPECT_EQ(absent.state, CameraState::kDisconnected);
+  EXPECT_NE(absent.message.find("no GigE Vision camera answers"), std::string::npos) << absent.message;
+  const Status status = source.SetControl("cam1", CameraControl{0.002, std::nullopt});
+  EXPECT_EQ(status.code(), StatusCode::kUnavailable);
+}
+
+// Acquisition throughput and CPU over loopback (not run by default; figures for the notes):
+//   aravis_source_tests --gtest_also_run_disabled_tests --gtest_filter='*Throughput*'
+// TTV_THROUGHPUT=WxH,FPS,CAMERAS,SECONDS,FORMAT (default 1280x1024,150,1,10,Mono8).
+TEST_F(AravisSourceTest, DISABLED_LoopbackThroughput) {
+  int width = 1280, height = 1024, cameras = 1;
+  double fps = 150.0, seconds = 10.0;
+  char format[32] = "Mono8";
+  if (const char* spec = std::getenv("TTV_THROUGHPUT")) {
+    std::sscanf(spec, "%dx%d,%lf,%d,%lf,%31s", &width, &height, &fps, &cameras, &seconds, format);
+  }
+  const bool mono = std::string(format) == "Mono8";
+  Expected expected(fps, std::string(format) == "BayerRG8", width, height);
+  const std::string rig = (dir_ / "rig.yaml").string();
+  expected.WriteRig(mono ? PixelFormat::kMono8 : std::string(format) == "BayerRG8" ? PixelFormat::kBayerRg8 : PixelFormat::kBgr8, rig);
+  std::vector<std::unique_ptr<FakeCamera>> fakes;
+  for (int c = 0; c < cameras; ++c) {
+    fakes.push_back(std::make_unique<FakeCamera>());
+    fakes.back()->Start(CameraArgs(c, format, fps, width, height, 20));
+    if (HasFatalFailure()) return;
+  }
+  Result<std::unique_ptr<FrameSource>> opened = CreateAravisSource(Options(rig, cameras));
+  ASSERT_TRUE(opened.ok()) << opened.status().ToString();
+  FrameSource& source = **opened;
+  SourceFrameSet set;
+  // Settle 2 s, then measure.
+  for (int64_t t0 = NowMonotonicNs(); NowMonotonicNs() - t0 < 2 * kNanosPerSecond;) source.Read(500 * kMs, &set);
+  const std::vector<CameraHealth> before = source.Health();
+  std::vector<double> fake_cpu0;
+  for (auto& fake : fakes) fake_cpu0.push_back(CpuSeconds(fake->pid()));
+  const double self_cpu0 = CpuSeconds(::getpid());
+  const int64_t t0 = NowMonotonicNs();
+  int sets = 0, images = 0;
+  while (NowMonotonicNs() - t0 < SecondsToNanos(seconds)) {
+    if (source.Read(500 * kMs, &set) != FrameSource::Next::kFrameSet) continue;
+    ++sets;
+    for (const int64_t ts : set.timestamps_ns) images += ts >= 0;
+  }
+  const double elapsed = NanosToSeconds(NowMonotonicNs() - t0);
+  const double self_cpu = CpuSeconds(::getpid()) - self_cpu0;
+  const std::vector<CameraHealth> after = source.Health();
+  std::printf("%dx%d %s, %d camera(s) at %.0f Hz over loopback, %.1f s:\n", width, height, format,
+              cameras, fps, elapsed);
+  std::printf("  %.1f frame sets/s, %.1f images/s; receiving process %.0f %% of one core\n",
+              sets / elapsed, images / elapsed, 100.0 * self_cpu / elapsed);
+  for (int c = 0; c < cameras; ++c) {
+    std::printf("  cam%d: %.1f fps, %llu received, %llu dropped; fake camera process %.0f %%\n", c,
+                after[c].fps, static_cast<unsigned long long>(after[c].frames - before[c].frames),
+                static_cast<unsigned long long>(after[c].frames_dropped - before[c].frames_dropped),
+                100.0 * (CpuSeconds(fakes[c]->pid()) - fake_cpu0[c]) / elapsed);
+  }
+  EXPECT_GT(images, 0);
+}
+
+}  // namespace
+}  // namespace ttv
