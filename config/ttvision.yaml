@@ -5,10 +5,22 @@
 log_level: info            # trace | debug | info | warning | error | off
 
 server:
-  host: 0.0.0.0            # address to listen on
-  port: 8080               # HTTP (dashboard, REST) and WebSocket port
+  # Address to listen on. On loopback (127.0.0.1) GETs are open and POST/PATCH/DELETE need the
+  # token; on any other address (0.0.0.0 for a coach's tablet on the LAN) every endpoint, /ws and
+  # downloads included, needs it: a browser trades it once for a session cookie (POST /api/session).
+  host: 127.0.0.1
+  port: 8080               # HTTP (dashboard, REST) and WebSocket port; 0 picks a free one
   web_root: web/dist       # the dashboard's built files
-  token: ""                # control-endpoint token; empty: generated at start and logged
+  token: ""                # control token; empty: TTVISION_TOKEN, else generated and printed once
+  recordings_dir: recordings  # where POST /api/recordings writes (relative to the working folder)
+  threads: 1               # network threads
+  max_body_bytes: 65536    # REST bodies; larger: 413
+  max_ws_message_bytes: 4096  # a larger inbound WebSocket message closes that client (1009)
+  client_queue_bytes: 1048576  # per client and stream topic; older ball/prediction/racket/preview messages are dropped
+  preview_rate_hz: 5       # JPEG camera previews (topic preview), per camera
+  preview_width: 320
+  preview_quality: 70
+  status_interval_s: 1     # /status every this
 
 source:
   type: sim                # sim | dataset | aravis | video | images | replay
@@ -18,6 +30,13 @@ source:
   seed: 1                  # simulator seed
   image_width: 480         # simulated rig image size (5:4). 480x384 renders a 4-camera frame
   image_height: 384        # set in ~1.2 ms: ~17 % of two cores at 150 fps, the rest for the pipeline
+  frame_rate: 0            # simulated rig: 0 keeps the scenario's 150 Hz
+  realtime: true           # file sources: paced at their frame rate (false: as fast as processed, nothing dropped)
+  loop: true               # file sources start again at their end
+  # type aravis: the rig's calibration in `rig: rig.yaml` and one entry per camera, e.g.
+  # cameras:
+  #   - {name: cam0, address: 192.168.1.10, pixel_format: BayerRG8, exposure_s: 0.002, gain_db: 0,
+  #      trigger: free, packet_size: 8000, buffers: 32, roi_width: 0, roi_height: 0, binning: 1}
 
 ball:                      # the ball pipeline (server/pipeline/pipeline_config.h lists every key)
   roi: true                # search around the track's prediction first, full frame when it misses

@@ -29,4 +29,6 @@ WORKDIR /var/lib/ttvision
 VOLUME ["/etc/ttvision", "/var/lib/ttvision/recordings"]
 EXPOSE 8080
 ENTRYPOINT ["ttvision"]
-CMD ["serve", "--config", "/etc/ttvision/ttvision.yaml"]
+# Beyond loopback every endpoint needs the token: pass -e TTVISION_TOKEN=..., or read the generated
+# one from the log.
+CMD ["serve", "--config", "/etc/ttvision/ttvision.yaml", "--host", "0.0.0.0"]

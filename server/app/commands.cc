@@ -65,6 +65,7 @@ int RunServe(const std::vector<std::string>& args) {
                    "clients.");
   parser.Option("config", "FILE", "configuration file", kDefaultConfig);
   parser.Option("port", "N", "listen on this port instead of the config's (0: a free one)");
+  parser.Option("host", "ADDRESS", "listen on this address instead of the config's (beyond loopback, everything needs the token)");
   if (auto exit = parser.Parse(args)) return *exit;
   Result<AppConfig> config = ResolveConfig(parser);
   if (!config.ok()) return parser.BadInput(config.status().message());
@@ -73,6 +74,11 @@ int RunServe(const std::vector<std::string>& args) {
     const long port = std::strtol(parser.Get("port").c_str(), &end, 10);
     if (*end != '\0' || port < 0 || port > 65535) return parser.BadInput("--port: expected 0..65535");
     config->server.port = static_cast<int>(port);
+  }
+  if (parser.Has("host")) {
+    config->server.host = parser.Get("host");
+    const Status checked = config->server.Check();
+    if (!checked.ok()) return parser.BadInput("--host: " + checked.message());
   }
   SetLogLevel(config->log_level);
   // Signals go to the thread that waits for them, not to the worker threads started below.

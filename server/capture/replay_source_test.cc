@@ -124,7 +124,7 @@ TEST(ReplaySource, LosslessFrameSetsComeBackBitExact) {
   for (int f = 0; f < 30; ++f) {
     SourceFrameSet set;
     ASSERT_EQ(s.Read(kNanosPerSecond, &set), FrameSource::Next::kFrameSet) << f;
-    EXPECT_EQ(set.frame, uint64_t(f));
+    EXPECT_EQ(set.frame, uint64_t(1000 + f));  // the recorded frame-set numbers
     EXPECT_EQ(set.received_ns, recorded.received[f]);
     ASSERT_EQ(set.images.size(), 3u);
     ASSERT_EQ(set.timestamps_ns.size(), 3u);
@@ -155,7 +155,7 @@ TEST(ReplaySource, LoopsWithTimeGoingForward) {
   for (int i = 0; i < 12; ++i) {
     SourceFrameSet set;
     ASSERT_EQ((*source)->Read(kNanosPerSecond, &set), FrameSource::Next::kFrameSet);
-    EXPECT_EQ(set.frame, uint64_t(i));
+    EXPECT_EQ(set.frame, uint64_t(1000 + i));  // counting on from the last when looping
     const int pass = i / 5, f = i % 5;
     EXPECT_EQ(set.received_ns, recorded.received[f] + pass * span);
     EXPECT_EQ(set.timestamps_ns[0], recorded.timestamps[f][0] + pass * span);

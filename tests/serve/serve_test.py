@@ -11,6 +11,7 @@ import http.client
 import json
 import math
 import os
+import signal
 import sys
 import time
 import unittest
@@ -264,6 +265,69 @@ class ServeTest(unittest.TestCase):
         asyncio.run(run())
         status, body, _ = self.rest("GET", "/api/status")
         self.assertEqual(status, 200)
+
+
+class ShutdownTest(unittest.TestCase):
+    def test_sigterm_closes_clients_with_going_away(self):
+        server = ServerProcess(ARGS.binary, SIM_CONFIG)
+
+        async def run():
+            async with websockets.connect(server.ws) as ws:
+                await ws.recv()
+                server.process.send_signal(signal.SIGTERM)
+                try:
+                    while True:
+                        await asyncio.wait_for(ws.recv(), 10)
+                except websockets.ConnectionClosed as e:
+                    return e.code, e.reason
+        code, reason = asyncio.run(run())
+        self.assertEqual(code, 1001)
+        self.assertIn("shutting down", reason)
+        self.assertEqual(server.process.wait(30), 0)
+
+
+class LanTest(unittest.TestCase):
+    """Bound beyond loopback: every endpoint needs the token or the session cookie."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.server = ServerProcess(ARGS.binary, SIM_CONFIG.replace("host: 127.0.0.1", "host: 0.0.0.0"),
+                                   env={"TTVISION_TOKEN": "ignored-config-wins"})
+
+    @classmethod
+    def tearDownClass(cls):
+        assert cls.server.stop() == 0
+
+    def test_everything_needs_authentication_and_a_browser_gets_a_cookie(self):
+        base = self.server.base
+        for path in ("/api/status", "/api/rig", "/api/config", "/api/recordings", "/api/recordings/x"):
+            status, body, _ = ttvision_client.rest(base, "GET", path)
+            self.assertEqual(status, 401, path)
+            self.assertEqual(body["error"]["code"], "unauthorized")
+        status, _, _ = ttvision_client.rest(base, "GET", "/api/status", token="test-token")
+        self.assertEqual(status, 200)
+        status, _ = raw_request(self.server.port, "GET", "/ws", headers={
+            "Upgrade": "websocket", "Connection": "Upgrade", "Sec-WebSocket-Version": "13",
+            "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ=="})
+        self.assertEqual(status, 401)
+        status, body, _ = ttvision_client.rest(base, "POST", "/api/session", {"token": "wrong"})
+        self.assertEqual(status, 401)
+        status, body, headers = ttvision_client.rest(base, "POST", "/api/session", {"token": "test-token"})
+        self.assertEqual(status, 200)
+        cookie = headers["Set-Cookie"]
+        self.assertIn("HttpOnly", cookie)
+        self.assertIn("SameSite=Strict", cookie)
+        pair = cookie.split(";")[0]
+        status, data = raw_request(self.server.port, "GET", "/api/status", headers={"Cookie": pair})
+        self.assertEqual(status, 200)
+
+        async def stream_with_cookie():
+            async with websockets.connect(self.server.ws, extra_headers={"Cookie": pair}) as ws:
+                from ttvision.v1 import envelope_pb2
+                e = envelope_pb2.Envelope()
+                e.ParseFromString(await asyncio.wait_for(ws.recv(), 5))
+                return e.WhichOneof("payload")
+        self.assertEqual(asyncio.run(stream_with_cookie()), "server_info")
 
 
 if __name__ == "__main__":
