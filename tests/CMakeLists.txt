@@ -54,3 +54,11 @@ add_test(NAME serve_load_e2e
   COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/load_test.py
           --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
 set_tests_properties(serve_load_e2e PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)
+if(ARAVIS_ENABLED)
+  # `ttvision serve` on four of Aravis' virtual GigE Vision cameras; one is killed and restarted.
+  add_test(NAME serve_aravis_e2e
+    COMMAND ${TTV_PYTHON3} -W ignore ${CMAKE_CURRENT_SOURCE_DIR}/serve/aravis_serve_test.py
+            --binary $<TARGET_FILE:ttvision> --fake-camera $<TARGET_FILE:fake_gige_camera>
+            --proto-python ${PROJECT_BINARY_DIR}/python)
+  set_tests_properties(serve_aravis_e2e PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)
+endif()

@@ -5,14 +5,15 @@
 //
 //   fake_gige_camera --address 127.0.0.2 --serial SIM1 --camera cam1 [--scenario rally]
 //       [--seed N] [--size 320x256] [--fps 50] [--pixel-format Mono8|BayerRG8|RGB8]
-//       [--frames N] [--clock-offset-s S] [--drift-ppm P]
+//       [--frames N] [--clock-offset-s S] [--drift-ppm P] [--truth FILE]
 //   fake_gige_camera --write-rig rig.yaml [--scenario ...] [--size ...] [--fps ...]
 //       [--pixel-format ...]
 //
-// Prints "ready ..." on stdout once it serves, then runs until SIGINT or SIGTERM. Frames are due
-// on multiples of the frame period of the host's realtime clock (Aravis' fake camera schedules
-// them so; its thread sends each a few milliseconds later, as a camera's readout would). A frame
-// due at T ends its exposure at T and shows the simulator's frame of the rig camera --camera
+// Prints "ready ..." on stdout once it serves, then runs until SIGINT or SIGTERM. Aravis' fake
+// camera produces a frame about every frame period (its thread wakes on multiples of the period of
+// the host's realtime clock, give or take a few milliseconds) and sends it a few milliseconds
+// later (the "readout"). A frame produced at host realtime T ends its exposure at T (--truth FILE
+// writes each T, in ns, one per line) and shows the simulator's frame of the rig camera --camera
 // whose index is
 //     round(T / frame period) mod (the scenario's frames, or --frames)
 // so that several fake cameras show the same instant of the scene, and a test can render the
@@ -149,13 +150,14 @@ struct Args {
   double clock_offset_s = 1000.0;
   double drift_ppm = 0.0;
   std::string write_rig;
+  std::string truth;
 };
 
 [[noreturn]] void Usage(const std::string& problem) {
   std::cerr << "fake_gige_camera: " << problem << "\n"
             << "usage: fake_gige_camera --address IP --serial S --camera NAME [--scenario NAME|FILE]\n"
             << "         [--seed N] [--size WxH] [--fps HZ] [--pixel-format Mono8|BayerRG8|RGB8]\n"
-            << "         [--frames N] [--clock-offset-s S] [--drift-ppm P]\n"
+            << "         [--frames N] [--clock-offset-s S] [--drift-ppm P] [--truth FILE]\n"
             << "       fake_gige_camera --write-rig FILE [--scenario ...] [--size ...] [--fps ...]\n"
             << "         [--pixel-format ...]\n";
   std::exit(2);
@@ -204,6 +206,8 @@ Args Parse(int argc, char** argv) {
       number(&args.clock_offset_s);
     } else if (key == "--drift-ppm") {
       number(&args.drift_ppm);
+    } else if (key == "--truth") {
+      args.truth = value;
     } else if (key == "--write-rig") {
       args.write_rig = value;
     } else {
@@ -272,6 +276,7 @@ struct Camera {
   ArvPixelFormat cached_format = 0;
   cv::Mat cached;
   uint64_t served = 0;
+  FILE* truth = nullptr;  // --truth
 };
 
 cv::Mat Render(Camera* camera, uint64_t index) {
@@ -289,15 +294,16 @@ int64_t MonotonicNs() {
 void Fill(ArvBuffer* buffer, void* data, guint32 exposure_us, guint32, ArvPixelFormat format) {
   auto* camera = static_cast<Camera*>(data);
   if (buffer == nullptr) return;
-  const int64_t now_rt = ttv::NowRealtimeNs();
+  // The exposure ends now; Aravis' thread sends the frame after a delay of its own (a few
+  // milliseconds: the camera's readout).
+  const int64_t end_rt = ttv::NowRealtimeNs();
   const int64_t now_mono = MonotonicNs();
-  // Aravis stamps the frame with the instant it was due (host realtime, on the period's grid);
-  // its thread runs a few milliseconds later. That instant is the end of exposure, and the
-  // delay to the first packet plays the camera's readout.
-  int64_t end_rt = static_cast<int64_t>(arv_buffer_get_timestamp(buffer));
-  if (std::abs(end_rt - now_rt) > ttv::kNanosPerSecond) end_rt = now_rt;
   const uint64_t index =
       static_cast<uint64_t>((end_rt + camera->period_ns / 2) / camera->period_ns) % camera->num_frames;
+  if (camera->truth != nullptr) {
+    std::fprintf(camera->truth, "%lld\n", static_cast<long long>(end_rt));
+    std::fflush(camera->truth);
+  }
   if (index != camera->cached_index || format != camera->cached_format) {
     camera->cached = Convert(Render(camera, index), format);
     camera->cached_index = index;
@@ -326,7 +332,7 @@ void Fill(ArvBuffer* buffer, void* data, guint32 exposure_us, guint32, ArvPixelF
     }
   }
   // Start of exposure on the camera's clock.
-  const double camera_clock = static_cast<double>(now_mono - (now_rt - end_rt) - camera->mono_epoch_ns) *
+  const double camera_clock = static_cast<double>(now_mono - camera->mono_epoch_ns) *
                                   (1.0 + camera->args.drift_ppm * 1e-6) +
                               camera->args.clock_offset_s * 1e9;
   const int64_t start = static_cast<int64_t>(camera_clock) - static_cast<int64_t>(exposure_us) * 1000;
@@ -377,6 +383,10 @@ int Main(int argc, char** argv) {
     }
   }
   camera->mono_epoch_ns = MonotonicNs();
+  if (!args.truth.empty()) {
+    camera->truth = std::fopen(args.truth.c_str(), "w");
+    if (camera->truth == nullptr) Usage("--truth: cannot write " + args.truth);
+  }
 
   // Aravis' threads inherit this mask: the signals reach sigwait below only.
   sigset_t signals;
