@@ -1,26 +1,27 @@
 // The Aravis source against Aravis' real GigE Vision stack: fake_gige_camera processes (Aravis'
 // GV fake camera serving the simulator's images over loopback) as the rig's cameras.
+#include "capture/aravis_source.h"
+
 #include <fcntl.h>
-#include <sys/resource.h>
+#include <gtest/gtest.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
-#include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <map>
-#include <sstream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
-#include "capture/aravis_source.h"
 #include "core/rig.h"
 #include "core/time.h"
 #include "sim/simulator.h"
@@ -33,7 +34,7 @@ namespace fs = std::filesystem;
 constexpr int64_t kMs = 1'000'000;
 constexpr char kScenario[] = "ball_parallel2";  // two cameras, cam0 and cam1
 constexpr int kWidth = 320, kHeight = 256;
-constexpr int kFrames = 90;                      // the fake cameras loop this many frames
+constexpr int kFrames = 90;  // the fake cameras loop this many frames
 
 // A loopback address of this test process's own (any 127.x reaches lo), so that tests running
 // side by side, here or in another checkout, do not compete for UDP port 3956.
@@ -83,6 +84,7 @@ class FakeCamera {
   }
 
   pid_t pid() const { return pid_; }
+  void Signal(int signal) const { ::kill(pid_, signal); }
 
   void Kill(int signal) {
     if (pid_ <= 0) return;
@@ -101,13 +103,39 @@ std::vector<std::string> CameraArgs(int camera,
                                     double fps,
                                     int width = kWidth,
                                     int height = kHeight,
-                                    int frames = kFrames) {
-  return {"--address", Address(camera),   "--serial", Serial(camera),
-          "--camera",  StrCat("cam", camera), "--scenario", kScenario,
-          "--size",    StrCat(width, "x", height), "--fps", StrCat(fps),
-          "--pixel-format", pixel_format, "--frames", StrCat(frames),
-          // Camera clocks far from each other and from the host's, one of them drifting.
-          "--clock-offset-s", StrCat(1000 + 500 * camera), "--drift-ppm", camera == 1 ? "40" : "0"};
+                                    int frames = kFrames,
+                                    const std::string& truth = "") {
+  std::vector<std::string> args = {
+      "--address", Address(camera), "--serial", Serial(camera), "--camera", StrCat("cam", camera),
+      "--scenario", kScenario, "--size", StrCat(width, "x", height), "--fps", StrCat(fps),
+      "--pixel-format", pixel_format, "--frames", StrCat(frames),
+      // Camera clocks far from each other and from the host's, one of them drifting.
+      "--clock-offset-s", StrCat(1000 + 500 * camera), "--drift-ppm", camera == 1 ? "40" : "0"};
+  if (!truth.empty()) {
+    args.push_back("--truth");
+    args.push_back(truth);
+  }
+  return args;
+}
+
+// The ends of exposure a fake camera wrote with --truth, sorted.
+std::vector<int64_t> ReadTruth(const std::string& path) {
+  std::vector<int64_t> out;
+  FILE* f = std::fopen(path.c_str(), "r");
+  long long t = 0;
+  while (f != nullptr && std::fscanf(f, "%lld", &t) == 1) out.push_back(t);
+  if (f != nullptr) std::fclose(f);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// The stamp minus the nearest true end of exposure.
+int64_t TruthError(const std::vector<int64_t>& truth, int64_t stamp) {
+  const auto it = std::lower_bound(truth.begin(), truth.end(), stamp);
+  int64_t best = std::numeric_limits<int64_t>::max();
+  if (it != truth.end()) best = *it - stamp;
+  if (it != truth.begin() && stamp - *std::prev(it) < std::abs(best)) best = *std::prev(it) - stamp;
+  return -best;
 }
 
 // The simulator the fake cameras run, to render what each frame should show.
@@ -136,10 +164,10 @@ class Expected {
 
   // The simulator's image of `camera` for a frame whose exposure ended at `timestamp_ns`.
   const cv::Mat& At(size_t camera, int64_t timestamp_ns, int shift = 0) {
-    const int64_t index =
-        ((timestamp_ns + period_ns_ / 2) / period_ns_ + shift) % kFrames;
+    const int64_t index = ((timestamp_ns + period_ns_ / 2) / period_ns_ + shift) % kFrames;
     auto it = cache_.find(index);
-    if (it == cache_.end()) it = cache_.emplace(index, simulator_->Render(static_cast<uint64_t>(index))).first;
+    if (it == cache_.end())
+      it = cache_.emplace(index, simulator_->Render(static_cast<uint64_t>(index))).first;
     return it->second.images[camera];
   }
   int64_t period_ns() const { return period_ns_; }
@@ -180,8 +208,8 @@ struct Match {
   double psnr = 0.0;
   int shift = 0;
 };
-Match MatchFrame(Expected* expected, size_t camera, int64_t timestamp_ns, const cv::Mat& image,
-                 int code) {
+Match MatchFrame(
+    Expected* expected, size_t camera, int64_t timestamp_ns, const cv::Mat& image, int code) {
   Match best;
   for (const int shift : {0, -1, 1}) {
     cv::Mat want = expected->At(camera, timestamp_ns, shift);
@@ -196,8 +224,9 @@ class AravisSourceTest : public ::testing::Test {
  protected:
   void SetUp() override {
     if (std::getenv("TTV_TEST_DEBUG") != nullptr) SetLogLevel(LogLevel::kDebug);
-    dir_ = fs::temp_directory_path() / StrCat("ttv_aravis_", ::getpid(), "_",
-                                              ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() /
+           StrCat("ttv_aravis_", ::getpid(), "_",
+                  ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::create_directories(dir_);
   }
   void TearDown() override { fs::remove_all(dir_); }
@@ -215,7 +244,9 @@ class AravisSourceTest : public ::testing::Test {
     return options;
   }
 
-  static CameraHealth HealthOf(const FrameSource& source, size_t camera) { return source.Health()[camera]; }
+  static CameraHealth HealthOf(const FrameSource& source, size_t camera) {
+    return source.Health()[camera];
+  }
 
   fs::path dir_;
 };
@@ -229,8 +260,9 @@ TEST_F(AravisSourceTest, StreamsLosesAndRecoversACamera) {
   const std::string rig = (dir_ / "rig.yaml").string();
   expected.WriteRig(PixelFormat::kMono8, rig);
   FakeCamera cam0, cam1;
-  cam0.Start(CameraArgs(0, "Mono8", kFps));
-  cam1.Start(CameraArgs(1, "Mono8", kFps));
+  const std::string truth0 = (dir_ / "truth0").string(), truth1 = (dir_ / "truth1").string();
+  cam0.Start(CameraArgs(0, "Mono8", kFps, kWidth, kHeight, kFrames, truth0));
+  cam1.Start(CameraArgs(1, "Mono8", kFps, kWidth, kHeight, kFrames, truth1));
   if (HasFatalFailure()) return;
 
   const int64_t t_open = NowMonotonicNs();
@@ -246,7 +278,8 @@ TEST_F(AravisSourceTest, StreamsLosesAndRecoversACamera) {
   SourceFrameSet set;
   int sets = 0, complete = 0, matched = 0, images = 0;
   std::vector<int64_t> last(2, 0);
-  std::vector<double> latency_ms, phase_ms;  // received - timestamp; timestamp - frame instant
+  std::vector<double> latency_ms;                   // received - timestamp
+  std::vector<std::pair<size_t, int64_t>> settled;  // camera, timestamp after the first second
   int shifted = 0;
   const int64_t t_stream = NowMonotonicNs();
   while (NowMonotonicNs() - t_stream < 3 * kNanosPerSecond) {
@@ -272,37 +305,43 @@ TEST_F(AravisSourceTest, StreamsLosesAndRecoversACamera) {
       EXPECT_GT(ts, last[c]) << "camera " << c;
       last[c] = ts;
       latency_ms.push_back(NanosToSeconds(set.received_ns - ts) * 1e3);
-      // Aravis' fake camera ends its exposures (wakes) on multiples of the period of the host's
-      // realtime clock: the distance to the nearest one is the error of the time mapping.
-      const int64_t instant = (ts + expected.period_ns() / 2) / expected.period_ns() * expected.period_ns();
-      if (NowMonotonicNs() - t_stream > kNanosPerSecond) {  // the mapping has settled
-        phase_ms.push_back(NanosToSeconds(ts - instant) * 1e3);
-      }
+      if (NowMonotonicNs() - t_stream > kNanosPerSecond) settled.emplace_back(c, ts);
       const Match match = MatchFrame(&expected, c, ts, image, cv::COLOR_BGR2GRAY);
       matched += match.psnr > 40.0;
       shifted += match.psnr > 40.0 && match.shift != 0;
     }
     complete += present == 2;
   }
+  // The time mapping against the fake cameras' own record of their ends of exposure.
+  const std::vector<int64_t> truth[2] = {ReadTruth(truth0), ReadTruth(truth1)};
+  std::vector<double> error_ms;
+  for (const auto& [c, ts] : settled)
+    error_ms.push_back(NanosToSeconds(TruthError(truth[c], ts)) * 1e3);
   std::sort(latency_ms.begin(), latency_ms.end());
-  std::sort(phase_ms.begin(), phase_ms.end());
+  std::sort(error_ms.begin(), error_ms.end());
+  ASSERT_FALSE(error_ms.empty());
   ASSERT_FALSE(latency_ms.empty());
   const auto quantile = [](const std::vector<double>& v, double q) {
     return v[static_cast<size_t>(q * static_cast<double>(v.size() - 1))];
   };
-  std::printf("3 s: %d sets, %d complete, %d images, %d match the simulator (PSNR > 40 dB; %d "
-              "one frame off)\n",
-              sets, complete, images, matched, shifted);
-  std::printf("set received - end of exposure: min %.2f median %.2f max %.2f ms\n", latency_ms.front(),
-              quantile(latency_ms, 0.5), latency_ms.back());
-  std::printf("after 1 s, end of exposure - true instant: min %.3f median %.3f p95 %.3f max %.3f ms\n",
-              phase_ms.front(), quantile(phase_ms, 0.5), quantile(phase_ms, 0.95), phase_ms.back());
+  std::printf(
+      "3 s: %d sets, %d complete, %d images, %d match the simulator (PSNR > 40 dB; %d "
+      "one frame off)\n",
+      sets, complete, images, matched, shifted);
+  std::printf("set received - end of exposure: min %.2f median %.2f max %.2f ms\n",
+              latency_ms.front(), quantile(latency_ms, 0.5), latency_ms.back());
+  std::printf(
+      "after 1 s, stamp - true end of exposure: min %.3f median %.3f p95 %.3f max %.3f ms\n",
+      error_ms.front(), quantile(error_ms, 0.5), quantile(error_ms, 0.95), error_ms.back());
   EXPECT_GT(sets, 3 * kFps * 0.8);
   EXPECT_GT(complete, sets * 0.9);
   EXPECT_GT(matched, images * 0.95);
   EXPECT_GT(latency_ms.front(), -1.0);  // a frame is never stamped after its set was complete
   EXPECT_LT(quantile(latency_ms, 0.5), 15.0);
-  EXPECT_LT(std::abs(quantile(phase_ms, 0.5)), 2.0);
+  // Late by the fake camera's shortest "readout" (its delay to the first packet), never early.
+  EXPECT_GT(error_ms.front(), -0.2);
+  EXPECT_LT(quantile(error_ms, 0.5), 3.0);
+  EXPECT_LT(quantile(error_ms, 0.95), 5.0);
   for (size_t c = 0; c < 2; ++c) {
     const CameraHealth health = HealthOf(source, c);
     EXPECT_EQ(health.state, CameraState::kStreaming) << health.message;
@@ -327,7 +366,8 @@ TEST_F(AravisSourceTest, StreamsLosesAndRecoversACamera) {
         set.timestamps_ns[1] < 0) {
       ++alone;
     }
-    if (t_lost == 0 && HealthOf(source, 1).state == CameraState::kDisconnected) t_lost = NowMonotonicNs();
+    if (t_lost == 0 && HealthOf(source, 1).state == CameraState::kDisconnected)
+      t_lost = NowMonotonicNs();
     if (t_lost != 0 && NowMonotonicNs() - t_lost > kNanosPerSecond) break;
   }
   ASSERT_NE(t_lost, 0) << "cam1 still " << CameraStateName(HealthOf(source, 1).state);
@@ -360,8 +400,9 @@ TEST_F(AravisSourceTest, StreamsLosesAndRecoversACamera) {
     ASSERT_EQ(source.Read(500 * kMs, &set), FrameSource::Next::kFrameSet);
     if (set.timestamps_ns[0] >= 0 && set.timestamps_ns[1] >= 0) {
       ++both;
-      EXPECT_GT(MatchFrame(&expected, 1, set.timestamps_ns[1], set.images[1], cv::COLOR_BGR2GRAY).psnr,
-                40.0);
+      EXPECT_GT(
+          MatchFrame(&expected, 1, set.timestamps_ns[1], set.images[1], cv::COLOR_BGR2GRAY).psnr,
+          40.0);
     }
   }
   EXPECT_GT(both, 25);
@@ -458,13 +499,15 @@ TEST_F(AravisSourceTest, StartErrorsAbsentCameraAndBayer) {
   const int64_t t_open = NowMonotonicNs();
   Result<std::unique_ptr<FrameSource>> opened = CreateAravisSource(options);
   ASSERT_TRUE(opened.ok()) << opened.status().ToString();
-  std::printf("open with an absent camera: %.0f ms\n", NanosToSeconds(NowMonotonicNs() - t_open) * 1e3);
+  std::printf("open with an absent camera: %.0f ms\n",
+              NanosToSeconds(NowMonotonicNs() - t_open) * 1e3);
   FrameSource& source = **opened;
   SourceFrameSet set;
   int images = 0, matched = 0;
   const int64_t t0 = NowMonotonicNs();
   while (NowMonotonicNs() - t0 < 1500 * kMs) {
-    if (source.Read(500 * kMs, &set) != FrameSource::Next::kFrameSet || set.timestamps_ns[0] < 0) continue;
+    if (source.Read(500 * kMs, &set) != FrameSource::Next::kFrameSet || set.timestamps_ns[0] < 0)
+      continue;
     ASSERT_EQ(set.images[0].type(), CV_8UC1);
     ++images;
     matched += MatchFrame(&expected, 0, set.timestamps_ns[0], set.images[0], -1).psnr > 40.0;
@@ -473,9 +516,51 @@ TEST_F(AravisSourceTest, StartErrorsAbsentCameraAndBayer) {
   EXPECT_GT(matched, images * 0.95);
   const CameraHealth absent = HealthOf(source, 1);
   EXPECT_EQ(absent.state, CameraState::kDisconnected);
-  EXPECT_NE(absent.message.find("no GigE Vision camera answers"), std::string::npos) << absent.message;
+  EXPECT_NE(absent.message.find("no GigE Vision camera answers"), std::string::npos)
+      << absent.message;
   const Status status = source.SetControl("cam1", CameraControl{0.002, std::nullopt});
   EXPECT_EQ(status.code(), StatusCode::kUnavailable);
+}
+
+// A camera that freezes (SIGSTOP: as a pulled cable) shows as disconnected; when it thaws, it still
+// holds the old session until its heartbeat times out (3 s), then takes the source again.
+TEST_F(AravisSourceTest, FrozenCameraRecovers) {
+  constexpr double kFps = 30.0;
+  Expected expected(kFps, false);
+  const std::string rig = (dir_ / "rig.yaml").string();
+  expected.WriteRig(PixelFormat::kMono8, rig);
+  FakeCamera cam0;
+  cam0.Start(CameraArgs(0, "Mono8", kFps));
+  if (HasFatalFailure()) return;
+  Result<std::unique_ptr<FrameSource>> opened = CreateAravisSource(Options(rig, 1));
+  ASSERT_TRUE(opened.ok()) << opened.status().ToString();
+  FrameSource& source = **opened;
+  SourceFrameSet set;
+  for (int i = 0; i < 15; ++i)
+    ASSERT_EQ(source.Read(500 * kMs, &set), FrameSource::Next::kFrameSet);
+  cam0.Signal(SIGSTOP);
+  const int64_t t_stop = NowMonotonicNs();
+  while (HealthOf(source, 0).state != CameraState::kDisconnected &&
+         NowMonotonicNs() - t_stop < 3 * kNanosPerSecond) {
+    source.Read(100 * kMs, &set);
+  }
+  const double lost_s = NanosToSeconds(NowMonotonicNs() - t_stop);
+  EXPECT_EQ(HealthOf(source, 0).state, CameraState::kDisconnected);
+  EXPECT_EQ(source.Read(200 * kMs, &set), FrameSource::Next::kTimeout);  // no camera, no sets
+  ::usleep(1'000'000);
+  cam0.Signal(SIGCONT);
+  const int64_t t_cont = NowMonotonicNs();
+  int64_t t_back = 0;
+  while (NowMonotonicNs() - t_cont < 10 * kNanosPerSecond) {
+    if (source.Read(500 * kMs, &set) == FrameSource::Next::kFrameSet) {
+      t_back = NowMonotonicNs();
+      break;
+    }
+  }
+  std::printf("frozen: disconnected after %.2f s; thawed: frames again after %.2f s (%s)\n", lost_s,
+              t_back ? NanosToSeconds(t_back - t_cont) : -1.0, HealthOf(source, 0).message.c_str());
+  ASSERT_NE(t_back, 0) << HealthOf(source, 0).message;
+  EXPECT_LT(lost_s, 2.0);
 }
 
 // Acquisition throughput and CPU over loopback (not run by default; figures for the notes):
@@ -491,7 +576,10 @@ TEST_F(AravisSourceTest, DISABLED_LoopbackThroughput) {
   const bool mono = std::string(format) == "Mono8";
   Expected expected(fps, std::string(format) == "BayerRG8", width, height);
   const std::string rig = (dir_ / "rig.yaml").string();
-  expected.WriteRig(mono ? PixelFormat::kMono8 : std::string(format) == "BayerRG8" ? PixelFormat::kBayerRg8 : PixelFormat::kBgr8, rig);
+  expected.WriteRig(mono                                ? PixelFormat::kMono8
+                    : std::string(format) == "BayerRG8" ? PixelFormat::kBayerRg8
+                                                        : PixelFormat::kBgr8,
+                    rig);
   std::vector<std::unique_ptr<FakeCamera>> fakes;
   for (int c = 0; c < cameras; ++c) {
     fakes.push_back(std::make_unique<FakeCamera>());
@@ -503,7 +591,8 @@ TEST_F(AravisSourceTest, DISABLED_LoopbackThroughput) {
   FrameSource& source = **opened;
   SourceFrameSet set;
   // Settle 2 s, then measure.
-  for (int64_t t0 = NowMonotonicNs(); NowMonotonicNs() - t0 < 2 * kNanosPerSecond;) source.Read(500 * kMs, &set);
+  for (int64_t t0 = NowMonotonicNs(); NowMonotonicNs() - t0 < 2 * kNanosPerSecond;)
+    source.Read(500 * kMs, &set);
   const std::vector<CameraHealth> before = source.Health();
   std::vector<double> fake_cpu0;
   for (auto& fake : fakes) fake_cpu0.push_back(CpuSeconds(fake->pid()));

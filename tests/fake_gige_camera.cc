@@ -29,8 +29,8 @@
 // loopback interface on Linux. Aravis' fake camera only binds an address that some interface
 // has, so for a 127.x address that no interface carries this program presents an alias of "lo"
 // with that address to Aravis (it wraps getifaddrs; nothing on the host is changed).
-#include <arv.h>
 #include <arpa/inet.h>
+#include <arv.h>
 #include <dlfcn.h>
 #include <ifaddrs.h>
 #include <net/if.h>
@@ -46,11 +46,10 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <opencv2/imgproc.hpp>
 #include <set>
 #include <string>
 #include <vector>
-
-#include <opencv2/imgproc.hpp>
 
 #include "core/rig.h"
 #include "core/time.h"
@@ -100,8 +99,8 @@ extern "C" int getifaddrs(ifaddrs** out) noexcept {
   const int result = RealGetIfAddrs()(out);
   std::lock_guard<std::mutex> lock(alias_mutex);
   in_addr address{};
-  if (result != 0 || alias_address.empty() || inet_pton(AF_INET, alias_address.c_str(), &address) != 1 ||
-      HasAddress(*out, address)) {
+  if (result != 0 || alias_address.empty() ||
+      inet_pton(AF_INET, alias_address.c_str(), &address) != 1 || HasAddress(*out, address)) {
     return result;
   }
   auto* alias = new Alias();
@@ -154,12 +153,13 @@ struct Args {
 };
 
 [[noreturn]] void Usage(const std::string& problem) {
-  std::cerr << "fake_gige_camera: " << problem << "\n"
-            << "usage: fake_gige_camera --address IP --serial S --camera NAME [--scenario NAME|FILE]\n"
-            << "         [--seed N] [--size WxH] [--fps HZ] [--pixel-format Mono8|BayerRG8|RGB8]\n"
-            << "         [--frames N] [--clock-offset-s S] [--drift-ppm P] [--truth FILE]\n"
-            << "       fake_gige_camera --write-rig FILE [--scenario ...] [--size ...] [--fps ...]\n"
-            << "         [--pixel-format ...]\n";
+  std::cerr
+      << "fake_gige_camera: " << problem << "\n"
+      << "usage: fake_gige_camera --address IP --serial S --camera NAME [--scenario NAME|FILE]\n"
+      << "         [--seed N] [--size WxH] [--fps HZ] [--pixel-format Mono8|BayerRG8|RGB8]\n"
+      << "         [--frames N] [--clock-offset-s S] [--drift-ppm P] [--truth FILE]\n"
+      << "       fake_gige_camera --write-rig FILE [--scenario ...] [--size ...] [--fps ...]\n"
+      << "         [--pixel-format ...]\n";
   std::exit(2);
 }
 
@@ -188,7 +188,8 @@ Args Parse(int argc, char** argv) {
       if (*end != '\0' || args.seed < 0) Usage("--seed: expected an integer >= 0");
     } else if (key == "--size") {
       char x = 0, rest = 0;
-      if (std::sscanf(value.c_str(), "%d%c%d%c", &args.width, &x, &args.height, &rest) != 3 || x != 'x') {
+      if (std::sscanf(value.c_str(), "%d%c%d%c", &args.width, &x, &args.height, &rest) != 3 ||
+          x != 'x') {
         Usage("--size: expected WxH, e.g. 320x256");
       }
     } else if (key == "--fps") {
@@ -299,7 +300,8 @@ void Fill(ArvBuffer* buffer, void* data, guint32 exposure_us, guint32, ArvPixelF
   const int64_t end_rt = ttv::NowRealtimeNs();
   const int64_t now_mono = MonotonicNs();
   const uint64_t index =
-      static_cast<uint64_t>((end_rt + camera->period_ns / 2) / camera->period_ns) % camera->num_frames;
+      static_cast<uint64_t>((end_rt + camera->period_ns / 2) / camera->period_ns) %
+      camera->num_frames;
   if (camera->truth != nullptr) {
     std::fprintf(camera->truth, "%lld\n", static_cast<long long>(end_rt));
     std::fflush(camera->truth);
@@ -327,7 +329,8 @@ void Fill(ArvBuffer* buffer, void* data, guint32 exposure_us, guint32, ArvPixelF
     for (guint32 y = 0; y < height && y + y0 < static_cast<guint32>(image.rows); ++y) {
       const size_t row = static_cast<size_t>(y) * width * bytes;
       if (row + width * bytes > size) break;
-      const guint32 n = std::min<guint32>(width, x0 < static_cast<guint32>(image.cols) ? image.cols - x0 : 0);
+      const guint32 n =
+          std::min<guint32>(width, x0 < static_cast<guint32>(image.cols) ? image.cols - x0 : 0);
       std::memcpy(out + row, image.ptr<uint8_t>(static_cast<int>(y + y0)) + x0 * bytes, n * bytes);
     }
   }
@@ -335,7 +338,8 @@ void Fill(ArvBuffer* buffer, void* data, guint32 exposure_us, guint32, ArvPixelF
   const double camera_clock = static_cast<double>(now_mono - camera->mono_epoch_ns) *
                                   (1.0 + camera->args.drift_ppm * 1e-6) +
                               camera->args.clock_offset_s * 1e9;
-  const int64_t start = static_cast<int64_t>(camera_clock) - static_cast<int64_t>(exposure_us) * 1000;
+  const int64_t start =
+      static_cast<int64_t>(camera_clock) - static_cast<int64_t>(exposure_us) * 1000;
   arv_buffer_set_timestamp(buffer, static_cast<guint64>(std::max<int64_t>(1, start)));
   ++camera->served;
 }
@@ -350,7 +354,8 @@ int Main(int argc, char** argv) {
   options->drop_probability = 0.0;
   options->render.bayer = args.pixel_format == "BayerRG8";
   if (args.seed >= 0) options->scene.seed = static_cast<uint64_t>(args.seed);
-  ttv::Result<std::unique_ptr<ttv::sim::Simulator>> simulator = ttv::sim::Simulator::Create(*options);
+  ttv::Result<std::unique_ptr<ttv::sim::Simulator>> simulator =
+      ttv::sim::Simulator::Create(*options);
   if (!simulator.ok()) Usage(simulator.status().ToString());
 
   if (!args.write_rig.empty()) {
@@ -379,7 +384,8 @@ int Main(int argc, char** argv) {
   if (args.frames > 0) {
     camera->num_frames = static_cast<uint64_t>(args.frames);
     for (int i = 0; i < args.frames; ++i) {
-      camera->frames.push_back(camera->simulator->Render(static_cast<uint64_t>(i)).images[camera->index]);
+      camera->frames.push_back(
+          camera->simulator->Render(static_cast<uint64_t>(i)).images[camera->index]);
     }
   }
   camera->mono_epoch_ns = MonotonicNs();
@@ -396,7 +402,8 @@ int Main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   in_addr parsed{};
-  if (inet_pton(AF_INET, args.address.c_str(), &parsed) == 1 && (ntohl(parsed.s_addr) >> 24) == 127) {
+  if (inet_pton(AF_INET, args.address.c_str(), &parsed) == 1 &&
+      (ntohl(parsed.s_addr) >> 24) == 127) {
     std::lock_guard<std::mutex> lock(alias_mutex);
     alias_address = args.address;
   }

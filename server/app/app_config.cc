@@ -190,6 +190,19 @@ std::string FormatAppConfig(const AppConfig& config) {
       << (p.detector.colour_space == ball::ColourSpace::kYCbCr ? "ycbcr" : "hsv");
   out << YAML::Key << "centre_method" << YAML::Value << std::string(ball::CentreMethodName(p.detector.centre_method));
   out << YAML::Key << "shadow_correction" << YAML::Value << p.detector.shadow_correction;
+  const ball::BallDetectorOptions& d = p.detector;
+  out << YAML::Key << "cr_min" << YAML::Value << d.cr_min;
+  out << YAML::Key << "chroma_ratio" << YAML::Value << d.chroma_ratio;
+  out << YAML::Key << "min_saturation" << YAML::Value << d.min_saturation;
+  out << YAML::Key << "y_min" << YAML::Value << d.y_min;
+  out << YAML::Key << "white_chroma_max" << YAML::Value << d.white_chroma_max;
+  out << YAML::Key << "hue_min_deg" << YAML::Value << d.hue_min_deg;
+  out << YAML::Key << "hue_max_deg" << YAML::Value << d.hue_max_deg;
+  out << YAML::Key << "hsv_saturation_min" << YAML::Value << d.hsv_saturation_min;
+  out << YAML::Key << "value_min" << YAML::Value << d.value_min;
+  out << YAML::Key << "min_radius_px" << YAML::Value << d.min_radius_px;
+  out << YAML::Key << "max_radius_px" << YAML::Value << d.max_radius_px;
+  out << YAML::Key << "min_score" << YAML::Value << d.min_score;
   out << YAML::EndMap;
   out << YAML::Key << "fusion" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "pixel_sigma" << YAML::Value << p.fusion.pixel_sigma;
@@ -201,7 +214,10 @@ std::string FormatAppConfig(const AppConfig& config) {
   out << YAML::Key << "table_friction" << YAML::Value << p.tracker.model.table.friction;
   out << YAML::Key << "drag_kd" << YAML::Value << p.tracker.model.aero.drag_kd;
   out << YAML::Key << "magnus_km" << YAML::Value << p.tracker.model.aero.magnus_km;
+  out << YAML::Key << "forecast" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "path_horizon_s" << YAML::Value << p.tracker.forecast.path_horizon_s;
   out << YAML::Key << "hitting_plane_x" << YAML::Value << p.tracker.forecast.hitting_plane_x;
+  out << YAML::EndMap;
   out << YAML::EndMap;
   out << YAML::EndMap;
   const RacketStageOptions& r = p.racket;
@@ -234,6 +250,7 @@ std::string FormatAppConfig(const AppConfig& config) {
   out << YAML::Key << "gate_path" << YAML::Value << st.gate_path;
   out << YAML::Key << "gate_threshold" << YAML::Value << st.classifier.gate_threshold;
   out << YAML::Key << "min_interval_s" << YAML::Value << st.classifier.min_interval_s;
+  out << YAML::Key << "ball_contact_distance_m" << YAML::Value << st.classifier.ball_contact_distance_m;
   out << YAML::EndMap;
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";

@@ -15,7 +15,8 @@
 // OpenCV's thread count is left at its default, as in `ttvision serve`.
 // Run: build-bench/server/app/serve_benchmark [--benchmark_filter=Stream|Replay]
 //   TTV_SERVE_BENCH_SECONDS (default 10) sets BM_StreamLatency's measured time,
-//   TTV_REPLAY_BENCH_SETS (default 900) the frame sets replayed per BM_ReplayThroughput run.
+//   TTV_REPLAY_BENCH_SETS (default 900) the frame sets replayed per BM_ReplayThroughput run,
+//   TTV_REPLAY_BENCH_RENDERED (default 300) the distinct frame sets rendered for it (~7.9 MB each).
 #include <benchmark/benchmark.h>
 #include <time.h>
 
@@ -224,7 +225,7 @@ BENCHMARK(BM_StreamLatency)
 
 constexpr int kReplayWidth = 1280;
 constexpr int kReplayHeight = 1024;
-constexpr size_t kRenderedSets = 300;
+constexpr double kRenderedSets = 300;
 
 struct ReplayData {
   Rig rig;
@@ -243,16 +244,22 @@ const ReplayData& Replay() {
     options.rig.image_width = kReplayWidth;
     options.rig.image_height = kReplayHeight;
     std::unique_ptr<sim::Simulator> simulator = sim::Simulator::Create(options).value();
-    // From shortly before the first ball is in play.
+    // From 0.4 s before the first stroke's swing starts (the ball incoming), so that the
+    // window holds a whole stroke and the return; else from the first ball in play.
+    const auto& strokes = simulator->scene().strokes();
     uint64_t first = 0;
     for (uint64_t k = 0; k < simulator->num_frames(); ++k) {
       const std::optional<double> t = simulator->ExposureEnd(0, k);
-      if (t && simulator->scene().At(*t).ball) {
-        first = k > 15 ? k - 15 : 0;
+      if (!t) continue;
+      if (strokes.empty() ? simulator->scene().At(*t).ball.has_value()
+                          : *t >= strokes.front().start_time_s() - 0.4) {
+        first = k;
         break;
       }
     }
-    const uint64_t count = std::min<uint64_t>(kRenderedSets, simulator->num_frames() - first);
+    const uint64_t count = std::min<uint64_t>(
+        static_cast<uint64_t>(EnvNumber("TTV_REPLAY_BENCH_RENDERED", kRenderedSets)),
+        simulator->num_frames() - first);
     for (uint64_t k = first; k < first + count; ++k) d->sets.push_back(simulator->Render(k));
     d->rig = simulator->rig();
     d->loop_span_ns = static_cast<int64_t>(count) * SecondsToNanos(1.0 / d->rig.frame_rate);

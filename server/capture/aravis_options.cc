@@ -26,7 +26,8 @@ Status AravisCameraOptions::Check() const {
   TTV_OPTION_GE(frame_rate, 0.0);
   TTV_OPTION_LE(frame_rate, 1000.0);
   if (trigger != "free" && trigger != "software" && trigger != "line0") {
-    return Status::BadField("trigger", StrCat("unknown value \"", trigger, "\" (free | software | line0)"));
+    return Status::BadField("trigger",
+                            StrCat("unknown value \"", trigger, "\" (free | software | line0)"));
   }
   TTV_OPTION_GE(packet_size, 576);
   TTV_OPTION_LE(packet_size, 16384);

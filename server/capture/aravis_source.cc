@@ -24,12 +24,12 @@ Result<std::unique_ptr<FrameSource>> CreateAravisSource(const SourceOptions&) {
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstdio>
 #include <cstring>
 #include <deque>
 #include <mutex>
-#include <thread>
-
 #include <opencv2/imgproc.hpp>
+#include <thread>
 
 #include "capture/clock_mapper.h"
 #include "capture/frame_set_assembler.h"
@@ -70,8 +70,10 @@ bool IsLinkError(const GError* error) {
     case ARV_DEVICE_ERROR_TIMEOUT:
     case ARV_DEVICE_ERROR_NOT_CONTROLLER:
     case ARV_DEVICE_ERROR_PROTOCOL_ERROR_ACCESS_DENIED:
-    case ARV_DEVICE_ERROR_PROTOCOL_ERROR_BUSY: return true;
-    default: return false;
+    case ARV_DEVICE_ERROR_PROTOCOL_ERROR_BUSY:
+      return true;
+    default:
+      return false;
   }
 }
 
@@ -102,7 +104,13 @@ bool ProbeGigE(const in_addr& address, int64_t timeout_ns) {
   const uint16_t id = static_cast<uint16_t>(request_id.fetch_add(1) | 0x8000);
   // GVCP header: key 0x42, flags (ack required, broadcast ack allowed), DISCOVERY_CMD 0x0002,
   // length 0, request id.
-  const uint8_t command[8] = {0x42, 0x11, 0x00, 0x02, 0x00, 0x00, static_cast<uint8_t>(id >> 8),
+  const uint8_t command[8] = {0x42,
+                              0x11,
+                              0x00,
+                              0x02,
+                              0x00,
+                              0x00,
+                              static_cast<uint8_t>(id >> 8),
                               static_cast<uint8_t>(id & 0xff)};
   bool answered = false;
   if (::sendto(fd, command, sizeof(command), 0, reinterpret_cast<const sockaddr*>(&to),
@@ -116,7 +124,8 @@ bool ProbeGigE(const in_addr& address, int64_t timeout_ns) {
       uint8_t ack[600];
       const ssize_t n = ::recv(fd, ack, sizeof(ack), 0);
       // Acknowledge header: status, DISCOVERY_ACK 0x0003, length, ack id.
-      if (n >= 8 && ack[2] == 0x00 && ack[3] == 0x03 && ack[6] == command[6] && ack[7] == command[7]) {
+      if (n >= 8 && ack[2] == 0x00 && ack[3] == 0x03 && ack[6] == command[6] &&
+          ack[7] == command[7]) {
         answered = true;
         break;
       }
@@ -124,6 +133,30 @@ bool ProbeGigE(const in_addr& address, int64_t timeout_ns) {
   }
   ::close(fd);
   return answered;
+}
+
+// Aravis' automatic socket buffer is too small for whole frames arriving at once: on loopback at
+// 1280x1024 Mono8 and 150 Hz it lost ~80 % of the frames, and none with a 4 MB buffer. (Run with
+// CAP_NET_RAW, Aravis reads a packet socket's ring instead, which needs no socket buffer.)
+void SizeSocketBuffer(ArvStream* stream, size_t payload) {
+  const size_t wanted = std::clamp<size_t>(4 * payload, 4u << 20, 64u << 20);
+  g_object_set(stream, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_FIXED, "socket-buffer-size",
+               static_cast<gint>(wanted), nullptr);
+  static std::once_flag warned;
+  size_t limit = 0;
+  if (FILE* f = std::fopen("/proc/sys/net/core/rmem_max", "r")) {
+    unsigned long long value = 0;
+    if (std::fscanf(f, "%llu", &value) == 1) limit = static_cast<size_t>(value);
+    std::fclose(f);
+  }
+  if (::geteuid() != 0 && limit > 0 && limit < 2 * payload) {
+    std::call_once(warned, [&] {
+      TTV_LOG(WARNING) << "aravis: net.core.rmem_max is " << limit << " bytes: GigE frames of "
+                       << payload
+                       << " bytes may be lost; raise it (sysctl -w net.core.rmem_max=" << wanted
+                       << ") or run with CAP_NET_RAW";
+    });
+  }
 }
 
 std::string Join(const std::vector<std::string>& items) {
@@ -180,7 +213,8 @@ bool ToRigImage(const uint8_t* data,
                 PixelFormat rig_format,
                 cv::Mat* out,
                 std::string* why) {
-  const bool color = format == ARV_PIXEL_FORMAT_RGB_8_PACKED || format == ARV_PIXEL_FORMAT_BGR_8_PACKED;
+  const bool color =
+      format == ARV_PIXEL_FORMAT_RGB_8_PACKED || format == ARV_PIXEL_FORMAT_BGR_8_PACKED;
   const bool mono = format == ARV_PIXEL_FORMAT_MONO_8;
   const bool bayer = format == ARV_PIXEL_FORMAT_BAYER_RG_8;
   if (!color && !mono && !bayer) {
@@ -194,7 +228,9 @@ bool ToRigImage(const uint8_t* data,
       if (mono) {
         in.copyTo(*out);
       } else if (color) {
-        cv::cvtColor(in, *out, format == ARV_PIXEL_FORMAT_RGB_8_PACKED ? cv::COLOR_RGB2GRAY : cv::COLOR_BGR2GRAY);
+        cv::cvtColor(
+            in, *out,
+            format == ARV_PIXEL_FORMAT_RGB_8_PACKED ? cv::COLOR_RGB2GRAY : cv::COLOR_BGR2GRAY);
       } else {
         *why = "a mono8 rig camera cannot use BayerRG8 (set pixel_format bayer_rg8 in rig.yaml)";
         return false;
@@ -225,9 +261,12 @@ bool ToRigImage(const uint8_t* data,
 // The GenICam pixel format a rig camera asks for when the options name none, best first.
 std::vector<std::string> PreferredFormats(PixelFormat rig_format) {
   switch (rig_format) {
-    case PixelFormat::kMono8: return {"Mono8"};
-    case PixelFormat::kBayerRg8: return {"BayerRG8"};
-    case PixelFormat::kBgr8: return {"BGR8", "RGB8", "BGR8Packed", "RGB8Packed"};
+    case PixelFormat::kMono8:
+      return {"Mono8"};
+    case PixelFormat::kBayerRg8:
+      return {"BayerRG8"};
+    case PixelFormat::kBgr8:
+      return {"BGR8", "RGB8", "BGR8Packed", "RGB8Packed"};
   }
   return {};
 }
@@ -246,7 +285,9 @@ class CameraWorker {
                double frame_rate);
   ~CameraWorker() { Stop(); }
 
-  void Start() { thread_ = std::thread([this] { Run(); }); }
+  void Start() {
+    thread_ = std::thread([this] { Run(); });
+  }
   void Stop();
   // Waits until the first connection attempt is over (or `timeout_ns`); its status.
   Status WaitFirstAttempt(int64_t timeout_ns);
@@ -393,9 +434,7 @@ CameraWorker::CameraWorker(AravisSource* source,
 
 void CameraWorker::Stop() {
   stop_ = true;
-  {
-    std::lock_guard<std::mutex> lock(wake_mutex_);
-  }
+  { std::lock_guard<std::mutex> lock(wake_mutex_); }
   wake_.notify_all();
   if (thread_.joinable()) thread_.join();
 }
@@ -423,7 +462,8 @@ void CameraWorker::SetState(CameraState state, std::string message) {
 
 Status CameraWorker::WaitFirstAttempt(int64_t timeout_ns) {
   std::unique_lock<std::mutex> lock(mutex_);
-  changed_.wait_for(lock, std::chrono::nanoseconds(timeout_ns), [this] { return first_attempt_done_; });
+  changed_.wait_for(lock, std::chrono::nanoseconds(timeout_ns),
+                    [this] { return first_attempt_done_; });
   return first_attempt_done_ ? first_attempt_ : Status::Ok();
 }
 
@@ -434,9 +474,13 @@ CameraHealth CameraWorker::Health() const {
   size_t recent = 0;
   for (const int64_t t : recent_mono_ns_) recent += t >= now - kNanosPerSecond;
   health.fps = static_cast<double>(recent);
-  if (health.state == CameraState::kStreaming && now - last_frame_mono_ns_ > stall_ns_) {
+  if ((health.state == CameraState::kStreaming || health.state == CameraState::kStarting) &&
+      connected_ && now - last_frame_mono_ns_ > stall_ns_) {
+    health.message = StrCat(
+        health.state == CameraState::kStarting ? "connected; no frame yet for " : "no frame for ",
+        (now - last_frame_mono_ns_) / kMs, " ms",
+        trigger_ == Trigger::kLine0 ? " (is the Line0 trigger running?)" : "");
     health.state = CameraState::kStalled;
-    health.message = StrCat("no frame for ", (now - last_frame_mono_ns_) / kMs, " ms");
   }
   return health;
 }
@@ -464,11 +508,13 @@ Status CameraWorker::SetControl(const CameraControl& control) {
   const uint64_t serial = ++control_serial_;
   if (!changed_.wait_for(lock, std::chrono::nanoseconds(kControlWaitNs),
                          [&] { return control_done_ >= serial || !connected_; })) {
-    return Status(StatusCode::kUnavailable, StrCat("camera ", options_.name, " did not answer in time"));
+    return Status(StatusCode::kUnavailable,
+                  StrCat("camera ", options_.name, " did not answer in time"));
   }
   if (control_done_ < serial) {
-    return Status(StatusCode::kUnavailable,
-                  StrCat("camera ", options_.name, " was lost; the setting applies when it reconnects"));
+    return Status(
+        StatusCode::kUnavailable,
+        StrCat("camera ", options_.name, " was lost; the setting applies when it reconnects"));
   }
   return control_status_;
 }
@@ -564,9 +610,8 @@ Status CameraWorker::Connect(Connection* c) {
   if (arv_camera_is_gv_device(c->camera) &&
       !arv_gv_device_is_controller(ARV_GV_DEVICE(arv_camera_get_device(c->camera)))) {
     Release(c, false);  // not ours to stop; its release waits for GVCP timeouts
-    return Status(StatusCode::kUnavailable,
-                  StrCat("another application controls the camera at ", id,
-                         " (GigE Vision control channel taken)"));
+    return Status(StatusCode::kUnavailable, StrCat("another application controls the camera at ",
+                                                   id, " (GigE Vision control channel taken)"));
   }
   // Out-of-range values fail with an error instead of being written as they are (Aravis' default
   // is not to check).
@@ -580,7 +625,8 @@ Status CameraWorker::Connect(Connection* c) {
   if (status.ok()) {
     c->stream = arv_camera_create_stream(c->camera, nullptr, nullptr, &error);
     if (c->stream == nullptr) {
-      status = Status(StatusCode::kUnavailable, StrCat("cannot create its stream: ", TakeError(&error)));
+      status =
+          Status(StatusCode::kUnavailable, StrCat("cannot create its stream: ", TakeError(&error)));
     }
   }
   if (status.ok()) {
@@ -591,6 +637,7 @@ Status CameraWorker::Connect(Connection* c) {
       for (int i = 0; i < options_.buffers; ++i) {
         arv_stream_push_buffer(c->stream, arv_buffer_new_allocate(payload));
       }
+      if (ARV_IS_GV_STREAM(c->stream)) SizeSocketBuffer(c->stream, payload);
     }
   }
   if (status.ok()) {
@@ -598,7 +645,8 @@ Status CameraWorker::Connect(Connection* c) {
                                        G_CALLBACK(&CameraWorker::OnControlLost), this);
     arv_camera_start_acquisition(c->camera, &error);
     if (error != nullptr) {
-      status = Status(StatusCode::kUnavailable, StrCat("cannot start acquisition: ", TakeError(&error)));
+      status =
+          Status(StatusCode::kUnavailable, StrCat("cannot start acquisition: ", TakeError(&error)));
     }
   }
   if (!status.ok()) {
@@ -621,7 +669,8 @@ Status CameraWorker::ApplyExposure(ArvCamera* camera, double exposure_s) {
   GError* error = nullptr;
   if (!arv_camera_is_exposure_time_available(camera, &error)) {
     g_clear_error(&error);
-    TTV_LOG(WARNING) << "aravis: camera " << options_.name << " has no exposure time; exposure_s ignored";
+    TTV_LOG(WARNING) << "aravis: camera " << options_.name
+                     << " has no exposure time; exposure_s ignored";
     return Status::Ok();
   }
   if (arv_camera_is_exposure_auto_available(camera, nullptr)) {
@@ -659,10 +708,10 @@ Status CameraWorker::ApplyGain(ArvCamera* camera, double gain_db) {
     GError* bounds_error = nullptr;
     arv_camera_get_gain_bounds(camera, &lo, &hi, &bounds_error);
     g_clear_error(&bounds_error);
-    return SettingFailed("gain_db",
-                         StrCat("camera ", options_.name, " rejects ", gain_db, " (range ", lo,
-                                " to ", hi, ")"),
-                         &error);
+    return SettingFailed(
+        "gain_db",
+        StrCat("camera ", options_.name, " rejects ", gain_db, " (range ", lo, " to ", hi, ")"),
+        &error);
   }
   return Status::Ok();
 }
@@ -696,8 +745,8 @@ Status CameraWorker::Configure(Connection* c) {
     if (arv_camera_is_binning_available(camera, nullptr)) {
       arv_camera_set_binning(camera, options_.binning, options_.binning, &error);
       if (error != nullptr) {
-        return SettingFailed("binning", StrCat("camera ", options_.name, " rejects ", options_.binning),
-                             &error);
+        return SettingFailed(
+            "binning", StrCat("camera ", options_.name, " rejects ", options_.binning), &error);
       }
     } else {
       TTV_LOG(WARNING) << "aravis: camera " << options_.name << " has no binning; binning ignored";
@@ -715,8 +764,8 @@ Status CameraWorker::Configure(Connection* c) {
     }
     if (format.empty()) {
       TTV_LOG(WARNING) << "aravis: camera " << options_.name << " offers none of "
-                       << Join(PreferredFormats(rig_camera_.pixel_format)) << " ("
-                       << Join(formats) << "); its pixel format is left as set";
+                       << Join(PreferredFormats(rig_camera_.pixel_format)) << " (" << Join(formats)
+                       << "); its pixel format is left as set";
     }
   } else if (!formats.empty() && !Has(formats, format)) {
     return Status::BadField("pixel_format", StrCat("camera ", options_.name, " has no ", format,
@@ -748,8 +797,9 @@ Status CameraWorker::Configure(Connection* c) {
     if (width > 0 && height > 0) {
       arv_camera_set_region(camera, x, y, width, height, &error);
       if (error != nullptr) {
-        return SettingFailed("roi_width", StrCat("camera ", options_.name, " rejects the region ",
-                                                 width, "x", height, "+", x, "+", y),
+        return SettingFailed("roi_width",
+                             StrCat("camera ", options_.name, " rejects the region ", width, "x",
+                                    height, "+", x, "+", y),
                              &error);
       }
     }
@@ -758,10 +808,10 @@ Status CameraWorker::Configure(Connection* c) {
   arv_camera_get_region(camera, &x, &y, &width, &height, &error);
   g_clear_error(&error);
   if (width != rig_camera_.model.image_width || height != rig_camera_.model.image_height) {
-    return Status::BadField("roi_width", StrCat("camera ", options_.name, " delivers ", width, "x",
-                                                height, " but rig.yaml calibrates it at ",
-                                                rig_camera_.model.image_width, "x",
-                                                rig_camera_.model.image_height));
+    return Status::BadField(
+        "roi_width", StrCat("camera ", options_.name, " delivers ", width, "x", height,
+                            " but rig.yaml calibrates it at ", rig_camera_.model.image_width, "x",
+                            rig_camera_.model.image_height));
   }
 
   const std::vector<std::string> modes = Entries(camera, "AcquisitionMode");
@@ -837,9 +887,9 @@ Status CameraWorker::Configure(Connection* c) {
     arv_camera_gv_set_packet_size_adjustment(camera, ARV_GV_PACKET_SIZE_ADJUSTMENT_ON_FAILURE);
     arv_camera_gv_set_packet_size(camera, options_.packet_size, &error);
     if (error != nullptr) {
-      return SettingFailed("packet_size",
-                           StrCat("camera ", options_.name, " rejects ", options_.packet_size, " bytes"),
-                           &error);
+      return SettingFailed(
+          "packet_size",
+          StrCat("camera ", options_.name, " rejects ", options_.packet_size, " bytes"), &error);
     }
   }
   const char* pixel_format = arv_camera_get_pixel_format_as_string(camera, nullptr);
@@ -921,19 +971,22 @@ bool CameraWorker::HandleBuffer(ArvBuffer* buffer, std::string* error) {
     gint x_padding = 0, y_padding = 0;
     arv_buffer_get_image_padding(buffer, &x_padding, &y_padding);
     const size_t bytes_per_pixel = ARV_PIXEL_FORMAT_BIT_PER_PIXEL(format) / 8;
-    const size_t stride = static_cast<size_t>(width) * bytes_per_pixel + static_cast<size_t>(std::max(0, x_padding));
+    const size_t stride =
+        static_cast<size_t>(width) * bytes_per_pixel + static_cast<size_t>(std::max(0, x_padding));
     if (width != rig_camera_.model.image_width || height != rig_camera_.model.image_height) {
       *error = StrCat("delivers ", width, "x", height, " images, rig.yaml calibrates it at ",
                       rig_camera_.model.image_width, "x", rig_camera_.model.image_height);
       return false;
     }
-    if (data == nullptr || bytes_per_pixel == 0 || size < stride * static_cast<size_t>(height - 1) +
-                                                              static_cast<size_t>(width) * bytes_per_pixel) {
+    if (data == nullptr || bytes_per_pixel == 0 ||
+        size < stride * static_cast<size_t>(height - 1) +
+                   static_cast<size_t>(width) * bytes_per_pixel) {
       ++dropped;
     } else {
       const bool color = rig_camera_.pixel_format == PixelFormat::kBgr8;
       cv::Mat* pooled = PoolImage(height, width, color ? CV_8UC3 : CV_8UC1);
-      if (!ToRigImage(data, width, height, stride, format, rig_camera_.pixel_format, pooled, error)) {
+      if (!ToRigImage(data, width, height, stride, format, rig_camera_.pixel_format, pooled,
+                      error)) {
         return false;
       }
       frame = *pooled;
@@ -998,7 +1051,8 @@ CameraState CameraWorker::Stream(Connection* c, std::string* message) {
         GError* error = nullptr;
         arv_camera_software_trigger(c->camera, &error);
         if (error != nullptr) {
-          TTV_LOG(DEBUG) << "aravis: camera " << options_.name << ": trigger: " << TakeError(&error);
+          TTV_LOG(DEBUG) << "aravis: camera " << options_.name
+                         << ": trigger: " << TakeError(&error);
         }
         next_trigger += period_ns_;
         if (next_trigger < now) next_trigger = now + period_ns_;  // fell behind: no burst
@@ -1056,7 +1110,8 @@ CameraState CameraWorker::Stream(Connection* c, std::string* message) {
 
 Result<std::unique_ptr<FrameSource>> AravisSource::Create(const SourceOptions& options) {
   if (options.type != SourceType::kAravis) return Status::Invalid("not an aravis source");
-  if (options.cameras.empty()) return Status::BadField("cameras", "type aravis needs at least one camera");
+  if (options.cameras.empty())
+    return Status::BadField("cameras", "type aravis needs at least one camera");
   for (size_t i = 0; i < options.cameras.size(); ++i) {
     const Status status = options.cameras[i].Check();
     if (!status.ok()) {
@@ -1074,9 +1129,9 @@ Result<std::unique_ptr<FrameSource>> AravisSource::Create(const SourceOptions& o
     const AravisCameraOptions& camera = options.cameras[i];
     const auto it = std::find(names.begin(), names.end(), camera.name);
     if (it == names.end()) {
-      return Status::BadField(StrCat("cameras[", i, "].name"),
-                              StrCat(options.rig, " has no camera ", camera.name, " (it has ",
-                                     Join(names), ")"));
+      return Status::BadField(
+          StrCat("cameras[", i, "].name"),
+          StrCat(options.rig, " has no camera ", camera.name, " (it has ", Join(names), ")"));
     }
     const size_t index = static_cast<size_t>(it - names.begin());
     if (fed[index]) {
@@ -1160,7 +1215,8 @@ void AravisSource::PollLocked(int64_t now_ns) {
     ready_.push_back({std::move(set), now_ns});
     while (ready_.size() > kMaxReadySets) {
       const AssembledSet& old = ready_.front().set;
-      for (size_t c = 0; c < old.timestamps_ns.size(); ++c) dropped_sets_[c] += old.timestamps_ns[c] >= 0;
+      for (size_t c = 0; c < old.timestamps_ns.size(); ++c)
+        dropped_sets_[c] += old.timestamps_ns[c] >= 0;
       ready_.pop_front();
     }
   }

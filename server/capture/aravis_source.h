@@ -12,12 +12,16 @@
 // bgr8 ones (RGB8 and BGR8 converted, Mono8 expanded, BayerRG8 demosaiced). A camera whose image
 // size differs from its rig.yaml size is in state ERROR (the calibration would not fit).
 //
-// Health: STARTING until the first frame, STREAMING, STALLED when no frame came for 3 periods
-// (at least 0.5 s), DISCONNECTED when the camera is absent or was lost (no frame for 1 s in free
-// or software trigger mode, a failed liveness read when stalled with a hardware trigger, or
-// Aravis' control-lost signal), ERROR when it rejects a setting. Absent and lost cameras are
-// retried in the background about every second (GigE addresses are probed with a GVCP
-// discovery packet first, which takes milliseconds); the other cameras keep streaming meanwhile.
+// Health: STARTING from the connection to the first frame, STREAMING, STALLED when connected but
+// no frame came for 3 periods (at least 0.5 s), DISCONNECTED when the camera is absent or was lost
+// (no frame for 1 s, at least 5 periods, in free or software trigger mode; with the Line0 trigger,
+// which may just have stopped, no answer to a GVCP discovery once a second while stalled; or
+// Aravis' control-lost signal), ERROR when it rejects a setting or delivers images that do not
+// fit its rig camera (retried every 5 s). Absent and lost cameras are retried in the background
+// about every second (GigE addresses are probed with a GVCP discovery packet first, which takes
+// milliseconds where opening an absent camera takes Aravis 2.5 s); the other cameras keep
+// streaming meanwhile. frames_dropped counts bad buffers, gaps in the frame ids, and frames that
+// came too late for their set or were not read in time (the newest 4 sets are kept).
 //
 // No GLib main loop is needed: streams are polled with arv_stream_timeout_pop_buffer, and every
 // Aravis call for a camera is made from that camera's thread (SetControl hands its request over).

@@ -36,8 +36,8 @@ void ClockMapper::Reset() {
 
 int64_t ClockMapper::OffsetAt(int64_t camera_end_ns) const {
   if (buckets_.empty()) return 0;
-  return intercept_ +
-         static_cast<int64_t>(std::llround(slope_ * static_cast<double>(camera_end_ns - reference_ns_)));
+  return intercept_ + static_cast<int64_t>(std::llround(
+                          slope_ * static_cast<double>(camera_end_ns - reference_ns_)));
 }
 
 void ClockMapper::AddTo(std::deque<Bucket>* buckets,
@@ -103,8 +103,8 @@ void ClockMapper::Fit() {
   int64_t intercept = std::numeric_limits<int64_t>::max();
   for (const Bucket& b : buckets_) {
     const int64_t at_reference =
-        b.min_offset -
-        static_cast<int64_t>(std::llround(slope_ * static_cast<double>(b.camera_ns - reference_ns_)));
+        b.min_offset - static_cast<int64_t>(
+                           std::llround(slope_ * static_cast<double>(b.camera_ns - reference_ns_)));
     intercept = std::min(intercept, at_reference);
   }
   intercept_ = intercept;

@@ -86,10 +86,10 @@ class ClockMapper {
   ClockMapperOptions options_;
   std::deque<Bucket> buckets_;        // the short window
   std::deque<Bucket> drift_buckets_;  // the long window
-  double slope_ = 0.0;        // d(offset)/d(camera time)
-  int64_t intercept_ = 0;     // offset at reference_ns_
-  int64_t reference_ns_ = 0;  // camera time of the newest bucket's minimum
-  int above_ = 0;             // samples in a row far above the estimate
+  double slope_ = 0.0;                // d(offset)/d(camera time)
+  int64_t intercept_ = 0;             // offset at reference_ns_
+  int64_t reference_ns_ = 0;          // camera time of the newest bucket's minimum
+  int above_ = 0;                     // samples in a row far above the estimate
   size_t samples_ = 0;
   uint64_t resets_ = 0;
   int64_t last_output_ns_ = 0;

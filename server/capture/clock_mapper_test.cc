@@ -90,7 +90,8 @@ TEST(ClockMapperTest, FollowsDrift) {
         worst = std::max(worst, std::abs(static_cast<double>(error - cam.min_latency)));
       }
       if (k >= 150 * 3) {
-        worst_plain = std::max(worst_plain, std::abs(static_cast<double>(error_plain - cam.min_latency)));
+        worst_plain =
+            std::max(worst_plain, std::abs(static_cast<double>(error_plain - cam.min_latency)));
       }
     }
     EXPECT_LT(worst, 40.0 * kUs) << ppm << " ppm";
@@ -115,8 +116,10 @@ TEST(ClockMapperTest, NoisyLowRate) {
   ClockMapper mapper;
   double worst = 0.0;
   for (int k = 0; k < 30 * 60; ++k) {
-    const int64_t error = mapper.Map(cam.CameraStart(k), cam.Arrival(k), cam.exposure) - cam.HostEnd(k);
-    if (k >= 30 * 3) worst = std::max(worst, std::abs(static_cast<double>(error - cam.min_latency)));
+    const int64_t error =
+        mapper.Map(cam.CameraStart(k), cam.Arrival(k), cam.exposure) - cam.HostEnd(k);
+    if (k >= 30 * 3)
+      worst = std::max(worst, std::abs(static_cast<double>(error - cam.min_latency)));
   }
   EXPECT_LT(worst, 300.0 * kUs);
   EXPECT_NEAR(mapper.drift_ppm(), -40.0, 15.0);

@@ -25,8 +25,7 @@ Status FrameSetAssemblerOptions::Check() const {
   return Status::Ok();
 }
 
-FrameSetAssembler::FrameSetAssembler(const FrameSetAssemblerOptions& options)
-    : options_(options) {
+FrameSetAssembler::FrameSetAssembler(const FrameSetAssemblerOptions& options) : options_(options) {
   const Status status = options_.Check();
   TTV_CHECK(status.ok()) << "FrameSetAssemblerOptions: " << status.ToString();
   window_ns_ = Periods(options_.period_ns, options_.match_window_periods);

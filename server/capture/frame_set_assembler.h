@@ -16,10 +16,9 @@
 
 #include <cstdint>
 #include <deque>
+#include <opencv2/core/mat.hpp>
 #include <optional>
 #include <vector>
-
-#include <opencv2/core/mat.hpp>
 
 #include "core/status.h"
 
@@ -27,11 +26,11 @@ namespace ttv {
 
 struct FrameSetAssemblerOptions {
   int num_cameras = 0;
-  int64_t period_ns = 0;               // the rig's nominal frame period
-  double match_window_periods = 0.5;   // a set spans this much after its reference instant
-  double max_wait_periods = 1.5;       // a set waits this long after its first frame arrived
-  double live_periods = 3.0;           // a camera without a frame for longer is not waited for
-  size_t max_pending_per_camera = 8;   // older pending frames are dropped beyond this (counted)
+  int64_t period_ns = 0;              // the rig's nominal frame period
+  double match_window_periods = 0.5;  // a set spans this much after its reference instant
+  double max_wait_periods = 1.5;      // a set waits this long after its first frame arrived
+  double live_periods = 3.0;          // a camera without a frame for longer is not waited for
+  size_t max_pending_per_camera = 8;  // older pending frames are dropped beyond this (counted)
 
   Status Check() const;
 };

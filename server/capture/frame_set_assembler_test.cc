@@ -164,7 +164,8 @@ TEST(FrameSetAssemblerTest, RandomisedStream) {
   int accepted = 0;
   for (const auto& [arrival, event] : arrivals) {
     assembler.Poll(arrival, &sets);
-    accepted += assembler.Add(event.camera, Frame(event.camera, event.index, event.timestamp, arrival));
+    accepted +=
+        assembler.Add(event.camera, Frame(event.camera, event.index, event.timestamp, arrival));
   }
   assembler.Poll(std::prev(arrivals.end())->first + 10 * kPeriod, &sets);
   int emitted = 0, complete = 0;

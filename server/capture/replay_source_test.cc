@@ -19,6 +19,18 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// This process's temporary files go when its tests are done.
+class RemoveTempFiles : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code error;
+    fs::remove_all(fs::temp_directory_path() / ("ttv_replay_test_" + std::to_string(::getpid())),
+                   error);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const kRemoveTempFiles =
+    ::testing::AddGlobalTestEnvironment(new RemoveTempFiles);
+
 std::string TempDir(const std::string& name) {
   const fs::path dir =
       fs::temp_directory_path() / ("ttv_replay_test_" + std::to_string(::getpid())) / name;

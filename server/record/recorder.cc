@@ -487,7 +487,8 @@ struct Recorder::Impl {
       }
       batch.clear();
       // A chunk at least every second: a killed server loses at most the last second.
-      if (NowMonotonicNs() - last_flush_ns > kFlushIntervalNs && state.load() == RecorderState::kRecording) {
+      if (NowMonotonicNs() - last_flush_ns > kFlushIntervalNs &&
+          state.load() == RecorderState::kRecording) {
         const Status flushed = writer->Flush();
         if (!flushed.ok()) Fail(flushed.message());
         bytes = writer->bytes_written();

@@ -26,6 +26,18 @@ namespace ttv {
 namespace {
 
 namespace fs = std::filesystem;
+
+// This process's temporary files go when its tests are done.
+class RemoveTempFiles : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code error;
+    fs::remove_all(fs::temp_directory_path() / ("ttv_recorder_test_" + std::to_string(::getpid())),
+                   error);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const kRemoveTempFiles =
+    ::testing::AddGlobalTestEnvironment(new RemoveTempFiles);
 using ttvision::v1::Envelope;
 
 std::string TempDir(const std::string& name) {
