@@ -267,6 +267,30 @@ class ServeTest(unittest.TestCase):
         self.assertEqual(status, 200)
 
 
+class FileSourceTest(unittest.TestCase):
+    """An image folder without frames.csv (type images), paced at its frame rate and looped."""
+
+    def test_images_source_streams(self):
+        import subprocess
+        import tempfile
+        data = tempfile.mkdtemp(prefix="ttv-images-")
+        subprocess.run([ARGS.binary, "simulate", "--scenario", "rally", "--duration", "0.4", "--size", "320x256",
+                        "--out", data + "/d"], check=True, capture_output=True)
+        os.remove(data + "/d/frames.csv")
+        config = SIM_CONFIG.replace("  type: sim\n  scenario: rally\n", "  type: images\n  path: %s/d\n" % data)
+        server = ServerProcess(ARGS.binary, config)
+        try:
+            time.sleep(2.0)
+            status, body, _ = ttvision_client.rest(server.base, "GET", "/api/status")
+            self.assertEqual(status, 200)
+            self.assertEqual(body["source"], "images")
+            self.assertGreater(int(body["frameSetsProcessed"]), 60)  # 60 frames: it looped
+            self.assertEqual(int(body["frameSetsDropped"]), 0)
+            self.assertEqual([c["state"] for c in body["cameras"]], ["CAMERA_STATE_STREAMING"] * 4)
+        finally:
+            self.assertEqual(server.stop(), 0)
+
+
 class ShutdownTest(unittest.TestCase):
     def test_sigterm_closes_clients_with_going_away(self):
         server = ServerProcess(ARGS.binary, SIM_CONFIG)
