@@ -136,6 +136,25 @@ class ServeTest(unittest.TestCase):
         kinds = asyncio.run(run())
         self.assertIn("status", kinds)
         self.assertTrue(kinds <= {"server_info", "status", "stroke"}, kinds)
+        async def previews():
+            got = []
+            async def loop():
+                async for e in ttvision_client.stream(self.server.ws, topics=["preview"]):
+                    if e.WhichOneof("payload") == "image":
+                        got.append(e.image)
+            try:
+                await asyncio.wait_for(loop(), 2.0)
+            except asyncio.TimeoutError:
+                pass
+            return got
+        images = asyncio.run(previews())
+        cameras = {i.camera for i in images}
+        self.assertEqual(cameras, {"cam0", "cam1", "cam2", "cam3"})
+        per_camera = len(images) / 4.0
+        self.assertGreaterEqual(per_camera, 5)   # 5 Hz for 2 s
+        self.assertLessEqual(per_camera, 12)
+        self.assertTrue(all(i.data[:2] == b"\xff\xd8" and i.encoding == 1 for i in images))  # JPEG
+        self.assertTrue(all(i.width <= 320 for i in images))
         status, body, _ = self.rest("GET", "/ws?topics=ball,wind")
         # A plain GET on /ws is not an upgrade.
         self.assertEqual(status, 426)
