@@ -1,0 +1,134 @@
+// The WebSocket session through a real socket: a client that stops reading loses the oldest
+// stream messages of each topic past its queue limit, never a control message, and its seq
+// numbers show the gaps; garbage closes only that client.
+#include <gtest/gtest.h>
+
+#include <boost/asio/connect.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+#include <thread>
+
+#include "net/server.h"
+#include "ttvision/v1/envelope.pb.h"
+
+namespace ttv::net {
+namespace {
+
+namespace beast = boost::beast;
+namespace websocket = beast::websocket;
+using tcp = boost::asio::ip::tcp;
+
+struct Client {
+  boost::asio::io_context ioc;
+  websocket::stream<tcp::socket> ws{ioc};
+
+  explicit Client(uint16_t port, const std::string& target = "/ws") {
+    tcp::resolver resolver(ioc);
+    boost::asio::connect(ws.next_layer(), resolver.resolve("127.0.0.1", std::to_string(port)));
+    ws.next_layer().set_option(boost::asio::socket_base::receive_buffer_size(32 * 1024));
+    ws.handshake("127.0.0.1", target);
+  }
+  ttvision::v1::Envelope Read() {
+    beast::flat_buffer buffer;
+    ws.read(buffer);
+    ttvision::v1::Envelope e;
+    EXPECT_TRUE(e.ParseFromString(beast::buffers_to_string(buffer.data())));
+    return e;
+  }
+};
+
+class WebSocketTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    NetOptions options;
+    options.port = 0;
+    options.client_queue_bytes = 64 * 1024;
+    ttvision::v1::Envelope info;
+    info.mutable_server_info()->set_schema_version(1);
+    hub_.SetServerInfo(std::make_shared<std::string>(info.SerializeAsString()));
+    server_ = Server::Start(options, &router_, &hub_, &auth_).value();
+  }
+  void TearDown() override { server_->Stop(); }
+
+  void WaitForClients(uint32_t n) {
+    for (int k = 0; k < 200 && hub_.stats().clients != n; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ASSERT_EQ(hub_.stats().clients, n);
+  }
+
+  Router router_;
+  Hub hub_;
+  Authenticator auth_{"token", true, std::chrono::seconds(60)};
+  std::unique_ptr<Server> server_;
+};
+
+TEST_F(WebSocketTest, AStalledClientLosesOldStreamMessagesNeverControlOnes) {
+  Client client(server_->port());
+  EXPECT_TRUE(client.Read().has_server_info());
+  WaitForClients(1);
+  const std::string padding(4000, 'x');
+  for (int k = 0; k < 1500; ++k) {
+    auto ball = std::make_shared<ttvision::v1::Envelope>();
+    ball->mutable_ball()->set_frame(static_cast<uint64_t>(k));
+    ball->mutable_ball()->add_position_covariance(0.0);
+    ball->set_publish_time_ns(1);
+    // About 4 kB each: 6 MB in all against a 64 kB queue (plus the socket buffers).
+    ball->mutable_ball()->mutable_position()->set_x(k);
+    ttvision::v1::Envelope padded = *ball;
+    padded.mutable_ball()->mutable_position_covariance()->Resize(500, 1.0);
+    hub_.Publish(std::make_shared<const ttvision::v1::Envelope>(padded));
+    if (k % 300 == 0) {
+      auto stroke = std::make_shared<ttvision::v1::Envelope>();
+      stroke->mutable_stroke()->set_frame(static_cast<uint64_t>(k));
+      hub_.Publish(stroke);
+    }
+  }
+  auto status = std::make_shared<ttvision::v1::Envelope>();
+  status->mutable_status()->set_fps(150.0);
+  hub_.Publish(status);
+  EXPECT_GT(hub_.stats().messages_dropped, 500u);
+  // Now read everything that is left.
+  std::vector<ttvision::v1::Envelope> got;
+  while (got.empty() || !got.back().has_status()) got.push_back(client.Read());
+  int strokes = 0, balls = 0;
+  uint64_t last_seq = 0, last_frame = 0, gaps = 0;
+  for (const auto& e : got) {
+    if (e.has_stroke()) ++strokes;
+    if (e.has_ball()) {
+      if (balls > 0) EXPECT_GT(e.ball().frame(), last_frame);
+      last_frame = e.ball().frame();
+      ++balls;
+    }
+    if (e.seq() != last_seq + 1) ++gaps;
+    last_seq = e.seq();
+  }
+  EXPECT_EQ(strokes, 5);
+  EXPECT_LT(balls, 1500);
+  EXPECT_GT(balls, 5);
+  EXPECT_EQ(last_frame, 1499u);  // the newest survive
+  EXPECT_GT(gaps, 0u);
+  EXPECT_EQ(got.back().seq(), 1500u + 5u + 1u);  // seq counts what was queued, dropped or not
+}
+
+TEST_F(WebSocketTest, GarbageClosesThatClientOnly) {
+  Client bad(server_->port());
+  Client good(server_->port(), "/ws?topics=stroke");
+  bad.Read();
+  good.Read();
+  WaitForClients(2);
+  bad.ws.text(true);
+  bad.ws.write(boost::asio::buffer(std::string("{\"topics\": 7}")));
+  beast::flat_buffer buffer;
+  beast::error_code ec;
+  bad.ws.read(buffer, ec);
+  EXPECT_EQ(ec, websocket::error::closed);
+  EXPECT_EQ(bad.ws.reason().code, websocket::close_code::policy_error);
+  WaitForClients(1);
+  auto stroke = std::make_shared<ttvision::v1::Envelope>();
+  stroke->mutable_stroke()->set_frame(42);
+  hub_.Publish(stroke);
+  EXPECT_EQ(good.Read().stroke().frame(), 42u);
+}
+
+}  // namespace
+}  // namespace ttv::net
