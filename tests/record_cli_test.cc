@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 #include <sstream>
 
+#include "core/test_temp_dir.h"
 #include "core/time.h"
 #include "record/mcap_reader.h"
 #include "record/recorder.h"
@@ -23,17 +24,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// This process's temporary files go when its tests are done.
-class RemoveTempFiles : public ::testing::Environment {
- public:
-  void TearDown() override {
-    std::error_code error;
-    fs::remove_all(
-        fs::temp_directory_path() / ("ttv_record_cli_test_" + std::to_string(::getpid())), error);
-  }
-};
-[[maybe_unused]] ::testing::Environment* const kRemoveTempFiles =
-    ::testing::AddGlobalTestEnvironment(new RemoveTempFiles);
 using nlohmann::json;
 
 struct NodeRun {
@@ -49,8 +39,7 @@ std::string Slurp(const fs::path& path) {
 }
 
 fs::path TempDir(const std::string& name) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("ttv_record_cli_test_" + std::to_string(::getpid())) / name;
+  const fs::path dir = testing::ProcessTempDir("ttv_record_cli_test") / name;
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;

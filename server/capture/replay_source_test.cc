@@ -1,5 +1,6 @@
 // The replay source: lossless recordings come back bit-exact, frame set by frame set; loops keep
 // time going forward; realtime replays are paced; recordings without lossless images are refused.
+#include "core/test_temp_dir.h"
 #include "capture/replay_source.h"
 
 #include <gtest/gtest.h>
@@ -19,21 +20,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// This process's temporary files go when its tests are done.
-class RemoveTempFiles : public ::testing::Environment {
- public:
-  void TearDown() override {
-    std::error_code error;
-    fs::remove_all(fs::temp_directory_path() / ("ttv_replay_test_" + std::to_string(::getpid())),
-                   error);
-  }
-};
-[[maybe_unused]] ::testing::Environment* const kRemoveTempFiles =
-    ::testing::AddGlobalTestEnvironment(new RemoveTempFiles);
 
 std::string TempDir(const std::string& name) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("ttv_replay_test_" + std::to_string(::getpid())) / name;
+  const fs::path dir = testing::ProcessTempDir("ttv_replay_test") / name;
   fs::remove_all(dir);
   return dir.string();
 }

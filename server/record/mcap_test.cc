@@ -14,6 +14,7 @@
 #include <sstream>
 #include <thread>
 
+#include "core/test_temp_dir.h"
 #include "record/crc32.h"
 #include "record/mcap_reader.h"
 #include "record/mcap_writer.h"
@@ -23,21 +24,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// This process's temporary files go when its tests are done.
-class RemoveTempFiles : public ::testing::Environment {
- public:
-  void TearDown() override {
-    std::error_code error;
-    fs::remove_all(fs::temp_directory_path() / ("ttv_mcap_test_" + std::to_string(::getpid())),
-                   error);
-  }
-};
-[[maybe_unused]] ::testing::Environment* const kRemoveTempFiles =
-    ::testing::AddGlobalTestEnvironment(new RemoveTempFiles);
 
 std::string TempPath(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("ttv_mcap_test_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const fs::path dir = testing::ProcessTempDir("ttv_mcap_test");
   return (dir / name).string();
 }
 

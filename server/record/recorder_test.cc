@@ -1,5 +1,6 @@
 // The Recorder: topics, schemas, log and publish times, lossless frames, the bounded queue and a
 // disk that fills up.
+#include "core/test_temp_dir.h"
 #include "record/recorder.h"
 
 #include <google/protobuf/descriptor.h>
@@ -27,22 +28,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// This process's temporary files go when its tests are done.
-class RemoveTempFiles : public ::testing::Environment {
- public:
-  void TearDown() override {
-    std::error_code error;
-    fs::remove_all(fs::temp_directory_path() / ("ttv_recorder_test_" + std::to_string(::getpid())),
-                   error);
-  }
-};
-[[maybe_unused]] ::testing::Environment* const kRemoveTempFiles =
-    ::testing::AddGlobalTestEnvironment(new RemoveTempFiles);
 using ttvision::v1::Envelope;
 
 std::string TempDir(const std::string& name) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("ttv_recorder_test_" + std::to_string(::getpid())) / name;
+  const fs::path dir = testing::ProcessTempDir("ttv_recorder_test") / name;
   fs::remove_all(dir);
   return dir.string();
 }
