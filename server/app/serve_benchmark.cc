@@ -2,10 +2,10 @@
 //   BM_StreamLatency/W: `ttvision serve` in-process (simulated corners4 rig, rally, 150 fps,
 //     W x W*4/5 images, AppConfig defaults otherwise) and one WebSocket client on loopback
 //     (?topics=ball,racket,status, TCP_NODELAY). For every ball and racket message: receipt on
-//     CLOCK_REALTIME minus the payload's timestamp_ns (the frame set's end of exposure), after a
-//     warm-up. Counters: the client's latency_p50/p99/max_ms and message counts, and from the
-//     last /status message the pipeline's fps, frame_sets_dropped, its own publish latency and
-//     processing p50/p99.
+//     CLOCK_REALTIME minus the payload's timestamp_ns (the newest end of exposure that
+//     contributed), after a 1 s warm-up. Counters: the client's latency_p50/p99/max_ms (ball and
+//     racket together, then apart) and message counts, and from the last /status message the
+//     pipeline's fps, frame_sets_dropped, its own publish latency and processing p50/p99.
 //   BM_ReplayThroughput/S: frame sets replayed from memory through LivePipeline (no pacing,
 //     nothing dropped): a 2-camera (parallel2, both cameras ball and racket) 1280x1024 rally,
 //     pre-rendered once, looped with shifted timestamps. Every Envelope is serialised once as
@@ -15,25 +15,30 @@
 // OpenCV's thread count is left at its default, as in `ttvision serve`.
 // Run: build-bench/server/app/serve_benchmark [--benchmark_filter=Stream|Replay]
 //   TTV_SERVE_BENCH_SECONDS (default 10) sets BM_StreamLatency's measured time,
-//   TTV_REPLAY_BENCH_SETS (default 900) the frame sets replayed per BM_ReplayThroughput run,
+//   TTV_REPLAY_BENCH_SETS (default 3000) the frame sets replayed per BM_ReplayThroughput run,
 //   TTV_REPLAY_BENCH_RENDERED (default 300) the distinct frame sets rendered for it (~7.9 MB each).
 #include <benchmark/benchmark.h>
+
 #include <time.h>
 
 #include <algorithm>
 #include <atomic>
-#include <boost/asio/connect.hpp>
+#include <chrono>
+#include <csignal>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <thread>
+#include <vector>
+
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
-#include <chrono>
-#include <csignal>
-#include <cstdlib>
-#include <filesystem>
-#include <string>
-#include <thread>
-#include <vector>
 
 #include "app/app_config.h"
 #include "app/server_app.h"
@@ -106,7 +111,7 @@ void BM_StreamLatency(benchmark::State& state) {
     return state.SkipWithError(app.status().ToString().c_str());
   }
 
-  std::vector<double> latencies_ms;
+  std::vector<double> latencies_ms, ball_ms, racket_ms;
   uint64_t messages = 0, ball_msgs = 0, racket_msgs = 0, status_msgs = 0, wire_bytes = 0;
   bool got_server_info = false;
   ttvision::v1::PipelineStatus last_status;
@@ -159,10 +164,12 @@ void BM_StreamLatency(benchmark::State& state) {
           case ttvision::v1::Envelope::kBall:
             ++ball_msgs;
             stamp_ns = static_cast<int64_t>(envelope.ball().timestamp_ns());
+            ball_ms.push_back(1e-6 * static_cast<double>(now_ns - stamp_ns));
             break;
           case ttvision::v1::Envelope::kRacket:
             ++racket_msgs;
             stamp_ns = static_cast<int64_t>(envelope.racket().timestamp_ns());
+            racket_ms.push_back(1e-6 * static_cast<double>(now_ns - stamp_ns));
             break;
           case ttvision::v1::Envelope::kStatus:
             ++status_msgs;
@@ -194,6 +201,12 @@ void BM_StreamLatency(benchmark::State& state) {
   state.counters["latency_p50_ms"] = Quantile(&latencies_ms, 0.50);
   state.counters["latency_p99_ms"] = Quantile(&latencies_ms, 0.99);
   state.counters["latency_max_ms"] = max_ms;
+  // Apart: a ball state is stamped with the ball cameras' newest exposure, which may end up to
+  // the rig's clock offsets (3 ms in rally) before the last camera's completes the frame set.
+  state.counters["ball_latency_p50_ms"] = Quantile(&ball_ms, 0.50);
+  state.counters["ball_latency_p99_ms"] = Quantile(&ball_ms, 0.99);
+  state.counters["racket_latency_p50_ms"] = Quantile(&racket_ms, 0.50);
+  state.counters["racket_latency_p99_ms"] = Quantile(&racket_ms, 0.99);
   state.counters["messages"] = static_cast<double>(messages);
   state.counters["ball_msgs"] = static_cast<double>(ball_msgs);
   state.counters["racket_msgs"] = static_cast<double>(racket_msgs);
@@ -344,7 +357,7 @@ class CountingPublisher final : public Publisher {
 void BM_ReplayThroughput(benchmark::State& state) {
   const int stages = static_cast<int>(state.range(0));  // 0 ball, 1 + racket, 2 + stroke
   const ReplayData& data = Replay();
-  const uint64_t total = static_cast<uint64_t>(EnvNumber("TTV_REPLAY_BENCH_SETS", 900));
+  const uint64_t total = static_cast<uint64_t>(EnvNumber("TTV_REPLAY_BENCH_SETS", 3000));
   PipelineOptions options;
   options.threads = 2;
   options.racket.enabled = stages >= 1;
