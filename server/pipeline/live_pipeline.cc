@@ -101,7 +101,8 @@ struct LivePipeline::Impl {
   // Options and recorder, changed from other threads.
   mutable std::mutex control_mutex;
   PipelineOptions pipeline_options;
-  bool rebuild = false;
+  std::unique_ptr<Pipeline> ready;  // built by Start or Reconfigure, taken over at the next set
+  bool rebuild = false;             // build afresh before the next set (a recording's start)
   std::shared_ptr<RecordingSink> recorder;
 
   // Figures.
@@ -110,6 +111,11 @@ struct LivePipeline::Impl {
   uint64_t read = 0, processed = 0, dropped = 0, failed = 0;
   SampleRing latency{2048}, capture_latency{2048}, processing{2048};
   std::deque<int64_t> recent;  // monotonic instants of processed sets, last second
+
+  PipelineOptions pipeline_options_copy() const {
+    std::lock_guard<std::mutex> lock(control_mutex);
+    return pipeline_options;
+  }
 
   void CaptureLoop() {
     SourceFrameSet set;
@@ -164,24 +170,28 @@ struct LivePipeline::Impl {
       const int64_t newest_ns = *std::max_element(set.timestamps_ns.begin(), set.timestamps_ns.end());
       const double capture_s = NanosToSeconds(NowRealtimeNs() - newest_ns);
 
-      PipelineOptions pipeline_now;
       std::shared_ptr<RecordingSink> recorder_now;
+      std::unique_ptr<Pipeline> ready_now;
       bool rebuild_now = false;
       {
         std::lock_guard<std::mutex> lock(control_mutex);
-        pipeline_now = pipeline_options;
         recorder_now = recorder;
+        ready_now = std::move(ready);
         rebuild_now = rebuild;
         rebuild = false;
       }
-      if (!pipeline || rebuild_now || set.images.size() != rig.cameras.size()) {
+      if (ready_now && !rebuild_now && set.images.size() == ready_now->rig().cameras.size()) {
+        pipeline = std::move(ready_now);
+        rig = pipeline->rig();
+        last_preview_ns.assign(rig.cameras.size(), 0);
+      } else if (!pipeline || ready_now || rebuild_now || set.images.size() != rig.cameras.size()) {
         rig = source->rig();
         if (set.images.size() != rig.cameras.size()) {
           std::lock_guard<std::mutex> stats(stats_mutex);
           ++failed;
           continue;
         }
-        Result<std::unique_ptr<Pipeline>> created = Pipeline::Create(pipeline_now, rig);
+        Result<std::unique_ptr<Pipeline>> created = Pipeline::Create(pipeline_options_copy(), rig);
         if (!created.ok()) {
           TTV_LOG(ERROR) << "pipeline: " << created.status().ToString();
           std::lock_guard<std::mutex> stats(stats_mutex);
@@ -274,9 +284,10 @@ Result<std::unique_ptr<LivePipeline>> LivePipeline::Start(const LivePipelineOpti
   impl->latency = SampleRing(static_cast<size_t>(options.latency_window));
   impl->capture_latency = SampleRing(static_cast<size_t>(options.latency_window));
   impl->processing = SampleRing(static_cast<size_t>(options.latency_window));
-  // Fail now, not in the frame loop, when the options do not fit the rig.
-  Result<std::unique_ptr<Pipeline>> check = Pipeline::Create(pipeline, source->rig());
-  if (!check.ok()) return check.status();
+  // Fail now, not in the frame loop; the processing thread takes this one over.
+  Result<std::unique_ptr<Pipeline>> built = Pipeline::Create(pipeline, source->rig());
+  if (!built.ok()) return built.status();
+  impl->ready = std::move(built).value();
   std::unique_ptr<LivePipeline> live(new LivePipeline(std::move(impl), std::move(source)));
   Impl* p = live->impl_.get();
   p->source = live->source_.get();
@@ -327,11 +338,11 @@ PipelineOptions LivePipeline::pipeline_options() const {
 
 Status LivePipeline::Reconfigure(const PipelineOptions& options) {
   TTV_RETURN_IF_ERROR(options.Check());
-  Result<std::unique_ptr<Pipeline>> check = Pipeline::Create(options, source_->rig());
-  if (!check.ok()) return check.status();
+  Result<std::unique_ptr<Pipeline>> built = Pipeline::Create(options, source_->rig());
+  if (!built.ok()) return built.status();
   std::lock_guard<std::mutex> lock(impl_->control_mutex);
   impl_->pipeline_options = options;
-  impl_->rebuild = true;
+  impl_->ready = std::move(built).value();
   return Status::Ok();
 }
 
