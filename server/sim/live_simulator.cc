@@ -17,6 +17,7 @@ Result<std::unique_ptr<LiveSimulator>> LiveSimulator::Create(const SimulatorOpti
 }
 
 LiveSimulator::~LiveSimulator() {
+  std::lock_guard<std::mutex> switching(switch_mutex_);
   if (builder_.joinable()) builder_.join();
 }
 
@@ -68,10 +69,11 @@ uint64_t LiveSimulator::CatchUp(int64_t now_ns) {
 
 Status LiveSimulator::SwitchScenario(const SimulatorOptions& options) {
   TTV_RETURN_IF_ERROR(options.Check());
-  if (building_.exchange(true)) {
-    return Status(StatusCode::kFailedPrecondition, "a scenario switch is already in progress");
-  }
+  // Switches run one after the other (the last asked for wins): a switch still building is
+  // waited for, not refused.
+  std::lock_guard<std::mutex> switching(switch_mutex_);
   if (builder_.joinable()) builder_.join();
+  building_.store(true);
   builder_ = std::thread([this, options] {
     Result<std::unique_ptr<Simulator>> simulator = Simulator::Create(options);
     if (simulator.ok() && (*simulator)->num_frames() > 0) {

@@ -25,7 +25,8 @@ class LiveSimulator {
   // Returns how many were skipped.
   uint64_t CatchUp(int64_t now_ns);
   // Validates `options` now (error returned), builds the new scenario in the background and
-  // switches to it at the next frame set after it is ready. The rig may change with it.
+  // switches to it at the next frame set after it is ready. The rig may change with it. A switch
+  // asked for while another builds waits for that one (the last asked for plays).
   Status SwitchScenario(const SimulatorOptions& options);
   // True while a requested switch is still being built.
   bool switching() const { return building_.load(); }
@@ -39,6 +40,7 @@ class LiveSimulator {
   mutable std::mutex mutex_;
   std::shared_ptr<const Simulator> current_;
   std::shared_ptr<const Simulator> pending_;
+  std::mutex switch_mutex_;  // one SwitchScenario at a time
   std::thread builder_;
   std::atomic<bool> building_{false};
   uint64_t frame_ = 0;        // within the current scenario

@@ -79,7 +79,7 @@ TEST(Renderer, CheckerboardIsFoundByOpenCv) {
       cv::Mat gray;
       cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
       std::vector<cv::Point2f> corners;
-      found += cv::findChessboardCornersSB(gray, cv::Size(8, 6), corners) ? 1 : 0;
+      found += cv::findChessboardCornersSB(gray, cv::Size(9, 6), corners) ? 1 : 0;  // 10x7 squares
     }
   }
   EXPECT_GE(found, 2);

@@ -312,18 +312,27 @@ CameraRenderer::CameraRenderer(const RigCamera& camera, const RenderOptions& opt
     noise_up_[i] = static_cast<uint8_t>(std::max(0L, n));
     noise_down_[i] = static_cast<uint8_t>(std::max(0L, -n));
   }
-  // Board textures at 4 px per mm: checkerboard 9x7 squares of 40 mm, ChArUco 7x5 of 50 mm.
-  board_texture_[0].create(7 * 40 * 4, 9 * 40 * 4, CV_8U);
-  for (int r = 0; r < board_texture_[0].rows; ++r) {
-    for (int c = 0; c < board_texture_[0].cols; ++c) {
-      board_texture_[0].at<uint8_t>(r, c) = ((r / 160 + c / 160) % 2 == 0) ? 20 : 235;
-    }
-  }
+  // The ChArUco board at 4 px per mm (7x5 squares of 50 mm, 37 mm markers), and which of its
+  // squares are plain (no marker: one grey level over the square).
+  const BoardPose charuco_board = MakeBoard(BoardType::kCharuco);
+  const int texels = 4000;  // per metre
   const cv::Ptr<cv::aruco::Dictionary> dictionary =
       cv::aruco::getPredefinedDictionary(cv::aruco::DICT_4X4_50);
-  const cv::Ptr<cv::aruco::CharucoBoard> charuco =
-      cv::aruco::CharucoBoard::create(7, 5, 0.05f, 0.037f, dictionary);
-  charuco->draw(cv::Size(7 * 50 * 4, 5 * 50 * 4), board_texture_[1], 0, 1);
+  const cv::Ptr<cv::aruco::CharucoBoard> charuco = cv::aruco::CharucoBoard::create(
+      charuco_board.cols, charuco_board.rows, static_cast<float>(charuco_board.square_m),
+      static_cast<float>(charuco_board.marker_m), dictionary);
+  const int square_px = static_cast<int>(std::lround(charuco_board.square_m * texels));
+  charuco->draw(cv::Size(charuco_board.cols * square_px, charuco_board.rows * square_px),
+                charuco_texture_, 0, 1);
+  charuco_uniform_.assign(static_cast<size_t>(charuco_board.cols * charuco_board.rows), 0);
+  for (int r = 0; r < charuco_board.rows; ++r) {
+    for (int c = 0; c < charuco_board.cols; ++c) {
+      double lo = 0.0, hi = 0.0;
+      cv::minMaxLoc(charuco_texture_(cv::Rect(c * square_px, r * square_px, square_px, square_px)),
+                    &lo, &hi);
+      charuco_uniform_[static_cast<size_t>(r * charuco_board.cols + c)] = (hi - lo) < 128.0;
+    }
+  }
 }
 
 bool CameraRenderer::Sees(const Eigen::Vector3d& point) const {
@@ -335,14 +344,15 @@ bool CameraRenderer::Sees(const Eigen::Vector3d& point) const {
   return distance < depth_.at<float>(v, u) + 0.005;
 }
 
-Eigen::Vector3f CameraRenderer::Shade(int index, const SceneSample& sample,
-                                      const RacketAxes* racket, bool fast, bool slow,
+Eigen::Vector3f CameraRenderer::Shade(int index,
+                                      const SceneSample& sample,
+                                      const RacketAxes* racket,
                                       float max_depth) const {
   const Vec3 o = center_.cast<double>();
   const Vec3 d = rays_[static_cast<size_t>(index)].cast<double>();
   double best = max_depth >= 0.f ? max_depth : depth_.at<float>(index);
   Eigen::Vector3f colour(-1.f, 0.f, 0.f);  // negative: the background
-  if (fast && sample.ball) {
+  if (sample.ball) {
     const double t = RaySphere(o, d, sample.ball->position, kBallRadius);
     if (t < best) {
       best = t;
@@ -352,7 +362,7 @@ Eigen::Vector3f CameraRenderer::Shade(int index, const SceneSample& sample,
       colour = Lit(BallColour(options_.ball_color), n, 0.5) + Eigen::Vector3f::Constant(specular);
     }
   }
-  if (fast && racket != nullptr) {
+  if (racket != nullptr) {
     const RacketAxes& axes = *racket;
     const Vec3& n = axes.n;
     double rr = 0.0;
@@ -381,28 +391,6 @@ Eigen::Vector3f CameraRenderer::Shade(int index, const SceneSample& sample,
       const Vec3 axis = (handle_b - handle_a).normalized();
       const Vec3 n_h = (p - handle_a - (p - handle_a).dot(axis) * axis).normalized();
       colour = Lit(Eigen::Vector3f(78.f, 128.f, 176.f), n_h, 0.5);
-    }
-  }
-  if ((fast || slow) && sample.board) {
-    const BoardPose& board = *sample.board;
-    const Vec3 n = board.table_from_board * Vec3::UnitZ();
-    const double t = RayPlane(o, d, board.position, n);
-    if (t < best) {
-      const Vec3 q = board.table_from_board.conjugate() * (o + t * d - board.position);
-      const double width = board.cols * board.square_m, height = board.rows * board.square_m;
-      const double margin = 0.02;
-      if (q.x() > -margin && q.y() > -margin && q.x() < width + margin && q.y() < height + margin) {
-        best = t;
-        float value = 235.f;  // white margin
-        if (q.x() >= 0 && q.y() >= 0 && q.x() < width && q.y() < height) {
-          const cv::Mat& texture = board_texture_[board.type == BoardType::kCharuco ? 1 : 0];
-          const int c = std::min(texture.cols - 1, static_cast<int>(q.x() / width * texture.cols));
-          const int r = std::min(texture.rows - 1, static_cast<int>(q.y() / height * texture.rows));
-          value = texture.at<uint8_t>(r, c) < 128 ? 22.f : 232.f;
-        }
-        const float light = static_cast<float>(0.6 + 0.4 * std::abs(n.dot(kLight)));
-        colour = Eigen::Vector3f::Constant(value * light);
-      }
     }
   }
   return colour;
@@ -447,6 +435,43 @@ cv::Rect RacketBox(const CameraModel& m, const RacketState& racket) {
                  static_cast<int>(max_u - min_u + 2 * margin) + 1,
                  static_cast<int>(max_v - min_v + 2 * margin) + 1);
   return box & cv::Rect(0, 0, m.image_width, m.image_height);
+}
+
+// The pixel box of a board (both faces, border included): its outline projected, a few pixels
+// of margin; the whole image when part of it is behind the camera or far outside the view.
+cv::Rect BoardBox(const CameraModel& m, const BoardPose& board) {
+  const cv::Rect image(0, 0, m.image_width, m.image_height);
+  const double reach_x = 3.0 * std::max(m.cx, m.image_width - m.cx) / m.fx;
+  const double reach_y = 3.0 * std::max(m.cy, m.image_height - m.cy) / m.fy;
+  const double b = board.margin_m(), x1 = board.width_m() + b, y1 = board.height_m() + b;
+  const Vec3 corners[4] = {{-b, -b, 0}, {x1, -b, 0}, {x1, y1, 0}, {-b, y1, 0}};
+  double min_u = 1e9, min_v = 1e9, max_u = -1e9, max_v = -1e9;
+  for (const double z : {0.0, board.thickness_m}) {
+    for (int i = 0; i < 4; ++i) {
+      for (int k = 0; k < 8; ++k) {
+        const Vec3 in_board =
+            corners[i] + (k / 8.0) * (corners[(i + 1) % 4] - corners[i]) + Vec3(0, 0, z);
+        const Vec3 p = board.InTable(in_board);
+        const Vec3 in_cam = m.CamFromTable(p);
+        if (in_cam.z() < 0.05 || std::abs(in_cam.x() / in_cam.z()) > reach_x ||
+            std::abs(in_cam.y() / in_cam.z()) > reach_y) {
+          return image;
+        }
+        const std::optional<Eigen::Vector2d> pixel = m.Project(p);
+        if (!pixel) return image;
+        min_u = std::min(min_u, pixel->x());
+        max_u = std::max(max_u, pixel->x());
+        min_v = std::min(min_v, pixel->y());
+        max_v = std::max(max_v, pixel->y());
+      }
+    }
+  }
+  const double margin = 3.0;
+  const cv::Rect box(static_cast<int>(std::floor(min_u - margin)),
+                     static_cast<int>(std::floor(min_v - margin)),
+                     static_cast<int>(max_u - min_u + 2 * margin) + 2,
+                     static_cast<int>(max_v - min_v + 2 * margin) + 2);
+  return box & image;
 }
 
 cv::Rect Union(const cv::Rect& a, const cv::Rect& b) {
@@ -497,12 +522,7 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
     }
   }
   cv::Rect board_box;
-  if (middle.board) {
-    const BoardPose& b = *middle.board;
-    board_box = SphereBox(
-        m, b.position + b.table_from_board * Vec3(b.cols * b.square_m / 2, b.rows * b.square_m / 2, 0),
-        0.6 * std::hypot(b.cols * b.square_m, b.rows * b.square_m) + 0.03);
-  }
+  if (middle.board) board_box = BoardBox(m, *middle.board);
   std::vector<cv::Rect> ball_boxes(at.size()), racket_boxes(at.size());
   cv::Rect fast_roi, base_roi;
   for (size_t k = 0; k < at.size(); ++k) {
@@ -516,21 +536,11 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
   // Base layer (background, body, board) with its depth, over base_roi.
   cv::Mat base_colour = background_(base_roi).clone();
   cv::Mat base_depth = depth_(base_roi).clone();
-  auto store = [](cv::Vec3b* px, const Eigen::Vector3f& c) {
-    for (int k = 0; k < 3; ++k) (*px)[k] = cv::saturate_cast<uint8_t>(c[k]);
-  };
   for (size_t i = 0; i < part_boxes.size(); ++i) {
     DrawBodyPart(middle.body->parts[i], part_boxes[i], base_roi, &base_colour, &base_depth);
   }
   if (board_box.area() > 0) {
-    SceneSample board_only;
-    board_only.board = middle.board;
-    for (int v = board_box.y; v < board_box.y + board_box.height; ++v) {
-      for (int u = board_box.x; u < board_box.x + board_box.width; ++u) {
-        const Eigen::Vector3f c = Shade(v * w + u, board_only, nullptr, false, true);
-        if (c[0] >= 0.f) store(&base_colour.at<cv::Vec3b>(v - base_roi.y, u - base_roi.x), c);
-      }
-    }
+    DrawBoard(*middle.board, board_box, base_roi, &base_colour, &base_depth);
   }
 
   // Fast layer: the ball and the racket over the exposure, in front of the base layer. Pixels
@@ -588,7 +598,7 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
         for (int u = box.x; u < box.x + box.width; ++u) {
           if (skip_ball_union && ball_union.contains(cv::Point(u, v))) continue;
           // In front of the base layer (static scene, body, board) only.
-          const Eigen::Vector3f c = Shade(v * w + u, sample, axes ? &*axes : nullptr, true, false,
+          const Eigen::Vector3f c = Shade(v * w + u, sample, axes ? &*axes : nullptr,
                                           base_depth.at<float>(v - base_roi.y, u - base_roi.x));
           if (c[0] < 0.f) continue;
           const int fy = v - fast_roi.y, fx = u - fast_roi.x;
@@ -716,6 +726,119 @@ void CameraRenderer::DrawBodyPart(const Capsule& part, const cv::Rect& box, cons
         block_done[k] = 1;
       }
       plot(u, v, block[k].t, block[k].colour);
+    }
+  }
+}
+
+float CameraRenderer::BoardPrint(const BoardPose& board, double x, double y, int* region) const {
+  const double border = board.margin_m(), width = board.width_m(), height = board.height_m();
+  if (x < -border || y < -border || x > width + border || y > height + border) {
+    *region = -2;  // off the board
+    return 0.f;
+  }
+  if (x < 0.0 || y < 0.0 || x >= width || y >= height) {
+    *region = -1;  // the white border
+    return 235.f;
+  }
+  const int cx = std::min(board.cols - 1, static_cast<int>(x / board.square_m));
+  const int cy = std::min(board.rows - 1, static_cast<int>(y / board.square_m));
+  const int cell = cy * board.cols + cx;
+  if (board.type == BoardType::kCheckerboard) {
+    *region = cell;
+    return (cx + cy) % 2 == 0 ? 22.f : 232.f;  // the top-left square black
+  }
+  const cv::Mat& texture = charuco_texture_;
+  const int c = std::min(texture.cols - 1, static_cast<int>(x / width * texture.cols));
+  const int r = std::min(texture.rows - 1, static_cast<int>(y / height * texture.rows));
+  // A plain square is one region; in a marker's square each texel is its own.
+  const bool plain = board.cols * board.rows == static_cast<int>(charuco_uniform_.size()) &&
+                     charuco_uniform_[static_cast<size_t>(cell)];
+  *region = plain ? cell : -3 - (r * texture.cols + c);
+  return texture.at<uint8_t>(r, c) < 128 ? 22.f : 232.f;
+}
+
+void CameraRenderer::DrawBoard(const BoardPose& board,
+                               const cv::Rect& box,
+                               const cv::Rect& roi,
+                               cv::Mat* colour,
+                               cv::Mat* depth) const {
+  constexpr int kSub = 6;            // sub-pixel samples per axis where a footprint crosses an edge
+  constexpr float kBacking = 118.f;  // the grey back
+  const CameraModel& m = camera_.model;
+  const int w = m.image_width, h = m.image_height;
+  const Vec3 o = center_.cast<double>();
+  const Vec3 n = board.NormalInTable();
+  const Eigen::Matrix3d board_from_table = board.table_from_board.conjugate().toRotationMatrix();
+  const Vec3 print_origin = board.position, back_origin = board.position + board.thickness_m * n;
+  const float light = static_cast<float>(0.6 + 0.4 * std::abs(n.dot(kLight)));
+  const double border = board.margin_m();
+  const double x0 = -border, y0 = -border, x1 = board.width_m() + border,
+               y1 = board.height_m() + border;
+  for (int v = box.y; v < box.y + box.height; ++v) {
+    for (int u = box.x; u < box.x + box.width; ++u) {
+      const int index = v * w + u;
+      const bool print = rays_[static_cast<size_t>(index)].cast<double>().dot(n) > 0.0;
+      const Vec3& origin = print ? print_origin : back_origin;
+      // The ray of pixel `i` on the board's plane: distance, board coordinates.
+      auto hit = [&](int i, Eigen::Vector2d* q) {
+        const Vec3 d = rays_[static_cast<size_t>(i)].cast<double>();
+        const double t = RayPlane(o, d, origin, n);
+        if (t < kInf) *q = (board_from_table * (o + t * d - origin)).head<2>();
+        return t;
+      };
+      auto grey = [&](const Eigen::Vector2d& q, int* region) {
+        if (print) return BoardPrint(board, q.x(), q.y(), region);
+        const bool on = q.x() >= x0 && q.y() >= y0 && q.x() <= x1 && q.y() <= y1;
+        *region = on ? 0 : -2;
+        return kBacking;
+      };
+      Eigen::Vector2d q;
+      float& z = depth->at<float>(v - roi.y, u - roi.x);
+      const double t = hit(index, &q);
+      if (!(t < z)) continue;
+      // The pixel's footprint: the unit square about its centre through the hit's Jacobian
+      // (from the neighbouring pixels' hits).
+      Eigen::Matrix2d jacobian = Eigen::Matrix2d::Zero();
+      const int su = u + 1 < w ? 1 : -1, sv = v + 1 < h ? 1 : -1;
+      Eigen::Vector2d qu = q, qv = q;
+      if (hit(index + su, &qu) < kInf && hit(index + sv * w, &qv) < kInf) {
+        jacobian.col(0) = su * (qu - q);
+        jacobian.col(1) = sv * (qv - q);
+      }
+      int region = 0;
+      float value = grey(q, &region);
+      bool uniform = true;
+      for (const Eigen::Vector2d& corner :
+           {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(0.5, -0.5), Eigen::Vector2d(0.5, 0.5),
+            Eigen::Vector2d(-0.5, 0.5)}) {
+        int other = 0;
+        grey(q + jacobian * corner, &other);
+        uniform = uniform && other == region;
+      }
+      float coverage = region == -2 ? 0.f : 1.f;
+      if (!uniform) {
+        float sum = 0.f;
+        int inside = 0;
+        for (int i = 0; i < kSub; ++i) {
+          for (int j = 0; j < kSub; ++j) {
+            const Eigen::Vector2d offset((i + 0.5) / kSub - 0.5, (j + 0.5) / kSub - 0.5);
+            int sample_region = 0;
+            const float g = grey(q + jacobian * offset, &sample_region);
+            if (sample_region == -2) continue;
+            sum += g;
+            ++inside;
+          }
+        }
+        coverage = static_cast<float>(inside) / (kSub * kSub);
+        value = inside > 0 ? sum / inside : 0.f;
+      }
+      if (coverage <= 0.f) continue;
+      cv::Vec3b& px = colour->at<cv::Vec3b>(v - roi.y, u - roi.x);
+      const float lit = value * light;
+      for (int k = 0; k < 3; ++k) {
+        px[k] = cv::saturate_cast<uint8_t>(coverage * lit + (1.f - coverage) * px[k]);
+      }
+      if (coverage >= 0.5f) z = static_cast<float>(t);
     }
   }
 }

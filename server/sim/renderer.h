@@ -1,8 +1,9 @@
 // Renders what one camera of the rig sees of a Scene: a cached static background (dark
 // enclosure, floor, table with lines, net with mesh, optional distractors) with its depth, and
 // per frame the moving things (ball, racket with red face, black back and handle, the player's
-// body, calibration boards) integrated over the exposure for motion blur, then auto-exposure
-// and white-balance drift and sensor noise, optionally as a BayerRG8 mosaic.
+// body, calibration boards, anti-aliased and printed on one side) integrated over the exposure
+// for motion blur (boards: one sample, mid-exposure), then auto-exposure and white-balance
+// drift and sensor noise, optionally as a BayerRG8 mosaic.
 #pragma once
 
 #include <Eigen/Core>
@@ -52,15 +53,29 @@ class CameraRenderer {
   const cv::Mat& background() const { return background_; }
 
  private:
-  // Colour (B, G, R as floats 0..255) of the nearest of the ball and racket (`fast_objects`) or
-  // the board (`slow_objects`) along pixel `index`'s ray at one instant, if nearer than
-  // `max_depth` (default: the static scene); x < 0 if none. The body is drawn by Render().
-  // `racket` is the sample's racket's axes (computed once per sample), or null.
-  Eigen::Vector3f Shade(int index, const SceneSample& sample, const RacketAxes* racket,
-                        bool fast_objects, bool slow_objects, float max_depth = -1.f) const;
+  // Colour (B, G, R as floats 0..255) of the nearest of the ball and racket along pixel
+  // `index`'s ray at one instant, if nearer than `max_depth` (default: the static scene); x < 0
+  // if none. The body and the board are drawn by Render(). `racket` is the sample's racket's
+  // axes (computed once per sample), or null.
+  Eigen::Vector3f Shade(int index,
+                        const SceneSample& sample,
+                        const RacketAxes* racket,
+                        float max_depth = -1.f) const;
   // Draws one body part into the base layer (`colour`, `depth` cover `roi`).
   void DrawBodyPart(const Capsule& part, const cv::Rect& box, const cv::Rect& roi,
                     cv::Mat* colour, cv::Mat* depth) const;
+  // Draws the board over `box` into the base layer: each pixel's footprint on the board (the
+  // pixel square through the local Jacobian of its ray's hit) box-filtered with sub-pixel
+  // samples where it crosses an edge of the pattern or the board; the print seen from the
+  // board's -z side, a plain grey backing from +z.
+  void DrawBoard(const BoardPose& board,
+                 const cv::Rect& box,
+                 const cv::Rect& roi,
+                 cv::Mat* colour,
+                 cv::Mat* depth) const;
+  // The print's grey level at board point (x, y) (white border included), and a region id
+  // that is the same wherever the print is uniform around the point (convex regions only).
+  float BoardPrint(const BoardPose& board, double x, double y, int* region) const;
   // Exposure/white-balance gain and noise: the whole frame from the background, then `roi`
   // again from `roi_colour` (what the moving things changed).
   void PostProcess(const cv::Mat& roi_colour, const cv::Rect& roi, double t_end_s,
@@ -75,7 +90,8 @@ class CameraRenderer {
   cv::Mat depth_;                     // CV_32F
   // Gaussian noise as its positive and negative parts, read at a per-frame offset.
   std::vector<uint8_t> noise_up_, noise_down_;
-  cv::Mat board_texture_[2];          // checkerboard, ChArUco (CV_8U, 4 px per mm)
+  cv::Mat charuco_texture_;            // CV_8U, 4 px per mm (the checkerboard is analytic)
+  std::vector<char> charuco_uniform_;  // per square of the ChArUco board: no marker in it
   // The background with the current exposure/white-balance gains (they change slowly).
   mutable std::mutex cache_mutex_;
   mutable std::array<int16_t, 3> cached_scale_{};

@@ -6,9 +6,12 @@
 
 #include <filesystem>
 #include <fstream>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
+#include "core/time.h"
+#include "sim/rig_presets.h"
 #include "sim/simulator.h"
 
 namespace ttv::sim {
@@ -200,7 +203,9 @@ TEST(Simulator, SameSeedSameDataset) {
 }
 
 TEST(Simulator, ScenarioFilesLoadAndBadOnesNameTheProblem) {
-  for (const char* name : {"rally", "strokes", "ball_flights", "racket_poses", "calibration_board"}) {
+  for (const char* name :
+       {"rally", "strokes", "ball_flights", "racket_poses", "calibration_board",
+        "calibration_intrinsics", "calibration_extrinsics", "calibration_table"}) {
     const Result<SimulatorOptions> options = LoadScenario(name);
     EXPECT_TRUE(options.ok()) << name << ": " << options.status().ToString();
   }
@@ -215,6 +220,208 @@ TEST(Simulator, ScenarioFilesLoadAndBadOnesNameTheProblem) {
       << options.status().message();
   EXPECT_EQ(LoadScenario("no_such_scenario").status().code(), StatusCode::kNotFound);
   fs::remove(bad);
+}
+
+// Calibration scenes on corners4 at 1280x1024, rendered without noise or drift.
+SceneOptions CalibrationScene(CalibrationMode mode, const Rig& rig) {
+  SceneOptions options;
+  options.type = ScenarioType::kCalibrationBoard;
+  options.duration_s = 0.0;
+  options.seed = 5;
+  options.calibration_mode = mode;
+  for (const RigCamera& camera : rig.cameras) options.cameras.push_back(camera.model);
+  return options;
+}
+
+RenderOptions NoNoise() {
+  RenderOptions render;
+  render.noise = false;
+  render.exposure_drift = 0.0;
+  render.white_balance_drift = 0.0;
+  return render;
+}
+
+// The image of the board's pattern (its outer corners), shrunk by `inset` pixels.
+cv::Mat PatternMask(const CameraModel& camera, const BoardPose& board, double z, int inset) {
+  std::vector<cv::Point> quad;
+  for (const Eigen::Vector3d& corner :
+       {Eigen::Vector3d(0, 0, z), Eigen::Vector3d(board.width_m(), 0, z),
+        Eigen::Vector3d(board.width_m(), board.height_m(), z),
+        Eigen::Vector3d(0, board.height_m(), z)}) {
+    const Eigen::Vector2d p = *camera.Project(board.InTable(corner));
+    quad.emplace_back(static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y())));
+  }
+  cv::Mat mask = cv::Mat::zeros(camera.image_height, camera.image_width, CV_8U);
+  cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{quad}, 255);
+  cv::erode(mask, mask, cv::Mat(), cv::Point(-1, -1), inset);
+  return mask;
+}
+
+// The board is printed on one side: seen from behind it is a plain grey backing.
+TEST(Renderer, BoardBackIsPlainGreyAndThePrintIsNot) {
+  const Rig rig = MakePresetRig(RigPresetOptions()).value();
+  const Result<Scene> scene = Scene::Build(CalibrationScene(CalibrationMode::kExtrinsics, rig));
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  int backs = 0, prints = 0;
+  std::vector<std::unique_ptr<CameraRenderer>> renderers;
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    renderers.push_back(std::make_unique<CameraRenderer>(rig.cameras[c], NoNoise(), 3 + c));
+  }
+  for (const CalibrationPlanRow& row : scene->calibration_plan()) {
+    if (backs >= 2 && prints >= 2) break;
+    const double t = 0.5 * (row.start_s + row.end_s);
+    const BoardPose board = *scene->At(t).board;
+    for (size_t c = 0; c < rig.cameras.size(); ++c) {
+      const CameraModel& camera = rig.cameras[c].model;
+      const BoardView view = ViewBoard(camera, board);
+      const bool edge_on =
+          view.view_angle_rad > 70.0 * M_PI / 180.0 && view.view_angle_rad < 110.0 * M_PI / 180.0;
+      if (!view.inside_image || !view.unoccluded || view.area_fraction < 0.01 || edge_on) {
+        continue;
+      }
+      cv::Mat image, gray;
+      renderers[c]->Render(*scene, t, 0, &image);
+      cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+      const cv::Mat mask =
+          PatternMask(camera, board, view.printed_side ? 0.0 : board.thickness_m, 3);
+      ASSERT_GT(cv::countNonZero(mask), 1000);
+      cv::Scalar mean, sigma;
+      cv::meanStdDev(gray, mean, sigma, mask);
+      if (view.printed_side) {
+        EXPECT_GT(sigma[0], 60.0) << camera.name << " sees the print";
+        ++prints;
+      } else {
+        EXPECT_LT(sigma[0], 1.0) << camera.name << " sees the back";
+        EXPECT_GT(mean[0], 60.0);
+        EXPECT_LT(mean[0], 130.0);
+        ++backs;
+      }
+    }
+  }
+  EXPECT_GE(backs, 2);
+  EXPECT_GE(prints, 2);
+}
+
+// The anti-aliased checkerboard: OpenCV finds its 9x6 inner corners where the truth projects
+// them, the top-left square black, in every intrinsics view (sensor noise on).
+TEST(Renderer, CheckerboardCornersAreWhereTheTruthProjects) {
+  const Rig rig = MakePresetRig(RigPresetOptions()).value();
+  SceneOptions options = CalibrationScene(CalibrationMode::kIntrinsics, rig);
+  options.board_cameras = {"cam0"};
+  options.intrinsics_views = 3;
+  const Result<Scene> scene = Scene::Build(options);
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  RenderOptions render;
+  render.noise_sigma = 2.0;
+  const CameraRenderer renderer(rig.cameras[0], render, 7);
+  const CameraModel& camera = rig.cameras[0].model;
+  double sum2 = 0.0, worst = 0.0;
+  int corners_checked = 0;
+  for (const CalibrationPlanRow& row : scene->calibration_plan()) {
+    const double t = 0.5 * (row.start_s + row.end_s);
+    const BoardPose board = *scene->At(t).board;
+    cv::Mat image, gray;
+    renderer.Render(*scene, t, 0, &image);
+    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+    std::vector<cv::Point2f> found;
+    ASSERT_TRUE(cv::findChessboardCornersSB(gray, cv::Size(9, 6), found, cv::CALIB_CB_ACCURACY))
+        << "view at " << row.start_s;
+    for (const cv::Point2f& corner : found) {
+      double best = 1e9;
+      for (int r = 1; r < board.rows; ++r) {
+        for (int c = 1; c < board.cols; ++c) {
+          const Eigen::Vector2d p =
+              *camera.Project(board.InTable({c * board.square_m, r * board.square_m, 0.0}));
+          best = std::min(best, (p - Eigen::Vector2d(corner.x, corner.y)).norm());
+        }
+      }
+      sum2 += best * best;
+      worst = std::max(worst, best);
+      ++corners_checked;
+    }
+    // The top-left square is black, its neighbours white.
+    const auto grey_at = [&](double x, double y) {
+      const Eigen::Vector2d p =
+          *camera.Project(board.InTable({x * board.square_m, y * board.square_m, 0.0}));
+      return gray.at<uint8_t>(static_cast<int>(std::lround(p.y())),
+                              static_cast<int>(std::lround(p.x())));
+    };
+    EXPECT_LT(grey_at(0.5, 0.5), 60);
+    EXPECT_GT(grey_at(1.5, 0.5), 120);
+    EXPECT_GT(grey_at(0.5, 1.5), 120);
+  }
+  const double rms = std::sqrt(sum2 / corners_checked);
+  std::printf("checkerboard corners: rms %.3f px, max %.3f px over %d corners\n", rms, worst,
+              corners_checked);
+  EXPECT_EQ(corners_checked, 3 * 54);
+  EXPECT_LT(rms, 0.15);
+  EXPECT_LT(worst, 0.5);
+}
+
+// calibration_plan.csv: one row per held-still interval, on the frames' clock; truth.jsonl
+// carries the board.
+TEST(Simulator, CalibrationPlanFileMatchesTheScene) {
+  SimulatorOptions options;
+  options.scene.type = ScenarioType::kCalibrationBoard;
+  options.scene.duration_s = 0.0;
+  options.scene.seed = 5;
+  options.rig.image_width = 320;
+  options.rig.image_height = 256;
+  options.rig.frame_rate = 10.0;
+  options.scene.intrinsics_views = 9;
+  options.scene.extrinsics_views = 8;
+  const auto simulator = std::move(Simulator::Create(options)).value();
+  const std::vector<CalibrationPlanRow>& plan = simulator->scene().calibration_plan();
+  ASSERT_EQ(plan.size(), 4u * 9 + 8 + 1);  // one table placement (the default)
+  EXPECT_NEAR(simulator->scene().duration_s(), plan.back().end_s + options.scene.board_hold_s,
+              1e-9);
+  const fs::path dir = fs::temp_directory_path() / ("ttv_plan_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  ASSERT_TRUE(WriteDataset(*simulator, dir.string(), {}, false).ok());
+  std::ifstream in(dir / "calibration_plan.csv");
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "start_s,end_s,step,camera,placement");
+  size_t rows = 0;
+  for (; std::getline(in, line); ++rows) {
+    ASSERT_LT(rows, plan.size());
+    const CalibrationPlanRow& row = plan[rows];
+    std::stringstream cells(line);
+    std::string start, end, step, camera, placement;
+    std::getline(cells, start, ',');
+    std::getline(cells, end, ',');
+    std::getline(cells, step, ',');
+    std::getline(cells, camera, ',');
+    std::getline(cells, placement, ',');
+    const double epoch = NanosToSeconds(options.start_time_ns);
+    EXPECT_NEAR(std::stod(start) - epoch, row.start_s, 1e-6) << line;
+    EXPECT_NEAR(std::stod(end) - epoch, row.end_s, 1e-6) << line;
+    EXPECT_EQ(step, CalibrationStepName(row.step));
+    EXPECT_EQ(camera, row.camera >= 0
+                          ? simulator->rig().cameras[static_cast<size_t>(row.camera)].model.name
+                          : "");
+    EXPECT_EQ(std::stoi(placement), row.placement);
+    EXPECT_EQ(row.step == CalibrationStep::kIntrinsics, !camera.empty());
+    EXPECT_EQ(row.step == CalibrationStep::kTable, row.placement >= 0);
+    if (rows > 0) {
+      EXPECT_GT(row.start_s, plan[rows - 1].end_s);
+    }
+  }
+  EXPECT_EQ(rows, plan.size());
+  // Truth: the board on every frame, the same pose over a held-still interval.
+  std::ifstream truth(dir / "truth.jsonl");
+  std::getline(truth, line);
+  EXPECT_NE(line.find("\"board\": {\"type\": \"checkerboard\", \"columns\": 10, \"rows\": 7, "
+                      "\"square_m\": 0.06, \"position\": ["),
+            std::string::npos)
+      << line;
+  EXPECT_NE(line.find("\"visible_in\": [\"cam0\""), std::string::npos)
+      << line;  // cam0's intrinsics first
+  EXPECT_NE(line.find("\"orientation\": ["), std::string::npos);
+  std::string second;
+  std::getline(truth, second);  // frame 1 (0.11 s) is in the first interval too
+  EXPECT_EQ(line.substr(line.find("\"board\"")), second.substr(second.find("\"board\"")));
+  fs::remove_all(dir);
 }
 
 }  // namespace

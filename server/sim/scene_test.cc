@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
+#include <cstdio>
 #include <map>
 
 #include "sim/rig_presets.h"
@@ -132,8 +135,11 @@ TEST(Scene, RacketPosesAreStaticAndBoardScenesHaveABoard) {
   const SceneSample a = poses->At(0.05), b = poses->At(0.15);
   EXPECT_EQ(a.racket->position, b.racket->position);
   EXPECT_FALSE(a.body.has_value());
-  const Result<Scene> board = Scene::Build(Options(ScenarioType::kCalibrationBoard, 5.0));
-  ASSERT_TRUE(board.ok());
+  SceneOptions board_options = Options(ScenarioType::kCalibrationBoard, 5.0);
+  const Rig rig = MakePresetRig(RigPresetOptions()).value();
+  for (const RigCamera& camera : rig.cameras) board_options.cameras.push_back(camera.model);
+  const Result<Scene> board = Scene::Build(board_options);
+  ASSERT_TRUE(board.ok()) << board.status().ToString();
   EXPECT_TRUE(board->At(1.0).board.has_value());
   EXPECT_FALSE(board->At(1.0).ball.has_value());
 }
@@ -185,6 +191,216 @@ TEST(Scene, RacketVelocityIsThePositionsDerivative) {
     }
     EXPECT_LT(worst, 0.05) << ScenarioTypeName(type);
   }
+}
+
+}  // namespace
+}  // namespace ttv::sim
+
+namespace ttv::sim {
+namespace {
+
+// Calibration scenes on the corners4 rig at 1280x1024.
+SceneOptions CalibrationOptions(CalibrationMode mode, BoardType board = BoardType::kCheckerboard) {
+  SceneOptions options;
+  options.type = ScenarioType::kCalibrationBoard;
+  options.duration_s = 0.0;  // as long as the plan
+  options.seed = 5;
+  options.board = board;
+  options.calibration_mode = mode;
+  const Rig rig = MakePresetRig(RigPresetOptions()).value();
+  for (const RigCamera& camera : rig.cameras) options.cameras.push_back(camera.model);
+  return options;
+}
+
+// The pose held over a plan row (the same at its start and end).
+BoardPose HeldPose(const Scene& scene, const CalibrationPlanRow& row) {
+  const BoardPose a = *scene.At(row.start_s).board, b = *scene.At(row.end_s - 1e-6).board;
+  EXPECT_EQ(a.position, b.position);
+  EXPECT_EQ(a.table_from_board.coeffs(), b.table_from_board.coeffs());
+  return *scene.At(0.5 * (row.start_s + row.end_s)).board;
+}
+
+TEST(CalibrationScene, IntrinsicsPosesFillTheirCameraAndStayInside) {
+  for (const BoardType type : {BoardType::kCheckerboard, BoardType::kCharuco}) {
+    const Result<Scene> scene =
+        Scene::Build(CalibrationOptions(CalibrationMode::kIntrinsics, type));
+    ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+    const std::vector<CameraModel>& cameras = scene->options().cameras;
+    std::vector<int> views(cameras.size(), 0);
+    std::vector<double> min_width(cameras.size(), 1.0), max_width(cameras.size(), 0.0);
+    std::vector<std::array<int, 9>> cells(cameras.size(), std::array<int, 9>{});
+    for (const CalibrationPlanRow& row : scene->calibration_plan()) {
+      ASSERT_EQ(row.step, CalibrationStep::kIntrinsics);
+      ASSERT_GE(row.camera, 0);
+      const CameraModel& camera = cameras[static_cast<size_t>(row.camera)];
+      const BoardPose pose = HeldPose(*scene, row);
+      const BoardView view = ViewBoard(camera, pose);
+      EXPECT_TRUE(view.inside_image && view.printed_side && view.unoccluded) << camera.name;
+      EXPECT_GE(view.width_fraction, 0.35) << camera.name;
+      EXPECT_LE(view.width_fraction, 0.70) << camera.name;
+      min_width[static_cast<size_t>(row.camera)] =
+          std::min(min_width[static_cast<size_t>(row.camera)], view.width_fraction);
+      max_width[static_cast<size_t>(row.camera)] =
+          std::max(max_width[static_cast<size_t>(row.camera)], view.width_fraction);
+      EXPECT_LE(view.view_angle_rad, 60.0 * M_PI / 180.0) << camera.name;
+      EXPECT_TRUE(BoardClearOfTable(pose));
+      // Which borders the board reaches (its outline, border included): the 3x3 grid's cell.
+      double lo_u = 1e9, hi_u = -1e9, lo_v = 1e9, hi_v = -1e9;
+      const double b = pose.margin_m(), x1 = pose.width_m() + b, y1 = pose.height_m() + b;
+      for (int k = 0; k < 32; ++k) {
+        const double s = (k % 8) / 8.0;
+        const Eigen::Vector3d edge[4] = {{-b + s * (x1 + b), -b, 0},
+                                         {x1, -b + s * (y1 + b), 0},
+                                         {x1 - s * (x1 + b), y1, 0},
+                                         {-b, y1 - s * (y1 + b), 0}};
+        const Eigen::Vector2d p = *camera.Project(pose.InTable(edge[k / 8]));
+        lo_u = std::min(lo_u, p.x());
+        hi_u = std::max(hi_u, p.x());
+        lo_v = std::min(lo_v, p.y());
+        hi_v = std::max(hi_v, p.y());
+      }
+      const double w = camera.image_width, h = camera.image_height;
+      const int cx = lo_u < 0.045 * w ? 0 : hi_u > 0.955 * w ? 2 : 1;
+      const int cy = lo_v < 0.045 * h ? 0 : hi_v > 0.955 * h ? 2 : 1;
+      ++cells[static_cast<size_t>(row.camera)][static_cast<size_t>(cy * 3 + cx)];
+      ++views[static_cast<size_t>(row.camera)];
+    }
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      EXPECT_EQ(views[c], scene->options().intrinsics_views) << cameras[c].name;
+      std::printf("%s %s: board width %.2f-%.2f of the image\n",
+                  type == BoardType::kCharuco ? "charuco" : "checkerboard", cameras[c].name.c_str(),
+                  min_width[c], max_width[c]);
+      for (int cell = 0; cell < 9; ++cell) {
+        EXPECT_GE(cells[c][static_cast<size_t>(cell)], 1) << cameras[c].name << " cell " << cell;
+      }
+    }
+  }
+}
+
+TEST(CalibrationScene, ExtrinsicsPosesAreSeenByTwoCamerasAndLinkTheRig) {
+  const Result<Scene> scene = Scene::Build(CalibrationOptions(CalibrationMode::kExtrinsics));
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  const std::vector<CameraModel>& cameras = scene->options().cameras;
+  std::vector<int> seen(cameras.size(), 0);
+  int ball_and_racket = 0;  // corners4: cam0, cam1 watch the ball, cam2, cam3 the racket
+  ASSERT_EQ(static_cast<int>(scene->calibration_plan().size()), scene->options().extrinsics_views);
+  for (const CalibrationPlanRow& row : scene->calibration_plan()) {
+    ASSERT_EQ(row.step, CalibrationStep::kExtrinsics);
+    EXPECT_EQ(row.camera, -1);
+    const BoardPose pose = HeldPose(*scene, row);
+    EXPECT_TRUE(BoardClearOfTable(pose));
+    const Eigen::Vector3d centre = pose.CentreInTable();
+    EXPECT_LE(std::abs(centre.x()), 1.6);
+    EXPECT_LE(std::abs(centre.y()), 0.7);
+    EXPECT_GE(centre.z(), 0.1);
+    EXPECT_LE(centre.z(), 0.9);
+    int count = 0;
+    bool ball = false, racket = false;
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      const BoardView view = ViewBoard(cameras[c], pose);
+      if (!view.whole() || view.view_angle_rad > kExtrinsicsMaxViewAngleRad ||
+          view.area_fraction < kExtrinsicsMinAreaFraction) {
+        continue;
+      }
+      ++count;
+      ++seen[c];
+      (c < 2 ? ball : racket) = true;
+    }
+    EXPECT_GE(count, 2);
+    ball_and_racket += ball && racket;
+  }
+  for (size_t c = 0; c < cameras.size(); ++c) EXPECT_GE(seen[c], 6) << cameras[c].name;
+  EXPECT_GE(ball_and_racket, 6);
+}
+
+TEST(CalibrationScene, TablePlacementMatchesTheFormula) {
+  SceneOptions options = CalibrationOptions(CalibrationMode::kTable);
+  options.cameras.clear();  // the table step needs no cameras
+  options.table_placements = {{-0.685, 0.0, 0.0}, {0.685, 0.0, 0.0}, {0.75, -0.2, 30.0}};
+  options.board_thickness_m = 0.004;
+  const Result<Scene> scene = Scene::Build(options);
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  ASSERT_EQ(scene->calibration_plan().size(), 3u);
+  for (const CalibrationPlanRow& row : scene->calibration_plan()) {
+    ASSERT_EQ(row.step, CalibrationStep::kTable);
+    EXPECT_NEAR(row.end_s - row.start_s, 2 * options.board_hold_s, 1e-12);
+    const BoardPlacement& placement = options.table_placements[static_cast<size_t>(row.placement)];
+    const BoardPose pose = HeldPose(*scene, row);
+    // The placement's formula, written out: board x = table x turned by yaw about +z, board
+    // z = table -z, y = z x x; the pattern's centre at (x, y, thickness).
+    const double yaw = placement.yaw_deg * M_PI / 180.0;
+    const Eigen::Vector3d x(std::cos(yaw), std::sin(yaw), 0.0), z(0.0, 0.0, -1.0);
+    const Eigen::Vector3d y(std::sin(yaw), -std::cos(yaw), 0.0);
+    const Eigen::Matrix3d r = pose.table_from_board.toRotationMatrix();
+    EXPECT_LT((r.col(0) - x).norm(), 1e-12);
+    EXPECT_LT((r.col(1) - y).norm(), 1e-12);
+    EXPECT_LT((r.col(2) - z).norm(), 1e-12);
+    const Eigen::Vector3d centre(placement.x_m, placement.y_m, 0.004);
+    EXPECT_LT((pose.CentreInTable() - centre).norm(), 1e-12);
+    EXPECT_LT((pose.position + 0.3 * x + 0.21 * y - centre).norm(), 1e-12);
+    EXPECT_TRUE(BoardClearOfTable(pose));
+  }
+}
+
+TEST(CalibrationScene, FullPlanFollowsTheTimelineAndNeverCutsTheTable) {
+  const SceneOptions options = CalibrationOptions(CalibrationMode::kFull);
+  const Result<Scene> scene = Scene::Build(options);
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  const std::vector<CalibrationPlanRow>& plan = scene->calibration_plan();
+  const size_t cameras = options.cameras.size();
+  const size_t intrinsics = cameras * static_cast<size_t>(options.intrinsics_views);
+  ASSERT_EQ(plan.size(), intrinsics + options.extrinsics_views + options.table_placements.size());
+  const double hold = options.board_hold_s;
+  for (size_t i = 0; i < plan.size(); ++i) {
+    const CalibrationPlanRow& row = plan[i];
+    const CalibrationStep step = i < intrinsics ? CalibrationStep::kIntrinsics
+                                 : i < intrinsics + options.extrinsics_views
+                                     ? CalibrationStep::kExtrinsics
+                                     : CalibrationStep::kTable;
+    EXPECT_EQ(row.step, step) << i;
+    EXPECT_EQ(row.camera, step == CalibrationStep::kIntrinsics
+                              ? static_cast<int>(i / static_cast<size_t>(options.intrinsics_views))
+                              : -1);
+    EXPECT_EQ(row.placement, step == CalibrationStep::kTable
+                                 ? static_cast<int>(i - intrinsics - options.extrinsics_views)
+                                 : -1);
+    EXPECT_NEAR(row.end_s - row.start_s, step == CalibrationStep::kTable ? 2 * hold : hold, 1e-9);
+    HeldPose(*scene, row);
+    if (i > 0) {
+      // A move between two held poses (longer where the board goes round the table).
+      EXPECT_GE(row.start_s - plan[i - 1].end_s, hold - 1e-9);
+      const BoardPose moving = *scene->At(plan[i - 1].end_s + 0.5 * hold).board;
+      EXPECT_GT((moving.position - scene->At(plan[i - 1].end_s).board->position).norm(), 1e-4);
+    }
+  }
+  EXPECT_NEAR(scene->duration_s(), plan.back().end_s + hold, 1e-9);
+  for (double t = 0.0; t < scene->duration_s(); t += 0.01) {
+    ASSERT_TRUE(BoardClearOfTable(*scene->At(t).board)) << "t = " << t;
+  }
+  // A given duration cuts the plan; the same seed gives the same poses.
+  SceneOptions cut = options;
+  cut.duration_s = plan[3].start_s + 0.1;
+  const Result<Scene> short_scene = Scene::Build(cut);
+  ASSERT_TRUE(short_scene.ok());
+  ASSERT_EQ(short_scene->calibration_plan().size(), 4u);
+  EXPECT_NEAR(short_scene->calibration_plan().back().end_s, cut.duration_s, 1e-12);
+  EXPECT_EQ(short_scene->At(plan[2].start_s).board->position,
+            scene->At(plan[2].start_s).board->position);
+}
+
+TEST(CalibrationScene, BadCalibrationOptionsAreRefused) {
+  SceneOptions options = CalibrationOptions(CalibrationMode::kIntrinsics);
+  options.board_cameras = {"cam7"};
+  EXPECT_EQ(Scene::Build(options).status().field(), "board_cameras");
+  options.board_cameras = {"cam2"};
+  const Result<Scene> one = Scene::Build(options);
+  ASSERT_TRUE(one.ok());
+  for (const CalibrationPlanRow& row : one->calibration_plan()) EXPECT_EQ(row.camera, 2);
+  options.calibration_mode = CalibrationMode::kExtrinsics;
+  EXPECT_EQ(Scene::Build(options).status().field(), "board_cameras");  // needs two cameras
+  options.board_cameras.clear();
+  options.cameras.clear();
+  EXPECT_EQ(Scene::Build(options).status().field(), "cameras");
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "sim/simulator.h"
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -117,12 +118,36 @@ Result<SimulatorOptions> LoadScenario(const std::string& name_or_file,
   root.Get("racket_poses", &scene.racket_poses);
   root.Get("pose_hold_s", &scene.pose_hold_s);
   if (scene.duration_s == -1.0) {
-    // racket_poses lasts as long as its poses; the others 10 s.
-    scene.duration_s = scene.type == ScenarioType::kRacketPoses ? scene.racket_poses * scene.pose_hold_s : 10.0;
+    // racket_poses lasts as long as its poses, calibration_board as its plan (0); the others 10 s.
+    scene.duration_s = scene.type == ScenarioType::kRacketPoses
+                           ? scene.racket_poses * scene.pose_hold_s
+                       : scene.type == ScenarioType::kCalibrationBoard ? 0.0
+                                                                       : 10.0;
   }
   root.GetEnum("board", {{"checkerboard", BoardType::kCheckerboard}, {"charuco", BoardType::kCharuco}},
                &scene.board);
   root.Get("board_hold_s", &scene.board_hold_s);
+  root.GetEnum("calibration_mode",
+               {{"intrinsics", CalibrationMode::kIntrinsics},
+                {"extrinsics", CalibrationMode::kExtrinsics},
+                {"table", CalibrationMode::kTable},
+                {"full", CalibrationMode::kFull}},
+               &scene.calibration_mode);
+  root.Get("board_cameras", &scene.board_cameras);
+  root.Get("intrinsics_views", &scene.intrinsics_views);
+  root.Get("extrinsics_views", &scene.extrinsics_views);
+  root.Get("board_thickness_m", &scene.board_thickness_m);
+  if (root.Has("table_placements")) {
+    // A list of maps {x_m, y_m, yaw_deg} (the config reader reads no lists of lists).
+    scene.table_placements.clear();
+    for (ConfigSection item : root.List("table_placements")) {
+      BoardPlacement placement;
+      item.Get("x_m", &placement.x_m);
+      item.Get("y_m", &placement.y_m);
+      item.Get("yaw_deg", &placement.yaw_deg);
+      scene.table_placements.push_back(placement);
+    }
+  }
   root.Get("launch_speed_min_mps", &scene.launch_speed_min_mps);
   root.Get("launch_speed_max_mps", &scene.launch_speed_max_mps);
   root.Get("launch_spin_max_rad_s", &scene.launch_spin_max_rad_s);
@@ -181,6 +206,8 @@ Result<std::unique_ptr<Simulator>> Simulator::Create(const SimulatorOptions& opt
     if (options.render.bayer) camera.pixel_format = PixelFormat::kBayerRg8;
   }
   SceneOptions scene_options = options.scene;
+  scene_options.cameras.clear();
+  for (const RigCamera& camera : sim->rig_.cameras) scene_options.cameras.push_back(camera.model);
   scene_options.frame_period_s = 1.0 / options.rig.frame_rate;
   scene_options.exposure_s = options.rig.exposure_s;
   scene_options.first_exposure_end_s = kFirstExposureEnd;
@@ -301,6 +328,26 @@ std::string Simulator::TruthJson(uint64_t frame) const {
   } else {
     out << ", \"racket\": null";
   }
+  // Calibration board: its pose, and the cameras that see its print whole and unoccluded.
+  if (options_.scene.type == ScenarioType::kCalibrationBoard) {
+    if (sample.board) {
+      const BoardPose& board = *sample.board;
+      std::vector<std::string> seen;
+      for (const auto& renderer : renderers_) {
+        if (ViewBoard(renderer->camera().model, board).whole())
+          seen.push_back(renderer->camera().model.name);
+      }
+      const Eigen::Quaterniond& q = board.table_from_board;
+      out << ", \"board\": {\"type\": \""
+          << (board.type == BoardType::kCharuco ? "charuco" : "checkerboard")
+          << "\", \"columns\": " << board.cols << ", \"rows\": " << board.rows
+          << ", \"square_m\": " << board.square_m << ", \"position\": " << Json3(board.position)
+          << ", \"orientation\": [" << q.w() << ", " << q.x() << ", " << q.y() << ", " << q.z()
+          << "], \"visible_in\": " << JsonList(seen) << "}";
+    } else {
+      out << ", \"board\": null";
+    }
+  }
   // Stroke under way; `hit` on the frame nearest its contact (or peak speed).
   if (sample.stroke != nullptr) {
     const double half_frame = 0.5 / options_.rig.frame_rate;
@@ -321,6 +368,32 @@ std::string Simulator::TruthJson(uint64_t frame) const {
   }
   out << "]}";
   return out.str();
+}
+
+Status WriteCalibrationPlan(const Simulator& simulator, const std::string& path) {
+  std::ofstream out(path);
+  out << "start_s,end_s,step,camera,placement\n";
+  const int64_t epoch_ns = simulator.options().start_time_ns;
+  const std::vector<CameraModel>& cameras = simulator.scene().options().cameras;
+  char line[160];
+  for (const CalibrationPlanRow& row : simulator.scene().calibration_plan()) {
+    // Seconds on the frames' clock (timestamp_ns / 1e9), to the nanosecond.
+    const int64_t start_ns = epoch_ns + SecondsToNanos(row.start_s);
+    const int64_t end_ns = epoch_ns + SecondsToNanos(row.end_s);
+    const std::string camera = row.camera >= 0 && static_cast<size_t>(row.camera) < cameras.size()
+                                   ? cameras[static_cast<size_t>(row.camera)].name
+                                   : "";
+    std::snprintf(line, sizeof(line), "%lld.%09lld,%lld.%09lld,%s,%s,%d\n",
+                  static_cast<long long>(start_ns / 1'000'000'000),
+                  static_cast<long long>(start_ns % 1'000'000'000),
+                  static_cast<long long>(end_ns / 1'000'000'000),
+                  static_cast<long long>(end_ns % 1'000'000'000), CalibrationStepName(row.step),
+                  camera.c_str(), row.placement);
+    out << line;
+  }
+  out.close();
+  if (!out) return Status::Internal(StrCat(path, ": cannot write"));
+  return Status::Ok();
 }
 
 Status WriteDataset(const Simulator& simulator, const std::string& out_dir,
@@ -381,6 +454,13 @@ Status WriteDataset(const Simulator& simulator, const std::string& out_dir,
   if (!frames || !truth) {
     fs::remove_all(tmp, error);
     return Status::Internal(StrCat(out_dir, ": cannot write frames.csv or truth.jsonl"));
+  }
+  if (simulator.scene().options().type == ScenarioType::kCalibrationBoard) {
+    const Status plan = WriteCalibrationPlan(simulator, (tmp / "calibration_plan.csv").string());
+    if (!plan.ok()) {
+      fs::remove_all(tmp, error);
+      return plan;
+    }
   }
   fs::remove(final_dir, error);  // an empty folder may be in the way
   fs::rename(tmp, final_dir, error);

@@ -71,11 +71,19 @@ class Simulator {
   uint64_t num_frames_ = 0;
 };
 
+// Writes a calibration_board scene's plan: header `start_s,end_s,step,camera,placement`, one row
+// per held-still interval (Scene::calibration_plan()); times in seconds on the frames' clock
+// (frames.csv's timestamp_ns / 1e9, nine decimals); `step` intrinsics | extrinsics | table;
+// `camera` the camera's name on intrinsics rows, else empty; `placement` the index into
+// table_placements on table rows, else -1. What the operator knew, not the board's pose.
+Status WriteCalibrationPlan(const Simulator& simulator, const std::string& path);
+
 // Writes a dataset (rig.yaml, <camera>/NNNNNN.png, frames.csv, truth.jsonl) into `out_dir`,
 // via a temporary folder renamed at the end: no half-written dataset is left behind.
 // `progress(done, total)` is called after each frame. Without `images`, only rig.yaml,
 // frames.csv and truth.jsonl are written (nothing is rendered): the truth for scoring
-// `ttvision process --scenario`, which renders the same frames in memory.
+// `ttvision process --scenario`, which renders the same frames in memory. A calibration_board
+// scenario adds calibration_plan.csv.
 Status WriteDataset(const Simulator& simulator, const std::string& out_dir,
                     const std::function<void(uint64_t, uint64_t)>& progress = {},
                     bool images = true);
