@@ -65,6 +65,25 @@ ball:                      # the ball pipeline (server/pipeline/pipeline_config.
       path_horizon_s: 1.0  # predicted path length (every path_step_s = 0.01 s)
       hitting_plane_x: 1.5 # the robot's hitting plane x = const, m
 
+calibration:               # sessions over REST (POST /api/calibration) and the calibration in use
+  file: calibration/rig.yaml  # the calibration in use (relative to the working folder); apply writes it
+                           # atomically and keeps the one before as FILE.prev (POST /api/calibration/rollback).
+                           # When it exists at start the pipeline runs on it, not on the source's own.
+  max_rms_px: 1.0          # a solution with a larger reprojection RMS is refused
+  auto_capture: true       # keep views by themselves (board found, held still, a new pose)
+  intrinsics_views: 12     # per camera, for the intrinsics step
+  intrinsics_coverage: 0.5 # fraction of the image's 8x8 cells with a corner, per camera
+  extrinsics_views: 10     # board poses seen by two or more cameras
+  table_views: 3           # frame sets per placement
+  still_px: 0.8            # mean corner motion between two looks for "held still"
+  board:                   # the simulator's board; a ChArUco board: type charuco, marker_m, dictionary
+    type: checkerboard     # checkerboard | charuco
+    columns: 10            # squares (9x6 inner corners)
+    rows: 7
+    square_m: 0.06
+  placements:              # where the board is laid flat on the table, printed side up, for the table step
+    - {x_m: -0.685, y_m: 0.0, yaw_deg: 0}   # its centre; its x along table +x turned by yaw_deg
+
 racket:                    # the racket pipeline (server/pipeline/pipeline_config.h lists every key)
   enabled: true            # on the cameras whose role is racket or both
   roi: true                # search around the track's prediction first, full frame when it misses

@@ -49,6 +49,11 @@ add_test(NAME serve_record_e2e
   COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/record_test.py
           --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
 set_tests_properties(serve_record_e2e PROPERTIES LABELS e2e TIMEOUT 600)
+# A calibration over REST on the simulated rig: collect, solve, apply live, roll back; errors.
+add_test(NAME serve_calibration_e2e
+  COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/calibration_test.py
+          --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
+set_tests_properties(serve_calibration_e2e PROPERTIES LABELS e2e TIMEOUT 600 RUN_SERIAL TRUE)
 # 50 readers and a stalled client against the live server; the figures go to the log.
 add_test(NAME serve_load_e2e
   COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/load_test.py
@@ -62,3 +67,35 @@ if(ARAVIS_ENABLED)
             --proto-python ${PROJECT_BINARY_DIR}/python)
   set_tests_properties(serve_aravis_e2e PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
+
+# OpenCV's own stereo_calib sample (Debian's opencv-doc: samples/cpp/stereo_calib.cpp and its 13
+# image pairs, 9x6 inner corners), built unmodified, against `ttvision calibrate` on the same
+# pairs: ours must have no larger stereo RMS and epipolar error; both are printed side by side.
+# Skips (exit 77) where opencv-doc is not installed.
+set(TTV_OPENCV_EXAMPLES_DIR /usr/share/doc/opencv-doc/examples
+    CACHE PATH "OpenCV's examples (Debian's opencv-doc): cpp/stereo_calib.cpp and data/")
+set(_stereo_calib_src ${TTV_OPENCV_EXAMPLES_DIR}/cpp/stereo_calib.cpp)
+if(NOT EXISTS ${_stereo_calib_src} AND EXISTS ${_stereo_calib_src}.gz)
+  # Debian may ship the example gzipped: decompress it into the build tree.
+  add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/stereo_calib.cpp
+    COMMAND sh -c "gzip -dc '${_stereo_calib_src}.gz' > '${CMAKE_CURRENT_BINARY_DIR}/stereo_calib.cpp'"
+    DEPENDS ${_stereo_calib_src}.gz
+    COMMENT "Decompressing OpenCV's stereo_calib.cpp" VERBATIM)
+  set(_stereo_calib_src ${CMAKE_CURRENT_BINARY_DIR}/stereo_calib.cpp)
+elseif(NOT EXISTS ${_stereo_calib_src})
+  set(_stereo_calib_src "")
+endif()
+set(_stereo_calib_args "")
+if(_stereo_calib_src AND TARGET opencv_highgui)
+  add_executable(opencv_stereo_calib ${_stereo_calib_src})
+  target_link_libraries(opencv_stereo_calib PRIVATE opencv_core opencv_imgproc opencv_imgcodecs
+    opencv_calib3d opencv_highgui)
+  set(_stereo_calib_args --sample $<TARGET_FILE:opencv_stereo_calib>)
+elseif(_stereo_calib_src)
+  message(STATUS "opencv_highgui not found: calib_stereo_sample_e2e will skip")
+endif()
+add_test(NAME calib_stereo_sample_e2e
+  COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/calib/stereo_sample_test.py
+          --binary $<TARGET_FILE:ttvision> --data ${TTV_OPENCV_EXAMPLES_DIR}/data ${_stereo_calib_args})
+set_tests_properties(calib_stereo_sample_e2e PROPERTIES LABELS "e2e;calib" TIMEOUT 300
+  SKIP_RETURN_CODE 77)

@@ -117,8 +117,46 @@ Result<AppConfig> LoadAppConfigFromText(const std::string& text, const std::stri
   ReadRacketStageOptions(root.Section("racket"), &config.pipeline.racket);
   ReadStrokeStageOptions(root.Section("stroke"), base_dir, &config.pipeline.stroke);
 
+  ConfigSection calibration = root.Section("calibration");
+  calibration.Get("file", &config.calibration.file);
+  calib::SessionOptions& session = config.calibration.session;
+  calibration.Get("max_rms_px", &session.max_rms_px);
+  calibration.Get("auto_capture", &session.auto_capture);
+  calibration.Get("intrinsics_views", &session.intrinsics_views);
+  calibration.Get("intrinsics_coverage", &session.intrinsics_coverage);
+  calibration.Get("extrinsics_views", &session.extrinsics_views);
+  calibration.Get("table_views", &session.table_views);
+  calibration.Get("still_px", &session.still_px);
+  ReadBoardSpec(calibration.Section("board"), &session.board);
+  std::vector<ConfigSection> placements = calibration.List("placements");
+  if (!placements.empty()) session.placements.clear();
+  for (ConfigSection placement : placements) {
+    calib::TablePlacement p;
+    placement.Get("x_m", &p.x_m);
+    placement.Get("y_m", &p.y_m);
+    placement.Get("yaw_deg", &p.yaw_deg);
+    placement.Get("thickness_m", &p.thickness_m);
+    session.placements.push_back(p);
+  }
+  calibration.Check(config.calibration.Check());
+
   TTV_RETURN_IF_ERROR(reader->Finish());
   return config;
+}
+
+void ReadBoardSpec(ConfigSection section, calib::BoardSpec* board) {
+  section.GetEnum("type", {{"checkerboard", calib::BoardKind::kCheckerboard}, {"charuco", calib::BoardKind::kCharuco}},
+                  &board->kind);
+  section.Get("columns", &board->columns);
+  section.Get("rows", &board->rows);
+  section.Get("square_m", &board->square_m);
+  section.Get("marker_m", &board->marker_m);
+  section.Get("dictionary", &board->dictionary);
+}
+
+Status CalibrationConfig::Check() const {
+  if (file.empty()) return Status::BadField("file", "must not be empty");
+  return session.Check();
 }
 
 std::string FormatAppConfig(const AppConfig& config) {

@@ -5,7 +5,9 @@
 #include <string>
 
 #include "core/logging.h"
+#include "calib/session.h"
 #include "capture/frame_source.h"
+#include "core/config_reader.h"
 #include "core/status.h"
 #include "pipeline/pipeline.h"
 
@@ -33,6 +35,18 @@ struct ServerOptions {
   Status Check() const;
 };
 
+// The `calibration` section: where the calibration in use lives and the defaults of new
+// sessions (POST /api/calibration may override mode, board, cameras and the view targets).
+struct CalibrationConfig {
+  // The calibration in use (rig.yaml), relative to the working folder. Apply writes it
+  // atomically and keeps the one before as FILE.prev (POST /api/calibration/rollback). When it
+  // exists at start, the pipeline runs on it instead of the source's own calibration.
+  std::string file = "calibration/rig.yaml";
+  calib::SessionOptions session;
+
+  Status Check() const;
+};
+
 struct AppConfig {
   std::string file;                  // where it was read from (empty: built-in defaults)
   std::string text;                  // the file's YAML as read (live changes are merged into it)
@@ -41,7 +55,12 @@ struct AppConfig {
   ServerOptions server;
   SourceOptions source;
   PipelineOptions pipeline;  // the `ball` section (pipeline/pipeline_config.h)
+  CalibrationConfig calibration;
 };
+
+// A board from a config section or a REST body's keys: type (checkerboard | charuco), columns,
+// rows, square_m, marker_m, dictionary.
+void ReadBoardSpec(ConfigSection section, calib::BoardSpec* board);
 
 // Reads and checks a config file. Errors are one line: "FILE:LINE: key.path: reason".
 Result<AppConfig> LoadAppConfig(const std::string& path);

@@ -118,6 +118,7 @@ const std::vector<Command>& Commands() {
       {"process", "run the pipeline over a dataset; one Envelope per line (JSONL)", RunProcess},
       {"recording", "what an MCAP recording holds; its messages as Envelope JSONL", RunRecording},
       {"config", "check or print a configuration file", RunConfig},
+      {"calibrate", "calibrate a rig from image sets: intrinsics, joint extrinsics, table registration", RunCalibrate},
       {"rig", "show a rig, import OpenCV stereo_calib output, export ROS camera_info", RunRig},
       {"eval", "score results against a dataset's truth.jsonl; prints JSON", RunEval},
       {"predict", "ball tracking and prediction from 3D observations (CSV t,x,y,z)", RunPredict},

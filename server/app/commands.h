@@ -9,6 +9,7 @@ namespace ttv {
 int RunServe(const std::vector<std::string>& args);
 int RunConfig(const std::vector<std::string>& args);
 int RunRig(const std::vector<std::string>& args);
+int RunCalibrate(const std::vector<std::string>& args);
 int RunEval(const std::vector<std::string>& args);
 int RunSimulate(const std::vector<std::string>& args);
 int RunPredict(const std::vector<std::string>& args);

@@ -92,6 +92,70 @@ std::string OpenApiDocument(const std::string& version) {
       "Stop a recording: its file gets its summary, index and footer",
       {{"200", JsonResponse("the stopped recording", "RecordingStatus")}, {"404", ErrorResponse("no such recording")}},
       true, nullptr, id_param);
+  const json board = {{"type", "object"},
+                      {"properties",
+                       {{"type", {{"type", "string"}, {"enum", {"checkerboard", "charuco"}}}},
+                        {"columns", {{"type", "integer"}}}, {"rows", {{"type", "integer"}}},
+                        {"square_m", {{"type", "number"}}}, {"marker_m", {{"type", "number"}}},
+                        {"dictionary", {{"type", "string"}}}}}};
+  paths["/api/calibration"]["post"] = Operation(
+      "Start a calibration session: views are kept from the live frames (board found, held still, a new pose) or on "
+      "capture; progress on GET and the /calibration topic. The simulated rig shows the board scene of each step",
+      {{"201", JsonResponse("the session's progress", "CalibrationProgress")},
+       {"409", ErrorResponse("another session is running")}},
+      true,
+      {{"type", "object"},
+       {"required", {"mode"}},
+       {"properties",
+        {{"mode", {{"type", "string"}, {"enum", {"intrinsics", "extrinsics", "table", "full"}}}},
+         {"cameras", {{"type", "array"}, {"items", {{"type", "string"}}}}},
+         {"board", board},
+         {"auto_capture", {{"type", "boolean"}}},
+         {"intrinsics_views", {{"type", "integer"}, {"minimum", 4}}},
+         {"intrinsics_coverage", {{"type", "number"}, {"minimum", 0}, {"maximum", 1}}},
+         {"extrinsics_views", {{"type", "integer"}, {"minimum", 1}}},
+         {"table_views", {{"type", "integer"}, {"minimum", 1}}},
+         {"max_rms_px", {{"type", "number"}}},
+         {"placements",
+          {{"type", "array"},
+           {"items", {{"type", "object"},
+                      {"properties", {{"x_m", {{"type", "number"}}}, {"y_m", {{"type", "number"}}},
+                                      {"yaw_deg", {{"type", "number"}}}}}}}}}}}});
+  paths["/api/calibration"]["get"] = Operation(
+      "Sessions of this run, the active one, and the calibration in use (id, file, whether a previous one is kept)",
+      {{"200", JsonResponse("{active, in_use: {id, file, exists, previous}, sessions: [CalibrationProgress]}")}}, false);
+  paths["/api/calibration/{id}"]["get"] = Operation(
+      "A session's progress; once solved, with the quality report (RMS per camera, stereo RMS and epipolar error per "
+      "pair, per-view errors, views rejected and why)",
+      {{"200", JsonResponse("CalibrationProgress and report", "CalibrationProgress")},
+       {"404", ErrorResponse("no such session")}},
+      false, nullptr, id_param);
+  paths["/api/calibration/{id}"]["delete"] = Operation(
+      "Cancel a session (the calibration in use is untouched)",
+      {{"200", JsonResponse("the cancelled session", "CalibrationProgress")}, {"404", ErrorResponse("no such session")}},
+      true, nullptr, id_param);
+  paths["/api/calibration/{id}/capture"]["post"] = Operation(
+      "Keep the views of the next frame set in which the board is found",
+      {{"200", JsonResponse("{captured: [camera], ...progress}")},
+       {"409", ErrorResponse("the board was not found, or the session is not collecting")},
+       {"503", ErrorResponse("no frame set arrived")}, {"404", ErrorResponse("no such session")}},
+      true, nullptr, id_param);
+  paths["/api/calibration/{id}/solve"]["post"] = Operation(
+      "Solve in the background (state solving, then solved or failed with the reason; a solution over max_rms_px is "
+      "refused)",
+      {{"202", JsonResponse("solving", "CalibrationProgress")}, {"409", ErrorResponse("the session cannot solve now")},
+       {"404", ErrorResponse("no such session")}},
+      true, nullptr, id_param);
+  paths["/api/calibration/{id}/apply"]["post"] = Operation(
+      "Write the solution to calibration.file atomically (the previous one kept as FILE.prev) and switch the running "
+      "pipeline to it",
+      {{"200", JsonResponse("{id, file, previous, rms_px}")}, {"409", ErrorResponse("not solved, or it does not fit the "
+                                                                                    "source's cameras")},
+       {"404", ErrorResponse("no such session")}},
+      true, nullptr, id_param);
+  paths["/api/calibration/rollback"]["post"] = Operation(
+      "Restore the previous calibration (file and pipeline); a second rollback undoes the first",
+      {{"200", JsonResponse("{id, file, replaced}")}, {"409", ErrorResponse("no previous calibration")}}, true);
   const json doc = {
       {"openapi", "3.0.3"},
       {"info",
@@ -117,7 +181,8 @@ std::string OpenApiDocument(const std::string& version) {
                 {"required", {"code", "message"}},
                 {"properties", {{"code", {{"type", "string"}}}, {"message", {{"type", "string"}}}}}}}}}}},
           {"PipelineStatus", {{"type", "object"}, {"description", "ttvision.v1.PipelineStatus (proto/ttvision/v1/status.proto)"}}},
-          {"RecordingStatus", {{"type", "object"}, {"description", "ttvision.v1.RecordingStatus plus path"}}}}}}}};
+          {"RecordingStatus", {{"type", "object"}, {"description", "ttvision.v1.RecordingStatus plus path"}}},
+          {"CalibrationProgress", {{"type", "object"}, {"description", "ttvision.v1.CalibrationProgress (proto JSON)"}}}}}}}};
   return doc.dump(2);
 }
 

@@ -17,6 +17,7 @@
 #include "core/time.h"
 #include "msg/json.h"
 #include "pipeline/messages.h"
+#include "pipeline/live_pipeline.h"
 #include "pipeline/pipeline.h"
 #include "sim/simulator.h"
 #include "ttvision/v1/envelope.pb.h"
@@ -49,6 +50,9 @@ int RunProcess(const std::vector<std::string>& args) {
   parser.Flag("no-observations", "leave out the per-camera observations");
   parser.Flag("timings", "fill in observations' processing_s (then the output is not deterministic)");
   parser.Option("frames", "N", "process only the first N frames");
+  parser.Option("calibration", "RIG.yaml",
+                "process with this calibration (e.g. from `ttvision calibrate`) instead of the dataset's own; "
+                "the images are the same");
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("out")) return parser.BadInput("--out FILE.jsonl is required");
 
@@ -119,7 +123,14 @@ int RunProcess(const std::vector<std::string>& args) {
       dataset = std::move(*opened);
     }
   }
-  const Rig& rig = simulator ? simulator->rig() : replay ? replay_rig : dataset->rig();
+  Rig rig = simulator ? simulator->rig() : replay ? replay_rig : dataset->rig();
+  if (parser.Has("calibration")) {
+    Result<Rig> calibration = ReadRig(parser.Get("calibration"));
+    if (!calibration.ok()) return parser.BadInput(calibration.status().ToString());
+    Result<Rig> merged = MergeCalibration(rig, *calibration);
+    if (!merged.ok()) return parser.BadInput("--calibration: " + merged.status().ToString());
+    rig = std::move(merged).value();
+  }
   Result<std::unique_ptr<Pipeline>> pipeline = Pipeline::Create(options, rig);
   if (!pipeline.ok()) return parser.BadInput(pipeline.status().ToString());
 

@@ -12,6 +12,8 @@
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include "app/calibration_service.h"
+#include "app/rest_status.h"
 #include "core/file_util.h"
 #include "core/time.h"
 #include "net/server.h"
@@ -59,18 +61,6 @@ const std::set<std::string> kLiveKeys = {
     "stroke.min_interval_s",
     "stroke.ball_contact_distance_m",
 };
-
-HttpResponse ErrorFrom(const Status& status) {
-  int code = 500;
-  switch (status.code()) {
-    case StatusCode::kInvalidArgument: code = 400; break;
-    case StatusCode::kNotFound: code = 404; break;
-    case StatusCode::kFailedPrecondition: code = 409; break;
-    case StatusCode::kUnavailable: code = 503; break;
-    default: code = 500;
-  }
-  return HttpResponse::Error(code, StatusCodeName(status.code()), status.ToString());
-}
 
 // Parses a JSON object body; an empty body is {}.
 Result<json> ParseBody(const HttpRequest& request) {
@@ -222,6 +212,7 @@ struct ServerApp::Impl {
   std::unique_ptr<net::Authenticator> auth;
   net::Router router;
   std::unique_ptr<LivePipeline> live;
+  std::unique_ptr<CalibrationService> calibration;
   std::unique_ptr<net::Server> server;
 
   // Recordings: at most one running.
@@ -268,6 +259,7 @@ struct ServerApp::Impl {
     s.set_capture_latency_p99_s(stats.capture_latency.p99_s);
     s.set_processing_p50_s(stats.processing.p50_s);
     s.set_processing_p99_s(stats.processing.p99_s);
+    s.set_calibration_id(calibration->calibration_id());
     std::lock_guard<std::mutex> lock(recording_mutex);
     if (recording) {
       const RecorderStats r = recording->recorder().stats();
@@ -372,6 +364,7 @@ struct ServerApp::Impl {
 };
 
 void ServerApp::Impl::AddRoutes() {
+  calibration->AddRoutes(&router);
   router.Add("GET", "/healthz", [this](const HttpRequest&) {
     return HttpResponse::Json(200, json{{"status", "ok"}, {"uptime_s", NanosToSeconds(NowRealtimeNs() - start_ns)}}.dump());
   });
@@ -382,7 +375,7 @@ void ServerApp::Impl::AddRoutes() {
     return HttpResponse::Json(200, ProtoJson(BuildStatus()));
   });
   router.Add("GET", "/api/rig", [this](const HttpRequest&) {
-    const Rig rig = live->source().rig();
+    const Rig rig = live->rig();
     json cameras = json::array();
     for (const RigCamera& c : rig.cameras) {
       const CameraModel& m = c.model;
@@ -404,16 +397,19 @@ void ServerApp::Impl::AddRoutes() {
                          {"translation_cam_from_table", t},
                          {"centre_in_table", {centre.x(), centre.y(), centre.z()}}});
     }
-    std::string calibration;
+    std::string source_calibration;
+    const std::string calibration_id = calibration->calibration_id();
     {
       std::lock_guard<std::mutex> lock(config_mutex);
-      calibration = config.source.type == SourceType::kSim ? "simulated rig preset " + config.source.rig
-                    : config.source.rig.ends_with(".yaml") ? config.source.rig
-                                                           : config.source.path;
+      source_calibration = std::filesystem::exists(config.calibration.file) ? config.calibration.file
+                           : config.source.type == SourceType::kSim ? "simulated rig preset " + config.source.rig
+                           : config.source.rig.ends_with(".yaml")   ? config.source.rig
+                                                                    : config.source.path;
     }
     return HttpResponse::Json(200, json{{"frame_rate", rig.frame_rate},
                                         {"frame", "table"},
-                                        {"calibration", calibration},
+                                        {"calibration", source_calibration},
+                                        {"calibration_id", calibration_id},
                                         {"cameras", cameras}}
                                        .dump());
   });
@@ -714,10 +710,16 @@ Result<std::unique_ptr<ServerApp>> ServerApp::Start(const AppConfig& config) {
   live_options.preview_rate_hz = config.server.preview_rate_hz;
   live_options.preview_width = config.server.preview_width;
   live_options.preview_quality = config.server.preview_quality;
+  Result<std::optional<Rig>> in_use = CalibrationService::LoadInUse(config.calibration);
+  if (!in_use.ok()) return in_use.status();
   Result<std::unique_ptr<LivePipeline>> live =
-      LivePipeline::Start(live_options, config.pipeline, std::move(source).value(), &impl->hub);
+      LivePipeline::Start(live_options, config.pipeline, std::move(source).value(), &impl->hub, *in_use);
   if (!live.ok()) return live.status().WithPrefix("pipeline");
   impl->live = std::move(live).value();
+  if (*in_use) TTV_LOG(INFO) << "calibration: " << config.calibration.file;
+  net::Hub* hub = &impl->hub;
+  impl->calibration = std::make_unique<CalibrationService>(
+      config, impl->live.get(), [hub](std::shared_ptr<const ttvision::v1::Envelope> e) { hub->Publish(std::move(e)); });
   impl->SetServerInfo();
   impl->AddRoutes();
 
@@ -753,6 +755,7 @@ void ServerApp::Stop() {
     impl_->status_wake.notify_all();
   }
   if (impl_->status_thread.joinable()) impl_->status_thread.join();
+  impl_->calibration->Stop();
   // The pipeline first, so that the recording gets everything it processed.
   impl_->live->Stop();
   {

@@ -100,10 +100,29 @@ struct LivePipeline::Impl {
 
   // Options and recorder, changed from other threads.
   mutable std::mutex control_mutex;
+  std::mutex build_mutex;  // Reconfigure and SetCalibration: build and commit as one
   PipelineOptions pipeline_options;
   std::unique_ptr<Pipeline> ready;  // built by Start or Reconfigure, taken over at the next set
   bool rebuild = false;             // build afresh before the next set (a recording's start)
   std::shared_ptr<RecordingSink> recorder;
+  std::optional<Rig> calibration;   // overrides the source's camera models by name
+  std::function<void(const SourceFrameSet&)> frame_tap;
+
+  // The source's rig with the calibration in use.
+  Rig EffectiveRig() const {
+    std::lock_guard<std::mutex> lock(control_mutex);
+    return EffectiveRigLocked();
+  }
+  Rig EffectiveRigLocked() const {
+    const Rig rig = source->rig();
+    if (!calibration) return rig;
+    Result<Rig> merged = MergeCalibration(rig, *calibration);
+    if (!merged.ok()) {
+      TTV_LOG(WARNING) << "calibration not used for the source's new rig: " << merged.status().ToString();
+      return rig;
+    }
+    return *merged;
+  }
 
   // Figures.
   mutable std::mutex stats_mutex;
@@ -173,9 +192,11 @@ struct LivePipeline::Impl {
       std::shared_ptr<RecordingSink> recorder_now;
       std::unique_ptr<Pipeline> ready_now;
       bool rebuild_now = false;
+      std::function<void(const SourceFrameSet&)> tap_now;
       {
         std::lock_guard<std::mutex> lock(control_mutex);
         recorder_now = recorder;
+        tap_now = frame_tap;
         ready_now = std::move(ready);
         rebuild_now = rebuild;
         rebuild = false;
@@ -185,7 +206,7 @@ struct LivePipeline::Impl {
         rig = pipeline->rig();
         last_preview_ns.assign(rig.cameras.size(), 0);
       } else if (!pipeline || ready_now || rebuild_now || set.images.size() != rig.cameras.size()) {
-        rig = source->rig();
+        rig = EffectiveRig();
         if (set.images.size() != rig.cameras.size()) {
           std::lock_guard<std::mutex> stats(stats_mutex);
           ++failed;
@@ -202,6 +223,7 @@ struct LivePipeline::Impl {
         last_preview_ns.assign(rig.cameras.size(), 0);
       }
 
+      if (tap_now) tap_now(set);
       PipelineInput input;
       input.frame = set.frame;
       input.timestamps_ns = set.timestamps_ns;
@@ -273,7 +295,8 @@ LivePipeline::LivePipeline(std::unique_ptr<Impl> impl, std::unique_ptr<FrameSour
 Result<std::unique_ptr<LivePipeline>> LivePipeline::Start(const LivePipelineOptions& options,
                                                           const PipelineOptions& pipeline,
                                                           std::unique_ptr<FrameSource> source,
-                                                          Publisher* publisher) {
+                                                          Publisher* publisher,
+                                                          std::optional<Rig> calibration) {
   TTV_RETURN_IF_ERROR(options.Check());
   TTV_RETURN_IF_ERROR(pipeline.Check());
   TTV_CHECK(source != nullptr && publisher != nullptr);
@@ -285,12 +308,17 @@ Result<std::unique_ptr<LivePipeline>> LivePipeline::Start(const LivePipelineOpti
   impl->capture_latency = SampleRing(static_cast<size_t>(options.latency_window));
   impl->processing = SampleRing(static_cast<size_t>(options.latency_window));
   // Fail now, not in the frame loop; the processing thread takes this one over.
-  Result<std::unique_ptr<Pipeline>> built = Pipeline::Create(pipeline, source->rig());
+  impl->source = source.get();
+  if (calibration) {
+    Result<Rig> merged = MergeCalibration(source->rig(), *calibration);
+    if (!merged.ok()) return merged.status().WithPrefix("calibration");
+    impl->calibration = calibration;
+  }
+  Result<std::unique_ptr<Pipeline>> built = Pipeline::Create(pipeline, impl->EffectiveRig());
   if (!built.ok()) return built.status();
   impl->ready = std::move(built).value();
   std::unique_ptr<LivePipeline> live(new LivePipeline(std::move(impl), std::move(source)));
   Impl* p = live->impl_.get();
-  p->source = live->source_.get();
   p->capture_thread = std::thread([p] { p->CaptureLoop(); });
   p->process_thread = std::thread([p] { p->ProcessLoop(); });
   return live;
@@ -338,12 +366,57 @@ PipelineOptions LivePipeline::pipeline_options() const {
 
 Status LivePipeline::Reconfigure(const PipelineOptions& options) {
   TTV_RETURN_IF_ERROR(options.Check());
-  Result<std::unique_ptr<Pipeline>> built = Pipeline::Create(options, source_->rig());
+  std::lock_guard<std::mutex> building(impl_->build_mutex);
+  Result<std::unique_ptr<Pipeline>> built = Pipeline::Create(options, impl_->EffectiveRig());
   if (!built.ok()) return built.status();
   std::lock_guard<std::mutex> lock(impl_->control_mutex);
   impl_->pipeline_options = options;
   impl_->ready = std::move(built).value();
   return Status::Ok();
+}
+
+Rig LivePipeline::rig() const { return impl_->EffectiveRig(); }
+
+Status LivePipeline::SetCalibration(std::optional<Rig> calibration) {
+  std::lock_guard<std::mutex> building(impl_->build_mutex);
+  Rig rig = source_->rig();
+  if (calibration) {
+    Result<Rig> merged = MergeCalibration(rig, *calibration);
+    if (!merged.ok()) return merged.status();
+    rig = std::move(merged).value();
+  }
+  Result<std::unique_ptr<Pipeline>> built = Pipeline::Create(pipeline_options(), rig);
+  if (!built.ok()) return built.status();
+  std::lock_guard<std::mutex> lock(impl_->control_mutex);
+  impl_->calibration = std::move(calibration);
+  impl_->ready = std::move(built).value();
+  return Status::Ok();
+}
+
+void LivePipeline::SetFrameTap(std::function<void(const SourceFrameSet&)> tap) {
+  std::lock_guard<std::mutex> lock(impl_->control_mutex);
+  impl_->frame_tap = std::move(tap);
+}
+
+Result<Rig> MergeCalibration(const Rig& source_rig, const Rig& calibration) {
+  Rig out = source_rig;
+  int matched = 0;
+  for (RigCamera& camera : out.cameras) {
+    const RigCamera* c = calibration.Find(camera.model.name);
+    if (!c) continue;
+    if (c->model.image_width != camera.model.image_width || c->model.image_height != camera.model.image_height) {
+      return Status::Invalid(StrCat(camera.model.name, " is calibrated for ", c->model.image_width, "x",
+                                    c->model.image_height, " images but streams ", camera.model.image_width, "x",
+                                    camera.model.image_height));
+    }
+    const std::string name = camera.model.name;
+    camera.model = c->model;
+    camera.model.name = name;
+    ++matched;
+  }
+  if (matched == 0) return Status::Invalid("the calibration names none of the source's cameras");
+  TTV_RETURN_IF_ERROR(out.Check());
+  return out;
 }
 
 void LivePipeline::SetRecorder(std::shared_ptr<RecordingSink> recorder, bool restart_pipeline) {

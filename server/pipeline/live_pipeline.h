@@ -11,6 +11,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -76,14 +77,21 @@ struct LiveStats {
   bool source_ended = false;
 };
 
+// The source's rig with the camera models (intrinsics, distortion, cam_from_table) of the
+// calibration's cameras of the same name; roles, pixel formats and sources stay the source's.
+// Fails when a camera's image size differs or the calibration names none of the cameras.
+Result<Rig> MergeCalibration(const Rig& source_rig, const Rig& calibration);
+
 class LivePipeline {
  public:
   // Starts the threads. The pipeline is built for the source's rig (rebuilt when the rig
   // changes, e.g. a new simulated scenario).
+  // `calibration`, when given, replaces the source's camera models (see MergeCalibration).
   static Result<std::unique_ptr<LivePipeline>> Start(const LivePipelineOptions& options,
                                                      const PipelineOptions& pipeline,
                                                      std::unique_ptr<FrameSource> source,
-                                                     Publisher* publisher);
+                                                     Publisher* publisher,
+                                                     std::optional<Rig> calibration = std::nullopt);
   ~LivePipeline();
 
   void Stop();
@@ -97,6 +105,14 @@ class LivePipeline {
   // restart_pipeline: the pipeline starts afresh at the first frame set recorded, so that a
   // replay of a lossless recording (which starts afresh too) gives exactly the same results.
   void SetRecorder(std::shared_ptr<RecordingSink> recorder, bool restart_pipeline = false);
+  // The rig the pipeline runs on: the source's, with the calibration in use.
+  Rig rig() const;
+  // A new calibration (nullopt: the source's own): checked and built here, taken over at the
+  // next frame set without stopping (tracks restart). Errors leave the one in use untouched.
+  Status SetCalibration(std::optional<Rig> calibration);
+  // Called with every frame set the pipeline takes, on its thread, before processing; must not
+  // block (a calibration session). Empty: none.
+  void SetFrameTap(std::function<void(const SourceFrameSet&)> tap);
 
  private:
   struct Impl;
