@@ -99,3 +99,25 @@ add_test(NAME calib_stereo_sample_e2e
           --binary $<TARGET_FILE:ttvision> --data ${TTV_OPENCV_EXAMPLES_DIR}/data ${_stereo_calib_args})
 set_tests_properties(calib_stereo_sample_e2e PROPERTIES LABELS "e2e;calib" TIMEOUT 300
   SKIP_RETURN_CODE 77)
+
+# The dashboard in Debian's chromium (headless, SwiftShader WebGL) driven by playwright-core,
+# against `ttvision serve` on the simulated rig; screenshots in <build>/test-artifacts/web.
+find_program(TTV_NODE node)
+find_program(TTV_CHROMIUM NAMES chromium PATHS /usr/bin NO_DEFAULT_PATH)
+if(TTV_WEB_BUILT AND TTV_NODE AND TTV_CHROMIUM)
+  add_test(NAME web_dashboard_e2e
+    COMMAND ${TTV_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/dashboard_test.mjs
+            --binary $<TARGET_FILE:ttvision> --web-root ${PROJECT_SOURCE_DIR}/web/dist
+            --chromium ${TTV_CHROMIUM} --artifacts ${PROJECT_BINARY_DIR}/test-artifacts/web)
+  set_tests_properties(web_dashboard_e2e PROPERTIES LABELS "e2e;web" TIMEOUT 600 RUN_SERIAL TRUE)
+  if(LONG_TESTS_ENABLED)
+    add_test(NAME web_dashboard_memory
+      COMMAND ${TTV_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/dashboard_test.mjs
+              --binary $<TARGET_FILE:ttvision> --web-root ${PROJECT_SOURCE_DIR}/web/dist
+              --chromium ${TTV_CHROMIUM} --artifacts ${PROJECT_BINARY_DIR}/test-artifacts/web-memory
+              --memory-seconds 300)
+    set_tests_properties(web_dashboard_memory PROPERTIES LABELS "long;web" TIMEOUT 900 RUN_SERIAL TRUE)
+  endif()
+elseif(WEB_ENABLED)
+  message(STATUS "tests: web_dashboard_e2e needs the built dashboard, node and /usr/bin/chromium (scripts/setup.sh)")
+endif()

@@ -62,6 +62,9 @@ std::string OpenApiDocument(const std::string& version) {
       {{"type", "object"},
        {"required", {"scenario"}},
        {"properties", {{"scenario", {{"type", "string"}}}, {"seed", {{"type", "integer"}, {"minimum", 0}}}}}});
+  paths["/api/session"]["get"] = Operation(
+      "Whether this client is signed in (token or session cookie) and whether reads are open; never needs the token",
+      {{"200", JsonResponse("{authenticated, open_reads}")}}, false);
   paths["/api/session"]["post"] = Operation(
       "Trade the token (Authorization: Bearer or {\"token\"}) for an HttpOnly SameSite=Strict session cookie",
       {{"200", JsonResponse("Set-Cookie: ttvision_session")}, {"401", ErrorResponse("wrong token")}}, false,

@@ -441,6 +441,11 @@ void ServerApp::Impl::AddRoutes() {
     if (!status.ok()) return ErrorFrom(status);
     return HttpResponse::Json(202, json{{"scenario", scenario}, {"seed", seed}, {"state", "switching"}}.dump());
   });
+  router.Add("GET", "/api/session", [this](const HttpRequest& request) {
+    return HttpResponse::Json(200, json{{"authenticated", request.authenticated},
+                                        {"open_reads", auth->open_reads()}}
+                                       .dump());
+  });
   router.Add("POST", "/api/session", [this](const HttpRequest& request) {
     std::string presented;
     const std::string& header = request.query.count("__authorization") ? request.query.at("__authorization") : "";

@@ -178,8 +178,10 @@ void HttpSession::Handle(http::request<http::string_body>&& request) {
 
   // The REST API.
   if (in.path == "/healthz" || in.path.starts_with("/api/")) {
+    // POST /api/session signs in; GET /api/session says whether this client is signed in.
     const bool session_login = in.path == "/api/session" && request.method() == http::verb::post;
-    if (needs_auth && !in.authenticated && !session_login &&
+    const bool session_query = in.path == "/api/session" && request.method() == http::verb::get;
+    if (needs_auth && !in.authenticated && !session_login && !session_query &&
         !(in.path == "/healthz" && !IsMutating(request.method()))) {
       auto r = std::make_shared<http::response<http::string_body>>(http::status::unauthorized, 11);
       r->set(http::field::content_type, "application/json");

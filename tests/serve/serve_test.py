@@ -353,6 +353,8 @@ class LanTest(unittest.TestCase):
             "Upgrade": "websocket", "Connection": "Upgrade", "Sec-WebSocket-Version": "13",
             "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ=="})
         self.assertEqual(status, 401)
+        status, body, _ = ttvision_client.rest(base, "GET", "/api/session")
+        self.assertEqual((status, body), (200, {"authenticated": False, "open_reads": False}))
         status, body, _ = ttvision_client.rest(base, "POST", "/api/session", {"token": "wrong"})
         self.assertEqual(status, 401)
         status, body, headers = ttvision_client.rest(base, "POST", "/api/session", {"token": "test-token"})
@@ -363,6 +365,8 @@ class LanTest(unittest.TestCase):
         pair = cookie.split(";")[0]
         status, data = raw_request(self.server.port, "GET", "/api/status", headers={"Cookie": pair})
         self.assertEqual(status, 200)
+        status, data = raw_request(self.server.port, "GET", "/api/session", headers={"Cookie": pair})
+        self.assertEqual((status, json.loads(data)), (200, {"authenticated": True, "open_reads": False}))
 
         async def stream_with_cookie():
             async with websockets.connect(self.server.ws, extra_headers={"Cookie": pair}) as ws:
