@@ -10,10 +10,12 @@
 // 1280x800 and a tablet in landscape fit. With --memory-seconds N it instead watches the page's
 // memory for N seconds at the full stream rate (the long test). Screenshots go to --artifacts.
 import { spawn } from "node:child_process";
+import { createServer } from "node:net";
 import { after, before, describe, test } from "node:test";
 import assert from "node:assert/strict";
 import { createRequire } from "node:module";
-import { mkdirSync, mkdtempSync, rmSync, writeFileSync } from "node:fs";
+import { mkdirSync, mkdtempSync, readdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
+import { gzipSync } from "node:zlib";
 import { tmpdir } from "node:os";
 import { dirname, join, resolve } from "node:path";
 import { fileURLToPath } from "node:url";
@@ -34,7 +36,17 @@ const { chromium } = createRequire(join(here, "..", "..", "web", "package.json")
 const TOKEN = "browser-test-token";
 const STROKES = ["Counter hit", "Left spin", "Right spin", "Top spin", "Back spin"];
 
-function startServer(dir) {
+// A port free now, so that a restarted server can take the same one.
+function freePort() {
+  return new Promise((done) => {
+    const s = createServer().listen(0, "127.0.0.1", () => {
+      const { port } = s.address();
+      s.close(() => done(port));
+    });
+  });
+}
+
+function startServer(dir, port) {
   const config = join(dir, "ttvision.yaml");
   writeFileSync(config, `log_level: warning
 server:
@@ -52,7 +64,7 @@ calibration:
   intrinsics_views: 4
   intrinsics_coverage: 0.2
 `);
-  const child = spawn(binary, ["serve", "--config", config, "--port", "0"], { stdio: ["ignore", "pipe", "pipe"] });
+  const child = spawn(binary, ["serve", "--config", config, "--port", String(port)], { stdio: ["ignore", "pipe", "pipe"] });
   const errors = [];
   child.stderr.on("data", (d) => errors.push(String(d)));
   return new Promise((resolvePort, reject) => {
@@ -85,11 +97,12 @@ describe("dashboard", { concurrency: false }, () => {
   let dir, server, base, browser, page;
   const consoleErrors = [];
   let expectRefusal = false;
+  let expectOutage = false;
 
   before(async () => {
     mkdirSync(artifacts, { recursive: true });
     dir = mkdtempSync(join(tmpdir(), "ttv-web-"));
-    server = await startServer(dir);
+    server = await startServer(dir, await freePort());
     base = `http://127.0.0.1:${server.port}`;
     browser = await chromium.launch({
       executablePath: chromiumPath,
@@ -98,8 +111,10 @@ describe("dashboard", { concurrency: false }, () => {
     });
     page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
     page.on("console", (m) => {
-      // The one refusal the test asks for (a wrong token) is logged by the browser as a 401.
-      if (m.type() === "error" && !(expectRefusal && /status of 401/.test(m.text()))) consoleErrors.push(m.text());
+      // The one refusal the test asks for (a wrong token) is logged by the browser as a 401, and
+      // while the server restarts the browser logs the failed connection attempts.
+      if (m.type() !== "error" || (expectRefusal && /status of 401/.test(m.text())) || expectOutage) return;
+      consoleErrors.push(m.text());
     });
     page.on("pageerror", (e) => consoleErrors.push(String(e)));
     await page.goto(base + "/");
@@ -113,6 +128,18 @@ describe("dashboard", { concurrency: false }, () => {
       await new Promise((r) => server.child.once("exit", r));
     }
     if (dir) rmSync(dir, { recursive: true, force: true });
+  });
+
+  test("bundle size", () => {
+    let total = 0, gzipped = 0;
+    for (const f of readdirSync(join(webRoot, "assets"))) {
+      const data = readFileSync(join(webRoot, "assets", f));
+      total += data.length;
+      gzipped += gzipSync(data).length;
+      console.log(`bundle: ${f} ${(data.length / 1024).toFixed(1)} KiB, ${(gzipSync(data).length / 1024).toFixed(1)} KiB gzipped`);
+    }
+    console.log(`bundle: ${(total / 1024).toFixed(1)} KiB in all, ${(gzipped / 1024).toFixed(1)} KiB gzipped`);
+    assert.ok(total < 2 * 1024 * 1024, "the bundle passed 2 MiB");
   });
 
   if (memorySeconds > 0) {
@@ -266,6 +293,20 @@ describe("dashboard", { concurrency: false }, () => {
       assert.ok(fit.viewWidth >= 0.5 * w && fit.viewHeight >= 0.6 * h, `${w}x${h}: the 3D view is ${fit.viewWidth}x${fit.viewHeight}`);
       await page.screenshot({ path: join(artifacts, `dashboard-${w}x${h}.png`) });
     }
+  });
+
+  test("the page reconnects by itself when the server restarts", async () => {
+    const before = await page.evaluate(() => window.ttvision.stream.reconnects);
+    expectOutage = true;
+    server.child.kill("SIGTERM");
+    await new Promise((r) => server.child.once("exit", r));
+    await until("the page to notice", () => page.locator("#conn-state").textContent().then((t) => t === "reconnecting"), 10000);
+    server = await startServer(dir, server.port);
+    await until("live again", () => page.locator("#conn-state").textContent().then((t) => t === "live"), 30000);
+    const messages = await page.evaluate(() => window.ttvision.stream.messages);
+    await until("messages after the restart", () => page.evaluate((m) => window.ttvision.stream.messages > m + 20, messages), 20000);
+    expectOutage = false;
+    assert.equal(await page.evaluate(() => window.ttvision.stream.reconnects), before + 1);
   });
 
   test("no console errors", () => {

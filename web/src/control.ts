@@ -31,12 +31,12 @@ function button(id: string, text: string, onClick: () => Promise<void> | void): 
 export class SignIn {
   private readonly state = el("span", { id: "auth-state", class: "pill" }, "...");
   private readonly token = el("input", { id: "token", type: "password", placeholder: "control token", autocomplete: "current-password" });
+  private readonly submit = el("button", { id: "signin", type: "submit" }, "Sign in");
   private readonly message = el("span", { class: "message", id: "auth-message" }, "");
   authenticated = false;
 
   constructor(host: HTMLElement, private readonly onSignedIn: () => void) {
-    const form = el("form", { class: "signin" }, this.state, this.token,
-      el("button", { id: "signin", type: "submit" }, "Sign in"), this.message);
+    const form = el("form", { class: "signin" }, this.state, this.token, this.submit, this.message);
     form.onsubmit = (e) => {
       e.preventDefault();
       void this.signIn();
@@ -49,6 +49,7 @@ export class SignIn {
     try {
       const s = await api<{ authenticated: boolean; open_reads: boolean }>("GET", "/api/session");
       this.authenticated = s.authenticated;
+      this.token.hidden = this.submit.hidden = s.authenticated;
       this.state.textContent = s.authenticated ? "signed in" : s.open_reads ? "viewing (sign in to control)" : "sign in";
       this.state.className = `pill ${s.authenticated ? "ok" : "warn"}`;
     } catch (e) {
