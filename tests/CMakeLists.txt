@@ -100,6 +100,18 @@ add_test(NAME calib_stereo_sample_e2e
 set_tests_properties(calib_stereo_sample_e2e PROPERTIES LABELS "e2e;calib" TIMEOUT 300
   SKIP_RETURN_CODE 77)
 
+# The Python client (clients/python) against live servers: every topic decoded, sync and
+# asyncio, a server restart survived; the example robot controller; the calibration script.
+add_test(NAME clients_python_e2e
+  COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/clients/python_client_test.py
+          --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python StreamTest)
+set_tests_properties(clients_python_e2e PROPERTIES LABELS "e2e;clients" TIMEOUT 600)
+add_test(NAME clients_calibrate_e2e
+  COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/clients/python_client_test.py
+          --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python --calibration
+          CalibrationScriptTest)
+set_tests_properties(clients_calibrate_e2e PROPERTIES LABELS "e2e;clients;calib" TIMEOUT 900 RUN_SERIAL TRUE)
+
 # The dashboard in Debian's chromium (headless, SwiftShader WebGL) driven by playwright-core,
 # against `ttvision serve` on the simulated rig; screenshots in <build>/test-artifacts/web.
 find_program(TTV_NODE node)

@@ -240,13 +240,16 @@ struct LivePipeline::Impl {
       std::vector<ttvision::v1::Envelope> envelopes;
       AppendEnvelopes(*result, rig, &envelopes);
       const bool previews = publisher->Wants("preview") || (recorder_now && recorder_now->wants_previews());
+      const bool observations = publisher->Wants("observations");
       if (previews) AppendPreviews(set, rig, &last_preview_ns, &envelopes);
       const int64_t publish_ns = NowRealtimeNs();
       for (ttvision::v1::Envelope& e : envelopes) {
         e.set_publish_time_ns(static_cast<uint64_t>(publish_ns));
         auto shared = std::make_shared<const ttvision::v1::Envelope>(std::move(e));
         if (recorder_now) recorder_now->Write(shared);
-        if (shared->payload_case() != ttvision::v1::Envelope::kObservations) publisher->Publish(std::move(shared));
+        if (observations || shared->payload_case() != ttvision::v1::Envelope::kObservations) {
+          publisher->Publish(std::move(shared));
+        }
       }
 
       const int64_t end_mono = NowMonotonicNs();

@@ -10,7 +10,7 @@ import time
 
 
 class ServerProcess:
-    def __init__(self, binary, config_text, token="test-token", env=None):
+    def __init__(self, binary, config_text, token="test-token", env=None, port=0):
         self.dir = tempfile.mkdtemp(prefix="ttv-serve-")
         self.token = token
         self.config_path = os.path.join(self.dir, "ttvision.yaml")
@@ -22,7 +22,7 @@ class ServerProcess:
         full_env = dict(os.environ)
         full_env.update(env or {})
         self.process = subprocess.Popen(
-            [binary, "serve", "--config", self.config_path, "--port", "0"],
+            [binary, "serve", "--config", self.config_path, "--port", str(port)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=full_env)
         self.lines = []
         self.errors = []
