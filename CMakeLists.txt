@@ -32,6 +32,7 @@ endif()
 
 add_subdirectory(proto)
 add_subdirectory(server)
+add_subdirectory(clients/cpp)
 if(WEB_ENABLED)
   add_subdirectory(web)
 endif()

@@ -111,6 +111,12 @@ add_test(NAME clients_calibrate_e2e
           --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python --calibration
           CalibrationScriptTest)
 set_tests_properties(clients_calibrate_e2e PROPERTIES LABELS "e2e;clients;calib" TIMEOUT 900 RUN_SERIAL TRUE)
+# The C++ client (clients/cpp) through its example latency_logger: every topic, a restart.
+add_test(NAME clients_cpp_e2e
+  COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/clients/cpp_client_test.py
+          --binary $<TARGET_FILE:ttvision> --logger $<TARGET_FILE:latency_logger>
+          --proto-python ${PROJECT_BINARY_DIR}/python)
+set_tests_properties(clients_cpp_e2e PROPERTIES LABELS "e2e;clients" TIMEOUT 600)
 
 # The dashboard in Debian's chromium (headless, SwiftShader WebGL) driven by playwright-core,
 # against `ttvision serve` on the simulated rig; screenshots in <build>/test-artifacts/web.
