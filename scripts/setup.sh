@@ -11,7 +11,15 @@ if [ "$(id -u)" -ne 0 ]; then sudo_cmd=(sudo); fi
 
 field() { awk -v kind="$1" '$1 == kind { print $2 }' "$list"; }
 
-mapfile -t apt_wanted < <(field build; field run)
+mapfile -t apt_wanted < <(field build; field test; field run)
+
+# --list: what this script installs (whether present or not), "apt NAME" / "npm DIR" per line.
+if [ "${1:-}" = "--list" ]; then
+  printf 'apt %s\n' "${apt_wanted[@]}"
+  for cmd in $(field node); do echo "apt $([ "$cmd" = node ] && echo nodejs || echo "$cmd")"; done
+  for dir in $(field npm; field npm-test); do echo "npm $dir"; done
+  exit 0
+fi
 installed=$(dpkg-query -W -f='${Package} ${Status}\n' "${apt_wanted[@]}" 2>/dev/null \
   | awk '$NF == "installed" { print $1 }' || true)
 missing=()
@@ -30,7 +38,7 @@ if [ ${#missing[@]} -gt 0 ]; then
     "${missing[@]}"
 fi
 
-for dir in $(field npm); do
+for dir in $(field npm; field npm-test); do
   [ -f "$dir/package-lock.json" ] || { echo "setup: $dir has no package-lock.json" >&2; exit 1; }
   stamp="$dir/node_modules/.package-lock.json"
   if [ ! -f "$stamp" ] || [ "$dir/package-lock.json" -nt "$stamp" ]; then

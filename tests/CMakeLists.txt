@@ -118,6 +118,11 @@ add_test(NAME clients_cpp_e2e
           --proto-python ${PROJECT_BINARY_DIR}/python)
 set_tests_properties(clients_cpp_e2e PROPERTIES LABELS "e2e;clients" TIMEOUT 600)
 
+# The Docker image against the set-up script's list and the binary's libraries (no engine here).
+add_test(NAME docker_packages_e2e
+  COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/docker/docker_test.py --binary $<TARGET_FILE:ttvision>)
+set_tests_properties(docker_packages_e2e PROPERTIES LABELS "e2e;docker" TIMEOUT 120)
+
 # The dashboard in Debian's chromium (headless, SwiftShader WebGL) driven by playwright-core,
 # against `ttvision serve` on the simulated rig; screenshots in <build>/test-artifacts/web.
 find_program(TTV_NODE node)

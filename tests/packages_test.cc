@@ -18,7 +18,7 @@ std::string Slurp(const std::string& path) {
 TEST(Packages, ListIsWellFormed) {
   std::ifstream in("scripts/packages.txt");
   ASSERT_TRUE(in);
-  std::set<std::string> kinds = {"build", "run", "node", "npm"};
+  std::set<std::string> kinds = {"build", "test", "run", "node", "npm", "npm-test"};
   std::set<std::string> seen;
   int packages = 0;
   for (std::string line; std::getline(in, line);) {
@@ -53,6 +53,7 @@ TEST(Packages, SetupAndDockerReadTheSameList) {
   }
   EXPECT_EQ(installs, 2);  // build stage and runtime stage
   EXPECT_NE(dockerfile.find("$1 == \"build\""), std::string::npos);
+  EXPECT_EQ(dockerfile.find("$1 == \"test\""), std::string::npos) << "test-only packages stay out of the image";
   EXPECT_NE(dockerfile.find("$1 == \"run\""), std::string::npos);
 }
 

@@ -170,13 +170,20 @@ std::string NewRecordingId() {
   return std::string(stamp) + "-" + net::RandomToken().substr(0, 6);
 }
 
-// web_root as given when it exists, else the same folder in the source tree the build came from.
+// web_root as given when it exists, else the same folder in the source tree the build came from,
+// else an installed dashboard beside the binary (<prefix>/bin/ttvision ->
+// <prefix>/share/ttvision/web, as in the Docker image).
 std::string ResolveWebRoot(const std::string& web_root) {
   const std::filesystem::path path(web_root);
-  if (path.is_absolute() || std::filesystem::exists(path)) return web_root;
+  std::error_code error;
+  if (path.is_absolute() || std::filesystem::exists(path, error)) return web_root;
   const std::filesystem::path config = ResolveConfigPath("config/ttvision.yaml");
   const std::filesystem::path in_tree = config.parent_path().parent_path() / path;
-  return std::filesystem::exists(in_tree) ? in_tree.string() : web_root;
+  if (std::filesystem::exists(in_tree, error)) return in_tree.string();
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", error);
+  const std::filesystem::path installed = exe.parent_path().parent_path() / "share" / "ttvision" / "web";
+  if (!error && std::filesystem::exists(installed / "index.html", error)) return installed.string();
+  return web_root;
 }
 
 // The recorder behind the live pipeline's sink interface.

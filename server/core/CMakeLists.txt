@@ -6,7 +6,7 @@ ttv_add_library(NAME core
 target_compile_definitions(ttv_core PRIVATE TTV_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 
 ttv_add_test(NAME core_tests
-  SRCS ball_physics_test.cc camera_test.cc config_reader_test.cc plane_fit_test.cc ransac_test.cc
+  SRCS ball_physics_test.cc camera_test.cc config_reader_test.cc file_util_test.cc plane_fit_test.cc ransac_test.cc
        rig_test.cc status_test.cc triangulation_test.cc
   DEPS ttv_core opencv_core opencv_calib3d yaml-cpp)
 

@@ -7,6 +7,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -95,12 +96,16 @@ std::string PathRelativeTo(const std::string& base_dir, const std::string& path)
 }
 
 std::string ResolveConfigPath(const std::string& path) {
-#ifdef TTV_CONFIG_DIR
   std::error_code error;
-  if (!std::filesystem::exists(path, error) && path.rfind("config/", 0) == 0) {
-    const std::string built = std::string(TTV_CONFIG_DIR) + path.substr(6);
-    if (std::filesystem::exists(built, error)) return built;
+  if (path.rfind("config/", 0) != 0 || std::filesystem::exists(path, error)) return path;
+  // An installed copy (the Docker image: TTVISION_CONFIG_DIR=/etc/ttvision), then the source tree.
+  if (const char* installed = std::getenv("TTVISION_CONFIG_DIR"); installed && *installed) {
+    const std::string candidate = std::string(installed) + path.substr(6);
+    if (std::filesystem::exists(candidate, error)) return candidate;
   }
+#ifdef TTV_CONFIG_DIR
+  const std::string built = std::string(TTV_CONFIG_DIR) + path.substr(6);
+  if (std::filesystem::exists(built, error)) return built;
 #endif
   return path;
 }

@@ -30,7 +30,8 @@ std::vector<std::string> SplitCsvLine(std::string_view line);
 // (Files a config file names are relative to that file's folder.)
 std::string PathRelativeTo(const std::string& base_dir, const std::string& path);
 // `path`, or, when it does not exist as given and starts with "config/", the same file in the
-// source tree's config folder the build came from (for runs outside the source tree).
+// folder TTVISION_CONFIG_DIR names (an installed copy, e.g. /etc/ttvision in the Docker image),
+// else in the source tree's config folder the build came from (for runs outside the tree).
 std::string ResolveConfigPath(const std::string& path);
 
 }  // namespace ttv
