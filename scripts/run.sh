@@ -4,5 +4,5 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
-scripts/build.sh build ttvision
+scripts/build.sh build ttvision web
 exec build/bin/ttvision serve "$@"

@@ -123,6 +123,11 @@ add_test(NAME docker_packages_e2e
   COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/docker/docker_test.py --binary $<TARGET_FILE:ttvision>)
 set_tests_properties(docker_packages_e2e PROPERTIES LABELS "e2e;docker" TIMEOUT 120)
 
+# clients/API.md is generated from the OpenAPI document and proto/: stale is a failure.
+add_test(NAME docs_api_reference
+  COMMAND ${TTV_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/api_reference.py --binary $<TARGET_FILE:ttvision> --check)
+set_tests_properties(docs_api_reference PROPERTIES LABELS "e2e;docs" TIMEOUT 60)
+
 # The dashboard in Debian's chromium (headless, SwiftShader WebGL) driven by playwright-core,
 # against `ttvision serve` on the simulated rig; screenshots in <build>/test-artifacts/web.
 find_program(TTV_NODE node)

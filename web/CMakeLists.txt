@@ -2,10 +2,13 @@
 # into web/dist, which `ttvision serve` serves (server.web_root). Needs web/node_modules
 # (scripts/setup.sh runs `npm ci` from the committed lock file).
 find_program(TTV_NPM npm)
-if(NOT TTV_NPM OR NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node_modules/.package-lock.json)
-  message(STATUS "web: npm or web/node_modules is missing (run scripts/setup.sh): the dashboard is not built")
+if(NOT TTV_NPM)
+  message(STATUS "web: npm is missing (run scripts/setup.sh): the dashboard is not built")
   set(TTV_WEB_BUILT OFF PARENT_SCOPE)
   return()
+endif()
+if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/node_modules/.package-lock.json)
+  message(STATUS "web: web/node_modules is missing: run scripts/setup.sh (npm ci in web/) before building")
 endif()
 set(TTV_WEB_BUILT ON PARENT_SCOPE)
 

@@ -31,7 +31,12 @@ Result<AppConfig> ResolveConfig(const ArgParser& parser) {
 
 int RunVersion(const std::vector<std::string>& args) {
   ArgParser parser("version", "Print ttvision's version and its message schema version.");
+  parser.Flag("openapi", "print the REST API's OpenAPI 3 document instead (as served at /api/openapi.json)");
   if (auto exit = parser.Parse(args)) return *exit;
+  if (parser.IsSet("openapi")) {
+    std::cout << OpenApiDocument(TTV_VERSION) << "\n";
+    return kExitOk;
+  }
   std::cout << "ttvision " << TTV_VERSION << " (schema ttvision.v" << kSchemaVersion << ")\n";
   return kExitOk;
 }
