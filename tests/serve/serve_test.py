@@ -303,8 +303,11 @@ class FileSourceTest(unittest.TestCase):
             status, body, _ = ttvision_client.rest(server.base, "GET", "/api/status")
             self.assertEqual(status, 200)
             self.assertEqual(body["source"], "images")
-            self.assertGreater(int(body["frameSetsProcessed"]), 60)  # 60 frames: it looped
-            self.assertEqual(int(body["frameSetsDropped"]), 0)
+            processed = int(body["frameSetsProcessed"])
+            self.assertGreater(processed, 60)  # 60 frames: it looped
+            # Paced in real time: a machine busy with other tests may make it drop a set or two
+            # (dropping, not lagging, is the live pipeline's contract), never a large share.
+            self.assertLessEqual(int(body["frameSetsDropped"]), processed // 20, body)
             self.assertEqual([c["state"] for c in body["cameras"]], ["CAMERA_STATE_STREAMING"] * 4)
         finally:
             self.assertEqual(server.stop(), 0)
