@@ -10,14 +10,14 @@ function(ttv_add_library)
   target_link_libraries(${target} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
 endfunction()
 
-# ttv_add_test(NAME <name> SRCS ... [DEPS ...] [LABELS ...])
+# ttv_add_test(NAME <name> SRCS ... [DEPS ...] [LABELS ...] [RESOURCE_LOCK name])
 #   A GoogleTest executable whose cases are registered with CTest one by one. The label "unit"
 #   marks tests that the sanitizer build of .ci/run runs as well.
 function(ttv_add_test)
   if(NOT TESTS_ENABLED)
     return()
   endif()
-  cmake_parse_arguments(ARG "" "NAME" "SRCS;DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "NAME;RESOURCE_LOCK" "SRCS;DEPS;LABELS" ${ARGN})
   if(NOT ARG_LABELS)
     set(ARG_LABELS unit)
   endif()
@@ -27,9 +27,13 @@ function(ttv_add_test)
   if("unit" IN_LIST ARG_LABELS)
     add_dependencies(unit_tests ${ARG_NAME})
   endif()
+  set(properties LABELS "${ARG_LABELS}")
+  if(ARG_RESOURCE_LOCK)
+    list(APPEND properties RESOURCE_LOCK ${ARG_RESOURCE_LOCK})
+  endif()
   gtest_discover_tests(${ARG_NAME}
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-    PROPERTIES LABELS "${ARG_LABELS}"
+    PROPERTIES ${properties}
     DISCOVERY_TIMEOUT 60)
 endfunction()
 

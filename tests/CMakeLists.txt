@@ -35,8 +35,10 @@ if(ARAVIS_ENABLED)
   target_link_libraries(fake_gige_camera PRIVATE ttv_sim ttv_core opencv_core opencv_imgproc
     PkgConfig::ARAVIS ${CMAKE_DL_LIBS})
 
+  # One test with simulated GigE Vision cameras on loopback at a time: two at once were seen to
+  # interfere (a software-triggered camera that delivered 1 image in 2 s while another test ran).
   ttv_add_test(NAME aravis_source_tests SRCS aravis_source_test.cc
-    DEPS ttv_capture ttv_sim opencv_core opencv_imgproc LABELS e2e)
+    DEPS ttv_capture ttv_sim opencv_core opencv_imgproc LABELS e2e RESOURCE_LOCK gige_loopback)
   target_compile_definitions(aravis_source_tests
     PRIVATE TTV_FAKE_GIGE_CAMERA="$<TARGET_FILE:fake_gige_camera>")
   add_dependencies(aravis_source_tests fake_gige_camera)

@@ -5,7 +5,6 @@ made to happen over REST meanwhile), logs latency per message, and survives a se
 import argparse
 import json
 import os
-import socket
 import subprocess
 import sys
 import threading
@@ -14,36 +13,18 @@ import unittest
 
 ARGS = None
 HERE = os.path.dirname(os.path.abspath(__file__))
-CONFIG = """
-log_level: warning
-server:
-  host: 127.0.0.1
-  token: test-token
-  recordings_dir: @DIR@/recordings
-  web_root: @DIR@/web
-source:
-  type: sim
-  scenario: rally
-  image_width: 320
-  image_height: 256
-"""
 KINDS = "server_info,ball,prediction,racket,stroke,status,calibration,recording,image,observations"
 
 
 def setUpModule():
-    global rest, ServerProcess
+    global rest, ServerProcess, CONFIG, free_port
     sys.path.insert(0, os.path.join(HERE, "..", "..", "clients", "python"))
     sys.path.insert(0, os.path.join(HERE, "..", "serve"))
     os.environ["TTVISION_PROTO_PYTHON"] = ARGS.proto_python
     from ttvision_client import rest as rest_function
-    from server_process import ServerProcess as server_class
-    rest, ServerProcess = rest_function, server_class
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    import server_process
+    rest, ServerProcess, free_port = rest_function, server_process.ServerProcess, server_process.free_port
+    CONFIG = server_process.SIM_CONFIG
 
 
 class CppClientTest(unittest.TestCase):

@@ -18,36 +18,16 @@ import unittest
 
 ARGS = None
 
-CONFIG = """
-log_level: info
-server:
-  host: 127.0.0.1
-  token: test-token
-  recordings_dir: @DIR@/recordings
-  web_root: @DIR@/web
-source:
-  type: sim
-  scenario: rally
-  image_width: 960
-  image_height: 768
-  frame_rate: 50
-calibration:
-  file: @DIR@/calibration/rig.yaml
-  intrinsics_views: 6
-  intrinsics_coverage: 0.3
-  extrinsics_views: 6
-  table_views: 1
-"""
 
 
 def setUpModule():
-    global ttvision_client, ServerProcess
+    global ttvision_client, ServerProcess, CONFIG
     sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "clients", "python"))
     sys.path.insert(0, os.path.dirname(__file__))
     os.environ["TTVISION_PROTO_PYTHON"] = ARGS.proto_python
     import ttvision_client as client_module
-    from server_process import ServerProcess as server_class
-    ttvision_client, ServerProcess = client_module, server_class
+    from server_process import CALIBRATION_CONFIG, ServerProcess as server_class
+    ttvision_client, ServerProcess, CONFIG = client_module, server_class, CALIBRATION_CONFIG
 
 
 class CalibrationTest(unittest.TestCase):

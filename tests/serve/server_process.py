@@ -3,6 +3,7 @@
 import os
 import re
 import signal
+import socket
 import subprocess
 import tempfile
 import threading
@@ -81,3 +82,32 @@ source:
   image_width: 320
   image_height: 256
 """
+
+# The calibration scenes at a size and rate where the board is found quickly, with few views.
+CALIBRATION_CONFIG = """
+log_level: info
+server:
+  host: 127.0.0.1
+  token: test-token
+  recordings_dir: @DIR@/recordings
+  web_root: @DIR@/web
+source:
+  type: sim
+  scenario: rally
+  image_width: 960
+  image_height: 768
+  frame_rate: 50
+calibration:
+  file: @DIR@/calibration/rig.yaml
+  intrinsics_views: 6
+  intrinsics_coverage: 0.3
+  extrinsics_views: 6
+  table_views: 1
+"""
+
+
+def free_port():
+    """A port free now, so that a restarted server can take the same one."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]

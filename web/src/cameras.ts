@@ -23,7 +23,8 @@ interface Card {
   state: HTMLElement;
   observations: CameraObservations[];  // the last second or so, newest last
   pendingImage: CameraImage | null;    // newest image not yet shown
-  shownUrl: string;
+  shownUrl: string;                    // the blob URL on screen
+  loadingUrl: string;                  // the one being decoded, if any
   sensorWidth: number;
   sensorHeight: number;
   images: number;
@@ -52,7 +53,7 @@ export class CameraPanel {
         el("div", { class: "preview-box" }, img, overlay), health);
       this.host.append(root);
       this.cards.set(c.name, {
-        root, img, overlay, health, state, observations: [], pendingImage: null, shownUrl: "",
+        root, img, overlay, health, state, observations: [], pendingImage: null, shownUrl: "", loadingUrl: "",
         sensorWidth: c.imageWidth, sensorHeight: c.imageHeight, images: 0,
       });
     }
@@ -94,10 +95,13 @@ export class CameraPanel {
       if (image.encoding !== ImageEncoding.JPEG && image.encoding !== ImageEncoding.PNG) continue;
       const type = image.encoding === ImageEncoding.PNG ? "image/png" : "image/jpeg";
       const url = URL.createObjectURL(new Blob([image.data as BlobPart], { type }));
-      const previous = card.shownUrl;
-      card.shownUrl = url;
+      // An image still loading is replaced (its onload will never fire): free it now.
+      if (card.loadingUrl) URL.revokeObjectURL(card.loadingUrl);
+      card.loadingUrl = url;
       card.img.onload = () => {
-        if (previous) URL.revokeObjectURL(previous);
+        if (card.shownUrl) URL.revokeObjectURL(card.shownUrl);
+        card.shownUrl = url;
+        card.loadingUrl = "";
         this.drawOverlay(card, image);
       };
       card.img.src = url;
