@@ -89,7 +89,7 @@ struct Client::Impl {
     {
       std::lock_guard<std::mutex> lock(stats_mutex);
       stats.connected = false;
-      stats.last_error = what + ": " + ec.message();
+      if (!stopping) stats.last_error = what + ": " + ec.message();  // not the close Stop() asked for
     }
     open = false;  // the stream object stays until the next Connect() (an operation may still hold it)
     if (stopping || !options.reconnect) return;

@@ -11,6 +11,11 @@ _HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 def _import():
+    try:
+        import google.protobuf  # noqa: F401
+    except ImportError as error:
+        raise ImportError("ttvision_client needs protobuf for Python (Debian: python3-protobuf); this is %s"
+                          % sys.executable) from error
     folder = os.environ.get("TTVISION_PROTO_PYTHON")
     if folder:
         sys.path.insert(0, folder)

@@ -16,7 +16,12 @@ import queue
 import threading
 import time
 
-import websockets  # Debian: python3-websockets
+try:
+    import websockets  # Debian: python3-websockets
+except ImportError as _error:
+    import sys as _sys
+    raise ImportError("ttvision_client needs websockets for Python (Debian: python3-websockets); this is %s"
+                      % _sys.executable) from _error
 
 from ._proto import Envelope
 
