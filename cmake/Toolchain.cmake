@@ -30,3 +30,11 @@ if(TTV_SANITIZER_FLAGS)
   add_compile_options(${TTV_SANITIZER_FLAGS})
   add_link_options(${TTV_SANITIZER_FLAGS})
 endif()
+
+# CMAKE_BUILD_TYPE=Sanitize: the sanitizer builds of .ci/run and scripts/tsan.sh, -O1 with line
+# tables only (about half the compile time of RelWithDebInfo; reports still give files and lines).
+set(CMAKE_C_FLAGS_SANITIZE "-O1 -g1" CACHE STRING "C flags of the Sanitize build type")
+set(CMAKE_CXX_FLAGS_SANITIZE "-O1 -g1" CACHE STRING "C++ flags of the Sanitize build type")
+foreach(kind EXE SHARED MODULE)
+  set(CMAKE_${kind}_LINKER_FLAGS_SANITIZE "" CACHE STRING "Linker flags of the Sanitize build type")
+endforeach()

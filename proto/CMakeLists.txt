@@ -8,7 +8,8 @@ set(TTV_PROTO_FILES
   ttvision/v1/status.proto
   ttvision/v1/camera.proto
   ttvision/v1/server_info.proto
-  ttvision/v1/envelope.proto)
+  ttvision/v1/envelope.proto
+  ttvision/v1/rest.proto)
 
 add_library(ttv_proto STATIC ${TTV_PROTO_FILES})
 target_link_libraries(ttv_proto PUBLIC protobuf::libprotobuf)

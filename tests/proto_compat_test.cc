@@ -9,6 +9,7 @@
 #include <set>
 
 #include "ttvision/v1/envelope.pb.h"
+#include "ttvision/v1/rest.pb.h"
 
 namespace {
 
@@ -46,6 +47,7 @@ void CollectFile(const FileDescriptor* file, std::set<std::string>* lines,
 TEST(ProtoCompat, FieldsAreOnlyEverAdded) {
   std::set<std::string> current, seen;
   CollectFile(ttvision::v1::Envelope::descriptor()->file(), &current, &seen);
+  CollectFile(ttvision::v1::RecordingStartRequest::descriptor()->file(), &current, &seen);  // REST bodies
   ASSERT_GT(current.size(), 50u);
   const std::string path = "tests/fixtures/proto_fields.txt";
   if (std::getenv("TTV_UPDATE_PROTO_FIELDS") != nullptr) {

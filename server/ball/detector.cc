@@ -163,6 +163,12 @@ class DetectorImpl final : public BallDetector {
         height_(height),
         stride_(options.coarse_stride > 0 ? options.coarse_stride : (width >= 960 ? 4 : 2)) {}
 
+  Status SetOptions(const BallDetectorOptions& options) override {
+    TTV_RETURN_IF_ERROR(options.Check());
+    options_ = options;
+    return Status::Ok();
+  }
+
   std::vector<BallCandidate> Detect(const cv::Mat& image,
                                     const std::optional<DetectionHint>& hint) override {
     TTV_CHECK(image.cols == width_ && image.rows == height_ &&

@@ -126,6 +126,9 @@ class BallDetector {
                                             const std::optional<DetectionHint>& hint) = 0;
   // Whether the last Detect searched only a window (for statistics and benchmarks).
   virtual bool last_used_roi() const = 0;
+  // New thresholds from the next Detect on (a live change); the background model and the
+  // previous candidates are kept. Checked first. The coarse stride stays as created.
+  virtual Status SetOptions(const BallDetectorOptions& options) = 0;
 };
 
 // Conic fit with A + C = 1 (seed eqs. 1-2) to points: centre, semi-axes (major first) and the

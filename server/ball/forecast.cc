@@ -17,6 +17,9 @@ Status ForecastOptions::Check() const {
   if (!std::isfinite(hitting_plane_x)) {
     return Status::BadField("hitting_plane_x", "must be a finite number");
   }
+  // Beyond the robot's end of the table (x = 1.37 m) and no farther than a robot reaches.
+  TTV_OPTION_GE(hitting_plane_x, -5.0);
+  TTV_OPTION_LE(hitting_plane_x, 5.0);
   return Status::Ok();
 }
 

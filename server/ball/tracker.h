@@ -163,6 +163,8 @@ class BallTracker {
   std::optional<BallForecast> Forecast() const;
 
   bool has_track() const { return track_.has_value(); }
+  // New forecast options (hitting plane, path horizon) for the next forecasts; the track stays.
+  void SetForecastOptions(const ForecastOptions& forecast) { options_.forecast = forecast; }
   const BallTrackerOptions& options() const { return options_; }
   // The flight and bounce model in use: options().model with the adapted coefficients.
   const FlightModel& model() const { return model_; }

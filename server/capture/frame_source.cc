@@ -85,6 +85,11 @@ Status FrameSource::SetControl(const std::string& camera, const CameraControl&) 
                        " source has no live exposure or gain (only aravis cameras do)"));
 }
 
+Status FrameSource::ShowCalibrationScene(const CalibrationSceneRequest&) {
+  return Status(StatusCode::kFailedPrecondition,
+                StrCat("the ", SourceTypeName(type()), " source has no calibration scenes (only the simulated rig)"));
+}
+
 Status FrameSource::SwitchScenario(const std::string&, int64_t) {
   return Status(StatusCode::kFailedPrecondition,
                 StrCat("scenarios exist only for the simulated rig; the source is ",
@@ -193,7 +198,41 @@ class SimSource final : public FrameSource {
   Status SwitchScenario(const std::string& scenario, int64_t seed) override {
     Result<sim::SimulatorOptions> sim_options = MakeOptions(options_, scenario, seed);
     if (!sim_options.ok()) return sim_options.status();
-    return live_->SwitchScenario(*sim_options);
+    return live_->SwitchScenario(*sim_options).status();
+  }
+
+  Status ShowCalibrationScene(const CalibrationSceneRequest& request) override {
+    sim::SimulatorOptions o;
+    o.name = "calibration_" + request.step;
+    sim::SceneOptions& scene = o.scene;
+    scene.type = sim::ScenarioType::kCalibrationBoard;
+    scene.duration_s = 0.0;  // as long as the plan
+    scene.board = request.charuco ? sim::BoardType::kCharuco : sim::BoardType::kCheckerboard;
+    if (request.step == "intrinsics") {
+      scene.calibration_mode = sim::CalibrationMode::kIntrinsics;
+    } else if (request.step == "extrinsics") {
+      scene.calibration_mode = sim::CalibrationMode::kExtrinsics;
+    } else if (request.step == "table") {
+      scene.calibration_mode = sim::CalibrationMode::kTable;
+    } else {
+      return Status::BadField("step", StrCat("unknown calibration step \"", request.step, "\""));
+    }
+    scene.board_cameras = request.cameras;
+    scene.intrinsics_views = request.intrinsics_views;
+    scene.extrinsics_views = request.extrinsics_views;
+    scene.board_hold_s = request.hold_s;
+    scene.table_placements.clear();
+    for (const CalibrationSceneRequest::Placement& p : request.placements) {
+      scene.table_placements.push_back({p.x_m, p.y_m, p.yaw_deg});
+    }
+    scene.board_thickness_m = request.board_thickness_m;
+    scene.seed = static_cast<uint64_t>(request.seed);
+    o.rig.name = options_.rig;
+    o.rig.image_width = options_.image_width;
+    o.rig.image_height = options_.image_height;
+    if (options_.frame_rate > 0.0) o.rig.frame_rate = options_.frame_rate;
+    TTV_RETURN_IF_ERROR(o.Check());
+    return live_->SwitchScenario(o).status();
   }
 
   void Stop() override { stopped_ = true; }

@@ -95,6 +95,23 @@ struct CameraControl {
   std::optional<double> gain_db;
 };
 
+// The simulated rig's calibration board scene for one step of a live calibration session
+// (sim/scene.h's calibration_board options).
+struct CalibrationSceneRequest {
+  std::string step = "intrinsics";  // intrinsics | extrinsics | table
+  bool charuco = false;
+  std::vector<std::string> cameras;  // empty: all
+  int intrinsics_views = 14;         // poses per camera
+  int extrinsics_views = 24;
+  double hold_s = 0.8;               // each pose held still this long
+  struct Placement {
+    double x_m = 0.0, y_m = 0.0, yaw_deg = 0.0;
+  };
+  std::vector<Placement> placements;
+  double board_thickness_m = 0.003;
+  int64_t seed = 1;
+};
+
 class FrameSource {
  public:
   enum class Next { kFrameSet, kTimeout, kEnd };
@@ -116,8 +133,12 @@ class FrameSource {
 
   // Live camera settings. Sources without them answer kFailedPrecondition with the reason.
   virtual Status SetControl(const std::string& camera, const CameraControl& control);
-  // The simulated rig only: switch to another scenario (name or file) and seed.
+  // The simulated rig only: switch to another scenario (name or file) and seed. Returns at once
+  // (the scene is built in the background and plays from the next frame set after).
   virtual Status SwitchScenario(const std::string& scenario, int64_t seed);
+  // The simulated rig only: show the calibration board scene of a session's step (typed
+  // options, no scenario file), the same way.
+  virtual Status ShowCalibrationScene(const CalibrationSceneRequest& request);
   // Stops capture threads; Read returns kEnd afterwards. Called by the destructor too.
   virtual void Stop() {}
 };

@@ -36,6 +36,7 @@ Result<std::vector<ResultRecord>> ParseResults(std::string_view text,
     switch (envelope.payload_case()) {
       case Envelope::kBall: {
         const auto& ball = envelope.ball();
+        if (ball.track_ended()) return Status::Ok();  // repeats the track's last state
         record.kind = ResultKind::kBall;
         record.frame = ball.frame();
         record.measured = ball.measured();
@@ -46,6 +47,7 @@ Result<std::vector<ResultRecord>> ParseResults(std::string_view text,
       }
       case Envelope::kRacket: {
         const auto& racket = envelope.racket();
+        if (racket.track_ended()) return Status::Ok();
         record.kind = ResultKind::kRacket;
         record.frame = racket.frame();
         record.measured = racket.measured();

@@ -125,6 +125,61 @@ void HttpSession::SendError(int status, std::string_view code, std::string_view 
   Send(std::move(response));
 }
 
+void HttpSession::Respond(HttpResponse out, bool keep_alive, const std::string& range) {
+  if (!out.file_path.empty()) {
+    beast::error_code ec;
+    http::file_body::value_type file;
+    file.open(out.file_path.c_str(), beast::file_mode::scan, ec);
+    if (ec) return SendError(404, "not_found", "the file is gone: " + ec.message(), keep_alive);
+    const uint64_t size = file.size();
+    uint64_t first = 0, last = 0;
+    if (!range.empty()) {
+      if (!ParseRange(range, size, &first, &last)) {
+        auto r = std::make_shared<http::response<http::string_body>>(http::status::range_not_satisfiable, 11);
+        r->set(http::field::content_type, "application/json");
+        r->set(http::field::content_range, StrCat("bytes */", size));
+        r->keep_alive(keep_alive);
+        r->body() = HttpResponse::Error(416, "range_not_satisfiable",
+                                        StrCat("the range does not fit the file's ", size, " bytes"))
+                        .body;
+        return Send(std::move(r));
+      }
+      // A range up to 64 MiB is read and sent; a larger one gets the whole file (RFC 9110
+      // lets a server ignore Range).
+      if (last - first + 1 <= (uint64_t{64} << 20)) {
+        std::string part(last - first + 1, '\0');
+        std::ifstream in_file(out.file_path, std::ios::binary);
+        in_file.seekg(static_cast<std::streamoff>(first));
+        if (!in_file.read(part.data(), static_cast<std::streamsize>(part.size()))) {
+          return SendError(500, "io_error", "cannot read the file", keep_alive);
+        }
+        auto r = std::make_shared<http::response<http::string_body>>(http::status::partial_content, 11);
+        r->set(http::field::content_type, out.content_type);
+        r->set(http::field::accept_ranges, "bytes");
+        r->set(http::field::content_range, StrCat("bytes ", first, "-", last, "/", size));
+        for (const auto& [key, value] : out.headers) r->set(key, value);
+        r->keep_alive(keep_alive);
+        r->body() = std::move(part);
+        return Send(std::move(r));
+      }
+    }
+    auto r = std::make_shared<http::response<http::file_body>>(http::status::ok, 11);
+    r->set(http::field::content_type, out.content_type);
+    r->set(http::field::accept_ranges, "bytes");
+    for (const auto& [key, value] : out.headers) r->set(key, value);
+    r->body() = std::move(file);
+    r->keep_alive(keep_alive);
+    return Send(std::move(r));
+  }
+  auto r = std::make_shared<http::response<http::string_body>>(static_cast<http::status>(out.status), 11);
+  r->set(http::field::content_type, out.content_type);
+  r->set(http::field::cache_control, "no-store");
+  for (const auto& [key, value] : out.headers) r->set(key, value);
+  r->keep_alive(keep_alive);
+  r->body() = std::move(out.body);
+  return Send(std::move(r));
+}
+
 void HttpSession::Handle(http::request<http::string_body>&& request) {
   const bool keep_alive = request.keep_alive();
   const std::string_view target(request.target().data(), request.target().size());
@@ -199,66 +254,14 @@ void HttpSession::Handle(http::request<http::string_body>&& request) {
     in.content_type = std::string(request[http::field::content_type]);
     in.range = std::string(request[http::field::range]);
     if (session_login) in.query["__authorization"] = std::string(authorization);
-    HttpResponse out;
-    try {
-      out = context_->router->Dispatch(std::move(in));
-    } catch (const std::exception& e) {
-      TTV_LOG(ERROR) << request.method_string() << " " << target << ": " << e.what();
-      out = HttpResponse::Error(500, "internal", e.what());
-    }
-    if (!out.file_path.empty()) {
-      beast::error_code ec;
-      http::file_body::value_type file;
-      file.open(out.file_path.c_str(), beast::file_mode::scan, ec);
-      if (ec) return SendError(404, "not_found", "the file is gone: " + ec.message(), keep_alive);
-      const uint64_t size = file.size();
-      const std::string range(request[http::field::range]);
-      uint64_t first = 0, last = 0;
-      if (!range.empty()) {
-        if (!ParseRange(range, size, &first, &last)) {
-          auto r = std::make_shared<http::response<http::string_body>>(http::status::range_not_satisfiable, 11);
-          r->set(http::field::content_type, "application/json");
-          r->set(http::field::content_range, StrCat("bytes */", size));
-          r->keep_alive(keep_alive);
-          r->body() = HttpResponse::Error(416, "range_not_satisfiable",
-                                          StrCat("the range does not fit the file's ", size, " bytes"))
-                          .body;
-          return Send(std::move(r));
-        }
-        // A range up to 64 MiB is read and sent; a larger one gets the whole file (RFC 9110
-        // lets a server ignore Range).
-        if (last - first + 1 <= (uint64_t{64} << 20)) {
-          std::string part(last - first + 1, '\0');
-          std::ifstream in_file(out.file_path, std::ios::binary);
-          in_file.seekg(static_cast<std::streamoff>(first));
-          if (!in_file.read(part.data(), static_cast<std::streamsize>(part.size()))) {
-            return SendError(500, "io_error", "cannot read the file", keep_alive);
-          }
-          auto r = std::make_shared<http::response<http::string_body>>(http::status::partial_content, 11);
-          r->set(http::field::content_type, out.content_type);
-          r->set(http::field::accept_ranges, "bytes");
-          r->set(http::field::content_range, StrCat("bytes ", first, "-", last, "/", size));
-          for (const auto& [key, value] : out.headers) r->set(key, value);
-          r->keep_alive(keep_alive);
-          r->body() = std::move(part);
-          return Send(std::move(r));
-        }
-      }
-      auto r = std::make_shared<http::response<http::file_body>>(http::status::ok, 11);
-      r->set(http::field::content_type, out.content_type);
-      r->set(http::field::accept_ranges, "bytes");
-      for (const auto& [key, value] : out.headers) r->set(key, value);
-      r->body() = std::move(file);
-      r->keep_alive(keep_alive);
-      return Send(std::move(r));
-    }
-    auto r = std::make_shared<http::response<http::string_body>>(static_cast<http::status>(out.status), 11);
-    r->set(http::field::content_type, out.content_type);
-    r->set(http::field::cache_control, "no-store");
-    for (const auto& [key, value] : out.headers) r->set(key, value);
-    r->keep_alive(keep_alive);
-    r->body() = std::move(out.body);
-    return Send(std::move(r));
+    const std::string range = in.range;
+    context_->router->Dispatch(
+        std::move(in), Responder([self = shared_from_this(), keep_alive, range](HttpResponse out) {
+          asio::post(self->stream_.get_executor(), [self, out = std::move(out), keep_alive, range]() mutable {
+            self->Respond(std::move(out), keep_alive, range);
+          });
+        }));
+    return;
   }
 
   // The dashboard's static files.

@@ -1,6 +1,8 @@
 #include <filesystem>
 #include <thread>
 
+#include "core/thread_priority.h"
+
 #include "net/sessions.h"
 
 namespace ttv::net {
@@ -99,7 +101,10 @@ Result<std::unique_ptr<Server>> Server::Start(const NetOptions& options, const R
   impl->listener->Run();
   impl->work.emplace(impl->ioc.get_executor());
   for (int i = 0; i < options.threads; ++i) {
-    impl->threads.emplace_back([ioc = &impl->ioc] {
+    impl->threads.emplace_back([ioc = &impl->ioc, nice = options.nice, i] {
+      SetCurrentThreadName("net-" + std::to_string(i));
+      // Behind the pipeline's threads: many viewers must not slow the processing.
+      if (nice != 0) (void)SetCurrentThreadNice(nice);
       for (;;) {
         try {
           ioc->run();

@@ -19,13 +19,13 @@ TEST(Router, MatchesPatternsAndReportsUnknownRoutesAndMethods) {
   HttpRequest get;
   get.method = "GET";
   get.path = "/api/recordings/abc";
-  EXPECT_EQ(router.Dispatch(get).body, "\"abc\"");
+  EXPECT_EQ(router.DispatchAndWait(get).body, "\"abc\"");
   get.path = "/api/recordings/abc/extra";
-  EXPECT_EQ(router.Dispatch(get).status, 404);
+  EXPECT_EQ(router.DispatchAndWait(get).status, 404);
   HttpRequest post = get;
   post.method = "POST";
   post.path = "/api/recordings/x";
-  const HttpResponse r = router.Dispatch(post);
+  const HttpResponse r = router.DispatchAndWait(post);
   EXPECT_EQ(r.status, 405);
   ASSERT_EQ(r.headers.size(), 1u);
   EXPECT_EQ(r.headers[0].second, "GET, DELETE");

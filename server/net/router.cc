@@ -1,6 +1,10 @@
 #include "net/router.h"
 
+#include <atomic>
 #include <cstdio>
+#include <future>
+
+#include "core/logging.h"
 
 namespace ttv::net {
 namespace {
@@ -98,7 +102,50 @@ bool ParseQuery(std::string_view in, std::map<std::string, std::string>* out) {
   return true;
 }
 
+struct Responder::State {
+  Fn fn;
+  std::atomic<bool> done{false};
+  ~State() {
+    if (!done.load() && fn) fn(HttpResponse::Error(500, "internal", "the request was dropped without an answer"));
+  }
+};
+
+Responder::Responder(Fn fn) : state_(std::make_shared<State>()) { state_->fn = std::move(fn); }
+
+void Responder::operator()(HttpResponse response) const {
+  if (state_->done.exchange(true)) return;
+  state_->fn(std::move(response));
+}
+
+namespace {
+
+HttpResponse Guarded(const Router::Handler& handler, const HttpRequest& request) {
+  try {
+    return handler(request);
+  } catch (const std::exception& e) {
+    TTV_LOG(ERROR) << request.method << " " << request.path << ": " << e.what();
+    return HttpResponse::Error(500, "internal", e.what());
+  }
+}
+
+}  // namespace
+
 void Router::Add(std::string method, std::string pattern, Handler handler) {
+  AddAsync(std::move(method), std::move(pattern),
+           [handler = std::move(handler)](const HttpRequest& request, Responder respond) {
+             respond(Guarded(handler, request));
+           });
+}
+
+void Router::AddSlow(std::string method, std::string pattern, Handler handler) {
+  AddAsync(std::move(method), std::move(pattern),
+           [this, handler = std::move(handler)](const HttpRequest& request, Responder respond) {
+             if (!executor_) return respond(Guarded(handler, request));
+             executor_([handler, request, respond] { respond(Guarded(handler, request)); });
+           });
+}
+
+void Router::AddAsync(std::string method, std::string pattern, AsyncHandler handler) {
   routes_.push_back({std::move(method), Split(pattern), std::move(handler)});
 }
 
@@ -126,7 +173,14 @@ bool Router::Matches(std::string_view path) const {
   return false;
 }
 
-HttpResponse Router::Dispatch(HttpRequest request) const {
+HttpResponse Router::DispatchAndWait(HttpRequest request) const {
+  auto promise = std::make_shared<std::promise<HttpResponse>>();
+  std::future<HttpResponse> answer = promise->get_future();
+  Dispatch(std::move(request), Responder([promise](HttpResponse r) { promise->set_value(std::move(r)); }));
+  return answer.get();
+}
+
+void Router::Dispatch(HttpRequest request, Responder respond) const {
   const std::vector<std::string> segments = Split(request.path);
   std::string allow;
   for (const Route& route : routes_) {
@@ -137,15 +191,21 @@ HttpResponse Router::Dispatch(HttpRequest request) const {
       continue;
     }
     request.params = std::move(params);
-    return route.handler(request);
+    try {
+      route.handler(request, respond);
+    } catch (const std::exception& e) {
+      TTV_LOG(ERROR) << request.method << " " << request.path << ": " << e.what();
+      respond(HttpResponse::Error(500, "internal", e.what()));
+    }
+    return;
   }
   if (!allow.empty()) {
     HttpResponse r = HttpResponse::Error(405, "method_not_allowed",
                                          request.method + " is not allowed on " + request.path + " (" + allow + ")");
     r.headers.emplace_back("Allow", allow);
-    return r;
+    return respond(std::move(r));
   }
-  return HttpResponse::Error(404, "not_found", "no such endpoint: " + request.path);
+  respond(HttpResponse::Error(404, "not_found", "no such endpoint: " + request.path));
 }
 
 }  // namespace ttv::net

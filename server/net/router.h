@@ -5,6 +5,7 @@
 
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -43,14 +44,41 @@ bool ParseQuery(std::string_view in, std::map<std::string, std::string>* out);
 // JSON string escaping (for hand-built bodies).
 std::string JsonEscape(std::string_view text);
 
+// Completes one request: any thread may call it, once (later calls are ignored). A responder
+// dropped without a call answers 500, so that no client waits forever.
+class Responder {
+ public:
+  using Fn = std::function<void(HttpResponse)>;
+  explicit Responder(Fn fn);
+  void operator()(HttpResponse response) const;
+
+ private:
+  struct State;
+  std::shared_ptr<State> state_;
+};
+
 class Router {
  public:
   using Handler = std::function<HttpResponse(const HttpRequest&)>;
+  using AsyncHandler = std::function<void(const HttpRequest&, Responder)>;
+  // Runs a task on another thread (the app's worker pool).
+  using Executor = std::function<void(std::function<void()>)>;
 
   // `pattern` segments in braces match one path segment and land in request.params.
+  // Add: a fast handler, run on the network thread (reads of in-memory state only).
   void Add(std::string method, std::string pattern, Handler handler);
-  // 404 for an unknown path, 405 (with Allow) for a known path and another method.
-  HttpResponse Dispatch(HttpRequest request) const;
+  // AddSlow: a handler that may block (disk, joins, pipeline rebuilds, camera writes): run on the
+  // executor given to SetExecutor (inline when none is set).
+  void AddSlow(std::string method, std::string pattern, Handler handler);
+  // AddAsync: the handler answers through the responder, from whatever thread it likes.
+  void AddAsync(std::string method, std::string pattern, AsyncHandler handler);
+  void SetExecutor(Executor executor) { executor_ = std::move(executor); }
+
+  // 404 for an unknown path, 405 (with Allow) for a known path and another method. A handler
+  // that throws answers 500 with the reason.
+  void Dispatch(HttpRequest request, Responder respond) const;
+  // Dispatches and waits for the answer (tests, fuzzing).
+  HttpResponse DispatchAndWait(HttpRequest request) const;
   // Whether some route matches the path (whatever the method).
   bool Matches(std::string_view path) const;
 
@@ -58,11 +86,12 @@ class Router {
   struct Route {
     std::string method;
     std::vector<std::string> segments;
-    Handler handler;
+    AsyncHandler handler;
   };
   static bool Match(const Route& route, const std::vector<std::string>& segments,
                     std::map<std::string, std::string>* params);
   std::vector<Route> routes_;
+  Executor executor_;
 };
 
 }  // namespace ttv::net

@@ -18,6 +18,7 @@ struct NetOptions {
   int port = 8080;                  // 0: a free port (see Server::port())
   std::string web_root;             // static files; empty: none
   int threads = 1;
+  int nice = 4;                     // the network threads' nice level (0: unchanged)
   size_t max_body_bytes = 64 * 1024;
   size_t max_ws_message_bytes = 4096;
   size_t client_queue_bytes = 1 << 20;  // per client and stream topic

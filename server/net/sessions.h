@@ -58,6 +58,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void DoRead();
   void OnRead(beast::error_code ec, size_t bytes);
   void Handle(http::request<http::string_body>&& request);
+  // A REST answer (from any thread: posted onto this session's executor).
+  void Respond(HttpResponse out, bool keep_alive, const std::string& range);
   void SendError(int status, std::string_view code, std::string_view message, bool keep_alive);
   template <typename Response>
   void Send(std::shared_ptr<Response> response);

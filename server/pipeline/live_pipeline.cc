@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/thread_priority.h"
 #include "core/time.h"
 #include "pipeline/messages.h"
 #include "ttvision/v1/envelope.pb.h"
@@ -104,6 +105,7 @@ struct LivePipeline::Impl {
   PipelineOptions pipeline_options;
   std::unique_ptr<Pipeline> ready;  // built by Start or Reconfigure, taken over at the next set
   bool rebuild = false;             // build afresh before the next set (a recording's start)
+  std::optional<PipelineOptions> live_update;  // for the running stages (UpdateLive)
   std::shared_ptr<RecordingSink> recorder;
   std::optional<Rig> calibration;   // overrides the source's camera models by name
   std::function<void(const SourceFrameSet&)> frame_tap;
@@ -192,6 +194,7 @@ struct LivePipeline::Impl {
       std::shared_ptr<RecordingSink> recorder_now;
       std::unique_ptr<Pipeline> ready_now;
       bool rebuild_now = false;
+      std::optional<PipelineOptions> update_now;
       std::function<void(const SourceFrameSet&)> tap_now;
       {
         std::lock_guard<std::mutex> lock(control_mutex);
@@ -200,6 +203,8 @@ struct LivePipeline::Impl {
         ready_now = std::move(ready);
         rebuild_now = rebuild;
         rebuild = false;
+        update_now = std::move(live_update);
+        live_update.reset();
       }
       if (ready_now && !rebuild_now && set.images.size() == ready_now->rig().cameras.size()) {
         pipeline = std::move(ready_now);
@@ -223,6 +228,10 @@ struct LivePipeline::Impl {
         last_preview_ns.assign(rig.cameras.size(), 0);
       }
 
+      if (update_now && pipeline) {
+        const Status updated = pipeline->UpdateLive(*update_now);
+        if (!updated.ok()) TTV_LOG(ERROR) << "live options: " << updated.ToString();
+      }
       if (tap_now) tap_now(set);
       PipelineInput input;
       input.frame = set.frame;
@@ -322,8 +331,17 @@ Result<std::unique_ptr<LivePipeline>> LivePipeline::Start(const LivePipelineOpti
   impl->ready = std::move(built).value();
   std::unique_ptr<LivePipeline> live(new LivePipeline(std::move(impl), std::move(source)));
   Impl* p = live->impl_.get();
-  p->capture_thread = std::thread([p] { p->CaptureLoop(); });
-  p->process_thread = std::thread([p] { p->ProcessLoop(); });
+  p->capture_thread = std::thread([p] {
+    SetCurrentThreadName("capture");
+    if (p->options.nice != 0) (void)SetCurrentThreadNice(p->options.nice);
+    p->CaptureLoop();
+  });
+  p->process_thread = std::thread([p] {
+    SetCurrentThreadName("processing");
+    // Threads made from here (OpenCV's pool for the cameras in parallel) inherit the level.
+    if (p->options.nice != 0) (void)SetCurrentThreadNice(p->options.nice);
+    p->ProcessLoop();
+  });
   return live;
 }
 
@@ -378,6 +396,19 @@ Status LivePipeline::Reconfigure(const PipelineOptions& options) {
   return Status::Ok();
 }
 
+Status LivePipeline::UpdateLive(const PipelineOptions& options) {
+  std::lock_guard<std::mutex> building(impl_->build_mutex);
+  PipelineOptions next = pipeline_options();
+  CopyLiveOptions(options, &next);
+  TTV_RETURN_IF_ERROR(next.Check());
+  std::lock_guard<std::mutex> lock(impl_->control_mutex);
+  impl_->pipeline_options = next;
+  // A pipeline built but not taken over yet gets them too (it runs from the next set).
+  if (impl_->ready) TTV_RETURN_IF_ERROR(impl_->ready->UpdateLive(next));
+  impl_->live_update = next;
+  return Status::Ok();
+}
+
 Rig LivePipeline::rig() const { return impl_->EffectiveRig(); }
 
 Status LivePipeline::SetCalibration(std::optional<Rig> calibration) {
@@ -423,9 +454,23 @@ Result<Rig> MergeCalibration(const Rig& source_rig, const Rig& calibration) {
 }
 
 void LivePipeline::SetRecorder(std::shared_ptr<RecordingSink> recorder, bool restart_pipeline) {
+  if (restart_pipeline) {
+    // The fresh pipeline is built here, off the processing thread, and both take over at the
+    // same frame set.
+    std::lock_guard<std::mutex> building(impl_->build_mutex);
+    Result<std::unique_ptr<Pipeline>> built = Pipeline::Create(pipeline_options(), impl_->EffectiveRig());
+    std::lock_guard<std::mutex> lock(impl_->control_mutex);
+    impl_->recorder = std::move(recorder);
+    if (built.ok()) {
+      impl_->ready = std::move(built).value();
+      impl_->live_update.reset();  // built with the options in use
+    } else {
+      impl_->rebuild = true;
+    }
+    return;
+  }
   std::lock_guard<std::mutex> lock(impl_->control_mutex);
   impl_->recorder = std::move(recorder);
-  if (restart_pipeline) impl_->rebuild = true;
 }
 
 }  // namespace ttv

@@ -54,6 +54,9 @@ struct LivePipelineOptions {
   int preview_width = 320;      // pixels
   int preview_quality = 70;     // JPEG quality
   int latency_window = 2048;    // samples behind the p50 / p99 figures
+  // The capture and processing threads' nice level: ahead of the network threads (lowering it
+  // needs root or CAP_SYS_NICE; where not permitted it stays as it is).
+  int nice = -5;
 
   Status Check() const;
 };
@@ -98,9 +101,13 @@ class LivePipeline {
   LiveStats stats() const;
   FrameSource& source() { return *source_; }
   PipelineOptions pipeline_options() const;
-  // New pipeline options (a live PATCH): the pipeline is rebuilt with them before the next
-  // frame set (tracks and background models restart). Checked here.
+  // New pipeline options: a new pipeline is built with them here, on the caller's thread, and
+  // takes over at the next frame set (tracks and background models restart). Checked here.
   Status Reconfigure(const PipelineOptions& options);
+  // The live options of `options` (CopyLiveOptions: thresholds, the hitting plane, ...) for the
+  // running stages, taken over at the next frame set without a rebuild: tracks, background
+  // models and learnt values are kept. Checked here.
+  Status UpdateLive(const PipelineOptions& options);
   // Every processed frame set and published message also goes to the recorder (nullptr: none).
   // restart_pipeline: the pipeline starts afresh at the first frame set recorded, so that a
   // replay of a lossless recording (which starts afresh too) gives exactly the same results.

@@ -42,6 +42,19 @@ void AppendEnvelopes(const PipelineResult& result, const Rig& rig,
     if (camera.racket) racket::ToMessage(*camera.racket, o->mutable_racket());
     e.set_publish_time_ns(o->timestamp_ns());
   }
+  // An ended track's last state first, then the new track's.
+  if (result.ball_ended) {
+    ttvision::v1::Envelope& e = out->emplace_back();
+    ball::ToMessage(*result.ball_ended, e.mutable_ball());
+    e.mutable_ball()->set_track_ended(true);
+    e.set_publish_time_ns(e.ball().timestamp_ns());
+  }
+  if (result.racket_ended) {
+    ttvision::v1::Envelope& e = out->emplace_back();
+    racket::ToMessage(*result.racket_ended, e.mutable_racket());
+    e.mutable_racket()->set_track_ended(true);
+    e.set_publish_time_ns(e.racket().timestamp_ns());
+  }
   if (result.ball) {
     ttvision::v1::Envelope& e = out->emplace_back();
     ball::ToMessage(*result.ball, e.mutable_ball());

@@ -23,6 +23,8 @@ class PipelineImpl final : public Pipeline {
       if (options_.racket.enabled && c.SeesRacket()) {
         racket::RacketDetectorOptions o = options_.racket.detector;
         Distances(c.model, &o.near_m, &o.far_m);
+        racket_distances_.resize(rig_.cameras.size());
+        racket_distances_[i] = {o.near_m, o.far_m};
         Result<std::unique_ptr<racket::RacketDetector>> d = racket::RacketDetector::Create(
             o, c.pixel_format, c.model.image_width, c.model.image_height, c.model.fx);
         if (!d.ok()) return Status::Invalid(StrCat("camera ", c.model.name, ": ", d.status().message()));
@@ -87,6 +89,30 @@ class PipelineImpl final : public Pipeline {
   }
 
   const Rig& rig() const override { return rig_; }
+  const PipelineOptions& options() const override { return options_; }
+
+  Status UpdateLive(const PipelineOptions& options) override {
+    PipelineOptions next = options_;
+    CopyLiveOptions(options, &next);
+    TTV_RETURN_IF_ERROR(next.Check());
+    for (size_t i = 0; i < detectors_.size(); ++i) {
+      if (detectors_[i]) TTV_RETURN_IF_ERROR(detectors_[i]->SetOptions(next.detector));
+    }
+    for (size_t i = 0; i < racket_detectors_.size(); ++i) {
+      if (!racket_detectors_[i]) continue;
+      racket::RacketDetectorOptions o = next.racket.detector;
+      o.near_m = racket_distances_[i].first;
+      o.far_m = racket_distances_[i].second;
+      TTV_RETURN_IF_ERROR(racket_detectors_[i]->SetOptions(o));
+    }
+    tracker_->SetForecastOptions(next.tracker.forecast);
+    if (strokes_) {
+      const stroke::StrokeClassifierOptions& c = next.stroke.classifier;
+      TTV_RETURN_IF_ERROR(strokes_->SetThresholds(c.gate_threshold, c.min_interval_s, c.ball_contact_distance_m));
+    }
+    options_ = next;
+    return Status::Ok();
+  }
 
   Result<PipelineResult> Process(const PipelineInput& input) override {
     const size_t n = rig_.cameras.size();
@@ -204,10 +230,30 @@ class PipelineImpl final : public Pipeline {
     }
     if (result.ball && result.ball->track_id != 0) result.forecast = tracker_->Forecast();
     if (strokes_) ClassifyStroke(input.frame, &result);
+    NoteEndedTracks(&result);
     return result;
   }
 
  private:
+  // A track whose id is not this frame's any more has ended: its last state is repeated once,
+  // marked ended, so that a client knows that no more messages of it will come.
+  void NoteEndedTracks(PipelineResult* result) {
+    const uint32_t ball_id = result->ball ? result->ball->track_id : 0;
+    if (last_ball_ && last_ball_->track_id != ball_id) result->ball_ended = last_ball_;
+    if (ball_id != 0) {
+      last_ball_ = result->ball;
+    } else {
+      last_ball_.reset();
+    }
+    const uint32_t racket_id = result->racket ? result->racket->track_id : 0;
+    if (last_racket_ && last_racket_->track_id != racket_id) result->racket_ended = last_racket_;
+    if (racket_id != 0) {
+      last_racket_ = result->racket;
+    } else {
+      last_racket_.reset();
+    }
+  }
+
   // Whether a fused "ball" lies in the racket's blade (its wooden edge): a ball's centre stays a
   // radius away from the blade's plane, so nothing nearer than blade_clearance_m is a ball.
   bool OnTheBlade(const PipelineResult& result, const Eigen::Vector3d& point, int64_t timestamp_ns) const {
@@ -369,6 +415,9 @@ class PipelineImpl final : public Pipeline {
   Rig rig_;
   std::vector<std::unique_ptr<ball::BallDetector>> detectors_;
   std::unique_ptr<ball::BallTracker> tracker_;
+  std::vector<std::pair<double, double>> racket_distances_;  // per camera: near_m, far_m
+  std::optional<ball::BallTrackState> last_ball_;             // of a live track (id != 0)
+  std::optional<racket::RacketTrackState> last_racket_;
   std::vector<std::unique_ptr<racket::RacketDetector>> racket_detectors_;
   std::unique_ptr<racket::RacketTracker> racket_tracker_;
   std::unique_ptr<stroke::StrokeClassifier> strokes_;

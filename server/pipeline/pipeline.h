@@ -105,7 +105,15 @@ struct PipelineResult {
   std::optional<racket::RacketTrackState> racket;         // measured or coasted
   std::optional<racket::RacketPoseEstimate> racket_pose;  // this frame's fit, if any
   std::optional<stroke::StrokeEvent> stroke;              // a stroke classified at this frame
+  // The last state of a track that ended at this frame (lost, or replaced by a new track).
+  std::optional<ball::BallTrackState> ball_ended;
+  std::optional<racket::RacketTrackState> racket_ended;
 };
+
+// Copies the options that running stages take without a rebuild (the PATCH /api/config live
+// keys: detector thresholds, fusion's reprojection limit, the hitting plane and path horizon,
+// the racket pose's RMS limit, the stroke thresholds) from `from` into `to`.
+void CopyLiveOptions(const PipelineOptions& from, PipelineOptions* to);
 
 class Pipeline {
  public:
@@ -114,6 +122,10 @@ class Pipeline {
   // Fails only on input that does not match the rig (wrong count, size or format).
   virtual Result<PipelineResult> Process(const PipelineInput& input) = 0;
   virtual const Rig& rig() const = 0;
+  // The live options of `options` (CopyLiveOptions) taken over by the running stages: tracks,
+  // background models and learnt values are kept. Checked first; an error changes nothing.
+  virtual Status UpdateLive(const PipelineOptions& options) = 0;
+  virtual const PipelineOptions& options() const = 0;
 };
 
 }  // namespace ttv

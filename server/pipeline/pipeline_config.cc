@@ -187,3 +187,37 @@ void ReadStrokeStageOptions(ConfigSection section, const std::string& base_dir, 
 }
 
 }  // namespace ttv
+
+namespace ttv {
+
+void CopyLiveOptions(const PipelineOptions& from, PipelineOptions* to) {
+  // The ball detector's thresholds.
+  const ball::BallDetectorOptions& d = from.detector;
+  ball::BallDetectorOptions& t = to->detector;
+  t.cr_min = d.cr_min;
+  t.chroma_ratio = d.chroma_ratio;
+  t.min_saturation = d.min_saturation;
+  t.y_min = d.y_min;
+  t.white_chroma_max = d.white_chroma_max;
+  t.hue_min_deg = d.hue_min_deg;
+  t.hue_max_deg = d.hue_max_deg;
+  t.hsv_saturation_min = d.hsv_saturation_min;
+  t.value_min = d.value_min;
+  t.min_radius_px = d.min_radius_px;
+  t.max_radius_px = d.max_radius_px;
+  t.min_score = d.min_score;
+  to->fusion.max_reprojection_px = from.fusion.max_reprojection_px;
+  to->tracker.forecast.hitting_plane_x = from.tracker.forecast.hitting_plane_x;
+  to->tracker.forecast.path_horizon_s = from.tracker.forecast.path_horizon_s;
+  // The racket's.
+  to->racket.detector.hue_half_width_deg = from.racket.detector.hue_half_width_deg;
+  to->racket.detector.saturation_min = from.racket.detector.saturation_min;
+  to->racket.detector.value_min = from.racket.detector.value_min;
+  to->racket.pose.max_rms_px = from.racket.pose.max_rms_px;
+  // The stroke classifier's.
+  to->stroke.classifier.gate_threshold = from.stroke.classifier.gate_threshold;
+  to->stroke.classifier.min_interval_s = from.stroke.classifier.min_interval_s;
+  to->stroke.classifier.ball_contact_distance_m = from.stroke.classifier.ball_contact_distance_m;
+}
+
+}  // namespace ttv

@@ -97,6 +97,15 @@ class RacketDetectorImpl final : public RacketDetector {
     red_.value_min = o.value_min;
   }
 
+  Status SetOptions(const RacketDetectorOptions& o) override {
+    TTV_RETURN_IF_ERROR(o.Check());
+    o_ = o;
+    red_.half_width_x60 = static_cast<int>(std::lround(std::min(60.0, o.hue_half_width_deg)));
+    red_.saturation_min = o.saturation_min;
+    red_.value_min = o.value_min;
+    return Status::Ok();
+  }
+
   std::optional<RacketImageDetection> Detect(const cv::Mat& image,
                                              const std::optional<RacketHint>& hint) override {
     if (background_.empty()) {

@@ -143,6 +143,9 @@ class RacketDetector {
   // Whether pixel (x, y) of `image` (the last one given to Detect) differs from the background
   // (true where the background is not known yet).
   virtual bool Foreground(const cv::Mat& image, int x, int y) const = 0;
+  // New thresholds from the next Detect on (a live change); the background is kept. Checked
+  // first.
+  virtual Status SetOptions(const RacketDetectorOptions& options) = 0;
 };
 
 // D of eq. (7) for an outline (closed, pixel coordinates) and an ellipse (centre, semi-axes,

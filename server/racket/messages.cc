@@ -28,6 +28,7 @@ void ToMessage(const RacketTrackState& state, ttvision::v1::RacketPose* message)
   SetVec3(state.position, message->mutable_position());
   SetVec3(state.normal, message->mutable_normal());
   message->set_measured(state.measured);
+  message->set_track_id(state.track_id);
   ttvision::v1::Quaternion* q = message->mutable_orientation();
   if (state.orientation_valid) {
     const Eigen::Quaterniond o = state.orientation.normalized();

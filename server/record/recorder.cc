@@ -57,6 +57,10 @@ std::string_view RecorderStateName(RecorderState state) {
       return "stopped";
     case RecorderState::kFailed:
       return "failed";
+    case RecorderState::kStopping:
+      return "stopping";
+    case RecorderState::kRecovered:
+      return "recovered";
   }
   return "failed";
 }
@@ -87,6 +91,12 @@ void FillRecordingStatus(const RecorderStats& stats, ttvision::v1::RecordingStat
     case RecorderState::kFailed:
       status->set_state(ttvision::v1::RECORDING_STATE_FAILED);
       break;
+    case RecorderState::kStopping:
+      status->set_state(ttvision::v1::RECORDING_STATE_STOPPING);
+      break;
+    case RecorderState::kRecovered:
+      status->set_state(ttvision::v1::RECORDING_STATE_RECOVERED);
+      break;
   }
   status->set_start_time_ns(static_cast<uint64_t>(std::max<int64_t>(stats.start_ns, 0)));
   status->set_stop_time_ns(static_cast<uint64_t>(std::max<int64_t>(stats.stop_ns, 0)));
@@ -107,7 +117,7 @@ Result<RecorderStats> ReadRecordingStats(const std::string& path) {
   RecorderStats stats;
   stats.path = path;
   stats.id = std::filesystem::path(path).stem().string();
-  stats.state = r.recovered() ? RecorderState::kFailed : RecorderState::kStopped;
+  stats.state = r.recovered() ? RecorderState::kRecovered : RecorderState::kStopped;
   stats.message = r.recovered() ? "not closed: " + r.note() : "";
   stats.bytes = r.file_size();
   stats.messages = r.statistics().message_count;

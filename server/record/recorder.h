@@ -48,8 +48,11 @@ struct RecordingRequest {
   Status Check() const;
 };
 
-enum class RecorderState { kRecording, kStopped, kFailed };
-std::string_view RecorderStateName(RecorderState state);  // "recording" | "stopped" | "failed"
+// kStopping: stop asked for, the writer finishing the file; kRecovered: a file never closed (a
+// killed server), readable up to its last chunk.
+enum class RecorderState { kRecording, kStopped, kFailed, kStopping, kRecovered };
+// "recording" | "stopped" | "failed" | "stopping" | "recovered"
+std::string_view RecorderStateName(RecorderState state);
 
 struct RecorderStats {
   std::string id;
@@ -71,7 +74,7 @@ struct RecorderStats {
 void FillRecordingStatus(const RecorderStats& stats, ttvision::v1::RecordingStatus* status);
 
 // What a recording file on disk holds (for listing finished recordings): its "recording" and
-// "recording_end" metadata and statistics. state: kStopped when the file is complete, kFailed
+// "recording_end" metadata and statistics. state: kStopped when the file is complete, kRecovered
 // when it was never closed (a killed server; `message` says where it ends). The stats' rate is 0.
 Result<RecorderStats> ReadRecordingStats(const std::string& path);
 

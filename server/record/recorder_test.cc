@@ -407,7 +407,7 @@ TEST(Recorder, ADiskThatFillsUpFailsTheRecordingNotTheProcess) {
   EXPECT_GE((*reader)->MessageCount("/cam0/image"), 4u);
   const Result<RecorderStats> on_disk = ReadRecordingStats(stats.path);
   ASSERT_TRUE(on_disk.ok());
-  EXPECT_EQ(on_disk->state, RecorderState::kFailed);
+  EXPECT_EQ(on_disk->state, RecorderState::kRecovered);
   EXPECT_NE(on_disk->message.find("not closed"), std::string::npos);
   EXPECT_EQ(on_disk->images, (*reader)->MessageCount("/cam0/image"));
   EXPECT_NE((*reader)->FindAttachment("rig.yaml"), nullptr);

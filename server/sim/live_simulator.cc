@@ -13,12 +13,45 @@ Result<std::unique_ptr<LiveSimulator>> LiveSimulator::Create(const SimulatorOpti
   std::unique_ptr<LiveSimulator> live(new LiveSimulator());
   live->current_ = std::move(simulator).value();
   live->epoch_ns_ = NowRealtimeNs();
+  LiveSimulator* p = live.get();
+  live->builder_ = std::thread([p] { p->BuildLoop(); });
   return live;
 }
 
 LiveSimulator::~LiveSimulator() {
-  std::lock_guard<std::mutex> switching(switch_mutex_);
+  {
+    std::lock_guard<std::mutex> lock(build_mutex_);
+    stopping_ = true;
+    build_wake_.notify_all();
+  }
   if (builder_.joinable()) builder_.join();
+}
+
+void LiveSimulator::BuildLoop() {
+  while (true) {
+    SimulatorOptions options;
+    uint64_t generation = 0;
+    {
+      std::unique_lock<std::mutex> lock(build_mutex_);
+      build_wake_.wait(lock, [&] { return stopping_ || request_.has_value(); });
+      if (stopping_) return;
+      options = std::move(*request_);
+      request_.reset();
+      generation = request_generation_;
+      building_generation_ = generation;
+    }
+    Result<std::unique_ptr<Simulator>> simulator = Simulator::Create(options);
+    if (simulator.ok() && (*simulator)->num_frames() > 0) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      pending_ = std::move(simulator).value();
+      pending_generation_ = generation;
+    } else {
+      TTV_LOG(ERROR) << "scenario " << options.name << ": "
+                     << (simulator.ok() ? "too short" : simulator.status().ToString());
+    }
+    std::lock_guard<std::mutex> lock(build_mutex_);
+    building_generation_ = 0;
+  }
 }
 
 FrameSet LiveSimulator::Next() {
@@ -29,6 +62,7 @@ FrameSet LiveSimulator::Next() {
     std::lock_guard<std::mutex> lock(mutex_);
     if (pending_) {
       current_ = std::move(pending_);
+      current_generation_ = pending_generation_;
       frame_ = 0;
       epoch_ns_ = NowRealtimeNs();
     }
@@ -67,25 +101,27 @@ uint64_t LiveSimulator::CatchUp(int64_t now_ns) {
   return skipped;
 }
 
-Status LiveSimulator::SwitchScenario(const SimulatorOptions& options) {
+Result<uint64_t> LiveSimulator::SwitchScenario(const SimulatorOptions& options) {
   TTV_RETURN_IF_ERROR(options.Check());
-  // Switches run one after the other (the last asked for wins): a switch still building is
-  // waited for, not refused.
-  std::lock_guard<std::mutex> switching(switch_mutex_);
-  if (builder_.joinable()) builder_.join();
-  building_.store(true);
-  builder_ = std::thread([this, options] {
-    Result<std::unique_ptr<Simulator>> simulator = Simulator::Create(options);
-    if (simulator.ok() && (*simulator)->num_frames() > 0) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      pending_ = std::move(simulator).value();
-    } else {
-      TTV_LOG(ERROR) << "scenario " << options.name << ": "
-                     << (simulator.ok() ? "too short" : simulator.status().ToString());
-    }
-    building_.store(false);
-  });
-  return Status::Ok();
+  std::lock_guard<std::mutex> lock(build_mutex_);
+  request_ = options;
+  const uint64_t generation = ++request_generation_;
+  build_wake_.notify_one();
+  return generation;
+}
+
+bool LiveSimulator::switching() const {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (pending_) return true;  // built, taken over at the next frame set
+  }
+  std::lock_guard<std::mutex> lock(build_mutex_);
+  return request_.has_value() || building_generation_ != 0;
+}
+
+uint64_t LiveSimulator::generation() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return current_generation_;
 }
 
 Rig LiveSimulator::rig() const {

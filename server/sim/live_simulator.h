@@ -4,6 +4,8 @@
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
+#include <optional>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -24,25 +26,37 @@ class LiveSimulator {
   // (a renderer that fell behind real time catches up instead of lagging more and more).
   // Returns how many were skipped.
   uint64_t CatchUp(int64_t now_ns);
-  // Validates `options` now (error returned), builds the new scenario in the background and
-  // switches to it at the next frame set after it is ready. The rig may change with it. A switch
-  // asked for while another builds waits for that one (the last asked for plays).
-  Status SwitchScenario(const SimulatorOptions& options);
+  // Validates `options` now (error returned) and returns at once: one long-lived builder thread
+  // builds the newest request and it plays from the next frame set after it is ready. The rig
+  // may change with it. Requests made while one builds replace each other (the last asked for
+  // plays; the ones in between are never built). Returns the request's generation.
+  Result<uint64_t> SwitchScenario(const SimulatorOptions& options);
   // True while a requested switch is still being built.
-  bool switching() const { return building_.load(); }
+  bool switching() const;
+  // The generation of the scenario now playing (0: the one it was created with).
+  uint64_t generation() const;
   // The rig of the scenario now playing.
   Rig rig() const;
   std::string scenario() const;
 
  private:
   LiveSimulator() = default;
+  void BuildLoop();
 
   mutable std::mutex mutex_;
   std::shared_ptr<const Simulator> current_;
   std::shared_ptr<const Simulator> pending_;
-  std::mutex switch_mutex_;  // one SwitchScenario at a time
+  uint64_t current_generation_ = 0;
+  uint64_t pending_generation_ = 0;
+
+  // The builder: the latest request waits in its slot.
+  mutable std::mutex build_mutex_;
+  std::condition_variable build_wake_;
+  std::optional<SimulatorOptions> request_;
+  uint64_t request_generation_ = 0;  // of the newest request
+  uint64_t building_generation_ = 0; // being built now (0: none)
+  bool stopping_ = false;
   std::thread builder_;
-  std::atomic<bool> building_{false};
   uint64_t frame_ = 0;        // within the current scenario
   uint64_t published_ = 0;    // frame sets handed out since start
   int64_t epoch_ns_ = 0;      // realtime instant of scene time 0 of the current loop

@@ -328,4 +328,15 @@ std::optional<StrokeEvent> StrokeClassifier::Update(uint64_t frame,
   return Classify(frame, now_ns, *peak, *window, StrokeTrigger::kPeakSpeed, p);
 }
 
+Status StrokeClassifier::SetThresholds(double gate_threshold, double min_interval_s,
+                                       double ball_contact_distance_m) {
+  StrokeClassifierOptions o = options_;
+  o.gate_threshold = gate_threshold;
+  o.min_interval_s = min_interval_s;
+  o.ball_contact_distance_m = ball_contact_distance_m;
+  TTV_RETURN_IF_ERROR(o.Check());
+  options_ = o;
+  return Status::Ok();
+}
+
 }  // namespace ttv::stroke

@@ -165,6 +165,9 @@ class StrokeClassifier {
   // if any. Without a pose for swing.max_gap_s, the swing under way ends (SwingSegmenter::Flush)
   // and its peak goes to the gate: a racket lost from view right after a fast contact.
   std::optional<StrokeEvent> Update(uint64_t frame, int64_t now_ns, const PoseSample* racket, const BallSample* ball);
+  // New thresholds (gate, minimum interval, ball contact distance) from the next frame on; the
+  // pose history and the swing under way are kept. The window and swing options stay.
+  Status SetThresholds(double gate_threshold, double min_interval_s, double ball_contact_distance_m);
 
  private:
   StrokeClassifier(const StrokeClassifierOptions& options, Mlp model, Mlp gate);

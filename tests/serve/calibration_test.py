@@ -185,8 +185,11 @@ class CalibrationTest(unittest.TestCase):
         self.assertEqual(status, 200, applied)
         rig_file = os.path.join(self.server.dir, "calibration", "rig.yaml")
         self.assertTrue(os.path.exists(rig_file))
-        self.assertTrue(os.path.exists(rig_file + ".prev.id"))  # the previous one: the simulator's own
-        self.assertTrue(os.path.exists(rig_file + ".report.json"))
+        # The slots (app/calibration_slots.h): the one in use, the previous one (the simulator's own).
+        with open(os.path.join(rig_file + ".slots", "state.json")) as f:
+            state = json.load(f)
+        self.assertEqual(state, {"in_use": sid, "previous": ""})
+        self.assertTrue(os.path.exists(os.path.join(rig_file + ".slots", "slot-" + sid, "report.json")))
         solved = self.rig()
         self.assertEqual(solved["calibration_id"], sid)
         for t, s in zip(truth["cameras"], solved["cameras"]):

@@ -1,7 +1,7 @@
 // Control: sign-in with the token (traded for the server's session cookie), calibration
 // sessions (start, capture, solve, apply, roll back, cancel) with live progress from the
 // /calibration topic, and recordings (start, stop, list, download, delete).
-import type { CalibrationProgress, RecordingStatus } from "./gen/ttvision/v1/status_pb";
+import type { CalibrationProgress, CaptureResult, RecordingStatus } from "./gen/ttvision/v1/status_pb";
 import { CalibrationState, RecordingState } from "./gen/ttvision/v1/status_pb";
 import { api, el, formatBytes } from "./ui";
 
@@ -78,8 +78,14 @@ interface CalibrationReport {
   bundle?: { rms_px: number; cameras: CameraReport[] };
 }
 
+// lastCapture in the JSON of GET /api/calibration/{id} (protobuf's JSON mapping).
+interface CaptureJson { captureId?: number; done?: boolean; ok?: boolean; cameras?: string[]; message?: string }
+
 export class CalibrationPanel {
   private id = "";
+  // The capture asked for and not finished yet: POST .../capture answers 202 with its capture_id;
+  // its result comes in the progress (lastCapture), on the /calibration topic or by polling.
+  private pendingCapture = 0;
   private readonly mode = el("select", { id: "cal-mode" },
     ...["full", "intrinsics", "extrinsics", "table"].map((m) => el("option", { value: m }, m)));
   private readonly auto = el("input", { id: "cal-auto", type: "checkbox", checked: "" });
@@ -96,7 +102,7 @@ export class CalibrationPanel {
         button("cal-start", "Start", () => this.call("POST", "/api/calibration",
           { mode: this.mode.value, auto_capture: this.auto.checked }))),
       el("div", { class: "row" },
-        button("cal-capture", "Capture view", () => this.call("POST", `/api/calibration/${this.id}/capture`)),
+        button("cal-capture", "Capture view", () => this.capture()),
         button("cal-solve", "Solve", () => this.call("POST", `/api/calibration/${this.id}/solve`)),
         button("cal-apply", "Apply", () => this.call("POST", `/api/calibration/${this.id}/apply`)),
         button("cal-cancel", "Cancel", () => this.call("DELETE", `/api/calibration/${this.id}`)),
@@ -117,6 +123,51 @@ export class CalibrationPanel {
     } catch (e) {
       this.message.textContent = (e as Error).message;
     }
+  }
+
+  private async capture(): Promise<void> {
+    this.message.textContent = "";
+    const id = this.id;
+    try {
+      const reply = await api<{ capture_id?: number; captured?: string[] }>("POST", `/api/calibration/${id}/capture`);
+      if (reply.captured) {
+        // A server that answers 200 with the result.
+        this.message.textContent = `Captured: ${reply.captured.join(", ") || "no camera"}`;
+        return;
+      }
+      const mine = reply.capture_id ?? 0;
+      this.pendingCapture = mine;
+      this.message.textContent = mine ? "capturing..." : "Capture asked for";
+      // The stream normally brings the result; poll too, in case it is reconnecting.
+      const deadline = Date.now() + 30000;
+      while (mine !== 0 && this.pendingCapture === mine && Date.now() < deadline) {
+        await new Promise((resolve) => setTimeout(resolve, 500));
+        if (this.pendingCapture !== mine) break;
+        const s = await api<{ state: string; lastCapture?: CaptureJson }>("GET", `/api/calibration/${id}`);
+        if (s.lastCapture) this.showCapture(s.lastCapture);
+        if (this.pendingCapture === mine && s.state !== "CALIBRATION_STATE_COLLECTING") {
+          this.pendingCapture = 0;
+          this.message.textContent = "Not captured: the session is no longer collecting";
+        }
+      }
+      if (mine !== 0 && this.pendingCapture === mine) {
+        this.pendingCapture = 0;
+        this.message.textContent = "Not captured: no result from the server in 30 s";
+      }
+    } catch (e) {
+      this.pendingCapture = 0;
+      this.message.textContent = (e as Error).message;
+    }
+  }
+
+  // The result of the pending capture, once it is done.
+  private showCapture(c: CaptureResult | CaptureJson): void {
+    if (!this.pendingCapture || c.captureId !== this.pendingCapture || !c.done) return;
+    this.pendingCapture = 0;
+    const cameras = c.cameras ?? [];
+    this.message.textContent = c.ok
+      ? `Captured: ${cameras.join(", ") || "no camera"}`
+      : `Not captured: ${c.message || "the board was not found"}`;
   }
 
   // The sessions list and the calibration in use; the solved session's report RMS.
@@ -155,6 +206,7 @@ export class CalibrationPanel {
         `<td><div class="bar small"><div class="bar-fill" style="width:${(100 * c.coverage).toFixed(0)}%"></div></div> ` +
         `${(100 * c.coverage).toFixed(0)} %</td><td>${c.rmsPx > 0 ? c.rmsPx.toFixed(3) : "-"}</td>` +
         `<td>${c.boardVisible ? "seen" : "-"}</td></tr>`).join("");
+    if (p.lastCapture) this.showCapture(p.lastCapture);
     if (p.state === CalibrationState.SOLVED || p.state === CalibrationState.APPLIED) void this.refresh();
   }
 
@@ -180,6 +232,9 @@ export class RecordingPanel {
   private readonly list = el("table", { id: "rec-list", class: "rec-table" });
   private readonly message = el("div", { id: "rec-message", class: "message" }, "");
   private running = "";
+  // A recording whose stop answered 202 (RECORDING_STATE_STOPPING): the writer is finishing its
+  // file; the final state comes on /recording and the list is refreshed then.
+  private stopping = "";
 
   constructor(host: HTMLElement) {
     host.append(
@@ -208,8 +263,14 @@ export class RecordingPanel {
     try {
       if (!this.running) await this.refresh();
       if (!this.running) throw new Error("no recording is running");
-      await api("POST", `/api/recordings/${this.running}/stop`);
+      const id = this.running;
+      const reply = await api<{ state?: string }>("POST", `/api/recordings/${id}/stop`);
       this.running = "";
+      if (reply.state === "RECORDING_STATE_STOPPING") {
+        this.stopping = id;
+        this.live.textContent = `Stopping ${id}: finishing the file...`;
+        this.live.className = "muted";
+      }
       await this.refresh();
     } catch (e) {
       this.message.textContent = (e as Error).message;
@@ -227,7 +288,7 @@ export class RecordingPanel {
         const row = el("tr", { "data-recording": r.id },
           el("td", {}, r.id), el("td", {}, state), el("td", {}, formatBytes(Number(r.bytes))), el("td", {}, r.messages));
         const actions = el("td", {});
-        if (state !== "recording") {
+        if (state !== "recording" && state !== "stopping") {
           actions.append(el("a", { href: `/api/recordings/${encodeURIComponent(r.id)}`, download: `${r.id}.mcap` }, "download"), " ");
           const del = el("button", { class: "link" }, "delete");
           del.onclick = async () => {
@@ -254,11 +315,17 @@ export class RecordingPanel {
       this.live.textContent = `Recording ${r.id}: ${formatBytes(Number(r.bytes))}, ${r.messages} messages, ` +
         `${r.images} images (${r.imagesDropped} dropped), ${formatBytes(r.writeRateBps)}/s` + (r.message ? ` — ${r.message}` : "");
       this.live.className = "recording";
+    } else if (r.state === RecordingState.STOPPING) {
+      this.stopping = r.id;
+      if (this.running === r.id) this.running = "";
+      this.live.textContent = `Stopping ${r.id}: finishing the file...`;
+      this.live.className = "muted";
     } else {
       this.live.textContent = r.state === RecordingState.FAILED ? `Recording ${r.id} failed: ${r.message}` : `Stopped ${r.id}`;
       this.live.className = "muted";
-      if (this.running === r.id) {
+      if (this.running === r.id || this.stopping === r.id) {
         this.running = "";
+        this.stopping = "";
         void this.refresh();
       }
     }

@@ -7,9 +7,12 @@ POST /api/calibration/rollback).
 
     PYTHONPATH=clients/python python3 clients/python/examples/calibrate.py --token TOKEN \\
         [--url http://127.0.0.1:8080] [--mode full|intrinsics|extrinsics|table] [--cameras cam0,cam1]
-        [--timeout S] [--no-apply] [--report FILE.json]
+        [--timeout S] [--no-apply] [--report FILE.json] [--manual [--capture-every S]]
 
-Progress is a line that updates itself on a terminal and a line per change when piped. Exit
+With --manual the server keeps no view by itself: the script asks for one every --capture-every
+seconds (POST /api/calibration/{id}/capture answers 202 at once; the script waits for that
+capture's result in the session's progress, lastCapture, and prints the cameras kept or why
+none was). Progress is a line that updates itself on a terminal and a line per change when piped. Exit
 status: 0 solved (and applied), 1 the session failed or timed out (it is cancelled), 2 a
 request was refused (the server's reason is printed).
 """
@@ -53,6 +56,20 @@ class Progress:
             sys.stderr.write("\n")
 
 
+def capture(api, sid, progress, timeout):
+    """One view asked for (--manual): prints the cameras kept or why none was; a refusal of the
+    session itself (not collecting, gone) is raised."""
+    try:
+        cameras = api.capture(sid, timeout=min(timeout, 30.0))
+        progress.show("captured: %s" % (", ".join(cameras) or "no camera"))
+    except ApiError as error:
+        if error.status != 409:
+            raise
+        progress.show("not captured: %s" % error.message)
+    except TimeoutError as error:
+        progress.show("not captured: %s" % error)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--url", default="http://127.0.0.1:8080")
@@ -62,10 +79,12 @@ def main():
     parser.add_argument("--timeout", type=float, default=600, help="seconds to collect views before giving up")
     parser.add_argument("--no-apply", action="store_true", help="solve and report, but keep the calibration in use")
     parser.add_argument("--report", default="", help="write the quality report here (JSON)")
+    parser.add_argument("--manual", action="store_true", help="no automatic views: ask for one every --capture-every s")
+    parser.add_argument("--capture-every", type=float, default=1.0, help="--manual: seconds between captures")
     args = parser.parse_args()
 
     api = Rest(args.url, args.token)
-    body = {"mode": args.mode, "auto_capture": True}
+    body = {"mode": args.mode, "auto_capture": not args.manual}
     if args.cameras:
         body["cameras"] = args.cameras.split(",")
     try:
@@ -89,7 +108,11 @@ def main():
                       file=sys.stderr)
                 api.delete("/api/calibration/" + sid)
                 return 1
-            time.sleep(1.0)
+            if args.manual:
+                capture(api, sid, progress, max(1.0, deadline - time.time()))
+                time.sleep(args.capture_every)
+            else:
+                time.sleep(1.0)
         if p["state"] == "CALIBRATION_STATE_COLLECTING":
             api.post("/api/calibration/%s/solve" % sid)
         while p["state"] in ("CALIBRATION_STATE_COLLECTING", "CALIBRATION_STATE_SOLVING"):

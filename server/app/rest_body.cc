@@ -1,0 +1,85 @@
+#include "app/rest_body.h"
+
+#include <cmath>
+
+#include <google/protobuf/message.h>
+#include <google/protobuf/util/json_util.h>
+#include <nlohmann/json.hpp>
+
+namespace ttv {
+namespace {
+
+using json = nlohmann::json;
+
+// Non-finite or out-of-range numbers (1e400 parses as infinity), named by their path.
+Status CheckNumbers(const json& value, const std::string& path) {
+  if (value.is_number_float() && !std::isfinite(value.get<double>())) {
+    return Status::BadField(path, "must be a finite number");
+  }
+  if (value.is_object()) {
+    for (auto it = value.begin(); it != value.end(); ++it) {
+      TTV_RETURN_IF_ERROR(CheckNumbers(it.value(), path.empty() ? it.key() : path + "." + it.key()));
+    }
+  } else if (value.is_array()) {
+    for (size_t i = 0; i < value.size(); ++i) TTV_RETURN_IF_ERROR(CheckNumbers(value[i], StrCat(path, "[", i, "]")));
+  }
+  return Status::Ok();
+}
+
+// Protobuf's message without its code prefix ("INVALID_ARGUMENT:").
+std::string Clean(std::string message) {
+  const size_t colon = message.find(':');
+  if (colon != std::string::npos && message.substr(0, colon) == "INVALID_ARGUMENT") message = message.substr(colon + 1);
+  while (!message.empty() && message.front() == ' ') message.erase(0, 1);
+  return message;
+}
+
+}  // namespace
+
+Status ParseRequestBody(const net::HttpRequest& request, google::protobuf::Message* message) {
+  message->Clear();
+  if (request.body.find_first_not_of(" \t\r\n") == std::string::npos) return Status::Ok();
+  json parsed;
+  try {
+    parsed = json::parse(request.body);
+  } catch (const json::out_of_range& e) {
+    // "number overflow parsing '1e400'": named by the key just before that number.
+    const std::string what = e.what();
+    const size_t q = what.find('\'');
+    const std::string number = q == std::string::npos ? "" : what.substr(q + 1, what.rfind('\'') - q - 1);
+    std::string field = "a number";
+    const size_t at = number.empty() ? std::string::npos : request.body.find(number);
+    if (at != std::string::npos) {
+      const size_t close = request.body.rfind('"', at);
+      const size_t open = close == std::string::npos || close == 0 ? std::string::npos : request.body.rfind('"', close - 1);
+      if (open != std::string::npos) field = request.body.substr(open + 1, close - open - 1);
+    }
+    return Status::BadField(field, StrCat("out of range (", number, ")"));
+  } catch (const json::parse_error& e) {
+    // nlohmann's text: "[json.exception.parse_error.101] parse error at line 1, column 5: ...".
+    std::string what = e.what();
+    const size_t at = what.find("] ");
+    if (at != std::string::npos) what = what.substr(at + 2);
+    return Status::Invalid(StrCat("the body is not valid JSON (", what, ")"));
+  } catch (const json::exception& e) {
+    return Status::Invalid(StrCat("the body cannot be read: ", e.what()));
+  }
+  if (!parsed.is_object()) return Status::Invalid("the body must be a JSON object");
+  TTV_RETURN_IF_ERROR(CheckNumbers(parsed, ""));
+  google::protobuf::util::JsonParseOptions options;
+  options.ignore_unknown_fields = false;
+  const auto status = google::protobuf::util::JsonStringToMessage(request.body, message, options);
+  if (!status.ok()) return Status::Invalid(StrCat("the body: ", Clean(std::string(status.message()))));
+  return Status::Ok();
+}
+
+std::string ProtoJson(const google::protobuf::Message& message) {
+  std::string out;
+  google::protobuf::util::JsonPrintOptions options;
+  options.always_print_primitive_fields = true;
+  options.always_print_enums_as_ints = false;
+  (void)google::protobuf::util::MessageToJsonString(message, &out, options);
+  return out;
+}
+
+}  // namespace ttv

@@ -1,0 +1,22 @@
+// REST request bodies as proto messages (proto/ttvision/v1/rest.proto), parsed strictly: the body
+// must be one JSON object; an unknown field or a value of the wrong type is an error that names
+// it; numbers must be finite. Protobuf headers stay out: the message is forward-declared.
+#pragma once
+
+#include <string>
+
+#include "core/status.h"
+#include "net/router.h"
+
+namespace google::protobuf {
+class Message;
+}
+
+namespace ttv {
+
+// An empty body is {}. Errors are kInvalidArgument, their message naming the field.
+Status ParseRequestBody(const net::HttpRequest& request, google::protobuf::Message* message);
+// protobuf's JSON mapping with default values printed.
+std::string ProtoJson(const google::protobuf::Message& message);
+
+}  // namespace ttv

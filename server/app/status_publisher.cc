@@ -1,0 +1,209 @@
+#include "app/status_publisher.h"
+
+#include <condition_variable>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "app/rest_body.h"
+#include "core/thread_priority.h"
+#include "core/time.h"
+#include "net/hub.h"
+#include "pipeline/live_pipeline.h"
+#include "ttvision/v1/envelope.pb.h"
+
+#ifndef TTV_VERSION
+#define TTV_VERSION "0.0.0"
+#endif
+
+namespace ttv {
+namespace {
+
+constexpr uint32_t kSchemaVersion = 1;
+
+ttvision::v1::CameraState ToProto(CameraState state) {
+  switch (state) {
+    case CameraState::kStarting: return ttvision::v1::CAMERA_STATE_STARTING;
+    case CameraState::kStreaming: return ttvision::v1::CAMERA_STATE_STREAMING;
+    case CameraState::kStalled: return ttvision::v1::CAMERA_STATE_STALLED;
+    case CameraState::kDisconnected: return ttvision::v1::CAMERA_STATE_DISCONNECTED;
+    case CameraState::kError: return ttvision::v1::CAMERA_STATE_ERROR;
+  }
+  return ttvision::v1::CAMERA_STATE_UNSPECIFIED;
+}
+
+}  // namespace
+
+struct StatusPublisher::Impl {
+  LivePipeline* live = nullptr;
+  net::Hub* hub = nullptr;
+  StatusSources sources;
+  double interval_s = 1.0;
+  int64_t start_ns = 0;
+
+  std::thread thread;
+  std::mutex mutex;
+  std::condition_variable wake;
+  bool stopping = false;
+  bool woken = false;
+  std::vector<std::string> rig_names;  // of the last server_info
+  int last_activity = -1;
+
+  ttvision::v1::PipelineStatus Build() const {
+    ttvision::v1::PipelineStatus s;
+    const LiveStats stats = live->stats();
+    const net::HubStats hub_stats = hub->stats();
+    s.set_timestamp_ns(static_cast<uint64_t>(NowRealtimeNs()));
+    s.set_uptime_s(NanosToSeconds(NowRealtimeNs() - start_ns));
+    s.set_source(std::string(SourceTypeName(live->source().type())));
+    for (const CameraHealth& h : live->source().Health()) {
+      ttvision::v1::CameraStatus* c = s.add_cameras();
+      c->set_name(h.name);
+      c->set_state(ToProto(h.state));
+      c->set_fps(h.fps);
+      c->set_frames(h.frames);
+      c->set_frames_dropped(h.frames_dropped);
+      c->set_latency_p50_s(stats.capture_latency.p50_s + stats.processing.p50_s);
+      c->set_latency_p99_s(stats.capture_latency.p99_s + stats.processing.p99_s);
+      c->set_last_timestamp_ns(h.last_timestamp_ns < 0 ? 0 : static_cast<uint64_t>(h.last_timestamp_ns));
+      c->set_message(h.message);
+      c->set_exposure_s(h.exposure_s);
+      c->set_gain_db(h.gain_db);
+    }
+    s.set_fps(stats.fps);
+    s.set_latency_p50_s(stats.latency.p50_s);
+    s.set_latency_p99_s(stats.latency.p99_s);
+    s.set_frame_sets_processed(stats.frame_sets_processed);
+    s.set_frame_sets_dropped(stats.frame_sets_dropped);
+    s.set_clients(hub_stats.clients);
+    s.set_messages_dropped(hub_stats.messages_dropped);
+    s.set_capture_latency_p50_s(stats.capture_latency.p50_s);
+    s.set_capture_latency_p99_s(stats.capture_latency.p99_s);
+    s.set_processing_p50_s(stats.processing.p50_s);
+    s.set_processing_p99_s(stats.processing.p99_s);
+    if (sources.calibration_id) s.set_calibration_id(sources.calibration_id());
+    double rate = 0.0;
+    if (sources.recording && sources.recording(&rate)) {
+      s.set_recording(true);
+      s.set_recording_write_rate_bps(rate);
+    }
+    std::string detail;
+    const int activity = sources.activity ? sources.activity(&detail) : ttvision::v1::SERVER_ACTIVITY_SERVING;
+    s.set_activity(static_cast<ttvision::v1::ServerActivity>(activity));
+    s.set_activity_detail(detail);
+    return s;
+  }
+
+  void SetServerInfo() {
+    const Rig rig = live->source().rig();
+    ttvision::v1::Envelope e;
+    ttvision::v1::ServerInfo* info = e.mutable_server_info();
+    info->set_schema_version(kSchemaVersion);
+    info->set_server_version(TTV_VERSION);
+    info->set_frame_rate(rig.frame_rate);
+    info->set_source(std::string(SourceTypeName(live->source().type())));
+    info->set_start_time_ns(static_cast<uint64_t>(start_ns));
+    rig_names.clear();
+    for (const RigCamera& c : rig.cameras) {
+      ttvision::v1::CameraSummary* summary = info->add_cameras();
+      summary->set_name(c.model.name);
+      summary->set_role(std::string(CameraRoleName(c.role)));
+      summary->set_image_width(static_cast<uint32_t>(c.model.image_width));
+      summary->set_image_height(static_cast<uint32_t>(c.model.image_height));
+      summary->set_frame_rate(rig.frame_rate);
+      rig_names.push_back(c.model.name);
+    }
+    for (int t = 0; t < net::kTopicCount; ++t) {
+      if (static_cast<net::Topic>(t) != net::Topic::kServerInfo) {
+        info->add_topics(std::string(net::TopicName(static_cast<net::Topic>(t))));
+      }
+    }
+    e.set_publish_time_ns(static_cast<uint64_t>(NowRealtimeNs()));
+    auto body = std::make_shared<std::string>();
+    e.SerializeToString(body.get());
+    hub->SetServerInfo(std::move(body));
+  }
+
+  void PublishOnce() {
+    auto e = std::make_shared<ttvision::v1::Envelope>();
+    *e->mutable_status() = Build();
+    last_activity = e->status().activity();
+    e->set_publish_time_ns(static_cast<uint64_t>(NowRealtimeNs()));
+    hub->Publish(e);
+    // A new rig (another scenario) gets a new server_info for the clients that join.
+    const Rig rig = live->source().rig();
+    bool changed = rig.cameras.size() != rig_names.size();
+    for (size_t i = 0; !changed && i < rig.cameras.size(); ++i) changed = rig.cameras[i].model.name != rig_names[i];
+    if (changed) SetServerInfo();
+    if (sources.on_status) sources.on_status(e);
+  }
+
+  void Loop() {
+    SetCurrentThreadName("status");
+    using Clock = std::chrono::steady_clock;
+    const auto interval = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(interval_s));
+    Clock::time_point next = Clock::now() + interval;
+    std::unique_lock<std::mutex> lock(mutex);
+    while (!stopping) {
+      // Every interval, or at once when woken; the activity is looked at every 50 ms.
+      const Clock::time_point until =
+          std::min(next, Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::milliseconds(50)));
+      wake.wait_until(lock, until, [&] { return stopping || woken; });
+      if (stopping) return;
+      const bool woke = woken;
+      woken = false;
+      lock.unlock();
+      std::string detail;
+      const int activity = sources.activity ? sources.activity(&detail) : ttvision::v1::SERVER_ACTIVITY_SERVING;
+      if (woke || activity != last_activity || std::chrono::steady_clock::now() >= next) {
+        PublishOnce();
+        next = std::chrono::steady_clock::now() + interval;
+      }
+      lock.lock();
+    }
+  }
+};
+
+StatusPublisher::StatusPublisher(LivePipeline* live, net::Hub* hub, StatusSources sources, double interval_s,
+                                 int64_t start_ns)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->live = live;
+  impl_->hub = hub;
+  impl_->sources = std::move(sources);
+  impl_->interval_s = interval_s;
+  impl_->start_ns = start_ns;
+  impl_->SetServerInfo();
+  std::string detail;
+  impl_->last_activity = impl_->sources.activity ? impl_->sources.activity(&detail) : ttvision::v1::SERVER_ACTIVITY_SERVING;
+  Impl* p = impl_.get();
+  impl_->thread = std::thread([p] { p->Loop(); });
+}
+
+StatusPublisher::~StatusPublisher() { Stop(); }
+
+void StatusPublisher::AddRoutes(net::Router* router) {
+  Impl* impl = impl_.get();
+  router->Add("GET", "/api/status", [impl](const net::HttpRequest&) {
+    return net::HttpResponse::Json(200, ProtoJson(impl->Build()));
+  });
+}
+
+ttvision::v1::PipelineStatus StatusPublisher::Build() const { return impl_->Build(); }
+
+void StatusPublisher::Wake() {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  impl_->woken = true;
+  impl_->wake.notify_all();
+}
+
+void StatusPublisher::Stop() {
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    if (impl_->stopping) return;
+    impl_->stopping = true;
+    impl_->wake.notify_all();
+  }
+  if (impl_->thread.joinable()) impl_->thread.join();
+}
+
+}  // namespace ttv
