@@ -309,7 +309,7 @@ struct CalibrationService::Impl {
 HttpResponse CalibrationService::Impl::Start(const HttpRequest& request) {
   calib::SessionOptions options = config.calibration.session;
   const Status read = ReadBody(request, &options);
-  if (!read.ok()) return Invalid(read.message());
+  if (!read.ok()) return BodyError(read);
   std::string id;
   {
     std::lock_guard<std::mutex> lock(mutex);

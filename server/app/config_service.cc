@@ -162,12 +162,11 @@ struct ConfigService::Impl {
     std::lock_guard<std::mutex> one_at_a_time(patch_mutex);
     HttpRequest request;
     request.body = body_text;
-    ttvision::v1::CameraControlRequest unused;
     json patch;
     {
-      // Valid JSON, an object, finite numbers (the proto parse would reject the keys).
-      const Status shape = ParseRequestBody(request, &unused);
-      if (!shape.ok() && shape.message().find("the body: ") == std::string::npos) return Invalid(shape.message());
+      // Valid JSON, an object, finite numbers; the keys are the config loader's to check.
+      const Status shape = CheckJsonObject(body_text);
+      if (!shape.ok()) return BodyError(shape);
       patch = body_text.find_first_not_of(" \t\r\n") == std::string::npos ? json::object() : json::parse(body_text);
     }
     std::vector<std::pair<std::string, CameraControl>> controls;
@@ -183,7 +182,7 @@ struct ConfigService::Impl {
     for (const std::string& key : keys) {
       if (std::find(live_keys.begin(), live_keys.end(), key) == live_keys.end()) not_live.push_back(key);
     }
-    Result<AppConfig> patched = Status::Ok();
+    Result<AppConfig> patched = Status::Invalid("not read");
     {
       std::lock_guard<std::mutex> lock(mutex);
       patched = config;
@@ -201,8 +200,11 @@ struct ConfigService::Impl {
         patched = LoadAppConfigFromText(out.c_str(), kPatchName, config.base_dir);
       }
     }
-    // The loader names unknown keys, wrong types and values out of range.
-    if (!patched.ok()) return Invalid(WithoutLine(patched.status().message()));
+    // The loader names unknown keys, wrong types and values out of range; a key that exists but is
+    // not live is a 409 whatever else the loader says of it.
+    if (!patched.ok() && (not_live.empty() || patched.status().message().find("unknown key") != std::string::npos)) {
+      return Invalid(WithoutLine(patched.status().message()));
+    }
     if (!not_live.empty()) {
       return HttpResponse::Error(409, "not_live",
                                  not_live.front() +
@@ -275,12 +277,19 @@ struct ConfigService::Impl {
   HttpResponse SwitchScenario(const HttpRequest& request) {
     ttvision::v1::ScenarioRequest body;
     const Status parsed = ParseRequestBody(request, &body);
-    if (!parsed.ok()) return Invalid(parsed.message());
+    if (!parsed.ok()) return BodyError(parsed);
     if (body.scenario().empty()) return Invalid("scenario: a scenario name or file is required");
+    if (body.scenario().size() > 1024 ||
+        std::any_of(body.scenario().begin(), body.scenario().end(), [](char c) { return static_cast<unsigned char>(c) < 0x20; })) {
+      return Invalid("scenario: must be a name or a path of printable characters, at most 1024");
+    }
     if (body.has_seed() && body.seed() < 0) return Invalid(StrCat("seed: must be an integer >= 0, got ", body.seed()));
     const int64_t seed = body.has_seed() ? body.seed() : 1;
     const Status status = live->source().SwitchScenario(body.scenario(), seed);
-    if (!status.ok()) return ErrorFrom(status);
+    // Any source but the simulated rig: 409; a scenario that cannot be read: the client's error.
+    if (!status.ok()) {
+      return status.code() == StatusCode::kFailedPrecondition ? ErrorFrom(status) : Invalid(status.ToString());
+    }
     return HttpResponse::Json(202, json{{"scenario", body.scenario()}, {"seed", seed}, {"state", "switching"}}.dump());
   }
 };

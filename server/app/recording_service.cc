@@ -135,7 +135,7 @@ struct RecordingService::Impl {
   HttpResponse Start(const HttpRequest& request) {
     RecordingRequest r;
     const Status read = ReadStartBody(request, &r);
-    if (!read.ok()) return HttpResponse::Error(400, "invalid_argument", read.ToString());
+    if (!read.ok()) return BodyError(read);
     const Rig rig = live->source().rig();
     for (const std::string& name : r.cameras) {
       if (rig.Find(name) == nullptr) return HttpResponse::Error(400, "invalid_argument", "cameras: no camera " + name);

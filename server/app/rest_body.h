@@ -16,6 +16,11 @@ namespace ttv {
 
 // An empty body is {}. Errors are kInvalidArgument, their message naming the field.
 Status ParseRequestBody(const net::HttpRequest& request, google::protobuf::Message* message);
+// Only the shape: one JSON object (or nothing) with finite numbers.
+Status CheckJsonObject(const std::string& body);
+// A ParseRequestBody (or a later check's) error as the 400: code bad_json when the body is not
+// one JSON object, else invalid_argument.
+net::HttpResponse BodyError(const Status& status);
 // protobuf's JSON mapping with default values printed.
 std::string ProtoJson(const google::protobuf::Message& message);
 

@@ -91,7 +91,7 @@ struct ServerApp::Impl {
       if (presented.empty()) {
         ttvision::v1::SessionRequest body;
         const Status parsed = ParseRequestBody(request, &body);
-        if (!parsed.ok()) return HttpResponse::Error(400, "invalid_argument", parsed.message());
+        if (!parsed.ok()) return BodyError(parsed);
         presented = body.token();
       }
       if (!auth->CheckToken(presented)) return HttpResponse::Error(401, "unauthorized", "wrong or missing token");

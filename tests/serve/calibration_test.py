@@ -105,6 +105,21 @@ class CalibrationTest(unittest.TestCase):
         self.assertIn("no previous", reply["error"]["message"])
         self.assertEqual(self.rig(), before)
 
+    def capture(self, sid, timeout=30):
+        """POST .../capture answers 202 with a capture_id; its result (lastCapture) follows.
+        Returns (200, lastCapture) when views were kept, else (409, lastCapture)."""
+        status, reply = self.rest("POST", "/api/calibration/%s/capture" % sid)
+        self.assertEqual(status, 202, reply)
+        capture_id = reply["capture_id"]
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            _, p = self.rest("GET", "/api/calibration/%s" % sid)
+            last = p.get("lastCapture", {})
+            if last.get("captureId") == capture_id and last.get("done"):
+                return (200 if last.get("ok") else 409), last
+            time.sleep(0.1)
+        self.fail("capture %s of %s never finished" % (capture_id, sid))
+
     def test_2_no_board_in_view_and_too_few_views_fail_and_change_nothing(self):
         before = self.rig()
         # A board the scene does not show (its ChArUco board has DICT_4X4_50 markers): never found.
@@ -116,9 +131,9 @@ class CalibrationTest(unittest.TestCase):
         status, reply = self.rest("POST", "/api/calibration", {"mode": "full"})
         self.assertEqual(status, 409, reply)
         self.assertIn(sid, reply["error"]["message"])
-        status, reply = self.rest("POST", "/api/calibration/%s/capture" % sid)
+        status, reply = self.capture(sid)
         self.assertEqual(status, 409, reply)
-        self.assertIn("not found", reply["error"]["message"])
+        self.assertIn("not found", reply["message"])
         self.assertEqual(self.rest("POST", "/api/calibration/%s/apply" % sid)[0], 409)
         self.assertEqual(self.rest("POST", "/api/calibration/%s/solve" % sid)[0], 202)
         p = self.wait_state(sid, ["CALIBRATION_STATE_FAILED", "CALIBRATION_STATE_SOLVED"], 30)
@@ -135,10 +150,10 @@ class CalibrationTest(unittest.TestCase):
         last = None
         deadline = time.time() + 60
         while captured < 2 and time.time() < deadline:
-            status, reply = self.rest("POST", "/api/calibration/%s/capture" % sid)
+            status, reply = self.capture(sid)
             last = (status, reply)
             if status == 200:
-                self.assertEqual(reply["captured"], ["cam0"])
+                self.assertEqual(reply["cameras"], ["cam0"])
                 captured += 1
                 time.sleep(1.0)  # the next pose
         self.assertEqual(captured, 2, last)

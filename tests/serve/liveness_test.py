@@ -8,6 +8,8 @@ Checks (only properties that hold on a busy two-core machine, no rates):
   - the largest gap between consecutive ball messages of one track (non-zero track_id, the
     earlier message not track_ended) is under 100 ms, at the robot's receipt;
   - no message carries a track_id after that track's track_ended message;
+  - a live config patch (detector threshold, hitting plane) does not end the ball track alive
+    then (checked over all patches: ended at fewer than half of them);
   - with no seq gap, every track that ended before the run did has a track_ended message;
   - the robot saw tracks (>= 5) and ball messages (>= 500); every message decodes as an Envelope;
   - the server is alive, its stderr has no crash, and SIGTERM ends it with 0.
@@ -150,6 +152,22 @@ class RobotClient:
         return self
 
 
+def tracks_ended_at(records, moments, before_s=0.05, after_s=0.06):
+    """For each (start, end) moment with a ball track alive just before it: whether that track
+    ended (track_ended) within `after_s` of the end. Returns (alive, ended)."""
+    balls = [r for r in records if r[3] == "ball" and r[4] != 0]
+    alive = ended = 0
+    for t0, t1 in moments:
+        before = [r for r in balls if t0 - before_s <= r[0] <= t0]
+        if not before or before[-1][5]:
+            continue
+        track = before[-1][4]
+        alive += 1
+        if any(r[4] == track and r[5] and t0 <= r[0] <= t1 + after_s for r in balls):
+            ended += 1
+    return alive, ended
+
+
 def ball_figures(records, t0=None, t1=None):
     """The ball stream as a robot sees it, over receipt times [t0, t1] (monotonic; None: all)."""
     recs = [r for r in records if (t0 is None or r[0] >= t0) and (t1 is None or r[0] <= t1)]
@@ -212,6 +230,7 @@ class TimedRest:
         self.samples = collections.defaultdict(list)
         self.statuses = collections.defaultdict(collections.Counter)
         self.failures = []
+        self.patches = []  # (monotonic start, end) of each live config patch the storm sent
         self.lock = threading.Lock()
 
     def call(self, method, path, body=None, expect=(200,), route=None, auth=True):
@@ -265,9 +284,10 @@ READ_PATHS = ("/healthz", "/api/status", "/api/rig", "/api/config", "/api/calibr
 
 def storm(rest, seconds, rally_s=3.0, notes=None, capture_wait_s=6.0, alive=None):
     """The REST storm: cycles of calibration start / capture / cancel, start / apply (409) /
-    rollback / cancel, a live config patch of the detector threshold and of the hitting plane, every
-    read endpoint, and a recording (images none, once preview) that runs through `rally_s` of rally
-    (the scene is the rally again between calibration sessions) before it is stopped. `notes`
+    rollback / cancel, every read endpoint, and a recording (images none, once preview) that
+    runs through `rally_s` of rally (the scene is the rally again between calibration sessions)
+    before it is stopped, with a live config patch of the detector threshold and one of the
+    hitting plane at a third and two thirds of the rally. `notes`
     (a list) gets what is worth printing but not a failure; `alive` (a callable) ends the storm
     when the server is gone."""
     notes = notes if notes is not None else []
@@ -311,11 +331,6 @@ def storm(rest, seconds, rally_s=3.0, notes=None, capture_wait_s=6.0, alive=None
             rest.call("POST", "/api/calibration/%s/apply" % sid, expect=(409,), route="/api/calibration/{id}/apply")
             rest.call("POST", "/api/calibration/rollback", expect=(200, 409))
             rest.call("DELETE", "/api/calibration/%s" % sid, expect=(200,), route="/api/calibration/{id}")
-        # Live config.
-        rest.call("PATCH", "/api/config", {"ball": {"detector": {"min_score": scores[cycle % len(scores)]}}},
-                  route="/api/config (ball.detector.min_score)")
-        rest.call("PATCH", "/api/config", {"ball": {"tracker": {"forecast": {"hitting_plane_x": 1.4 + 0.1 * (cycle % 2)}}}},
-                  route="/api/config (hitting_plane_x)")
         # Every read.
         for path in READ_PATHS:
             rest.call("GET", path)
@@ -329,10 +344,24 @@ def storm(rest, seconds, rally_s=3.0, notes=None, capture_wait_s=6.0, alive=None
         status, r = rest.call("POST", "/api/recordings", {"images": images}, expect=(201,),
                               route="/api/recordings (%s)" % images)
         rid = r.get("id") if status == 201 and isinstance(r, dict) else None
-        rally_end = min(end, time.monotonic() + rally_s)
+        # The rally plays; live config patches in the middle of it (the tracks must live through
+        # them), /api/status now and then.
+        rally_start = time.monotonic()
+        rally_end = min(end, rally_start + rally_s)
+        patches = [({"ball": {"detector": {"min_score": scores[cycle % len(scores)]}}}, "ball.detector.min_score"),
+                   ({"ball": {"tracker": {"forecast": {"hitting_plane_x": 1.4 + 0.1 * (cycle % 2)}}}}, "hitting_plane_x")]
         while time.monotonic() < rally_end:
-            time.sleep(min(0.5, max(0.0, rally_end - time.monotonic())))
-            rest.call("GET", "/api/status")
+            time.sleep(min(0.25, max(0.0, rally_end - time.monotonic())))
+            due = rally_start + rally_s * (3 - len(patches)) / 3.0
+            if patches and time.monotonic() >= due:
+                body, name = patches.pop(0)
+                t0 = time.monotonic()
+                rest.call("PATCH", "/api/config", body, route="/api/config (%s)" % name)
+                rest.patches.append((t0, time.monotonic()))
+            else:
+                rest.call("GET", "/api/status")
+        for body, name in patches:  # the storm's end came first
+            rest.call("PATCH", "/api/config", body, route="/api/config (%s)" % name)
         if rid:
             status, r = rest.call("POST", "/api/recordings/%s/stop" % rid, expect=(200, 202),
                                   route="/api/recordings/{id}/stop")
@@ -412,11 +441,19 @@ def main():
         time.sleep(1.0)
         robot.stop()
         ball = ball_figures(robot.records)
+        patched_alive, patched_ended = tracks_ended_at(robot.records, rest.patches)
         alive = server.process.poll() is None
         for note in notes:
             print("note: " + note, file=sys.stderr)
         print_summary("liveness: %d storm cycles over %.1f s" % (cycles, storm_s), ball, rest.summary())
+        print("live config patches: %d, a ball track alive at %d of them, %d of those ended at the patch" % (
+            len(rest.patches), patched_alive, patched_ended), file=sys.stderr)
         failures += rest.failures
+        # A patch of a detector threshold or the hitting plane keeps the tracks: a track ends at
+        # a patch only by chance (a track lives ~0.5 s), never at most of them.
+        if patched_alive >= 4 and patched_ended * 2 > patched_alive:
+            failures.append("ball tracks ended at %d of the %d live config patches sent while one was alive "
+                            "(a patch must not restart tracks)" % (patched_ended, patched_alive))
         if robot.errors:
             failures.append("robot client: " + "; ".join(robot.errors))
         if robot.undecodable:

@@ -18,8 +18,9 @@ client, drops) as JSON on stderr.
     python3 tests/serve/load_test.py --binary build/bin/ttvision --proto-python build/python
 
 --figures (a quiet machine, not ctest): the default rig size (480x384), 50 readers and the
-stalled client, and a robot client (ball,prediction) in its own process; prints the rate change
-in % and the robot's ball latency (receipt minus timestamp_ns, the end of exposure) p50/p99
+stalled client (the readers at niceness 10, so that their own Python work does not starve the
+robot or the server), and a robot client (ball,prediction) in its own process; prints the rate
+change in % and the robot's ball latency (receipt minus timestamp_ns, the end of exposure) p50/p99
 without and with the readers. --storm adds the REST storm of liveness_test.py while the readers
 run and prints the robot's latency during it:
 
@@ -46,6 +47,9 @@ from server_process import ServerProcess  # noqa: E402
 
 DROPPABLE = ("ball", "prediction", "racket", "image")  # Envelope payloads of ball, prediction, racket, preview
 KEPT = ("status", "stroke", "calibration", "recording", "server_info")  # never dropped
+# --figures: the readers run at this niceness, so that on a small machine their own Python work
+# does not starve the robot client (its latency is the server's, not the test's) or the server.
+READER_NICE = 10
 
 
 def status(base):
@@ -67,62 +71,70 @@ def sample_fps(server, seconds):
     return fps, rss, b
 
 
-def reader_process(url, clients, seconds, proto_python, out_queue):
-    """`clients` readers of the full stream in one process; each decodes every message and keeps
-    what the checks need: counts, seq gaps, the never-dropped messages (by content) and the span
-    of publish times it saw."""
+def reader_process(url, clients, seconds, proto_python, out_queue, nice=0):
+    """`clients` readers of the full stream in one process. Each keeps every frame it got and
+    decodes them all once the readers are done (so that decoding does not take the machine from
+    the pipeline while its rate is measured), keeping what the checks need: counts, seq gaps, the
+    never-dropped messages (by content) and the span of publish times it saw."""
+    if nice:
+        os.nice(nice)
     sys.path.insert(0, proto_python)
     import websockets
     from ttvision.v1 import envelope_pb2
 
     async def one():
-        r = {"messages": 0, "bytes": 0, "undecodable": [], "gaps": 0, "gap_events": 0, "out_of_order": 0,
-             "kinds": {}, "kept": [], "stroke_ids": [], "first_pub": None, "last_pub": None, "error": ""}
+        frames, error = [], ""
         try:
             async with websockets.connect(url, max_size=16 << 20, ping_interval=None, open_timeout=30) as ws:
                 end = time.monotonic() + seconds
-                last_seq = None
                 while time.monotonic() < end:
                     try:
-                        frame = await asyncio.wait_for(ws.recv(), max(0.01, end - time.monotonic()))
+                        frames.append(await asyncio.wait_for(ws.recv(), max(0.01, end - time.monotonic())))
                     except asyncio.TimeoutError:
                         break
-                    r["messages"] += 1
-                    r["bytes"] += len(frame)
-                    e = envelope_pb2.Envelope()
-                    try:
-                        if not isinstance(frame, bytes):
-                            raise ValueError("a text frame")
-                        e.ParseFromString(frame)
-                    except Exception as error:
-                        r["undecodable"].append(str(error)[:100])
-                        continue
-                    kind = e.WhichOneof("payload")
-                    r["kinds"][kind] = r["kinds"].get(kind, 0) + 1
-                    if last_seq is not None:
-                        if e.seq > last_seq + 1:
-                            r["gaps"] += e.seq - last_seq - 1
-                            r["gap_events"] += 1
-                        elif e.seq <= last_seq:
-                            r["out_of_order"] += 1
-                    last_seq = e.seq
-                    if kind != "server_info":
-                        pub = e.publish_time_ns
-                        r["first_pub"] = pub if r["first_pub"] is None else min(r["first_pub"], pub)
-                        r["last_pub"] = pub if r["last_pub"] is None else max(r["last_pub"], pub)
-                    if kind in ("status", "stroke"):
-                        payload = getattr(e, kind).SerializeToString(deterministic=True)
-                        r["kept"].append((kind, e.publish_time_ns, hashlib.sha1(payload).hexdigest()[:16]))
-                    if kind == "stroke":
-                        r["stroke_ids"].append(e.stroke.stroke_id)
-        except Exception as error:
-            r["error"] = "%s: %s" % (type(error).__name__, error)
+        except Exception as e:
+            error = "%s: %s" % (type(e).__name__, e)
+        return frames, error
+
+    def decode(frames, error):
+        r = {"messages": len(frames), "bytes": sum(len(f) for f in frames), "undecodable": [], "gaps": 0,
+             "gap_events": 0, "out_of_order": 0, "kinds": {}, "kept": [], "stroke_ids": [], "first_pub": None,
+             "last_pub": None, "error": error}
+        last_seq = None
+        for frame in frames:
+            e = envelope_pb2.Envelope()
+            try:
+                if not isinstance(frame, bytes):
+                    raise ValueError("a text frame")
+                e.ParseFromString(frame)
+            except Exception as error:
+                r["undecodable"].append(str(error)[:100])
+                continue
+            kind = e.WhichOneof("payload")
+            r["kinds"][kind] = r["kinds"].get(kind, 0) + 1
+            if last_seq is not None:
+                if e.seq > last_seq + 1:
+                    r["gaps"] += e.seq - last_seq - 1
+                    r["gap_events"] += 1
+                elif e.seq <= last_seq:
+                    r["out_of_order"] += 1
+            last_seq = e.seq
+            if kind != "server_info":
+                pub = e.publish_time_ns
+                r["first_pub"] = pub if r["first_pub"] is None else min(r["first_pub"], pub)
+                r["last_pub"] = pub if r["last_pub"] is None else max(r["last_pub"], pub)
+            if kind in ("status", "stroke"):
+                payload = getattr(e, kind).SerializeToString(deterministic=True)
+                r["kept"].append((kind, e.publish_time_ns, hashlib.sha1(payload).hexdigest()[:16]))
+            if kind == "stroke":
+                r["stroke_ids"].append(e.stroke.stroke_id)
         return r
 
     async def all_clients():
         return await asyncio.gather(*[one() for _ in range(clients)])
 
-    out_queue.put(asyncio.run(all_clients()))
+    got = asyncio.run(all_clients())
+    out_queue.put([decode(frames, error) for frames, error in got])
 
 
 def stalled_client(port):
@@ -209,7 +221,8 @@ def main():
         out = multiprocessing.Queue()
         per = args.clients // args.processes
         workers = [multiprocessing.Process(target=reader_process,
-                                           args=(server.ws, per, reader_seconds, args.proto_python, out))
+                                           args=(server.ws, per, reader_seconds, args.proto_python, out,
+                                                 READER_NICE if args.figures else 0))
                    for _ in range(args.processes)]
         for w in workers:
             w.start()

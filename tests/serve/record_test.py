@@ -74,7 +74,14 @@ class RecordTest(unittest.TestCase):
         status, body, _ = self.rest("POST", "/api/recordings", {"images": "none"})
         self.assertEqual(status, 409)  # one at a time
         status, stopped, _ = self.rest("POST", "/api/recordings/%s/stop" % rid)
-        self.assertEqual(status, 200, stopped)
+        # A lossless file may take longer than the stop waits to close: 202 (stopping), then the
+        # list shows it stopped.
+        self.assertIn(status, (200, 202), stopped)
+        deadline = time.time() + 60
+        while stopped["state"] != "RECORDING_STATE_STOPPED" and time.time() < deadline:
+            time.sleep(0.2)
+            _, listed, _ = self.rest("GET", "/api/recordings")
+            stopped = next(r for r in listed["recordings"] if r["id"] == rid)
         self.assertEqual(stopped["state"], "RECORDING_STATE_STOPPED")
         self.assertGreater(int(stopped["images"]), 100)
         self.assertEqual(int(stopped["imagesDropped"]), 0)
