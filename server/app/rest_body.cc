@@ -17,6 +17,7 @@ Status CheckNumbers(const json& value, const std::string& path) {
   if (value.is_number_float() && !std::isfinite(value.get<double>())) {
     return Status::BadField(path, "must be a finite number");
   }
+  if (value.is_null()) return Status::BadField(path.empty() ? "the body" : path, "must be a value, not null");
   if (value.is_object()) {
     for (auto it = value.begin(); it != value.end(); ++it) {
       TTV_RETURN_IF_ERROR(CheckNumbers(it.value(), path.empty() ? it.key() : path + "." + it.key()));

@@ -229,8 +229,10 @@ Result<SessionSolution> SolveViews(const SessionOptions& options, const Rig& rig
       for (const View& v : views) {
         if (v.camera == c) mine.push_back(v);
       }
-      Result<IntrinsicsResult> r =
-          CalibrateIntrinsics(options.board, options.intrinsics, rig.cameras[c].model, mine);
+      // The step is complete at intrinsics_views: the solver takes that many (4 at the least).
+      IntrinsicsOptions intrinsics = options.intrinsics;
+      intrinsics.min_views = std::min(intrinsics.min_views, std::max(4, options.intrinsics_views));
+      Result<IntrinsicsResult> r = CalibrateIntrinsics(options.board, intrinsics, rig.cameras[c].model, mine);
       if (!r.ok()) return r.status().WithPrefix(rig.cameras[c].model.name);
       CameraModel& m = out.rig.cameras[c].model;
       m.fx = r->model.fx;

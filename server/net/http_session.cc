@@ -190,6 +190,13 @@ void HttpSession::Handle(http::request<http::string_body>&& request) {
       (q != std::string_view::npos && !ParseQuery(target.substr(q + 1), &in.query))) {
     return SendError(400, "bad_path", "malformed percent-encoding in the request target", keep_alive);
   }
+  {
+    // An escaped slash would change how the path splits into segments after decoding.
+    const std::string_view raw = target.substr(0, q);
+    if (raw.find("%2F") != std::string_view::npos || raw.find("%2f") != std::string_view::npos) {
+      return SendError(400, "bad_path", "escaped slashes (%2F) are not allowed in a path", keep_alive);
+    }
+  }
   if (in.path.empty() || in.path[0] != '/') {
     return SendError(400, "bad_path", "the request target must be an absolute path", keep_alive);
   }

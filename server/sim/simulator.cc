@@ -1,5 +1,8 @@
 #include "sim/simulator.h"
 
+#include <algorithm>
+#include <cctype>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -64,24 +67,42 @@ Status SimulatorOptions::Check() const {
 
 Result<SimulatorOptions> LoadScenario(const std::string& name_or_file,
                                       const std::string& scenarios_dir) {
+  std::error_code ec;
+  const bool is_file = name_or_file.find('/') != std::string::npos || name_or_file.ends_with(".yaml") ||
+                       name_or_file.ends_with(".yml");
   std::string path = name_or_file;
-  if (!fs::exists(path) && name_or_file.find('/') == std::string::npos &&
-      name_or_file.find(".yaml") == std::string::npos) {
-    // Outside the source tree, fall back to the scenarios the build came from.
+  if (!is_file) {
+    // A name: looked up in the scenarios folder (outside the source tree, the one the build came
+    // from).
+    const bool valid = !name_or_file.empty() && name_or_file.size() <= 64 &&
+                       std::all_of(name_or_file.begin(), name_or_file.end(), [](char c) {
+                         return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+                       });
     const std::string scenarios_dir_used = ResolveConfigPath(scenarios_dir);
     path = scenarios_dir_used + "/" + name_or_file + ".yaml";
-    if (!fs::exists(path)) {
+    if (!valid || !fs::is_regular_file(path, ec)) {
       std::string known;
-      if (fs::is_directory(scenarios_dir_used)) {
-        for (const auto& entry : fs::directory_iterator(scenarios_dir_used)) {
+      if (fs::is_directory(scenarios_dir_used, ec)) {
+        for (const auto& entry : fs::directory_iterator(scenarios_dir_used, ec)) {
           if (entry.path().extension() == ".yaml") {
             known += (known.empty() ? "" : " | ") + entry.path().stem().string();
           }
         }
       }
-      return Status::NotFound(StrCat("unknown scenario \"", name_or_file, "\" (", known,
-                                     ", or a .yaml file)"));
+      const std::string shown = name_or_file.size() > 64 ? name_or_file.substr(0, 64) + "..." : name_or_file;
+      return Status::NotFound(StrCat("unknown scenario \"", shown, "\" (", known, ", or a .yaml file)"));
     }
+  } else {
+    // A file: a regular .yaml file of at most 1 MiB (never a device, a folder or anything else
+    // whose content an error message could quote).
+    if (!name_or_file.ends_with(".yaml") && !name_or_file.ends_with(".yml")) {
+      return Status::Invalid("a scenario file must end in .yaml or .yml");
+    }
+    if (name_or_file.size() > 4096 || !fs::is_regular_file(path, ec)) {
+      return Status::NotFound(StrCat("no scenario file ", name_or_file.substr(0, 256)));
+    }
+    const uintmax_t size = fs::file_size(path, ec);
+    if (ec || size > (1u << 20)) return Status::Invalid(StrCat(name_or_file, ": a scenario file is at most 1 MiB"));
   }
   Result<ConfigReader> reader = ConfigReader::FromFile(path);
   if (!reader.ok()) return reader.status();

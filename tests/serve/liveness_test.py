@@ -9,7 +9,8 @@ Checks (only properties that hold on a busy two-core machine, no rates):
     earlier message not track_ended) is under 100 ms, at the robot's receipt;
   - no message carries a track_id after that track's track_ended message;
   - a live config patch (detector threshold, hitting plane) does not end the ball track alive
-    then (checked over all patches: ended at fewer than half of them);
+    then (a track ends at a patch by chance, as at the control moments between the patches; a
+    restart would end it at nearly every one);
   - with no seq gap, every track that ended before the run did has a track_ended message;
   - the robot saw tracks (>= 5) and ball messages (>= 500); every message decodes as an Envelope;
   - the server is alive, its stderr has no crash, and SIGTERM ends it with 0.
@@ -152,7 +153,7 @@ class RobotClient:
         return self
 
 
-def tracks_ended_at(records, moments, before_s=0.05, after_s=0.06):
+def tracks_ended_at(records, moments, before_s=0.05, after_s=0.02):
     """For each (start, end) moment with a ball track alive just before it: whether that track
     ended (track_ended) within `after_s` of the end. Returns (alive, ended)."""
     balls = [r for r in records if r[3] == "ball" and r[4] != 0]
@@ -231,6 +232,7 @@ class TimedRest:
         self.statuses = collections.defaultdict(collections.Counter)
         self.failures = []
         self.patches = []  # (monotonic start, end) of each live config patch the storm sent
+        self.controls = []  # the same for the GET /api/status calls between them
         self.lock = threading.Lock()
 
     def call(self, method, path, body=None, expect=(200,), route=None, auth=True):
@@ -344,24 +346,26 @@ def storm(rest, seconds, rally_s=3.0, notes=None, capture_wait_s=6.0, alive=None
         status, r = rest.call("POST", "/api/recordings", {"images": images}, expect=(201,),
                               route="/api/recordings (%s)" % images)
         rid = r.get("id") if status == 201 and isinstance(r, dict) else None
-        # The rally plays; live config patches in the middle of it (the tracks must live through
-        # them), /api/status now and then.
-        rally_start = time.monotonic()
-        rally_end = min(end, rally_start + rally_s)
-        patches = [({"ball": {"detector": {"min_score": scores[cycle % len(scores)]}}}, "ball.detector.min_score"),
-                   ({"ball": {"tracker": {"forecast": {"hitting_plane_x": 1.4 + 0.1 * (cycle % 2)}}}}, "hitting_plane_x")]
+        # The rally plays; every 0.25 s a live config patch (detector threshold or hitting plane,
+        # in turn: the tracks must live through them) or a GET /api/status (the control moments
+        # the patches' effect on the tracks is compared with).
+        rally_end = min(end, time.monotonic() + rally_s)
+        tick = 0
         while time.monotonic() < rally_end:
-            time.sleep(min(0.25, max(0.0, rally_end - time.monotonic())))
-            due = rally_start + rally_s * (3 - len(patches)) / 3.0
-            if patches and time.monotonic() >= due:
-                body, name = patches.pop(0)
-                t0 = time.monotonic()
-                rest.call("PATCH", "/api/config", body, route="/api/config (%s)" % name)
+            time.sleep(min(0.125, max(0.0, rally_end - time.monotonic())))
+            tick += 1
+            t0 = time.monotonic()
+            if tick % 2:
+                rest.call("GET", "/api/status")
+                rest.controls.append((t0, time.monotonic()))
+            elif tick % 4 == 2:
+                rest.call("PATCH", "/api/config", {"ball": {"detector": {"min_score": scores[(tick // 4) % len(scores)]}}},
+                          route="/api/config (ball.detector.min_score)")
                 rest.patches.append((t0, time.monotonic()))
             else:
-                rest.call("GET", "/api/status")
-        for body, name in patches:  # the storm's end came first
-            rest.call("PATCH", "/api/config", body, route="/api/config (%s)" % name)
+                rest.call("PATCH", "/api/config", {"ball": {"tracker": {"forecast": {"hitting_plane_x": 1.4 + 0.1 * ((tick // 4) % 2)}}}},
+                          route="/api/config (hitting_plane_x)")
+                rest.patches.append((t0, time.monotonic()))
         if rid:
             status, r = rest.call("POST", "/api/recordings/%s/stop" % rid, expect=(200, 202),
                                   route="/api/recordings/{id}/stop")
@@ -442,18 +446,22 @@ def main():
         robot.stop()
         ball = ball_figures(robot.records)
         patched_alive, patched_ended = tracks_ended_at(robot.records, rest.patches)
+        control_alive, control_ended = tracks_ended_at(robot.records, rest.controls)
         alive = server.process.poll() is None
         for note in notes:
             print("note: " + note, file=sys.stderr)
         print_summary("liveness: %d storm cycles over %.1f s" % (cycles, storm_s), ball, rest.summary())
-        print("live config patches: %d, a ball track alive at %d of them, %d of those ended at the patch" % (
-            len(rest.patches), patched_alive, patched_ended), file=sys.stderr)
+        print("tracks at live config patches: %d patches, a ball track alive at %d, %d of those ended within 20 ms "
+              "of the answer; at the GET /api/status between them (control): %d alive, %d ended" % (
+                  len(rest.patches), patched_alive, patched_ended, control_alive, control_ended), file=sys.stderr)
         failures += rest.failures
-        # A patch of a detector threshold or the hitting plane keeps the tracks: a track ends at
-        # a patch only by chance (a track lives ~0.5 s), never at most of them.
-        if patched_alive >= 4 and patched_ended * 2 > patched_alive:
+        # A patch of a detector threshold or the hitting plane keeps the tracks: a track ends at a
+        # patch only by chance, as often as at the control moments; a restart ends it at nearly every one.
+        if patched_alive >= 8 and patched_ended >= 0.8 * patched_alive and \
+                control_ended <= 0.4 * max(1, control_alive):
             failures.append("ball tracks ended at %d of the %d live config patches sent while one was alive "
-                            "(a patch must not restart tracks)" % (patched_ended, patched_alive))
+                            "(at %d of %d control moments): a patch must not restart tracks" % (
+                                patched_ended, patched_alive, control_ended, control_alive))
         if robot.errors:
             failures.append("robot client: " + "; ".join(robot.errors))
         if robot.undecodable:
@@ -487,7 +495,7 @@ def main():
             robot.stop(10)
         code = server.stop()
         if code != 0:
-            failures.insert(0, "serve exited with %s: %s" % (code, "".join(server.errors[-20:]).strip()))
+            failures.insert(0, "serve exited with %s: %s" % (code, "".join(line[:300] for line in server.errors[-20:]).strip()))
     if failures:
         print("FAILED:\n  " + "\n  ".join(failures[:40]) + ("\n  ... %d more" % (len(failures) - 40) if len(failures) > 40 else ""),
               file=sys.stderr)

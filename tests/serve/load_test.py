@@ -326,7 +326,7 @@ def main():
             robot.stop(10)
         code = server.stop()
         if code != 0:
-            failures.insert(0, "serve exited with %s: %s" % (code, "".join(server.errors[-20:]).strip()))
+            failures.insert(0, "serve exited with %s: %s" % (code, "".join(line[:300] for line in server.errors[-20:]).strip()))
     if failures:
         print("FAILED: " + "; ".join(failures), file=sys.stderr)
         sys.exit(1)

@@ -6,8 +6,10 @@ not an object, unknown fields, every known field with the wrong type (string for
 number for a string, an object for a list, a list for an object, null), numbers out of range or
 not representable (1e400, -1e400, -1e9, 1e9, 1e30, 2**70, negative counts), NaN-like strings,
 empty and very long strings (within the 64 KiB body limit), nested wrong types (board: "x",
-placements: [1], cameras: [1]) and deep nesting. Paths: bad ids (.., %00, bad escapes, very
-long, unknown) and methods no route has.
+placements: [1], cameras: [1]), deep nesting, and scenario "files" that are not (a directory,
+/dev/null, /dev/zero: an endless file must be refused at once, not read; the server is killed
+after 3 s without an answer). Paths: bad ids (.., %00, bad escapes, very long, unknown) and
+methods no route has.
 
 Each must answer 4xx with {"error": {"code": str, "message": str}}; for an unknown field or a
 wrong type the message names the field (snake_case or lowerCamelCase). A case whose value may be
@@ -101,7 +103,7 @@ KNOWN_ROUTES = [
     ("POST", "/api/calibration/rollback"),
 ]
 
-LONG = "x" * 60000  # the body stays under server.max_body_bytes (64 KiB)
+LONG = "x" * 60000  # the body stays under server.max_body_bytes (64 KiB); "x" * 300 is longer than a file name
 
 
 def fields_from_schema(schema):
@@ -170,7 +172,7 @@ def field_cases(name, spec):
         out.append(("wrong type %s" % encode(v)[:20], v, MUST, name))
     out.append(("null", None, MUST if spec["required"] else NO5XX, None))
     if k in ("string", "enum"):
-        for v in ("", LONG, "no_such_value", "\u0000", "%00", "../../../../etc/passwd", "\ud800"):
+        for v in ("", LONG, "x" * 300, "no_such_value", "\u0000", "%00", "../../../../etc/passwd", "\ud800"):
             if k == "enum" or name == "token":
                 exp = MUST  # not one of the names; a wrong token is 401
             elif name == "scenario":
@@ -241,8 +243,8 @@ class Fuzz:
         self.codes = collections.Counter()
         self.codes_per_route = collections.defaultdict(collections.Counter)
 
-    def send(self, method, target, body=None, auth=True, content_type="application/json"):
-        conn = http.client.HTTPConnection("127.0.0.1", self.server.port, timeout=15)
+    def send(self, method, target, body=None, auth=True, content_type="application/json", timeout=15):
+        conn = http.client.HTTPConnection("127.0.0.1", self.server.port, timeout=timeout)
         try:
             conn.putrequest(method, target, skip_accept_encoding=True)
             if auth:
@@ -262,11 +264,11 @@ class Fuzz:
         finally:
             conn.close()
 
-    def case(self, route, label, method, target, body, expect, named=None, auth=True):
+    def case(self, route, label, method, target, body, expect, named=None, auth=True, timeout=15):
         """One request; `expect` MUST, NO5XX or a tuple of statuses. Returns (status, JSON or None)."""
         raw = body if isinstance(body, (bytes, type(None))) else encode(body).encode("utf-8", "surrogatepass")
         t0 = time.monotonic()
-        status, data, error = self.send(method, target, raw, auth)
+        status, data, error = self.send(method, target, raw, auth, timeout=timeout)
         elapsed = time.monotonic() - t0
         self.codes[status] += 1
         self.codes_per_route[route][status] += 1
@@ -422,7 +424,7 @@ def config_cases():
          (400,), "no_such_key2"),
         ("not live: server.port", {"server": {"port": 1}}, (409,), "server.port"),
         ("not live: source.seed", {"source": {"seed": 3}}, (409,), "source.seed"),
-        ("not live: source.type", {"source": {"type": "dataset"}}, MUST, None),
+        ("not live: source.type", {"source": {"type": "dataset"}}, (409,), "source.type"),
         ("not live: server.port string", {"server": {"port": "x"}}, MUST, None),
         ("min_score -1e9", ms(Raw("-1e9")), NO5XX, None),
         ("min_score 1e400", ms(Raw("1e400")), (400,), None),
@@ -522,6 +524,16 @@ def main():
         fz.case("TRACE /api/status", "method TRACE", "TRACE", "/api/status", None, MUST)
         fz.case("GET /api/nothing", "unknown route", "GET", "/api/nothing", None, MUST, auth=False)
         fz.case("GET /api/status?x", "odd query", "GET", "/api/status?%zz=%00&a=" + "b" * 4000, None, NO5XX)
+        # Scenario files that are not files: a directory, an empty device, an endless one (it
+        # must be refused at once, not read into memory: on no answer the server is killed).
+        for path, expect in (("/", NO5XX), ("/dev/null", NO5XX), ("/dev/zero", MUST)):
+            status, _ = fz.case("POST /api/sim/scenario", "scenario file %s" % path, "POST", "/api/sim/scenario",
+                                {"scenario": path}, expect, timeout=3)
+            if status is None and server.process.poll() is None:
+                rss = server.rss_kib() // 1024
+                server.process.kill()
+                raise ServerDied("no answer in 3 s to POST /api/sim/scenario {\"scenario\": \"%s\"} (server RSS %d MiB): "
+                                 "killed" % (path, rss))
 
         # After the storm.
         before = len(fz.failures)
@@ -563,7 +575,7 @@ def main():
     finally:
         code = server.stop()
         if code != 0:
-            failures.insert(0, "serve exited with %s: %s" % (code, "".join(server.errors[-20:]).strip()))
+            failures.insert(0, "serve exited with %s: %s" % (code, "".join(line[:300] for line in server.errors[-20:]).strip()))
     if failures:
         print("FAILED (%d):\n  " % len(failures) + "\n  ".join(f[:400] for f in failures[:80])
               + ("\n  ... %d more" % (len(failures) - 80) if len(failures) > 80 else ""), file=sys.stderr)
