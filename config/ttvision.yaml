@@ -66,10 +66,12 @@ ball:                      # the ball pipeline (server/pipeline/pipeline_config.
       hitting_plane_x: 1.5 # the robot's hitting plane x = const, m
 
 calibration:               # sessions over REST (POST /api/calibration) and the calibration in use
-  file: calibration/rig.yaml  # the calibration in use (relative to the working folder); apply writes it
-                           # atomically and keeps the one before as FILE.prev (POST /api/calibration/rollback).
-                           # When it exists at start the pipeline runs on it, not on the source's own.
+  file: calibration/rig.yaml  # the calibration in use (relative to the working folder): a copy of the slot in
+                           # use under FILE.slots/ (apply commits a slot atomically, the one before is
+                           # kept for POST /api/calibration/rollback). When it exists at start the
+                           # pipeline runs on it, not on the source's own.
   max_rms_px: 1.0          # a solution with a larger reprojection RMS is refused
+  time_limit_s: 600        # a session still collecting after this long fails (and ends itself)
   auto_capture: true       # keep views by themselves (board found, held still, a new pose)
   intrinsics_views: 12     # per camera, for the intrinsics step
   intrinsics_coverage: 0.5 # fraction of the image's 8x8 cells with a corner, per camera

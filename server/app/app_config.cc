@@ -121,6 +121,7 @@ Result<AppConfig> LoadAppConfigFromText(const std::string& text, const std::stri
   calibration.Get("file", &config.calibration.file);
   calib::SessionOptions& session = config.calibration.session;
   calibration.Get("max_rms_px", &session.max_rms_px);
+  calibration.Get("time_limit_s", &session.time_limit_s);
   calibration.Get("auto_capture", &session.auto_capture);
   calibration.Get("intrinsics_views", &session.intrinsics_views);
   calibration.Get("intrinsics_coverage", &session.intrinsics_coverage);

@@ -1,5 +1,6 @@
 #include "app/calibration_service.h"
 
+#include <algorithm>
 #include <condition_variable>
 #include <filesystem>
 #include <fstream>
@@ -109,6 +110,7 @@ Status ReadBody(const HttpRequest& request, calib::SessionOptions* options) {
   if (body.has_extrinsics_views()) options->extrinsics_views = body.extrinsics_views();
   if (body.has_table_views()) options->table_views = body.table_views();
   if (body.has_max_rms_px()) options->max_rms_px = body.max_rms_px();
+  if (body.has_time_limit_s()) options->time_limit_s = body.time_limit_s();
   if (body.has_board()) {
     const ttvision::v1::CalibrationBoardRequest& b = body.board();
     if (b.has_type()) {
@@ -141,6 +143,39 @@ Status ReadBody(const HttpRequest& request, calib::SessionOptions* options) {
   Status checked = options->Check();
   if (!checked.ok()) return Status::Invalid(checked.ToString());
   return Status::Ok();
+}
+
+// The steps that see the board from afar (extrinsics above the table, table registration) need
+// its squares large enough for the detector in every camera of the session (each must be linked
+// to the others by poses both see): refused at the start with the reason, not after minutes of
+// collecting nothing. A square is judged at the middle of the volume above the table: at 320x256
+// on corners4 (squares of 4.8-6.6 px there) the extrinsics step found 2 of 10 poses in 5 minutes,
+// at 480x384 (7.2-9.9 px) and larger it completes.
+constexpr double kMinSquarePx = 7.0;
+
+Status CheckBoardSize(const calib::SessionOptions& options, const Rig& rig) {
+  if (options.mode == calib::SessionMode::kIntrinsics) return Status::Ok();
+  const Eigen::Vector3d middle(0.0, 0.0, 0.3);
+  int enough = 0, considered = 0;
+  std::string sizes;
+  for (const RigCamera& c : rig.cameras) {
+    if (!options.cameras.empty() &&
+        std::find(options.cameras.begin(), options.cameras.end(), c.model.name) == options.cameras.end()) {
+      continue;
+    }
+    ++considered;
+    const double distance = (c.model.CenterInTable() - middle).norm();
+    const double square_px = c.model.fx * options.board.square_m / std::max(0.1, distance);
+    if (square_px >= kMinSquarePx) ++enough;
+    sizes += StrCat(sizes.empty() ? "" : ", ", c.model.name, " ", static_cast<int>(square_px * 10 + 0.5) / 10.0, " px");
+  }
+  if (enough == considered) return Status::Ok();
+  const CameraModel& first = rig.cameras.front().model;
+  return Status::Invalid(StrCat(
+      "the board is too small in these images for the ", calib::SessionModeName(options.mode),
+      " session: its ", options.board.square_m * 1000, " mm squares are about ", sizes,
+      " wide above the table (", first.image_width, "x", first.image_height, " images) and every camera needs ",
+      kMinSquarePx, " px or more: use a board with larger squares, larger images, or mode intrinsics"));
 }
 
 }  // namespace
@@ -183,7 +218,10 @@ struct CalibrationService::Impl {
       // enough for the session's detector to see it still twice; the table step's search is
       // slow (the board is small and oblique): held longer.
       scene.intrinsics_views = options.intrinsics_views + 3;
-      scene.extrinsics_views = options.extrinsics_views + 4;
+      // Twice as many poses above the table as needed: at small image sizes about half of them
+      // are seen well enough by two cameras (480x384: 7 of 14), and a pose seen again when the
+      // scene loops is not a new one.
+      scene.extrinsics_views = 2 * options.extrinsics_views + 4;
       scene.hold_s = *step == calib::SessionStep::kTable ? 3.0 : kLiveBoardHoldS;
       for (const calib::TablePlacement& p : options.placements) scene.placements.push_back({p.x_m, p.y_m, p.yaw_deg});
       scene.board_thickness_m = options.placements.empty() ? 0.003 : options.placements.front().thickness_m;
@@ -321,6 +359,12 @@ HttpResponse CalibrationService::Impl::Start(const HttpRequest& request) {
     id = "cal-" + net::RandomToken().substr(0, 8);
     active = id;  // reserved: a second POST meanwhile gets 409
   }
+  const Status reachable = CheckBoardSize(options, live->rig());
+  if (!reachable.ok()) {
+    std::lock_guard<std::mutex> lock(mutex);
+    active.clear();
+    return Invalid(reachable.ToString());
+  }
   Result<std::unique_ptr<calib::CalibrationSession>> created =
       calib::CalibrationSession::Create(id, options, live->rig());
   if (!created.ok()) {
@@ -339,8 +383,27 @@ HttpResponse CalibrationService::Impl::Start(const HttpRequest& request) {
   ShowScene(options, session->progress().step);
   if (on_activity) on_activity();
   std::weak_ptr<calib::CalibrationSession> weak = session;
-  live->SetFrameTap([weak](const SourceFrameSet& set) {
-    if (auto s = weak.lock()) s->Offer(set);
+  // The time limit is looked at with every frame set; the failure is made off the processing
+  // thread (it ends the session: scene, tap, progress).
+  const int64_t deadline_ns = NowMonotonicNs() + SecondsToNanos(options.time_limit_s);
+  auto expired = std::make_shared<std::atomic<bool>>(false);
+  live->SetFrameTap([this, weak, deadline_ns, expired, limit = options.time_limit_s](const SourceFrameSet& set) {
+    std::shared_ptr<calib::CalibrationSession> s = weak.lock();
+    if (!s) return;
+    if (NowMonotonicNs() > deadline_ns && !expired->exchange(true)) {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        ++capturing;
+      }
+      std::thread([this, s, limit] {
+        s->Fail(StrCat("not done within its time limit of ", limit, " s (time_limit_s): ", s->progress().message));
+        std::lock_guard<std::mutex> lock(mutex);
+        --capturing;
+        capture_done.notify_all();
+      }).detach();
+      return;
+    }
+    s->Offer(set);
   });
   const calib::SessionProgress p = session->progress();
   PublishProgress(p);

@@ -92,8 +92,11 @@ std::string OpenApiDocument(const std::string& version) {
        {"409", ErrorResponse("the recording is running")}},
       true, nullptr, id_param);
   paths["/api/recordings/{id}/stop"]["post"] = Operation(
-      "Stop a recording: its file gets its summary, index and footer",
-      {{"200", JsonResponse("the stopped recording", "RecordingStatus")}, {"404", ErrorResponse("no such recording")}},
+      "Stop a recording: its file gets its summary, index and footer (on a finisher thread)",
+      {{"200", JsonResponse("the stopped recording (closed within 0.2 s)", "RecordingStatus")},
+       {"202", JsonResponse("still closing: state RECORDING_STATE_STOPPING; the final state follows on /recording",
+                            "RecordingStatus")},
+       {"404", ErrorResponse("no such recording")}},
       true, nullptr, id_param);
   const json board = {{"type", "object"},
                       {"properties",
@@ -138,10 +141,11 @@ std::string OpenApiDocument(const std::string& version) {
       {{"200", JsonResponse("the cancelled session", "CalibrationProgress")}, {"404", ErrorResponse("no such session")}},
       true, nullptr, id_param);
   paths["/api/calibration/{id}/capture"]["post"] = Operation(
-      "Keep the views of the next frame set in which the board is found",
-      {{"200", JsonResponse("{captured: [camera], ...progress}")},
-       {"409", ErrorResponse("the board was not found, or the session is not collecting")},
-       {"503", ErrorResponse("no frame set arrived")}, {"404", ErrorResponse("no such session")}},
+      "Keep the views of the next frame set in which the board is found: answers at once; the result "
+      "(lastCapture: captureId, done, ok, cameras, message) follows on /calibration and GET",
+      {{"202", JsonResponse("{capture_id, ...progress}")},
+       {"409", ErrorResponse("the session is not collecting, or a capture is still looking")},
+       {"404", ErrorResponse("no such session")}},
       true, nullptr, id_param);
   paths["/api/calibration/{id}/solve"]["post"] = Operation(
       "Solve in the background (state solving, then solved or failed with the reason; a solution over max_rms_px is "

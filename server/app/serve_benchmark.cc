@@ -83,11 +83,140 @@ double Quantile(std::vector<double>* values, double q) {
   return (*values)[k];
 }
 
+// --- Load: readers, a stalled client, a REST storm --------------------------------------------
+
+// `count` WebSocket clients reading the full default stream on their own thread, plus one that
+// completes its handshake and never reads.
+class Readers {
+ public:
+  Readers(uint16_t port, const std::string& token, int count) {
+    for (int i = 0; i < count; ++i) {
+      auto ws = std::make_shared<websocket::stream<tcp::socket>>(ioc_);
+      ws->next_layer().connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+      ws->set_option(websocket::stream_base::decorator([token](websocket::request_type& request) {
+        request.set(http::field::authorization, "Bearer " + token);
+      }));
+      ws->handshake("127.0.0.1:" + std::to_string(port), "/ws");
+      clients_.push_back(ws);
+      Read(ws, std::make_shared<beast::flat_buffer>());
+    }
+    stalled_ = std::make_unique<websocket::stream<tcp::socket>>(stalled_ioc_);
+    stalled_->next_layer().connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+    stalled_->set_option(websocket::stream_base::decorator([token](websocket::request_type& request) {
+      request.set(http::field::authorization, "Bearer " + token);
+    }));
+    stalled_->handshake("127.0.0.1:" + std::to_string(port), "/ws");
+    thread_ = std::thread([this] { ioc_.run(); });
+  }
+  ~Readers() {
+    ioc_.stop();
+    if (thread_.joinable()) thread_.join();
+  }
+  uint64_t messages() const { return messages_.load(); }
+
+ private:
+  void Read(std::shared_ptr<websocket::stream<tcp::socket>> ws, std::shared_ptr<beast::flat_buffer> buffer) {
+    ws->async_read(*buffer, [this, ws, buffer](beast::error_code ec, size_t) {
+      if (ec) return;
+      ++messages_;
+      buffer->consume(buffer->size());
+      Read(ws, buffer);
+    });
+  }
+
+  asio::io_context ioc_, stalled_ioc_;
+  std::vector<std::shared_ptr<websocket::stream<tcp::socket>>> clients_;
+  std::unique_ptr<websocket::stream<tcp::socket>> stalled_;
+  std::atomic<uint64_t> messages_{0};
+  std::thread thread_;
+};
+
+// The liveness test's storm: calibration start, capture and cancel, recordings started and
+// stopped, PATCHes of a threshold and the hitting plane, the read endpoints, in a loop.
+class Storm {
+ public:
+  Storm(uint16_t port, std::string token) : port_(port), token_(std::move(token)) {
+    thread_ = std::thread([this] { Loop(); });
+  }
+  ~Storm() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+  uint64_t calls() const { return calls_.load(); }
+  double max_ms() const { return max_ms_.load(); }
+
+ private:
+  std::string Call(http::verb verb, const std::string& target, const std::string& body = "") {
+    asio::io_context ioc;
+    tcp::socket socket(ioc);
+    socket.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port_));
+    http::request<http::string_body> request(verb, target, 11);
+    request.set(http::field::host, "127.0.0.1");
+    request.set(http::field::authorization, "Bearer " + token_);
+    request.set(http::field::content_type, "application/json");
+    request.body() = body;
+    request.prepare_payload();
+    const auto start = std::chrono::steady_clock::now();
+    http::write(socket, request);
+    beast::flat_buffer buffer;
+    http::response<http::string_body> response;
+    http::read(socket, buffer, response);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    ++calls_;
+    if (ms > max_ms_.load()) max_ms_.store(ms);
+    return response.body();
+  }
+  static std::string IdOf(const std::string& body) {
+    const size_t at = body.find("\"id\"");
+    if (at == std::string::npos) return "";
+    const size_t open = body.find('"', body.find(':', at) + 1);
+    const size_t close = body.find('"', open + 1);
+    return open == std::string::npos || close == std::string::npos ? "" : body.substr(open + 1, close - open - 1);
+  }
+  void Loop() {
+    int k = 0;
+    while (!stop_) {
+      try {
+        const std::string cal = IdOf(Call(http::verb::post, "/api/calibration", R"({"mode": "intrinsics"})"));
+        if (!cal.empty()) {
+          Call(http::verb::post, "/api/calibration/" + cal + "/capture");
+          Call(http::verb::delete_, "/api/calibration/" + cal);
+        }
+        Call(http::verb::post, "/api/calibration/rollback");
+        const std::string rec = IdOf(Call(http::verb::post, "/api/recordings", R"({"images": "none"})"));
+        if (!rec.empty()) Call(http::verb::post, "/api/recordings/" + rec + "/stop");
+        Call(http::verb::patch, "/api/config",
+             k % 2 ? R"({"ball": {"detector": {"min_score": 0.12}}})" : R"({"ball": {"detector": {"min_score": 0.1}}})");
+        Call(http::verb::patch, "/api/config",
+             StrCat(R"({"ball": {"tracker": {"forecast": {"hitting_plane_x": )", k % 2 ? "1.4" : "1.5", "}}}}"));
+        for (const char* path : {"/api/status", "/api/rig", "/api/config", "/api/calibration", "/api/recordings",
+                                 "/healthz", "/api/openapi.json"}) {
+          Call(http::verb::get, path);
+        }
+      } catch (const std::exception&) {
+      }
+      ++k;
+      // The rally plays between two rounds, so that balls are in play.
+      for (int i = 0; i < 20 && !stop_; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }
+
+  uint16_t port_;
+  std::string token_;
+  std::atomic<bool> stop_{false};
+  std::atomic<uint64_t> calls_{0};
+  std::atomic<double> max_ms_{0.0};
+  std::thread thread_;
+};
+
 // --- BM_StreamLatency ------------------------------------------------------------------------
 
 void BM_StreamLatency(benchmark::State& state) {
   std::signal(SIGPIPE, SIG_IGN);
   const int width = static_cast<int>(state.range(0));
+  // 0: the client alone; 1: with 50 readers of the full stream and one stalled client; 2: and a
+  // REST storm.
+  const int load = static_cast<int>(state.range(1));
   const double warmup_s = 1.0;
   const double measure_s = EnvNumber("TTV_SERVE_BENCH_SECONDS", 10.0);
 
@@ -111,6 +240,17 @@ void BM_StreamLatency(benchmark::State& state) {
     return state.SkipWithError(app.status().ToString().c_str());
   }
 
+  std::unique_ptr<Readers> readers;
+  std::unique_ptr<Storm> storm;
+  try {
+    if (load >= 1) readers = std::make_unique<Readers>((*app)->port(), (*app)->token(), 50);
+    if (load >= 2) storm = std::make_unique<Storm>((*app)->port(), (*app)->token());
+  } catch (const std::exception& e) {
+    (*app)->Stop();
+    SetLogLevel(old_level);
+    return state.SkipWithError((std::string("load clients: ") + e.what()).c_str());
+  }
+
   std::vector<double> latencies_ms, ball_ms, racket_ms;
   uint64_t messages = 0, ball_msgs = 0, racket_msgs = 0, status_msgs = 0, wire_bytes = 0;
   bool got_server_info = false;
@@ -129,7 +269,7 @@ void BM_StreamLatency(benchmark::State& state) {
       ws.set_option(websocket::stream_base::decorator([token](websocket::request_type& request) {
         request.set(http::field::authorization, "Bearer " + token);
       }));
-      ws.handshake("127.0.0.1:" + std::to_string((*app)->port()), "/ws?topics=ball,racket,status");
+      ws.handshake("127.0.0.1:" + std::to_string((*app)->port()), "/ws?topics=ball,prediction,racket,status");
       ws.binary(true);
 
       beast::flat_buffer buffer;
@@ -189,12 +329,20 @@ void BM_StreamLatency(benchmark::State& state) {
     state.SetIterationTime(measured_s);
     if (!error.empty()) state.SkipWithError(error.c_str());
   }
+  const uint64_t reader_messages = readers ? readers->messages() : 0;
+  const uint64_t storm_calls = storm ? storm->calls() : 0;
+  const double storm_max_ms = storm ? storm->max_ms() : 0.0;
+  storm.reset();
+  readers.reset();
   (*app)->Stop();
   app->reset();
   SetLogLevel(old_level);
   std::error_code ec;
   std::filesystem::remove_all(dir, ec);
   if (!error.empty()) return;
+  state.counters["reader_msgs"] = static_cast<double>(reader_messages);
+  state.counters["rest_calls"] = static_cast<double>(storm_calls);
+  state.counters["rest_max_ms"] = storm_max_ms;
 
   const double max_ms =
       latencies_ms.empty() ? 0.0 : *std::max_element(latencies_ms.begin(), latencies_ms.end());
@@ -224,12 +372,14 @@ void BM_StreamLatency(benchmark::State& state) {
   state.counters["capture_latency_p99_ms"] = 1e3 * last_status.capture_latency_p99_s();
   state.counters["processing_p50_ms"] = 1e3 * last_status.processing_p50_s();
   state.counters["processing_p99_ms"] = 1e3 * last_status.processing_p99_s();
-  state.SetLabel(std::to_string(width) + "x" + std::to_string(width * 4 / 5) +
-                 " corners4 rally 150fps");
+  state.SetLabel(std::to_string(width) + "x" + std::to_string(width * 4 / 5) + " corners4 rally 150fps" +
+                 (load == 0 ? "" : load == 1 ? ", 50 readers + 1 stalled" : ", 50 readers + 1 stalled + REST storm"));
 }
 BENCHMARK(BM_StreamLatency)
-    ->Arg(320)
-    ->Arg(480)
+    ->Args({320, 0})
+    ->Args({480, 0})
+    ->Args({480, 1})
+    ->Args({480, 2})
     ->Iterations(1)
     ->UseManualTime()
     ->Unit(benchmark::kSecond);

@@ -58,7 +58,9 @@ struct ServerApp::Impl {
   std::unique_ptr<net::Authenticator> auth;
   net::Router router;
   // Slow REST handlers (disk, joins, rebuilds, camera writes): never on the network thread.
-  WorkerPool workers{2, "rest", 8};
+  // At the default priority: a calibration session started here runs its detection on threads
+  // that inherit it.
+  WorkerPool workers{2, "rest", 0};
   std::unique_ptr<LivePipeline> live;
   std::unique_ptr<CalibrationService> calibration;
   std::unique_ptr<RecordingService> recordings;

@@ -180,6 +180,8 @@ Status SessionOptions::Check() const {
   TTV_OPTION_GT(still_px, 0.0);
   TTV_OPTION_GE(new_pose_px, 0.0);
   TTV_OPTION_GT(max_rms_px, 0.0);
+  TTV_OPTION_GT(time_limit_s, 0.0);
+  TTV_OPTION_LE(time_limit_s, 86400.0);
   if ((mode == SessionMode::kTable || mode == SessionMode::kFull) && placements.empty()) {
     return Status::BadField("placements", "table registration needs at least one placement");
   }
@@ -848,6 +850,17 @@ void CalibrationSession::Cancel() {
     if (impl_->progress.state == SessionState::kApplied) return;
     impl_->progress.state = SessionState::kCancelled;
     impl_->progress.message = "cancelled";
+    impl_->pending.reset();
+  }
+  impl_->Publish(true);
+}
+
+void CalibrationSession::Fail(const std::string& reason) {
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    if (impl_->progress.state != SessionState::kCollecting) return;
+    impl_->progress.state = SessionState::kFailed;
+    impl_->progress.message = reason;
     impl_->pending.reset();
   }
   impl_->Publish(true);

@@ -51,6 +51,7 @@ struct SessionOptions {
   double new_pose_px = 0.06;         // a view must differ from every kept one by this fraction
                                      // of the image width (mean corner distance)
   double max_rms_px = 1.0;           // a solution with a larger RMS is refused
+  double time_limit_s = 600.0;       // a live session still collecting after this long fails
   BoardDetectorOptions detector;
   IntrinsicsOptions intrinsics;
   BundleOptions bundle;
@@ -108,6 +109,8 @@ class CalibrationSession {
   // Marks the solution applied (the server wrote it and switched the pipeline to it).
   Status MarkApplied();
   void Cancel();
+  // Ends a session that is still collecting as failed, with the reason (e.g. its time limit).
+  void Fail(const std::string& reason);
 
   SessionProgress progress() const;
   // The solution, once solved (kFailedPrecondition before).
