@@ -98,7 +98,10 @@ class StreamTest(unittest.TestCase):
             await asyncio.wait_for(client.run(), 30)
             return seen, client
         seen, client = asyncio.run(run())
-        self.assertEqual(seen.count("ball"), 5)
+        # close() after the fifth: a message already read (a track's end and the next track's first
+        # come in the same frame) may still be delivered.
+        self.assertGreaterEqual(seen.count("ball"), 5)
+        self.assertLessEqual(seen.count("ball"), 7)
         self.assertIn("status", seen[:seen.index("ball")])
         self.assertIsNotNone(client.latest.ball)
 
