@@ -7,7 +7,6 @@
 #include <map>
 #include <mutex>
 
-#include <google/protobuf/util/json_util.h>
 #include <nlohmann/json.hpp>
 
 #include "app/calibration_slots.h"
@@ -84,11 +83,7 @@ void FillProgress(const calib::SessionProgress& p, ttvision::v1::CalibrationProg
 json ProgressJson(const calib::SessionProgress& p, const ttvision::v1::CaptureResult* capture = nullptr) {
   ttvision::v1::CalibrationProgress proto;
   FillProgress(p, &proto, capture);
-  std::string text;
-  google::protobuf::util::JsonPrintOptions options;
-  options.always_print_primitive_fields = true;
-  (void)google::protobuf::util::MessageToJsonString(proto, &text, options);
-  json out = json::parse(text);
+  json out = json::parse(ProtoJson(proto));
   out["frameSetsSeen"] = p.frame_sets_seen;
   out["frameSetsExamined"] = p.frame_sets_examined;
   return out;

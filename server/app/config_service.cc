@@ -89,8 +89,7 @@ std::string WithoutLine(const std::string& message) {
 
 HttpResponse Invalid(const std::string& message) { return HttpResponse::Error(400, "invalid_argument", message); }
 
-}  // namespace
-
+// The dotted keys PATCH /api/config may change while serving.
 const std::vector<std::string>& LiveConfigKeys() {
   static const std::vector<std::string> kKeys = {
       "log_level",
@@ -120,6 +119,8 @@ const std::vector<std::string>& LiveConfigKeys() {
   return kKeys;
 }
 
+}  // namespace
+
 struct ConfigService::Impl {
   mutable std::mutex mutex;  // config
   std::mutex patch_mutex;    // one PATCH at a time
@@ -136,9 +137,7 @@ struct ConfigService::Impl {
       if (rig.Find(it.key()) == nullptr) return Status::BadField(prefix, "no such camera");
       if (!it.value().is_object()) return Status::BadField(prefix, "expected an object {exposure_s, gain_db}");
       ttvision::v1::CameraControlRequest request;
-      HttpRequest fake;
-      fake.body = it.value().dump();
-      const Status parsed = ParseRequestBody(fake, &request);
+      const Status parsed = JsonToMessage(it.value(), &request);
       if (!parsed.ok()) return Status::Invalid(StrCat(prefix, ": ", parsed.message()));
       CameraControl control;
       if (request.has_exposure_s()) {
@@ -160,15 +159,10 @@ struct ConfigService::Impl {
 
   HttpResponse Patch(const std::string& body_text) {
     std::lock_guard<std::mutex> one_at_a_time(patch_mutex);
-    HttpRequest request;
-    request.body = body_text;
+    // Valid JSON, an object, finite numbers; the keys are the config loader's to check.
     json patch;
-    {
-      // Valid JSON, an object, finite numbers; the keys are the config loader's to check.
-      const Status shape = CheckJsonObject(body_text);
-      if (!shape.ok()) return BodyError(shape);
-      patch = body_text.find_first_not_of(" \t\r\n") == std::string::npos ? json::object() : json::parse(body_text);
-    }
+    const Status shape = ParseJsonObject(body_text, &patch);
+    if (!shape.ok()) return BodyError(shape);
     std::vector<std::pair<std::string, CameraControl>> controls;
     if (patch.contains("cameras")) {
       const Status read = ReadCameras(patch["cameras"], &controls);
@@ -302,13 +296,6 @@ ConfigService::ConfigService(const AppConfig& config, LivePipeline* live, std::f
 }
 
 ConfigService::~ConfigService() = default;
-
-AppConfig ConfigService::config() const {
-  std::lock_guard<std::mutex> lock(impl_->mutex);
-  return impl_->config;
-}
-
-HttpResponse ConfigService::Patch(const std::string& body) { return impl_->Patch(body); }
 
 void ConfigService::AddRoutes(net::Router* router) {
   Impl* impl = impl_.get();

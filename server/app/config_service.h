@@ -22,19 +22,11 @@ class ConfigService {
   ~ConfigService();
 
   void AddRoutes(net::Router* router);
-  AppConfig config() const;
-
-  // A PATCH body applied (or refused with the reason): the JSON answer's status and body. Public
-  // for the tests.
-  net::HttpResponse Patch(const std::string& body);
 
   struct Impl;
 
  private:
   std::unique_ptr<Impl> impl_;
 };
-
-// The dotted keys PATCH /api/config may change while serving.
-const std::vector<std::string>& LiveConfigKeys();
 
 }  // namespace ttv

@@ -90,24 +90,23 @@ std::string Clean(std::string message) {
 
 }  // namespace
 
-Status CheckJsonObject(const std::string& text) {
-  net::HttpRequest request;
-  request.body = text;
-  if (request.body.find_first_not_of(" \t\r\n") == std::string::npos) return Status::Ok();
+Status ParseJsonObject(const std::string& text, json* out) {
+  *out = json::object();
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos) return Status::Ok();
   json parsed;
   try {
-    parsed = json::parse(request.body);
+    parsed = json::parse(text);
   } catch (const json::out_of_range& e) {
     // "number overflow parsing '1e400'": named by the key just before that number.
     const std::string what = e.what();
     const size_t q = what.find('\'');
     const std::string number = q == std::string::npos ? "" : what.substr(q + 1, what.rfind('\'') - q - 1);
     std::string field = "a number";
-    const size_t at = number.empty() ? std::string::npos : request.body.find(number);
+    const size_t at = number.empty() ? std::string::npos : text.find(number);
     if (at != std::string::npos) {
-      const size_t close = request.body.rfind('"', at);
-      const size_t open = close == std::string::npos || close == 0 ? std::string::npos : request.body.rfind('"', close - 1);
-      if (open != std::string::npos) field = request.body.substr(open + 1, close - open - 1);
+      const size_t close = text.rfind('"', at);
+      const size_t open = close == std::string::npos || close == 0 ? std::string::npos : text.rfind('"', close - 1);
+      if (open != std::string::npos) field = text.substr(open + 1, close - open - 1);
     }
     return Status::BadField(field, StrCat("out of range (", number, ")"));
   } catch (const json::parse_error& e) {
@@ -121,46 +120,26 @@ Status CheckJsonObject(const std::string& text) {
   }
   if (!parsed.is_object()) return Status::Invalid("the body must be a JSON object");
   TTV_RETURN_IF_ERROR(CheckNumbers(parsed, ""));
+  *out = std::move(parsed);
+  return Status::Ok();
+}
+
+Status JsonToMessage(const json& object, google::protobuf::Message* message) {
+  message->Clear();
+  TTV_RETURN_IF_ERROR(CheckTypes(object, message->GetDescriptor(), ""));
+  google::protobuf::util::JsonParseOptions options;
+  options.ignore_unknown_fields = false;
+  const auto status = google::protobuf::util::JsonStringToMessage(object.dump(), message, options);
+  if (!status.ok()) return Status::Invalid(StrCat("the body: ", Clean(std::string(status.message()))));
   return Status::Ok();
 }
 
 Status ParseRequestBody(const net::HttpRequest& request, google::protobuf::Message* message) {
-  message->Clear();
-  if (request.body.find_first_not_of(" \t\r\n") == std::string::npos) return Status::Ok();
-  json parsed;
-  try {
-    parsed = json::parse(request.body);
-  } catch (const json::out_of_range& e) {
-    // "number overflow parsing '1e400'": named by the key just before that number.
-    const std::string what = e.what();
-    const size_t q = what.find('\'');
-    const std::string number = q == std::string::npos ? "" : what.substr(q + 1, what.rfind('\'') - q - 1);
-    std::string field = "a number";
-    const size_t at = number.empty() ? std::string::npos : request.body.find(number);
-    if (at != std::string::npos) {
-      const size_t close = request.body.rfind('"', at);
-      const size_t open = close == std::string::npos || close == 0 ? std::string::npos : request.body.rfind('"', close - 1);
-      if (open != std::string::npos) field = request.body.substr(open + 1, close - open - 1);
-    }
-    return Status::BadField(field, StrCat("out of range (", number, ")"));
-  } catch (const json::parse_error& e) {
-    // nlohmann's text: "[json.exception.parse_error.101] parse error at line 1, column 5: ...".
-    std::string what = e.what();
-    const size_t at = what.find("] ");
-    if (at != std::string::npos) what = what.substr(at + 2);
-    return Status::Invalid(StrCat("the body is not valid JSON (", what, ")"));
-  } catch (const json::exception& e) {
-    return Status::Invalid(StrCat("the body cannot be read: ", e.what()));
-  }
-  if (!parsed.is_object()) return Status::Invalid("the body must be a JSON object");
-  TTV_RETURN_IF_ERROR(CheckNumbers(parsed, ""));
-  TTV_RETURN_IF_ERROR(CheckTypes(parsed, message->GetDescriptor(), ""));
-  google::protobuf::util::JsonParseOptions options;
-  options.ignore_unknown_fields = false;
-  const auto status = google::protobuf::util::JsonStringToMessage(request.body, message, options);
-  if (!status.ok()) return Status::Invalid(StrCat("the body: ", Clean(std::string(status.message()))));
-  return Status::Ok();
+  json object;
+  TTV_RETURN_IF_ERROR(ParseJsonObject(request.body, &object));
+  return JsonToMessage(object, message);
 }
+
 
 net::HttpResponse BodyError(const Status& status) {
   const std::string& m = status.message();

@@ -5,6 +5,8 @@
 
 #include <string>
 
+#include <nlohmann/json_fwd.hpp>
+
 #include "core/status.h"
 #include "net/router.h"
 
@@ -16,8 +18,10 @@ namespace ttv {
 
 // An empty body is {}. Errors are kInvalidArgument, their message naming the field.
 Status ParseRequestBody(const net::HttpRequest& request, google::protobuf::Message* message);
-// Only the shape: one JSON object (or nothing) with finite numbers.
-Status CheckJsonObject(const std::string& body);
+// Only the shape: one JSON object (nothing: {}) with finite numbers and no nulls.
+Status ParseJsonObject(const std::string& text, nlohmann::json* out);
+// A parsed object into a message, strictly (ParseRequestBody's second half).
+Status JsonToMessage(const nlohmann::json& object, google::protobuf::Message* message);
 // A ParseRequestBody (or a later check's) error as the 400: code bad_json when the body is not
 // one JSON object, else invalid_argument.
 net::HttpResponse BodyError(const Status& status);

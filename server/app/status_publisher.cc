@@ -47,7 +47,6 @@ struct StatusPublisher::Impl {
   bool stopping = false;
   bool woken = false;
   std::vector<std::string> rig_names;  // of the last server_info
-  int last_activity = -1;
 
   ttvision::v1::PipelineStatus Build() const {
     ttvision::v1::PipelineStatus s;
@@ -127,7 +126,6 @@ struct StatusPublisher::Impl {
   void PublishOnce() {
     auto e = std::make_shared<ttvision::v1::Envelope>();
     *e->mutable_status() = Build();
-    last_activity = e->status().activity();
     e->set_publish_time_ns(static_cast<uint64_t>(NowRealtimeNs()));
     hub->Publish(e);
     // A new rig (another scenario) gets a new server_info for the clients that join.
@@ -145,20 +143,13 @@ struct StatusPublisher::Impl {
     Clock::time_point next = Clock::now() + interval;
     std::unique_lock<std::mutex> lock(mutex);
     while (!stopping) {
-      // Every interval, or at once when woken; the activity is looked at every 50 ms.
-      const Clock::time_point until =
-          std::min(next, Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::milliseconds(50)));
-      wake.wait_until(lock, until, [&] { return stopping || woken; });
+      // Every interval, or at once when woken (the activity changed).
+      wake.wait_until(lock, next, [&] { return stopping || woken; });
       if (stopping) return;
-      const bool woke = woken;
       woken = false;
       lock.unlock();
-      std::string detail;
-      const int activity = sources.activity ? sources.activity(&detail) : ttvision::v1::SERVER_ACTIVITY_SERVING;
-      if (woke || activity != last_activity || std::chrono::steady_clock::now() >= next) {
-        PublishOnce();
-        next = std::chrono::steady_clock::now() + interval;
-      }
+      PublishOnce();
+      next = Clock::now() + interval;
       lock.lock();
     }
   }
@@ -173,8 +164,6 @@ StatusPublisher::StatusPublisher(LivePipeline* live, net::Hub* hub, StatusSource
   impl_->interval_s = interval_s;
   impl_->start_ns = start_ns;
   impl_->SetServerInfo();
-  std::string detail;
-  impl_->last_activity = impl_->sources.activity ? impl_->sources.activity(&detail) : ttvision::v1::SERVER_ACTIVITY_SERVING;
   Impl* p = impl_.get();
   impl_->thread = std::thread([p] { p->Loop(); });
 }

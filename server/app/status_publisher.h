@@ -1,5 +1,5 @@
 // The /status heartbeat of `ttvision serve`: a PipelineStatus every `interval_s` (and at once
-// when the server's activity changes, e.g. a calibration starts), the server_info that new
+// when woken: the calibration service wakes it when a session starts or ends), the server_info that new
 // clients get first (renewed when the rig changes), and GET /api/status.
 #pragma once
 

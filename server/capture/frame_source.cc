@@ -198,7 +198,7 @@ class SimSource final : public FrameSource {
   Status SwitchScenario(const std::string& scenario, int64_t seed) override {
     Result<sim::SimulatorOptions> sim_options = MakeOptions(options_, scenario, seed);
     if (!sim_options.ok()) return sim_options.status();
-    return live_->SwitchScenario(*sim_options).status();
+    return live_->SwitchScenario(*sim_options);
   }
 
   Status ShowCalibrationScene(const CalibrationSceneRequest& request) override {
@@ -232,7 +232,7 @@ class SimSource final : public FrameSource {
     o.rig.image_height = options_.image_height;
     if (options_.frame_rate > 0.0) o.rig.frame_rate = options_.frame_rate;
     TTV_RETURN_IF_ERROR(o.Check());
-    return live_->SwitchScenario(o).status();
+    return live_->SwitchScenario(o);
   }
 
   void Stop() override { stopped_ = true; }

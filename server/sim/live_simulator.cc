@@ -44,7 +44,6 @@ void LiveSimulator::BuildLoop() {
     if (simulator.ok() && (*simulator)->num_frames() > 0) {
       std::lock_guard<std::mutex> lock(mutex_);
       pending_ = std::move(simulator).value();
-      pending_generation_ = generation;
     } else {
       TTV_LOG(ERROR) << "scenario " << options.name << ": "
                      << (simulator.ok() ? "too short" : simulator.status().ToString());
@@ -62,7 +61,6 @@ FrameSet LiveSimulator::Next() {
     std::lock_guard<std::mutex> lock(mutex_);
     if (pending_) {
       current_ = std::move(pending_);
-      current_generation_ = pending_generation_;
       frame_ = 0;
       epoch_ns_ = NowRealtimeNs();
     }
@@ -101,13 +99,13 @@ uint64_t LiveSimulator::CatchUp(int64_t now_ns) {
   return skipped;
 }
 
-Result<uint64_t> LiveSimulator::SwitchScenario(const SimulatorOptions& options) {
+Status LiveSimulator::SwitchScenario(const SimulatorOptions& options) {
   TTV_RETURN_IF_ERROR(options.Check());
   std::lock_guard<std::mutex> lock(build_mutex_);
   request_ = options;
-  const uint64_t generation = ++request_generation_;
+  ++request_generation_;
   build_wake_.notify_one();
-  return generation;
+  return Status::Ok();
 }
 
 bool LiveSimulator::switching() const {
@@ -117,11 +115,6 @@ bool LiveSimulator::switching() const {
   }
   std::lock_guard<std::mutex> lock(build_mutex_);
   return request_.has_value() || building_generation_ != 0;
-}
-
-uint64_t LiveSimulator::generation() const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  return current_generation_;
 }
 
 Rig LiveSimulator::rig() const {

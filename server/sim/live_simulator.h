@@ -29,12 +29,10 @@ class LiveSimulator {
   // Validates `options` now (error returned) and returns at once: one long-lived builder thread
   // builds the newest request and it plays from the next frame set after it is ready. The rig
   // may change with it. Requests made while one builds replace each other (the last asked for
-  // plays; the ones in between are never built). Returns the request's generation.
-  Result<uint64_t> SwitchScenario(const SimulatorOptions& options);
+  // plays; the ones in between are never built).
+  Status SwitchScenario(const SimulatorOptions& options);
   // True while a requested switch is still being built.
   bool switching() const;
-  // The generation of the scenario now playing (0: the one it was created with).
-  uint64_t generation() const;
   // The rig of the scenario now playing.
   Rig rig() const;
   std::string scenario() const;
@@ -46,8 +44,6 @@ class LiveSimulator {
   mutable std::mutex mutex_;
   std::shared_ptr<const Simulator> current_;
   std::shared_ptr<const Simulator> pending_;
-  uint64_t current_generation_ = 0;
-  uint64_t pending_generation_ = 0;
 
   // The builder: the latest request waits in its slot.
   mutable std::mutex build_mutex_;
