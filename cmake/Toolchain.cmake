@@ -21,7 +21,11 @@ if(ASAN_ENABLED)
   list(APPEND TTV_SANITIZER_FLAGS -fsanitize=address -fno-omit-frame-pointer)
 endif()
 if(UBSAN_ENABLED)
-  list(APPEND TTV_SANITIZER_FLAGS -fsanitize=undefined -fno-sanitize-recover=undefined)
+  # The checks that cost no compile time: the whole of -fsanitize=undefined (null, alignment and
+  # vptr checks on every access) doubles it. TTV_UBSAN_CHECKS=undefined for all of them.
+  set(TTV_UBSAN_CHECKS "signed-integer-overflow,shift,integer-divide-by-zero,float-cast-overflow,bounds,return,unreachable,bool,enum,vla-bound,builtin"
+      CACHE STRING "The UndefinedBehaviorSanitizer checks of UBSAN_ENABLED")
+  list(APPEND TTV_SANITIZER_FLAGS -fsanitize=${TTV_UBSAN_CHECKS} -fno-sanitize-recover=${TTV_UBSAN_CHECKS})
 endif()
 if(TSAN_ENABLED)
   list(APPEND TTV_SANITIZER_FLAGS -fsanitize=thread)
@@ -32,9 +36,10 @@ if(TTV_SANITIZER_FLAGS)
 endif()
 
 # CMAKE_BUILD_TYPE=Sanitize: the sanitizer builds of .ci/run and scripts/tsan.sh, -O1 with line
-# tables only (about half the compile time of RelWithDebInfo; reports still give files and lines).
-set(CMAKE_C_FLAGS_SANITIZE "-O1 -g1" CACHE STRING "C flags of the Sanitize build type")
-set(CMAKE_CXX_FLAGS_SANITIZE "-O1 -g1" CACHE STRING "C++ flags of the Sanitize build type")
-foreach(kind EXE SHARED MODULE)
-  set(CMAKE_${kind}_LINKER_FLAGS_SANITIZE "" CACHE STRING "Linker flags of the Sanitize build type")
+# tables only (reports still give files and lines; the tests run several times faster than -O0).
+# project() has already made empty cache entries for them: set unless the user gave some.
+foreach(lang C CXX)
+  if(NOT CMAKE_${lang}_FLAGS_SANITIZE)
+    set(CMAKE_${lang}_FLAGS_SANITIZE "-O1 -g1" CACHE STRING "${lang} flags of the Sanitize build type" FORCE)
+  endif()
 endforeach()

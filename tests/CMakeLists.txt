@@ -1,10 +1,12 @@
 # End-to-end tests: the real binary, the published schema.
 ttv_add_test(NAME cli_tests SRCS cli_test.cc DEPS yaml-cpp LABELS e2e)
-target_compile_definitions(cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>")
+target_compile_definitions(cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>"
+                          TTV_FIXTURE_ROOT="${CMAKE_CURRENT_BINARY_DIR}/fixtures")
 add_dependencies(cli_tests ttvision)
 
 ttv_add_test(NAME predict_cli_tests SRCS predict_cli_test.cc LABELS e2e)
-target_compile_definitions(predict_cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>")
+target_compile_definitions(predict_cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>"
+                          TTV_FIXTURE_ROOT="${CMAKE_CURRENT_BINARY_DIR}/fixtures")
 add_dependencies(predict_cli_tests ttvision)
 
 ttv_add_test(NAME proto_compat_tests SRCS proto_compat_test.cc DEPS ttv_proto LABELS unit)
@@ -12,11 +14,13 @@ ttv_add_test(NAME proto_compat_tests SRCS proto_compat_test.cc DEPS ttv_proto LA
 ttv_add_test(NAME packages_tests SRCS packages_test.cc LABELS unit)
 
 ttv_add_test(NAME process_cli_tests SRCS process_cli_test.cc DEPS yaml-cpp LABELS e2e)
-target_compile_definitions(process_cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>")
+target_compile_definitions(process_cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>"
+                          TTV_FIXTURE_ROOT="${CMAKE_CURRENT_BINARY_DIR}/fixtures")
 add_dependencies(process_cli_tests ttvision)
 
 ttv_add_test(NAME strokes_cli_tests SRCS strokes_cli_test.cc LABELS e2e)
-target_compile_definitions(strokes_cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>")
+target_compile_definitions(strokes_cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>"
+                          TTV_FIXTURE_ROOT="${CMAKE_CURRENT_BINARY_DIR}/fixtures")
 add_dependencies(strokes_cli_tests ttvision)
 
 # The live server through its real interfaces, driven from Python (Debian's python3-websockets

@@ -2,7 +2,11 @@
 // stdout and stderr of one command line.
 #pragma once
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdlib>
@@ -40,6 +44,40 @@ inline RunResult RunTtvision(const std::filesystem::path& dir, const std::string
   run.out = Slurp(out);
   run.err = Slurp(err);
   return run;
+}
+
+// Inputs that a suite's tests share and only read (a simulated dataset, say) made once for all
+// of them: ctest runs every test of a suite as a process of its own, and each would otherwise
+// make them again. `make(dir)` fills `dir`; it is called at most once per ttvision binary and
+// `key` (the command that makes them), under a lock, so that tests run side by side wait for
+// the first one. The folder lives under TTV_FIXTURE_ROOT (the build tree, set by CMake).
+// Returns the folder, or an empty path if `make` failed.
+template <typename Make>
+std::filesystem::path SharedFixture(const std::string& name, const std::string& key, Make make) {
+  namespace fs = std::filesystem;
+  const fs::path root = TTV_FIXTURE_ROOT;
+  fs::create_directories(root);
+  const fs::path dir = root / name, stamp_file = root / (name + ".stamp");
+  struct stat binary {};
+  ::stat(TTV_BINARY, &binary);
+  const std::string stamp = key + "\n" + std::to_string(binary.st_size) + " " + std::to_string(binary.st_mtim.tv_sec) +
+                            "." + std::to_string(binary.st_mtim.tv_nsec) + "\n";
+  const int lock = ::open((root / (name + ".lock")).c_str(), O_CREAT | O_RDWR, 0644);
+  if (lock >= 0) ::flock(lock, LOCK_EX);
+  fs::path made = dir;
+  if (Slurp(stamp_file) != stamp) {
+    std::error_code ec;
+    fs::remove(stamp_file, ec);
+    fs::remove_all(dir, ec);
+    fs::create_directories(dir);
+    if (make(dir)) {
+      std::ofstream(stamp_file) << stamp;
+    } else {
+      made.clear();
+    }
+  }
+  if (lock >= 0) ::close(lock);  // releases the lock
+  return made;
 }
 
 }  // namespace ttv::testing

@@ -9,42 +9,35 @@
 #include <fstream>
 #include <sstream>
 
+#include "cli_harness.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out, err;
-};
+using ttv::testing::Lines;
+using ttv::testing::RunResult;
+using ttv::testing::Slurp;
 
-std::string Slurp(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+RunResult Ttvision(const fs::path& dir, const std::string& args) { return ttv::testing::RunTtvision(dir, args); }
 
-size_t Lines(const std::string& text) { return static_cast<size_t>(std::count(text.begin(), text.end(), '\n')); }
-
-RunResult Ttvision(const fs::path& dir, const std::string& args) {
-  const fs::path out = dir / "stdout", err = dir / "stderr";
-  const std::string command = std::string(TTV_BINARY) + " " + args + " >" + out.string() + " 2>" +
-                              err.string() + " </dev/null";
-  const int status = std::system(command.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, Slurp(out), Slurp(err)};
-}
-
-// One dataset for the suite: 2 s of the robot's balls at 640x512 (sensor noise, drift,
-// distractors, unsynchronised cameras as the scenario has them).
+// One dataset for the suite, made once for all its tests (SharedFixture) and only read: 2.5 s of
+// the robot's balls at 640x512 (sensor noise, drift, distractors, unsynchronised cameras as the
+// scenario has them), at dir_/ds.
 class Process : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = fs::temp_directory_path() / ("ttv_process_test_" + std::to_string(::getpid()));
     fs::create_directories(dir_);
-    const RunResult run = Ttvision(dir_, "simulate --scenario ball_flights --duration 2.5 --size 640x512 --out " +
-                                             (dir_ / "ds").string());
-    ASSERT_EQ(run.exit_code, 0) << run.err;
+    const std::string simulate = "simulate --scenario ball_flights --duration 2.5 --size 640x512 --out ";
+    std::string error;
+    const fs::path shared = ttv::testing::SharedFixture("process_ball_flights", simulate, [&](const fs::path& out) {
+      const RunResult run = Ttvision(dir_, simulate + (out / "ds").string());
+      error = run.err;
+      return run.exit_code == 0;
+    });
+    ASSERT_FALSE(shared.empty()) << error;
+    fs::create_directory_symlink(shared / "ds", dir_ / "ds");
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
   static fs::path dir_;

@@ -23,10 +23,18 @@ class Strokes : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = fs::temp_directory_path() / ("ttv_strokes_test_" + std::to_string(::getpid()));
     fs::create_directories(dir_);
-    const auto run = RunTtvision(dir_, "strokes dataset --seeds 3-4 --duration 10 --size 640x512 --out " +
-                                           (dir_ / "windows.csv").string() + " --poses-out " + (dir_ / "poses").string());
-    ASSERT_EQ(run.exit_code, 0) << run.err;
-    ASSERT_NE(run.out.find("wrote"), std::string::npos) << run.out;
+    // Made once for all the suite's tests (SharedFixture) and only read.
+    const std::string dataset = "strokes dataset --seeds 3-4 --duration 10 --size 640x512";
+    std::string error;
+    const fs::path shared = ttv::testing::SharedFixture("strokes_windows", dataset, [&](const fs::path& out) {
+      const auto run = RunTtvision(dir_, dataset + " --out " + (out / "windows.csv").string() + " --poses-out " +
+                                             (out / "poses").string());
+      error = run.err + run.out;
+      return run.exit_code == 0 && run.out.find("wrote") != std::string::npos;
+    });
+    ASSERT_FALSE(shared.empty()) << error;
+    fs::create_symlink(shared / "windows.csv", dir_ / "windows.csv");
+    fs::create_directory_symlink(shared / "poses", dir_ / "poses");
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
   static fs::path dir_;
