@@ -13,12 +13,8 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-bool ValidSlotId(const std::string& id) {
-  if (id.size() > 64) return false;
-  return std::all_of(id.begin(), id.end(), [](char c) {
-    return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_';
-  });
-}
+// An empty id: none.
+bool ValidSlotId(const std::string& id) { return id.empty() || IsPlainName(id); }
 
 constexpr const char* kSourceSlot = "source";  // the folder of the source's own calibration
 

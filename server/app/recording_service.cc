@@ -12,6 +12,7 @@
 
 #include "app/rest_body.h"
 #include "app/rest_status.h"
+#include "core/file_util.h"
 #include "core/logging.h"
 #include "core/time.h"
 #include "net/auth.h"
@@ -79,12 +80,7 @@ Status ReadStartBody(const HttpRequest& request, RecordingRequest* r) {
 
 }  // namespace
 
-bool ValidRecordingId(const std::string& id) {
-  if (id.empty() || id.size() > 64) return false;
-  return std::all_of(id.begin(), id.end(), [](char c) {
-    return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_';
-  });
-}
+bool ValidRecordingId(const std::string& id) { return IsPlainName(id); }
 
 struct RecordingService::Impl {
   RecordingServiceOptions options;

@@ -18,8 +18,6 @@ namespace {
 
 constexpr int kGrowPx = 4;
 constexpr double kNoiseFloor = 6.0;  // |D|_1 of sensor noise, 8-bit units
-constexpr std::array<std::string_view, 5> kMethodNames = {"moments", "seed_lsq", "fit_ellipse",
-                                                          "ams", "direct"};
 
 // Colour strength of a background difference (B, G, R in 8-bit units): > 0 where the ball's
 // colour is, and how strongly; <= 0 elsewhere. `scale` multiplies the thresholds.
@@ -560,48 +558,6 @@ class DetectorImpl final : public BallDetector {
 
 }  // namespace
 
-bool ParseCentreMethod(std::string_view text, CentreMethod* method) {
-  for (size_t i = 0; i < kMethodNames.size(); ++i) {
-    if (text == kMethodNames[i]) {
-      *method = static_cast<CentreMethod>(i);
-      return true;
-    }
-  }
-  return false;
-}
-
-std::string_view CentreMethodName(CentreMethod method) {
-  return kMethodNames[static_cast<size_t>(method)];
-}
-
-Status BallDetectorOptions::Check() const {
-  TTV_OPTION_GT(cr_min, 0.0);
-  TTV_OPTION_GE(chroma_ratio, 0.0);
-  TTV_OPTION_GE(min_saturation, 0.0);
-  TTV_OPTION_GE(hsv_saturation_min, 0.0);
-  TTV_OPTION_LE(hsv_saturation_min, 1.0);
-  TTV_OPTION_GT(y_min, 0.0);
-  TTV_OPTION_GT(white_chroma_max, 0.0);
-  TTV_OPTION_LT(hue_min_deg, hue_max_deg);
-  TTV_OPTION_GT(value_min, 0.0);
-  TTV_OPTION_GE(seed_factor, 1.0);
-  TTV_OPTION_GT(min_radius_px, 0.0);
-  TTV_OPTION_GT(max_radius_px, min_radius_px);
-  TTV_OPTION_GE(min_seed_cells, 1);
-  TTV_OPTION_GE(coarse_stride, 0);
-  TTV_OPTION_LE(coarse_stride, 8);
-  if (coarse_stride % 2 != 0) return Status::BadField("coarse_stride", StrCat("must be even (0: auto), got ", coarse_stride));
-  TTV_OPTION_GE(max_candidates, 1);
-  TTV_OPTION_GE(min_score, 0.0);
-  TTV_OPTION_LT(min_score, 1.0);
-  TTV_OPTION_GE(roi_margin_px, 0.0);
-  TTV_OPTION_GE(background_rate_shift, 0);
-  TTV_OPTION_LE(background_rate_shift, 7);
-  TTV_OPTION_GE(background_slices, 1);
-  TTV_OPTION_GT(foreground_diff, 0.0);
-  return Status::Ok();
-}
-
 Result<std::unique_ptr<BallDetector>> BallDetector::Create(const BallDetectorOptions& options,
                                                            PixelFormat format, int width,
                                                            int height) {
@@ -614,46 +570,6 @@ Result<std::unique_ptr<BallDetector>> BallDetector::Create(const BallDetectorOpt
     return Status::Invalid(StrCat("image size ", width, "x", height, " is too small"));
   }
   return std::unique_ptr<BallDetector>(new DetectorImpl(options, format, width, height));
-}
-
-std::optional<Ellipse> FitEllipseSeed(const std::vector<Eigen::Vector2d>& points) {
-  if (points.size() < 5) return std::nullopt;
-  // Centred and scaled coordinates for conditioning; A + C = 1 is scale-invariant up to F.
-  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-  for (const Eigen::Vector2d& p : points) mean += p;
-  mean /= static_cast<double>(points.size());
-  double scale = 0.0;
-  for (const Eigen::Vector2d& p : points) scale += (p - mean).norm();
-  scale = scale > 0.0 ? scale / static_cast<double>(points.size()) : 1.0;
-  // A x^2 + B xy + (1 - A) y^2 + D x + E y + F = 0:
-  // A (x^2 - y^2) + B xy + D x + E y + F = -y^2, least squares in (A, B, D, E, F).
-  Eigen::MatrixXd m(points.size(), 5);
-  Eigen::VectorXd rhs(points.size());
-  for (size_t i = 0; i < points.size(); ++i) {
-    const Eigen::Vector2d q = (points[i] - mean) / scale;
-    m.row(static_cast<Eigen::Index>(i)) << q.x() * q.x() - q.y() * q.y(), q.x() * q.y(), q.x(), q.y(), 1.0;
-    rhs(static_cast<Eigen::Index>(i)) = -q.y() * q.y();
-  }
-  const Eigen::VectorXd p = m.colPivHouseholderQr().solve(rhs);
-  const double a = p(0), b = p(1), c = 1.0 - a, d = p(2), e = p(3), f = p(4);
-  const double det = 4 * a * c - b * b;
-  if (!(det > 1e-12)) return std::nullopt;
-  // Centre (eq. 2).
-  const double x0 = (b * e - 2 * c * d) / det, y0 = (b * d - 2 * a * e) / det;
-  // Semi-axes from the conic's quadratic form at the centre.
-  const double f0 = a * x0 * x0 + b * x0 * y0 + c * y0 * y0 + d * x0 + e * y0 + f;
-  Eigen::Matrix2d q;
-  q << a, b / 2, b / 2, c;
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(q);
-  const double l0 = eig.eigenvalues()(0), l1 = eig.eigenvalues()(1);
-  if (!(l0 > 0) || !(-f0 / l0 > 0) || !(-f0 / l1 > 0)) return std::nullopt;
-  Ellipse out;
-  out.centre = mean + scale * Eigen::Vector2d(x0, y0);
-  out.semi_major = scale * std::sqrt(-f0 / l0);  // the smaller eigenvalue: the longer axis
-  out.semi_minor = scale * std::sqrt(-f0 / l1);
-  const Eigen::Vector2d major = eig.eigenvectors().col(0);
-  out.angle_rad = std::atan2(major.y(), major.x());
-  return out;
 }
 
 }  // namespace ttv::ball

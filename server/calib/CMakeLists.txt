@@ -1,5 +1,5 @@
 ttv_add_library(NAME calib
-  SRCS board.cc bundle.cc compare.cc intrinsics.cc session.cc
+  SRCS board.cc bundle.cc compare.cc intrinsics.cc session.cc session_solve.cc
   DEPS ttv_core ttv_capture opencv_core
   PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_imgproc opencv_calib3d opencv_aruco)
 

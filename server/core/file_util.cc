@@ -72,6 +72,14 @@ Status ForEachLine(std::string_view text,
   return Status::Ok();
 }
 
+bool IsPlainName(std::string_view name, size_t max_size) {
+  if (name.empty() || name.size() > max_size) return false;
+  for (const char c : name) {
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_') return false;
+  }
+  return true;
+}
+
 std::string_view TrimSpace(std::string_view text) {
   while (!text.empty() && std::isspace(static_cast<unsigned char>(text.front()))) text.remove_prefix(1);
   while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back()))) text.remove_suffix(1);

@@ -26,6 +26,10 @@ std::string_view TrimSpace(std::string_view text);
 // The comma-separated cells of one CSV line, each trimmed (no quoting); "" gives one empty cell.
 std::vector<std::string> SplitCsvLine(std::string_view line);
 
+// A name that is safe as a file or folder name and in a URL path: 1 to `max_size` ASCII letters,
+// digits, '-' or '_' (recording ids, calibration slots, scenario names).
+bool IsPlainName(std::string_view name, size_t max_size = 64);
+
 // `path` when it is absolute or `base_dir` is empty; else `base_dir`/`path`.
 // (Files a config file names are relative to that file's folder.)
 std::string PathRelativeTo(const std::string& base_dir, const std::string& path);

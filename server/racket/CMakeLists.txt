@@ -1,5 +1,5 @@
 ttv_add_library(NAME racket
-  SRCS detector.cc messages.cc pose.cc tracker.cc
+  SRCS detector.cc detector_options.cc messages.cc pose.cc tracker.cc
   DEPS ttv_core opencv_core
   PRIVATE_DEPS ttv_proto opencv_imgproc opencv_calib3d)
 

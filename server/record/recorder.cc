@@ -1,7 +1,6 @@
 #include "record/recorder.h"
 
 #include <google/protobuf/descriptor.h>
-#include <google/protobuf/descriptor.pb.h>
 
 #include <algorithm>
 #include <atomic>
@@ -10,13 +9,14 @@
 #include <filesystem>
 #include <map>
 #include <mutex>
-#include <set>
 #include <thread>
 
+#include "core/file_util.h"
 #include "core/logging.h"
 #include "core/time.h"
 #include "msg/json.h"
 #include "record/mcap_reader.h"
+#include "record/proto_schema.h"
 #include "ttvision/v1/camera.pb.h"
 #include "ttvision/v1/envelope.pb.h"
 
@@ -26,170 +26,14 @@
 
 namespace ttv {
 
-std::string_view RecordImagesName(RecordImages images) {
-  switch (images) {
-    case RecordImages::kNone:
-      return "none";
-    case RecordImages::kPreview:
-      return "preview";
-    case RecordImages::kLossless:
-      return "lossless";
-  }
-  return "none";
-}
-
-bool ParseRecordImages(std::string_view text, RecordImages* images) {
-  for (RecordImages candidate :
-       {RecordImages::kNone, RecordImages::kPreview, RecordImages::kLossless}) {
-    if (text == RecordImagesName(candidate)) {
-      *images = candidate;
-      return true;
-    }
-  }
-  return false;
-}
-
-std::string_view RecorderStateName(RecorderState state) {
-  switch (state) {
-    case RecorderState::kRecording:
-      return "recording";
-    case RecorderState::kStopped:
-      return "stopped";
-    case RecorderState::kFailed:
-      return "failed";
-    case RecorderState::kStopping:
-      return "stopping";
-    case RecorderState::kRecovered:
-      return "recovered";
-  }
-  return "failed";
-}
-
-Status RecordingRequest::Check() const {
-  TTV_OPTION_GE(image_rate_hz, 0.0);
-  TTV_OPTION_LE(image_rate_hz, 10000.0);
-  std::set<std::string> seen;
-  for (const std::string& camera : cameras) {
-    if (camera.empty()) return Status::BadField("cameras", "empty camera name");
-    if (!seen.insert(camera).second) {
-      return Status::BadField("cameras", "camera " + camera + " listed twice");
-    }
-  }
-  return Status::Ok();
-}
-
-void FillRecordingStatus(const RecorderStats& stats, ttvision::v1::RecordingStatus* status) {
-  status->Clear();
-  status->set_id(stats.id);
-  switch (stats.state) {
-    case RecorderState::kRecording:
-      status->set_state(ttvision::v1::RECORDING_STATE_RECORDING);
-      break;
-    case RecorderState::kStopped:
-      status->set_state(ttvision::v1::RECORDING_STATE_STOPPED);
-      break;
-    case RecorderState::kFailed:
-      status->set_state(ttvision::v1::RECORDING_STATE_FAILED);
-      break;
-    case RecorderState::kStopping:
-      status->set_state(ttvision::v1::RECORDING_STATE_STOPPING);
-      break;
-    case RecorderState::kRecovered:
-      status->set_state(ttvision::v1::RECORDING_STATE_RECOVERED);
-      break;
-  }
-  status->set_start_time_ns(static_cast<uint64_t>(std::max<int64_t>(stats.start_ns, 0)));
-  status->set_stop_time_ns(static_cast<uint64_t>(std::max<int64_t>(stats.stop_ns, 0)));
-  status->set_bytes(stats.bytes);
-  status->set_messages(stats.messages);
-  status->set_message(stats.message);
-  status->set_write_rate_bps(stats.write_rate_bps);
-  status->set_images(stats.images);
-  status->set_images_dropped(stats.images_dropped);
-  status->set_images_mode(std::string(RecordImagesName(stats.images_mode)));
-  for (const std::string& camera : stats.cameras) status->add_cameras(camera);
-}
-
-Result<RecorderStats> ReadRecordingStats(const std::string& path) {
-  Result<std::unique_ptr<McapReader>> reader = McapReader::Open(path);
-  if (!reader.ok()) return reader.status();
-  const McapReader& r = **reader;
-  RecorderStats stats;
-  stats.path = path;
-  stats.id = std::filesystem::path(path).stem().string();
-  stats.state = r.recovered() ? RecorderState::kRecovered : RecorderState::kStopped;
-  stats.message = r.recovered() ? "not closed: " + r.note() : "";
-  stats.bytes = r.file_size();
-  stats.messages = r.statistics().message_count;
-  auto number = [](const std::map<std::string, std::string>& map, const char* key) -> int64_t {
-    const auto it = map.find(key);
-    if (it == map.end()) return 0;
-    try {
-      return std::stoll(it->second);
-    } catch (...) {
-      return 0;
-    }
-  };
-  if (const McapMetadata* start = r.FindMetadata("recording")) {
-    const auto& m = start->metadata;
-    if (m.count("id")) stats.id = m.at("id");
-    stats.start_ns = number(m, "start_time_ns");
-    if (m.count("images_mode")) (void)ParseRecordImages(m.at("images_mode"), &stats.images_mode);
-    if (m.count("image_cameras")) {
-      std::string list = m.at("image_cameras");
-      for (size_t at = 0; at < list.size();) {
-        const size_t comma = std::min(list.find(',', at), list.size());
-        if (comma > at) stats.cameras.push_back(list.substr(at, comma - at));
-        at = comma + 1;
-      }
-    }
-  }
-  if (const McapMetadata* end = r.FindMetadata("recording_end")) {
-    stats.stop_ns = number(end->metadata, "stop_time_ns");
-    stats.images_dropped = static_cast<uint64_t>(number(end->metadata, "images_dropped"));
-  } else {
-    stats.stop_ns = static_cast<int64_t>(r.statistics().message_end_time);
-  }
-  for (const McapChannel& channel : r.channels()) {
-    const std::string suffix = "/image";
-    if (channel.topic.size() > suffix.size() &&
-        channel.topic.compare(channel.topic.size() - suffix.size(), suffix.size(), suffix) == 0) {
-      stats.images += r.MessageCount(channel.topic);
-    }
-  }
-  return stats;
-}
-
 namespace {
 
 using google::protobuf::Descriptor;
 using google::protobuf::FieldDescriptor;
-using google::protobuf::FileDescriptor;
 using google::protobuf::Message;
 
 constexpr int64_t kRateWindowNs = kNanosPerSecond;
 constexpr int64_t kRateSampleNs = 100'000'000;
-
-// The schema data Foxglove's protobuf convention asks for: a FileDescriptorSet with the message's
-// file and all it imports, dependencies first.
-void AddFileWithDependencies(const FileDescriptor* file,
-                             std::set<std::string>* seen,
-                             google::protobuf::FileDescriptorSet* set) {
-  if (!seen->insert(std::string(file->name())).second) return;
-  for (int i = 0; i < file->dependency_count(); ++i) {
-    AddFileWithDependencies(file->dependency(i), seen, set);
-  }
-  google::protobuf::FileDescriptorProto* proto = set->add_file();
-  file->CopyTo(proto);
-  file->CopyJsonNameTo(proto);  // as protoc hands descriptors to plugins; JSON decoders want it
-}
-
-std::string SchemaData(const Descriptor* descriptor) {
-  google::protobuf::FileDescriptorSet set;
-  std::set<std::string> seen;
-  AddFileWithDependencies(descriptor->file(), &seen, &set);
-  return set.SerializeAsString();
-}
 
 void AppendVarint(std::string* out, uint64_t value) {
   while (value >= 0x80) {
@@ -203,16 +47,6 @@ std::string JoinNames(const std::vector<std::string>& names) {
   std::string out;
   for (const std::string& name : names) out += (out.empty() ? "" : ",") + name;
   return out;
-}
-
-bool ValidId(const std::string& id) {
-  if (id.empty() || id.size() > 128 || id[0] == '.' || id[0] == '-') return false;
-  for (const char c : id) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-                    c == '-' || c == '_' || c == '.';
-    if (!ok) return false;
-  }
-  return true;
 }
 
 // Rate limiter on a stream of timestamps: lets one through per period (0: all), on a grid that
@@ -350,7 +184,7 @@ struct Recorder::Impl {
     auto schema = schema_by_name.find(name);
     if (schema == schema_by_name.end()) {
       schema =
-          schema_by_name.emplace(name, writer->AddSchema(name, "protobuf", SchemaData(descriptor)))
+          schema_by_name.emplace(name, writer->AddSchema(name, "protobuf", ProtobufSchemaData(descriptor)))
               .first;
     }
     const uint16_t channel = writer->AddChannel(topic, schema->second, "protobuf");
@@ -542,11 +376,8 @@ Result<std::unique_ptr<Recorder>> Recorder::Start(const std::string& dir,
                                                   size_t max_queue_bytes) {
   TTV_RETURN_IF_ERROR(request.Check());
   TTV_RETURN_IF_ERROR(options.Check());
-  if (!ValidId(id)) {
-    return Status::BadField("id",
-                            "recording id must be 1-128 letters, digits, '-', '_' or '.', "
-                            "not starting with '.' or '-', got '" +
-                                id + "'");
+  if (!IsPlainName(id)) {
+    return Status::BadField("id", "recording id must be 1-64 letters, digits, '-' or '_', got '" + id + "'");
   }
   if (rig.cameras.empty()) return Status::Invalid("the rig has no cameras");
   auto impl = std::make_unique<Impl>();
