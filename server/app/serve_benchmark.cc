@@ -252,7 +252,7 @@ void BM_StreamLatency(benchmark::State& state) {
   }
 
   std::vector<double> latencies_ms, ball_ms, racket_ms;
-  uint64_t messages = 0, ball_msgs = 0, racket_msgs = 0, status_msgs = 0, wire_bytes = 0;
+  uint64_t messages = 0, ball_msgs = 0, ball_other_msgs = 0, racket_msgs = 0, status_msgs = 0, wire_bytes = 0;
   bool got_server_info = false;
   ttvision::v1::PipelineStatus last_status;
   std::string error;
@@ -304,7 +304,14 @@ void BM_StreamLatency(benchmark::State& state) {
           case ttvision::v1::Envelope::kBall:
             ++ball_msgs;
             stamp_ns = static_cast<int64_t>(envelope.ball().timestamp_ns());
-            ball_ms.push_back(1e-6 * static_cast<double>(now_ns - stamp_ns));
+            // A track's end repeats its last state, and a coasting state is stamped with the
+            // newest measurement: neither is a fresh measurement's latency.
+            if (envelope.ball().track_ended() || !envelope.ball().measured()) {
+              ++ball_other_msgs;
+              stamp_ns = -1;
+            } else {
+              ball_ms.push_back(1e-6 * static_cast<double>(now_ns - stamp_ns));
+            }
             break;
           case ttvision::v1::Envelope::kRacket:
             ++racket_msgs;
@@ -357,6 +364,7 @@ void BM_StreamLatency(benchmark::State& state) {
   state.counters["racket_latency_p99_ms"] = Quantile(&racket_ms, 0.99);
   state.counters["messages"] = static_cast<double>(messages);
   state.counters["ball_msgs"] = static_cast<double>(ball_msgs);
+  state.counters["ball_ended_or_coasting_msgs"] = static_cast<double>(ball_other_msgs);
   state.counters["racket_msgs"] = static_cast<double>(racket_msgs);
   state.counters["status_msgs"] = static_cast<double>(status_msgs);
   state.counters["wire_kB_per_s"] =

@@ -177,10 +177,18 @@ class SimSource final : public FrameSource {
 
   Next Read(int64_t timeout_ns, SourceFrameSet* out) override {
     if (stopped_) return Next::kEnd;
-    const uint64_t skipped = live_->CatchUp(NowRealtimeNs());
-    sim::FrameSet set = live_->Next();
-    const int64_t ready_ns = *std::max_element(set.timestamps_ns.begin(), set.timestamps_ns.end());
     const int64_t deadline_ns = NowRealtimeNs() + timeout_ns;
+    // Rendered just in time, as late as the recent renders allow: a real camera's exposure and
+    // readout cost the host nothing, so rendering must not share the cores with the pipeline's
+    // processing of the set just handed over (its messages waited up to a render's duration).
+    const int64_t lead_ns = render_ns_ + render_ns_ / 2 + kRenderSlackNs;
+    SleepUntilRealtime(std::min(live_->NextReadyNs() - lead_ns, deadline_ns));
+    const uint64_t skipped = live_->CatchUp(NowRealtimeNs());
+    const int64_t render_start_ns = NowMonotonicNs();
+    sim::FrameSet set = live_->Next();
+    const int64_t took_ns = NowMonotonicNs() - render_start_ns;
+    render_ns_ = std::max(took_ns, render_ns_ - render_ns_ / 32);  // a maximum that decays
+    const int64_t ready_ns = *std::max_element(set.timestamps_ns.begin(), set.timestamps_ns.end());
     SleepUntilRealtime(std::min(ready_ns, deadline_ns));
     const Rig now_rig = live_->rig();
     if (now_rig.cameras.size() != rig_cameras_) {
@@ -262,6 +270,9 @@ class SimSource final : public FrameSource {
   HealthBook health_;
   size_t rig_cameras_ = 0;
   uint64_t frame_ = 0;
+  // The recent renders' longest duration (decaying), and the margin kept beyond one and a half of it.
+  static constexpr int64_t kRenderSlackNs = 1'000'000;
+  int64_t render_ns_ = 0;
   std::atomic<bool> stopped_{false};
 };
 

@@ -1,5 +1,7 @@
 #include "sim/live_simulator.h"
 
+#include <algorithm>
+
 #include "core/time.h"
 
 namespace ttv::sim {
@@ -79,6 +81,24 @@ FrameSet LiveSimulator::Next() {
     if (t >= 0) t += shift;
   }
   return set;
+}
+
+int64_t LiveSimulator::NextReadyNs() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (pending_) return NowRealtimeNs();
+  uint64_t frame = frame_;
+  int64_t epoch_ns = epoch_ns_;
+  if (frame >= current_->num_frames()) {
+    frame = 0;
+    epoch_ns += SecondsToNanos(current_->num_frames() / current_->rig().frame_rate);
+  }
+  int64_t newest = -1;
+  for (size_t c = 0; c < current_->rig().cameras.size(); ++c) {
+    if (const std::optional<double> t = current_->ExposureEnd(c, frame)) {
+      newest = std::max(newest, epoch_ns + SecondsToNanos(*t));
+    }
+  }
+  return newest >= 0 ? newest : NowRealtimeNs();
 }
 
 uint64_t LiveSimulator::CatchUp(int64_t now_ns) {

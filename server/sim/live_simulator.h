@@ -22,6 +22,9 @@ class LiveSimulator {
   // The next frame set; timestamps are on the host's realtime clock (scene time mapped onto
   // the instant the live source started, plus the loops played so far).
   FrameSet Next();
+  // The newest end of exposure (host realtime) of the set Next() would render now; now when a
+  // switched scenario is waiting to play.
+  int64_t NextReadyNs() const;
   // Skips the frame sets whose end of exposure is already more than one period before now_ns
   // (a renderer that fell behind real time catches up instead of lagging more and more).
   // Returns how many were skipped.
