@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "app/calibration_checks.h"
 #include "app/calibration_slots.h"
 #include "app/rest_body.h"
 #include "app/rest_status.h"
@@ -140,39 +141,6 @@ Status ReadBody(const HttpRequest& request, calib::SessionOptions* options) {
   return Status::Ok();
 }
 
-// The steps that see the board from afar (extrinsics above the table, table registration) need
-// its squares large enough for the detector in every camera of the session (each must be linked
-// to the others by poses both see): refused at the start with the reason, not after minutes of
-// collecting nothing. A square is judged at the middle of the volume above the table: at 320x256
-// on corners4 (squares of 4.8-6.6 px there) the extrinsics step found 2 of 10 poses in 5 minutes,
-// at 480x384 (7.2-9.9 px) and larger it completes.
-constexpr double kMinSquarePx = 7.0;
-
-Status CheckBoardSize(const calib::SessionOptions& options, const Rig& rig) {
-  if (options.mode == calib::SessionMode::kIntrinsics) return Status::Ok();
-  const Eigen::Vector3d middle(0.0, 0.0, 0.3);
-  int enough = 0, considered = 0;
-  std::string sizes;
-  for (const RigCamera& c : rig.cameras) {
-    if (!options.cameras.empty() &&
-        std::find(options.cameras.begin(), options.cameras.end(), c.model.name) == options.cameras.end()) {
-      continue;
-    }
-    ++considered;
-    const double distance = (c.model.CenterInTable() - middle).norm();
-    const double square_px = c.model.fx * options.board.square_m / std::max(0.1, distance);
-    if (square_px >= kMinSquarePx) ++enough;
-    sizes += StrCat(sizes.empty() ? "" : ", ", c.model.name, " ", static_cast<int>(square_px * 10 + 0.5) / 10.0, " px");
-  }
-  if (enough == considered) return Status::Ok();
-  const CameraModel& first = rig.cameras.front().model;
-  return Status::Invalid(StrCat(
-      "the board is too small in these images for the ", calib::SessionModeName(options.mode),
-      " session: its ", options.board.square_m * 1000, " mm squares are about ", sizes,
-      " wide above the table (", first.image_width, "x", first.image_height, " images) and every camera needs ",
-      kMinSquarePx, " px or more: use a board with larger squares, larger images, or mode intrinsics"));
-}
-
 }  // namespace
 
 struct CalibrationService::Impl {
@@ -208,6 +176,11 @@ struct CalibrationService::Impl {
                    : *step == calib::SessionStep::kExtrinsics ? "extrinsics"
                                                               : "table";
       scene.charuco = options.board.kind == calib::BoardKind::kCharuco;
+      if (!scene.charuco) {  // the board the session looks for (the simulated ChArUco board is fixed)
+        scene.board_columns = options.board.columns;
+        scene.board_rows = options.board.rows;
+        scene.board_square_m = options.board.square_m;
+      }
       scene.cameras = options.cameras;
       // A few poses more than the session needs (some are found moving), each held long
       // enough for the session's detector to see it still twice; the table step's search is

@@ -216,6 +216,9 @@ class SimSource final : public FrameSource {
     scene.type = sim::ScenarioType::kCalibrationBoard;
     scene.duration_s = 0.0;  // as long as the plan
     scene.board = request.charuco ? sim::BoardType::kCharuco : sim::BoardType::kCheckerboard;
+    scene.board_columns = request.board_columns;
+    scene.board_rows = request.board_rows;
+    scene.board_square_m = request.board_square_m;
     if (request.step == "intrinsics") {
       scene.calibration_mode = sim::CalibrationMode::kIntrinsics;
     } else if (request.step == "extrinsics") {

@@ -100,6 +100,9 @@ struct CameraControl {
 struct CalibrationSceneRequest {
   std::string step = "intrinsics";  // intrinsics | extrinsics | table
   bool charuco = false;
+  // A checkerboard's squares (0: the renderer's 10x7 of 60 mm).
+  int board_columns = 0, board_rows = 0;
+  double board_square_m = 0.0;
   std::vector<std::string> cameras;  // empty: all
   int intrinsics_views = 14;         // poses per camera
   int extrinsics_views = 24;

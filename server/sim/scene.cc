@@ -104,6 +104,17 @@ Status SceneOptions::Check() const {
   TTV_OPTION_LE(extrinsics_views, 500);
   TTV_OPTION_GE(board_thickness_m, 0.0);
   TTV_OPTION_LE(board_thickness_m, 0.05);
+  if (board_columns != 0 || board_rows != 0 || board_square_m != 0.0) {
+    if (board == BoardType::kCharuco) {
+      return Status::BadField("board_columns", "the simulated ChArUco board is fixed (7x5 squares of 50 mm)");
+    }
+    TTV_OPTION_GE(board_columns, 3);
+    TTV_OPTION_LE(board_columns, 30);
+    TTV_OPTION_GE(board_rows, 3);
+    TTV_OPTION_LE(board_rows, 30);
+    TTV_OPTION_GE(board_square_m, 0.005);
+    TTV_OPTION_LE(board_square_m, 0.5);
+  }
   if (type == ScenarioType::kCalibrationBoard && table_placements.empty() &&
       (calibration_mode == CalibrationMode::kTable || calibration_mode == CalibrationMode::kFull)) {
     return Status::BadField("table_placements", "the table step needs one placement or more");
@@ -833,7 +844,12 @@ void Scene::AddBoardKey(const BoardPose& pose, double hold_s, bool lower_onto_ta
 }
 
 Status Scene::BuildBoard() {
-  const BoardPose base = MakeBoard(options_.board, options_.board_thickness_m);
+  BoardPose base = MakeBoard(options_.board, options_.board_thickness_m);
+  if (options_.board_square_m > 0.0) {
+    base.cols = options_.board_columns;
+    base.rows = options_.board_rows;
+    base.square_m = options_.board_square_m;
+  }
   const CalibrationMode mode = options_.calibration_mode;
   const bool intrinsics = mode == CalibrationMode::kIntrinsics || mode == CalibrationMode::kFull;
   const bool extrinsics = mode == CalibrationMode::kExtrinsics || mode == CalibrationMode::kFull;

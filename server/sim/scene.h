@@ -64,6 +64,10 @@ struct SceneOptions {
   // long as the plan (Scene::calibration_plan()); a shorter duration cuts it, after a longer one
   // the board rests at its last pose.
   BoardType board = BoardType::kCheckerboard;
+  // A checkerboard of other squares than the renderer's 10x7 of 60 mm (0: that one); the
+  // ChArUco board is fixed.
+  int board_columns = 0, board_rows = 0;
+  double board_square_m = 0.0;
   double board_hold_s = 0.4;
   CalibrationMode calibration_mode = CalibrationMode::kFull;
   std::vector<std::string> board_cameras;  // the cameras to calibrate (empty: all)

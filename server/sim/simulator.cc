@@ -147,6 +147,9 @@ Result<SimulatorOptions> LoadScenario(const std::string& name_or_file,
   }
   root.GetEnum("board", {{"checkerboard", BoardType::kCheckerboard}, {"charuco", BoardType::kCharuco}},
                &scene.board);
+  root.Get("board_columns", &scene.board_columns);
+  root.Get("board_rows", &scene.board_rows);
+  root.Get("board_square_m", &scene.board_square_m);
   root.Get("board_hold_s", &scene.board_hold_s);
   root.GetEnum("calibration_mode",
                {{"intrinsics", CalibrationMode::kIntrinsics},
