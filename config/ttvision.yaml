@@ -78,11 +78,11 @@ calibration:               # sessions over REST (POST /api/calibration) and the 
   extrinsics_views: 10     # board poses seen by two or more cameras
   table_views: 3           # frame sets per placement
   still_px: 0.8            # mean corner motion between two looks for "held still"
-  board:                   # the simulator's board; a ChArUco board: type charuco, marker_m, dictionary
+  board:                   # the session's board (the simulated rig shows it); a ChArUco board: type charuco, marker_m, dictionary
     type: checkerboard     # checkerboard | charuco
     columns: 10            # squares (9x6 inner corners)
     rows: 7
-    square_m: 0.06
+    square_m: 0.08         # 0.8 x 0.56 m (A1): laid on the table its squares are 8 px at 480x384 (60 mm: 6 px, too small)
   placements:              # where the board is laid flat on the table, printed side up, for the table step
     - {x_m: -0.685, y_m: 0.0, yaw_deg: 0}   # its centre; its x along table +x turned by yaw_deg
 
