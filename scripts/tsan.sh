@@ -12,6 +12,8 @@ TTV_CMAKE_ARGS="-DTSAN_ENABLED=ON -DWEB_ENABLED=OFF -DCMAKE_BUILD_TYPE=Sanitize"
 # Debian 12's kernel may randomise mmap more than TSan (gcc 12) expects: run without ASLR.
 runner=()
 if command -v setarch >/dev/null 2>&1; then runner=(setarch "$(uname -m)" -R); fi
-TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" "${runner[@]}" \
+# scripts/tsan.supp: reports inside Debian's libraries. OpenCV's parallel loops run in the calling
+# thread in this build (server/core/logging.cc: TSan cannot see the joins of Debian's TBB).
+TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/scripts/tsan.supp" "${runner[@]}" \
   ctest --test-dir build-tsan --output-on-failure -j 1 \
   -R '^(Hub|WebSocket|Router|Http|Net|LivePipeline|Pipeline|FrameSetAssembler|ClockMapper|ReplaySource|Recorder|Mcap|serve_liveness_e2e)' "$@"

@@ -68,9 +68,14 @@ set_tests_properties(serve_load_e2e PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL
 # A robot client's ball stream while another client storms the REST API (calibration, recordings,
 # PATCH, every read endpoint): the largest gap in play and every REST answer's time are asserted
 # with wide margins, alone on the machine.
+# In a ThreadSanitizer build (several times slower) it checks behaviour only, not time.
+set(liveness_timing "")
+if(TSAN_ENABLED)
+  set(liveness_timing --no-timing)
+endif()
 add_test(NAME serve_liveness_e2e
   COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/liveness_test.py
-          --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
+          --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python ${liveness_timing})
 set_tests_properties(serve_liveness_e2e PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)
 # Bad input on every route: only 4xx with a JSON error naming the problem; the server serves on.
 add_test(NAME serve_rest_fuzz_e2e

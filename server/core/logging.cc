@@ -7,7 +7,24 @@
 #include <ctime>
 #include <mutex>
 
+#if defined(__SANITIZE_THREAD__)
+#include <opencv2/core/utility.hpp>
+#endif
+
 namespace ttv {
+
+#if defined(__SANITIZE_THREAD__)
+namespace {
+// ThreadSanitizer builds (scripts/tsan.sh): OpenCV's parallel loops run on Debian's TBB, which is
+// not instrumented, so TSan cannot see their joins and reports every result read after a loop.
+// There they run in the calling thread; the project's own threads are what the run checks.
+const bool kOpenCvSerialUnderTsan = [] {
+  cv::setNumThreads(0);
+  return true;
+}();
+}  // namespace
+#endif
+
 namespace {
 
 std::atomic<LogLevel> g_level{LogLevel::kInfo};

@@ -423,7 +423,13 @@ def main():
     parser.add_argument("--proto-python", required=True)
     parser.add_argument("--seconds", type=float, default=20.0, help="length of the REST storm")
     parser.add_argument("--rally-seconds", type=float, default=3.0, help="rally between calibration starts")
+    parser.add_argument("--no-timing", action="store_true",
+                        help="a sanitizer build (scripts/tsan.sh), several times slower: check what happens, "
+                             "not gaps, answer times or message counts")
     args = parser.parse_args()
+    global BALL_GAP_LIMIT_S
+    if args.no_timing:
+        BALL_GAP_LIMIT_S = float("inf")
     sys.path.insert(0, args.proto_python)
     from ttvision.v1 import ball_pb2
     failures = []
@@ -437,7 +443,7 @@ def main():
     try:
         robot = RobotClient(server.ws, args.proto_python).start()
         time.sleep(3.0)  # the rally under way
-        rest = TimedRest(server.base, server.token)
+        rest = TimedRest(server.base, server.token, limit_s=float("inf") if args.no_timing else REST_LIMIT_S)
         notes = []
         t0 = time.monotonic()
         cycles = storm(rest, args.seconds, args.rally_seconds, notes, alive=lambda: server.process.poll() is None)
@@ -472,9 +478,9 @@ def main():
         if ball["ball_gap_ms"]["max"] is not None and ball["ball_gap_ms"]["max"] >= BALL_GAP_LIMIT_S * 1e3:
             failures.append("ball gap within a track %.1f ms >= %.0f ms: %s" % (
                 ball["ball_gap_ms"]["max"], BALL_GAP_LIMIT_S * 1e3, json.dumps(ball["worst_gap"])))
-        if ball["tracks"] < 5:
+        if ball["tracks"] < (1 if args.no_timing else 5):
             failures.append("only %d tracks seen" % ball["tracks"])
-        if ball["ball_messages"] < 500:
+        if ball["ball_messages"] < (1 if args.no_timing else 500):
             failures.append("only %d ball messages" % ball["ball_messages"])
         if ball["messages_after_track_ended"]:
             failures.append("ball messages after their track's track_ended (track, s after): %s"
