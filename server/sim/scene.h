@@ -131,6 +131,8 @@ struct BoardPose {
 
 // The board the renderer draws for `type`, at the table frame's origin.
 BoardPose MakeBoard(BoardType type, double thickness_m = 0.003);
+// Between two poses of one board: its centre moved linearly, its orientation slerped (s in [0, 1]).
+BoardPose BlendBoards(const BoardPose& a, const BoardPose& b, double s);
 // `board` laid on the table at `placement` (BoardPlacement's formula).
 BoardPose PlaceBoardOnTable(const BoardPose& board, const BoardPlacement& placement);
 
