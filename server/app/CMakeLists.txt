@@ -10,5 +10,6 @@ target_compile_options(ttvision PRIVATE ${TTV_WARNING_FLAGS})
 target_link_libraries(ttvision PRIVATE ttv_app)
 set_target_properties(ttvision PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
-ttv_add_test(NAME app_tests SRCS app_config_test.cc calibration_slots_test.cc recording_service_test.cc DEPS ttv_app ttv_proto nlohmann_json::nlohmann_json)
+ttv_add_test(NAME app_tests SRCS app_config_test.cc calibration_checks_test.cc calibration_slots_test.cc recording_service_test.cc
+  DEPS ttv_app ttv_sim ttv_proto nlohmann_json::nlohmann_json)
 ttv_add_benchmark(NAME serve_benchmark SRCS serve_benchmark.cc DEPS ttv_app ttv_sim ttv_proto Boost::headers)

@@ -37,12 +37,14 @@ Status CheckTableBoardSize(const calib::SessionOptions& options, const Rig& rig)
   for (size_t k = 0; k < options.placements.size(); ++k) {
     const Eigen::Isometry3d table_from_board = options.placements[k].TableFromBoard(board);
     double best = 0.0;
+    int considered = 0;
     std::string sizes;
     for (const RigCamera& c : rig.cameras) {
       if (!options.cameras.empty() &&
           std::find(options.cameras.begin(), options.cameras.end(), c.model.name) == options.cameras.end()) {
         continue;
       }
+      ++considered;
       double smallest = std::numeric_limits<double>::infinity();
       for (int id = 0; id < board.CornerCount(); ++id) {
         const Eigen::Vector3d corner = board.CornerInBoard(id);
@@ -62,7 +64,8 @@ Status CheckTableBoardSize(const calib::SessionOptions& options, const Rig& rig)
       best = std::max(best, smallest);
       sizes += StrCat(sizes.empty() ? "" : ", ", c.model.name, " ", Px(smallest));
     }
-    if (best < kMinTableSquarePx) {
+    // No session camera in the rig: the session's own checks name the unknown camera.
+    if (considered > 0 && best < kMinTableSquarePx) {
       const CameraModel& first = rig.cameras.front().model;
       return Status::Invalid(StrCat(
           "the board laid on the table at placement ", k + 1, " is too small in these images for the table step: its ",
