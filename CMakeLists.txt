@@ -1,8 +1,4 @@
 cmake_minimum_required(VERSION 3.25)
-# RelWithDebInfo (scripts/build.sh's default) with line tables only: a third less compile time
-# than full debug information; stack traces and profiles still name files and lines.
-set(CMAKE_C_FLAGS_RELWITHDEBINFO_INIT "-O2 -g1 -DNDEBUG")
-set(CMAKE_CXX_FLAGS_RELWITHDEBINFO_INIT "-O2 -g1 -DNDEBUG")
 project(ttvision VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)

@@ -42,6 +42,15 @@ if(TTV_SANITIZER_FLAGS)
   add_link_options(${TTV_SANITIZER_FLAGS})
 endif()
 
+# RelWithDebInfo (scripts/build.sh's default) with line tables only: a third less compile time
+# than full debug information; stack traces and profiles still name files and lines. CMake's own
+# default (-O2 -g -DNDEBUG) is replaced; flags a user set are left alone.
+foreach(lang C CXX)
+  if(CMAKE_${lang}_FLAGS_RELWITHDEBINFO MATCHES "-O2 -g -DNDEBUG")
+    set(CMAKE_${lang}_FLAGS_RELWITHDEBINFO "-O2 -g1 -DNDEBUG" CACHE STRING "${lang} flags of the RelWithDebInfo build type" FORCE)
+  endif()
+endforeach()
+
 # CMAKE_BUILD_TYPE=Sanitize: the sanitizer builds of .ci/run and scripts/tsan.sh, -O1 with line
 # tables only (reports still give files and lines; the tests run several times faster than -O0).
 # project() has already made empty cache entries for them: set unless the user gave some.
