@@ -5,6 +5,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace ttv {
 namespace {
@@ -31,20 +32,28 @@ constexpr double kMinSquarePx = 7.0;
 // --mode table`); 640x512 gives 8.0 px and it is.
 constexpr double kMinTableSquarePx = 7.5;
 
-Status CheckTableBoardSize(const calib::SessionOptions& options, const Rig& rig) {
+// The rig's cameras that the session calibrates.
+std::vector<const RigCamera*> SessionCameras(const calib::SessionOptions& options, const Rig& rig) {
+  std::vector<const RigCamera*> out;
+  for (const RigCamera& c : rig.cameras) {
+    if (options.cameras.empty() ||
+        std::find(options.cameras.begin(), options.cameras.end(), c.model.name) != options.cameras.end()) {
+      out.push_back(&c);
+    }
+  }
+  return out;
+}
+
+Status CheckTableBoardSize(const calib::SessionOptions& options, const Rig& rig,
+                           const std::vector<const RigCamera*>& cameras) {
   if (options.mode != calib::SessionMode::kTable && options.mode != calib::SessionMode::kFull) return Status::Ok();
   const calib::BoardSpec& board = options.board;
   for (size_t k = 0; k < options.placements.size(); ++k) {
     const Eigen::Isometry3d table_from_board = options.placements[k].TableFromBoard(board);
     double best = 0.0;
-    int considered = 0;
     std::string sizes;
-    for (const RigCamera& c : rig.cameras) {
-      if (!options.cameras.empty() &&
-          std::find(options.cameras.begin(), options.cameras.end(), c.model.name) == options.cameras.end()) {
-        continue;
-      }
-      ++considered;
+    for (const RigCamera* camera : cameras) {
+      const RigCamera& c = *camera;
       double smallest = std::numeric_limits<double>::infinity();
       for (int id = 0; id < board.CornerCount(); ++id) {
         const Eigen::Vector3d corner = board.CornerInBoard(id);
@@ -65,7 +74,7 @@ Status CheckTableBoardSize(const calib::SessionOptions& options, const Rig& rig)
       sizes += StrCat(sizes.empty() ? "" : ", ", c.model.name, " ", Px(smallest));
     }
     // No session camera in the rig: the session's own checks name the unknown camera.
-    if (considered > 0 && best < kMinTableSquarePx) {
+    if (!cameras.empty() && best < kMinTableSquarePx) {
       const CameraModel& first = rig.cameras.front().model;
       return Status::Invalid(StrCat(
           "the board laid on the table at placement ", k + 1, " is too small in these images for the table step: its ",
@@ -82,20 +91,17 @@ Status CheckTableBoardSize(const calib::SessionOptions& options, const Rig& rig)
 Status CheckBoardSize(const calib::SessionOptions& options, const Rig& rig) {
   if (options.mode == calib::SessionMode::kIntrinsics) return Status::Ok();
   const Eigen::Vector3d middle(0.0, 0.0, 0.3);
-  int enough = 0, considered = 0;
+  const std::vector<const RigCamera*> cameras = SessionCameras(options, rig);
+  size_t enough = 0;
   std::string sizes;
-  for (const RigCamera& c : rig.cameras) {
-    if (!options.cameras.empty() &&
-        std::find(options.cameras.begin(), options.cameras.end(), c.model.name) == options.cameras.end()) {
-      continue;
-    }
-    ++considered;
+  for (const RigCamera* camera : cameras) {
+    const RigCamera& c = *camera;
     const double distance = (c.model.CenterInTable() - middle).norm();
     const double square_px = c.model.fx * options.board.square_m / std::max(0.1, distance);
     if (square_px >= kMinSquarePx) ++enough;
     sizes += StrCat(sizes.empty() ? "" : ", ", c.model.name, " ", Px(square_px));
   }
-  if (enough == considered) return CheckTableBoardSize(options, rig);
+  if (enough == cameras.size()) return CheckTableBoardSize(options, rig, cameras);
   const CameraModel& first = rig.cameras.front().model;
   return Status::Invalid(StrCat(
       "the board is too small in these images for the ", calib::SessionModeName(options.mode),
