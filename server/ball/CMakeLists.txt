@@ -1,7 +1,8 @@
 ttv_add_library(NAME ball
   SRCS bounce_fit.cc flight_fit.cc flight_model.cc forecast.cc messages.cc tracker.cc
        tracker_config.cc
-       detector.cc detector_options.cc ellipse_fit.cc fusion.cc
+       detector.cc detector_options.cc ellipse_fit.cc fusion.cc image_tracker.cc
+       motion_detector.cc
   DEPS ttv_core opencv_core
   PRIVATE_DEPS ttv_proto opencv_imgproc)
 

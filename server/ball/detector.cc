@@ -1,4 +1,5 @@
 #include "ball/detector.h"
+#include "ball/motion_detector.h"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -562,12 +563,13 @@ Result<std::unique_ptr<BallDetector>> BallDetector::Create(const BallDetectorOpt
                                                            PixelFormat format, int width,
                                                            int height) {
   TTV_RETURN_IF_ERROR(options.Check());
-  if (format == PixelFormat::kMono8) {
-    return Status::Invalid(
-        "ball detection needs colour: pixel_format mono8 is not supported (use bgr8 or bayer_rg8)");
-  }
   if (width < 16 || height < 16) {
     return Status::Invalid(StrCat("image size ", width, "x", height, " is too small"));
+  }
+  if (options.method == DetectionMethod::kMotion) return CreateMotionDetector(options, format, width, height);
+  if (format == PixelFormat::kMono8) {
+    return Status::Invalid(
+        "the background method needs colour: pixel_format mono8 takes ball.detector.method: motion");
   }
   return std::unique_ptr<BallDetector>(new DetectorImpl(options, format, width, height));
 }

@@ -41,11 +41,16 @@ enum class ColourSpace { kYCbCr, kHsv };
 // kSeedLsq: algebraic least squares with A + C = 1 (seed eqs. 1-2, our implementation);
 // kFitEllipse, kAms, kDirect: OpenCV's cv::fitEllipse, fitEllipseAMS, fitEllipseDirect.
 enum class CentreMethod { kMoments, kSeedLsq, kFitEllipse, kAms, kDirect };
+// kBackground: colour gates on the difference from a learnt background (the ball seed paper's
+// method; the simulator's rigs). kMotion: bright blobs of the three-frame difference, picked by
+// a per-camera 2D track (ball/motion_detector.h; real footage, compressed video, mono cameras).
+enum class DetectionMethod { kBackground, kMotion };
 
 bool ParseCentreMethod(std::string_view text, CentreMethod* method);
 std::string_view CentreMethodName(CentreMethod method);  // moments | seed_lsq | fit_ellipse | ams | direct
 
 struct BallDetectorOptions {
+  DetectionMethod method = DetectionMethod::kBackground;
   BallColour colour = BallColour::kOrange;
   ColourSpace colour_space = ColourSpace::kYCbCr;
   CentreMethod centre_method = CentreMethod::kMoments;
@@ -83,6 +88,11 @@ struct BallDetectorOptions {
   int background_slices = 64;     // rows updated per frame: every background_slices-th
   double foreground_diff = 20.0;   // |D| above this (max over channels) is not learnt
 
+  // Motion method: a pixel is moving when it is at least this much brighter than in both
+  // previous frames (8-bit units); the threshold rises to a quarter of the learnt ball's
+  // contrast.
+  double motion_min_contrast = 15.0;
+
   Status Check() const;
 };
 
@@ -109,13 +119,25 @@ struct BallCandidate {
   // centre_px is the ball this long before the end of exposure (set by the caller: a streak's
   // midpoint is the ball at mid-exposure), nanoseconds.
   int64_t before_end_ns = 0;
+  // Motion method: the per-camera 2D track (ball/image_tracker.h).
+  uint32_t track_id = 0;                                           // 0: on no track
+  Eigen::Vector2d velocity_px_per_frame = Eigen::Vector2d::Zero();  // along the 2D track
+  bool is_ball = false;  // the one candidate of this image that the 2D track marks the ball
+};
+
+// What a detector has learnt of the ball's look in its camera (the motion method; the
+// background method learns nothing and reports samples = 0).
+struct LearntAppearance {
+  int samples = 0;
+  double width_px = 0.0, contrast = 0.0, luma = 0.0, cb = 0.0, cr = 0.0;
+  double exposure_fraction = 0.0;  // streak length per frame step: exposure / frame period
 };
 
 // Stateful (background model, previous candidates): one per camera, frames in time order.
 class BallDetector {
  public:
   virtual ~BallDetector() = default;
-  // `format`: bgr8 or bayer_rg8 (mono8 is refused: the colour gates need colour).
+  // `format`: bgr8 or bayer_rg8; mono8 too with the motion method (brightness and motion only).
   static Result<std::unique_ptr<BallDetector>> Create(const BallDetectorOptions& options,
                                                       PixelFormat format, int width, int height);
 
@@ -129,6 +151,7 @@ class BallDetector {
   // New thresholds from the next Detect on (a live change); the background model and the
   // previous candidates are kept. Checked first. The coarse stride stays as created.
   virtual Status SetOptions(const BallDetectorOptions& options) = 0;
+  virtual LearntAppearance learnt() const { return {}; }
 };
 
 // Conic fit with A + C = 1 (seed eqs. 1-2) to points: centre, semi-axes (major first) and the

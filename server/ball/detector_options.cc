@@ -50,6 +50,8 @@ Status BallDetectorOptions::Check() const {
   TTV_OPTION_LE(background_rate_shift, 7);
   TTV_OPTION_GE(background_slices, 1);
   TTV_OPTION_GT(foreground_diff, 0.0);
+  TTV_OPTION_GT(motion_min_contrast, 0.0);
+  TTV_OPTION_LT(motion_min_contrast, 255.0);
   return Status::Ok();
 }
 

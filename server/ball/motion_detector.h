@@ -1,0 +1,28 @@
+// The motion method of ball detection, for real footage: compressed video, broadcast views,
+// phones, webcams and monochrome industrial cameras, with no per-venue thresholds.
+//
+// Per frame: the luma (BGR and mono8 at full resolution, a Bayer mosaic per 2x2 cell), the
+// pixels at least `motion_min_contrast` brighter than in both of the two previous frames (a
+// three-frame difference: what is bright now where it was not before; still things and the
+// trailing edges of slow ones cancel), their connected blobs with brightness-weighted moments
+// (centre = the streak's middle, axis, length, width, fill) and mean colour. The per-camera 2D
+// track (ball/image_tracker.h) then says which blob is the ball. Candidates are the blobs on a
+// track, the marked ball first; a blob's centre is the streak's middle, moved to its leading
+// end along the track's motion with shadow correction on.
+#pragma once
+
+#include <memory>
+
+#include "ball/detector.h"
+#include "ball/image_tracker.h"
+
+namespace ttv::ball {
+
+// The 2D tracker's options for a detector's (the colour prior, the size range).
+ImageTrackerOptions TrackerOptionsFor(const BallDetectorOptions& options);
+
+// The motion method behind BallDetector::Create (options.method == kMotion).
+std::unique_ptr<BallDetector> CreateMotionDetector(const BallDetectorOptions& options,
+                                                   PixelFormat format, int width, int height);
+
+}  // namespace ttv::ball
