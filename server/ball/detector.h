@@ -152,6 +152,10 @@ class BallDetector {
   // previous candidates are kept. Checked first. The coarse stride stays as created.
   virtual Status SetOptions(const BallDetectorOptions& options) = 0;
   virtual LearntAppearance learnt() const { return {}; }
+  // Motion method: the marks of earlier images that the last Detect changed (a new 2D track is
+  // marked the ball a few frames after it began), as (images back, that image's ball), oldest
+  // first. Empty for the background method.
+  virtual std::vector<std::pair<int, BallCandidate>> revisions() const { return {}; }
 };
 
 // Conic fit with A + C = 1 (seed eqs. 1-2) to points: centre, semi-axes (major first) and the

@@ -12,6 +12,8 @@ constexpr int kLostMemory = 3;   // frames a lost confirmed track can leave an h
 
 double Gauss(double x, double sigma) { return std::exp(-0.5 * x * x / (sigma * sigma)); }
 
+double Energy(const MotionBlob& b) { return b.contrast * b.length_px / std::max(b.width_px, 1.0); }
+
 }  // namespace
 
 Status ImageTrackerOptions::Check() const {
@@ -27,6 +29,7 @@ Status ImageTrackerOptions::Check() const {
   TTV_OPTION_LT(min_alignment, 1.0);
   TTV_OPTION_GE(max_misses, 0);
   TTV_OPTION_GE(learn_after_hits, 2);
+  TTV_OPTION_GE(revision_frames, 0);
   TTV_OPTION_GE(min_confidence, 0.0);
   TTV_OPTION_LE(min_confidence, 1.0);
   return Status::Ok();
@@ -48,10 +51,10 @@ double ImageTracker::Appearance(const MotionBlob& b) const {
     case ImageTrackerOptions::Colour::kAny: break;
   }
   if (learnt_.samples >= kMinLearnt) {
-    a *= Gauss(b.width_px - learnt_.width_px, 0.3 * learnt_.width_px + 1.0);
-    if (b.contrast < learnt_.contrast) {
-      a *= Gauss(learnt_.contrast - b.contrast, 0.35 * learnt_.contrast + 4.0);
-    }
+    a *= Gauss(b.width_px - learnt_.width_px, 0.2 * learnt_.width_px + 0.6);
+    // Blur spreads the ball's light over its streak: compare contrast x length / width.
+    const double energy = Energy(b);
+    if (energy < 0.5 * learnt_.energy) a *= Gauss(0.5 * learnt_.energy - energy, 0.2 * learnt_.energy + 4.0);
     if (options_.colour != ImageTrackerOptions::Colour::kAny) {
       a *= Gauss(std::hypot(b.cb - learnt_.cb, b.cr - learnt_.cr), 6.0 + 0.05 * learnt_.luma);
     }
@@ -63,10 +66,12 @@ double ImageTracker::PairAgreement(const MotionBlob& a, const MotionBlob& b,
                                    const Eigen::Vector2d& step, double frames) const {
   const double per_frame = step.norm() / frames;
   const double width = 0.5 * (a.width_px + b.width_px);
-  if (per_frame < std::max(1.5, options_.min_step_widths * width)) return 0.0;
+  if (per_frame < std::max(2.0, options_.min_step_widths * width)) return 0.0;
   if (per_frame > options_.max_step_fraction * image_width_) return 0.0;
   const Eigen::Vector2d dir = step / step.norm();
   double agreement = Gauss(a.width_px - b.width_px, 0.3 * width + 1.0);
+  // The same ball keeps its brightness over the streak's length.
+  agreement *= 0.3 + 0.7 * Gauss(std::log(std::max(Energy(a), 1.0) / std::max(Energy(b), 1.0)), 0.35);
   for (const MotionBlob* x : {&a, &b}) {
     const double elong = x->length_px - x->width_px;
     // A streak no longer than the step (the exposure is within the frame period)...
@@ -75,12 +80,12 @@ double ImageTracker::PairAgreement(const MotionBlob& a, const MotionBlob& b,
     if (elong > 2.5) {
       const double c = std::abs(x->axis.dot(dir));
       if (c < options_.min_alignment) return 0.0;
-      agreement *= 0.5 + 0.5 * (c - options_.min_alignment) / (1.0 - options_.min_alignment);
+      agreement *= 0.7 + 0.3 * (c - options_.min_alignment) / (1.0 - options_.min_alignment);
     }
     // ...and as long as the exposure makes it.
     if (learnt_.samples >= kMinLearnt && learnt_.exposure_fraction > 0.0) {
       const double expected = learnt_.exposure_fraction * per_frame;
-      agreement *= Gauss(elong - expected, 0.3 * expected + 3.0);
+      agreement *= Gauss(elong - expected, 0.2 * expected + 2.0);
     }
   }
   return agreement;
@@ -100,10 +105,12 @@ void ImageTracker::Learn(const Track& t) {
   auto mix = [r](double* value, double x) { *value += r * (x - *value); };
   mix(&learnt_.width_px, b.width_px);
   mix(&learnt_.contrast, b.contrast);
+  mix(&learnt_.energy, Energy(b));
   mix(&learnt_.luma, b.luma);
   mix(&learnt_.cb, b.cb);
   mix(&learnt_.cr, b.cr);
   const double per_frame = t.velocity.norm();
+  mix(&learnt_.step_px, per_frame);
   if (per_frame > 4.0) {
     const double f = std::clamp((b.length_px - b.width_px) / per_frame, 0.0, 1.0);
     if (learnt_.exposure_fraction <= 0.0) {
@@ -158,34 +165,39 @@ std::vector<TrackedBlob> ImageTracker::Update(uint64_t frame, const std::vector<
         if (miss <= gate) {
           score *= 0.5 + 0.5 * Gauss(miss, 0.5 * gate);
           tier = t.confirmed ? 0 : 2;
-        } else if (t.confirmed && step.norm() <= 1.6 * speed * gap + 3.0 * b.width_px + 6.0 &&
+        } else if (t.confirmed && gap == 1.0 && t.since_turn >= 3 && step.norm() <= 1.6 * speed + 3.0 * b.width_px + 6.0 &&
                    score >= 0.4) {
           tier = 1;  // a bounce or a hit: the ball turned near where it was
         } else {
           continue;
         }
       }
-      links.push_back({ti, i, tier, score * (0.5 + 0.5 * t.quality)});
+      links.push_back({ti, i, tier, score * std::pow(0.6, gap - 1.0)});
     }
   }
   std::sort(links.begin(), links.end(), [](const Link& a, const Link& b) {
     return a.tier != b.tier ? a.tier < b.tier : a.score > b.score;
   });
-  std::vector<int> blob_track(blobs.size(), -1);
-  std::vector<bool> track_taken(tracks_.size(), false);
-  std::vector<double> link_score(blobs.size(), 0.0);
+  // A confirmed track takes its blob for itself; tentative tracks may share blobs (a wrong
+  // first link must not starve the ball's own chain), each extending by its best link.
+  std::vector<bool> blob_confirmed(blobs.size(), false), track_taken(tracks_.size(), false);
+  std::vector<int> blob_of_track(tracks_.size(), -1);
+  std::vector<double> track_score(tracks_.size(), 0.0);
   for (const Link& l : links) {
-    if (blob_track[l.blob] >= 0 || track_taken[l.track]) continue;
-    blob_track[l.blob] = static_cast<int>(l.track);
+    if (track_taken[l.track] || blob_confirmed[l.blob]) continue;
     track_taken[l.track] = true;
-    link_score[l.blob] = l.score;
+    blob_of_track[l.track] = static_cast<int>(l.blob);
+    track_score[l.track] = l.score;
+    if (tracks_[l.track].confirmed) blob_confirmed[l.blob] = true;
+  }
+  // A tentative track that ends on a confirmed track's blob is that track's shadow.
+  for (size_t ti = 0; ti < tracks_.size(); ++ti) {
+    if (!tracks_[ti].confirmed && blob_of_track[ti] >= 0 && blob_confirmed[static_cast<size_t>(blob_of_track[ti])]) {
+      blob_of_track[ti] = -1;
+      tracks_[ti].misses = 1 << 20;
+    }
   }
 
-  // Extend the linked tracks; age the others.
-  std::vector<int> blob_of_track(tracks_.size(), -1);
-  for (size_t i = 0; i < blobs.size(); ++i) {
-    if (blob_track[i] >= 0) blob_of_track[static_cast<size_t>(blob_track[i])] = static_cast<int>(i);
-  }
   std::vector<Track> next;
   std::vector<std::optional<size_t>> next_blob;
   for (size_t ti = 0; ti < tracks_.size(); ++ti) {
@@ -195,12 +207,17 @@ std::vector<TrackedBlob> ImageTracker::Update(uint64_t frame, const std::vector<
       const double gap = static_cast<double>(frame - t.frames.back());
       const Eigen::Vector2d step = blobs[i].centre - t.blobs.back().centre;
       const bool smooth = t.blobs.size() >= 2 && (step / gap - t.velocity).norm() <=
-                                                     4.0 + 0.3 * t.velocity.norm() + blobs[i].width_px;
+                                                     3.0 + 0.25 * t.velocity.norm() + 0.5 * blobs[i].width_px;
+      const bool turned = t.confirmed && !smooth && (blobs[i].centre - (t.blobs.back().centre + t.velocity * gap)).norm() >
+                                                   4.0 + 0.3 * t.velocity.norm() * gap + blobs[i].width_px;
+      t.since_turn = turned ? 0 : t.since_turn + 1;
       t.velocity = step / gap;
       t.frames.push_back(frame);
       t.blobs.push_back(blobs[i]);
-      const double n = static_cast<double>(std::min<size_t>(t.blobs.size(), 6));
-      t.quality += (link_score[i] - t.quality) / n;
+      t.evidence += track_score[ti];
+      t.recent.push_back(track_score[ti]);
+      if (t.recent.size() > 4) t.recent.erase(t.recent.begin());
+      t.linked_now = gap == 1.0;
       t.misses = 0;
       if (!t.confirmed && ((smooth && t.blobs.size() >= 3) || (t.heir && t.blobs.size() >= 2))) {
         t.confirmed = true;
@@ -214,7 +231,7 @@ std::vector<TrackedBlob> ImageTracker::Update(uint64_t frame, const std::vector<
       continue;
     }
     ++t.misses;
-    const int allowed = t.confirmed ? options_.max_misses : 1;
+    const int allowed = t.confirmed ? options_.max_misses : (t.blobs.size() == 1 ? 1 : 0);
     if (t.misses <= allowed) {
       next.push_back(std::move(t));
       next_blob.push_back(std::nullopt);
@@ -225,14 +242,14 @@ std::vector<TrackedBlob> ImageTracker::Update(uint64_t frame, const std::vector<
   lost_.erase(std::remove_if(lost_.begin(), lost_.end(),
                              [&](const Track& t) { return frame - t.frames.back() > kLostMemory; }),
               lost_.end());
-  // New tracks from the blobs no track took.
+  // New tracks from the blobs no confirmed track took.
   for (size_t i : eligible) {
-    if (blob_track[i] >= 0) continue;
+    if (blob_confirmed[i]) continue;
     Track t;
     t.id = next_id_++;
     t.frames.push_back(frame);
     t.blobs.push_back(blobs[i]);
-    t.quality = 0.5 * appearance[i];
+    t.evidence = 0.25 * appearance[i];
     for (const Track& l : lost_) {
       const double gap = static_cast<double>(frame - l.frames.back());
       const double reach = 1.6 * l.velocity.norm() * gap + 3.0 * blobs[i].width_px + 10.0;
@@ -248,26 +265,67 @@ std::vector<TrackedBlob> ImageTracker::Update(uint64_t frame, const std::vector<
   for (size_t i = 0; i < blobs.size(); ++i) out[i].blob = blobs[i];
   int best = -1;
   double best_rank = 0.0;
+  auto appearance_of = [&](size_t i) { return appearance[i]; };
   for (size_t ti = 0; ti < tracks_.size(); ++ti) {
     const Track& t = tracks_[ti];
     if (!next_blob[ti]) continue;
     TrackedBlob& o = out[*next_blob[ti]];
-    o.track_id = t.id;
-    if (t.blobs.size() >= 2) o.velocity_px = t.velocity;
-    const double hits = static_cast<double>(t.blobs.size());
-    o.confidence = std::clamp(t.quality * std::min(1.0, (hits + (t.heir ? 1.0 : 0.0)) / 4.0), 0.0, 1.0);
-    if (!t.confirmed) o.confidence *= 0.5;
-    if (!t.confirmed || o.confidence < options_.min_confidence) continue;
-    const double rank = o.confidence * hits + (t.id == ball_track_ ? 100.0 : 0.0);
+    double confidence = 1.0 - std::exp(-(t.evidence + (t.heir ? 0.5 : 0.0)) / 1.2);
+    if (!t.confirmed) confidence *= 0.5;
+    if (o.track_id == 0 || confidence > o.confidence) {  // several tentative tracks may share it
+      o.track_id = t.id;
+      o.velocity_px = t.blobs.size() >= 2 ? t.velocity : Eigen::Vector2d::Zero();
+      o.confidence = confidence;
+    }
+    if (!t.confirmed || confidence < options_.min_confidence) continue;
+    // Recent agreement, the look of this blob, and speed: a ball in play does not crawl.
+    const double width = std::max(1.0, t.blobs.back().width_px);
+    const double speed = t.velocity.norm();
+    if (speed < std::max(2.0 * width, 0.25 * learnt_.step_px)) continue;
+    double rank = 0.0;
+    for (double r : t.recent) rank += r / static_cast<double>(t.recent.size());
+    rank *= appearance_of(*next_blob[ti]) * std::min(1.0, speed / (3.0 * width));
+    if (t.id == ball_track_ && t.linked_now) rank *= 1.3;
     if (best < 0 || rank > best_rank) {
       best = static_cast<int>(ti);
       best_rank = rank;
     }
   }
+  revisions_.clear();
+  marked_.erase(std::remove_if(marked_.begin(), marked_.end(),
+                               [&](const Mark& m) {
+                                 return frame - m.frame > static_cast<uint64_t>(options_.revision_frames);
+                               }),
+                marked_.end());
   if (best >= 0) {
     const Track& t = tracks_[static_cast<size_t>(best)];
-    out[*next_blob[static_cast<size_t>(best)]].is_ball = true;
+    TrackedBlob& ball = out[*next_blob[static_cast<size_t>(best)]];
+    ball.is_ball = true;
+    ball.track_id = t.id;
+    ball.velocity_px = t.velocity;
     ball_track_ = t.id;
+    // The frames this track had before it was marked, if another track or none was.
+    for (size_t k = 0; k + 1 < t.frames.size(); ++k) {
+      const uint64_t f = t.frames[k];
+      if (frame - f > static_cast<uint64_t>(options_.revision_frames)) continue;
+      auto m = std::find_if(marked_.begin(), marked_.end(), [&](const Mark& x) { return x.frame == f; });
+      // A frame keeps the mark it had if that was as sure as this track is now.
+      if (m != marked_.end() && (m->track == t.id || m->confidence >= ball.confidence)) continue;
+      if (m == marked_.end()) {
+        marked_.push_back({f, t.id, ball.confidence});
+      } else {
+        *m = {f, t.id, ball.confidence};
+      }
+      BallRevision r;
+      r.frame = f;
+      r.ball.blob = t.blobs[k];
+      r.ball.track_id = t.id;
+      r.ball.velocity_px = t.velocity;
+      r.ball.confidence = ball.confidence;
+      r.ball.is_ball = true;
+      revisions_.push_back(r);
+    }
+    marked_.push_back({frame, t.id, ball.confidence});
     if (static_cast<int>(t.blobs.size()) >= options_.learn_after_hits) Learn(t);
   }
   std::stable_sort(out.begin(), out.end(), [](const TrackedBlob& a, const TrackedBlob& b) {

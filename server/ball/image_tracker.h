@@ -47,9 +47,11 @@ struct LearntBall {
   int samples = 0;  // marked blobs of long tracks learnt from
   double width_px = 0.0;
   double contrast = 0.0;
+  double energy = 0.0;  // contrast x length / width: the blur-free contrast, roughly
   double luma = 0.0;
   double cb = 0.0, cr = 0.0;
   double exposure_fraction = 0.0;  // (length - width) / step; 0: not yet known
+  double step_px = 0.0;            // the ball's mean step between frames
 };
 
 struct ImageTrackerOptions {
@@ -62,10 +64,11 @@ struct ImageTrackerOptions {
   // Largest step of the ball between frames, as a fraction of the image's width (at the
   // camera's frame rate; the ball crosses a broadcast view in about 10 frames at 25 fps).
   double max_step_fraction = 0.12;
-  double min_step_widths = 0.6;     // a ball moves at least this many of its widths per frame
+  double min_step_widths = 1.0;     // a ball moves at least this many of its widths per frame
   double min_alignment = 0.85;      // |cos| between the streak's axis and the step
   int max_misses = 2;               // frames a confirmed track may coast
   int learn_after_hits = 4;         // a track this long teaches the appearance
+  int revision_frames = 3;          // how far back a new ball track may revise the marks
   double min_confidence = 0.3;      // marked balls below this are not marked
 
   Status Check() const;
@@ -80,6 +83,13 @@ struct TrackedBlob {
   bool is_ball = false;                                     // the one marked ball of the frame
 };
 
+// A decision about an earlier frame, taken now: the ball of frame `frame` was this blob (the
+// track that is now the ball had it; a new track needs a few frames before it is marked).
+struct BallRevision {
+  uint64_t frame = 0;
+  TrackedBlob ball;  // is_ball true
+};
+
 class ImageTracker {
  public:
   explicit ImageTracker(const ImageTrackerOptions& options, int image_width);
@@ -88,6 +98,9 @@ class ImageTracker {
   std::vector<TrackedBlob> Update(uint64_t frame, const std::vector<MotionBlob>& blobs);
   void SetOptions(const ImageTrackerOptions& options) { options_ = options; }
   const LearntBall& learnt() const { return learnt_; }
+  // Marks of earlier frames (up to `revision_frames` back) changed by the last Update, oldest
+  // first; each frame's newest revision is the one that holds.
+  const std::vector<BallRevision>& revisions() const { return revisions_; }
   // Where the marked ball's track expects the ball next frame (for a search window).
   std::optional<Eigen::Vector2d> Predicted(uint64_t frame) const;
 
@@ -97,7 +110,10 @@ class ImageTracker {
     std::vector<uint64_t> frames;
     std::vector<MotionBlob> blobs;
     Eigen::Vector2d velocity = Eigen::Vector2d::Zero();  // px per frame
-    double quality = 0.0;  // running mean of the blobs' agreement, 0..1
+    double evidence = 0.0;       // sum of the links' agreement, each 0..1
+    std::vector<double> recent;  // the last links' agreement
+    bool linked_now = false;     // the last link came with no frame missed
+    int since_turn = 1 << 20;    // links since the track last turned (a bounce or a hit)
     bool confirmed = false;
     bool heir = false;  // started where a confirmed track was lost
     int misses = 0;
@@ -112,6 +128,13 @@ class ImageTracker {
   std::vector<Track> tracks_;
   std::vector<Track> lost_;  // confirmed tracks that ended in the last frames
   LearntBall learnt_;
+  struct Mark {
+    uint64_t frame = 0;
+    uint32_t track = 0;
+    double confidence = 0.0;
+  };
+  std::vector<Mark> marked_;  // the recent frames' marked balls
+  std::vector<BallRevision> revisions_;
   uint32_t next_id_ = 1;
   uint32_t ball_track_ = 0;
 };

@@ -30,6 +30,7 @@ class MotionDetectorImpl final : public BallDetector {
   }
 
   bool last_used_roi() const override { return false; }
+  std::vector<std::pair<int, BallCandidate>> revisions() const override { return revisions_; }
 
   LearntAppearance learnt() const override {
     const LearntBall& l = tracker_.learnt();
@@ -47,9 +48,14 @@ class MotionDetectorImpl final : public BallDetector {
     std::swap(luma_[1], luma_[0]);
     Luma(image, &luma_[0]);
     const uint64_t frame = frame_++;
+    revisions_.clear();
     if (luma_[2].empty()) return {};
     const std::vector<MotionBlob> blobs = FindBlobs(image);
     const std::vector<TrackedBlob> tracked = tracker_.Update(frame, blobs);
+    revisions_.clear();
+    for (const BallRevision& r : tracker_.revisions()) {
+      revisions_.emplace_back(static_cast<int>(frame - r.frame), ToCandidate(r.ball));
+    }
     std::vector<BallCandidate> out;
     for (const TrackedBlob& t : tracked) {
       if (t.track_id == 0 || (!t.is_ball && t.confidence < options_.min_score)) continue;
@@ -207,6 +213,7 @@ class MotionDetectorImpl final : public BallDetector {
   std::array<cv::Mat, 3> luma_;  // this frame, the previous one, the one before
   cv::Mat moved_, mask_;
   uint64_t frame_ = 0;
+  std::vector<std::pair<int, BallCandidate>> revisions_;
 };
 
 }  // namespace
