@@ -224,7 +224,10 @@ std::string FormatAppConfig(const AppConfig& config) {
   out << YAML::Key << "roi" << YAML::Value << p.ball_roi;
   out << YAML::Key << "threads" << YAML::Value << p.threads;
   out << YAML::Key << "detector" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "method" << YAML::Value
+      << (p.detector.method == ball::DetectionMethod::kMotion ? "motion" : "background");
   out << YAML::Key << "colour" << YAML::Value << (p.detector.colour == ball::BallColour::kOrange ? "orange" : "white");
+  out << YAML::Key << "motion_min_contrast" << YAML::Value << p.detector.motion_min_contrast;
   out << YAML::Key << "colour_space" << YAML::Value
       << (p.detector.colour_space == ball::ColourSpace::kYCbCr ? "ycbcr" : "hsv");
   out << YAML::Key << "centre_method" << YAML::Value << std::string(ball::CentreMethodName(p.detector.centre_method));

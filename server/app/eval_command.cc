@@ -9,6 +9,7 @@
 #include "eval/plots.h"
 #include "eval/results.h"
 #include "eval/scoring.h"
+#include "eval/scoring_2d.h"
 #include "eval/truth.h"
 
 namespace ttv {
@@ -24,6 +25,27 @@ bool ParseNumber(const std::string& text, double* value) {
   char* end = nullptr;
   *value = std::strtod(text.c_str(), &end);
   return !text.empty() && end != text.c_str() && *end == '\0';
+}
+
+int Eval2d(ArgParser& parser) {
+  double gate = 0.0;
+  if (!ParseNumber(parser.Get("fp-gate-px"), &gate) || gate <= 0.0) {
+    return parser.BadInput("--fp-gate-px: expected a positive number, got \"" + parser.Get("fp-gate-px") + "\"");
+  }
+  const Result<std::vector<Label2d>> labels = ReadLabels2d(parser.Get("labels"), parser.Get("DATASET"));
+  if (!labels.ok()) return parser.BadInput(labels.status().ToString());
+  const bool causal = parser.IsSet("causal");
+  const auto marks = ReadMarks2d(parser.Get("results"), causal);
+  if (!marks.ok()) return parser.BadInput(marks.status().ToString());
+  const std::string json = FormatReport2dJson(Score2dMarks(*labels, *marks, gate, causal));
+  std::cout << json << std::flush;
+  for (const auto& [flag, contents] : {std::pair<std::string, std::string>{"out", json},
+                                       {"detections-csv", FormatDetectionsCsv(*labels, *marks)}}) {
+    if (!parser.Has(flag)) continue;
+    const Status written = WriteFileAtomically(parser.Get(flag), contents);
+    if (!written.ok()) return parser.Failure(written.message());
+  }
+  return kExitOk;
 }
 
 }  // namespace
@@ -54,11 +76,20 @@ int RunEval(const std::vector<std::string>& args) {
   parser.Option("prediction-path-after-s", "SECONDS",
                 "score the predicted path this long after each truth bounce",
                 ShortNumber(defaults.prediction_path_after_s));
+  parser.Option("labels", "FILE.csv",
+                "2D scoring instead: hand labels of the ball in images (clip,frame_file,visible,u,v,radius_px; "
+                "frame_file relative to FILE), DATASET the folder `process` read (a one-camera image folder or a "
+                "dataset); reports recall within 3 and 6 px, the error of matched marks and false positives per "
+                "frame, per clip and per camera");
+  parser.Option("fp-gate-px", "PIXELS", "2D: a mark farther than this from the label is a false positive", "10");
+  parser.Flag("causal", "2D: score the marks as published live, without the later frames' revisions");
+  parser.Option("detections-csv", "FILE", "2D: also write the scored marks as clip,frame_file,u,v,score");
   parser.Option("out", "FILE", "also write the JSON to FILE");
   parser.Option("plots", "DIR",
                 "write PNG plots (stroke confusion matrix, error histograms) into DIR");
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("results")) return parser.BadInput("--results FILE.jsonl is required");
+  if (parser.Has("labels")) return Eval2d(parser);
 
   EvalOptions options;
   const std::pair<const char*, double*> numbers[] = {

@@ -1,11 +1,17 @@
 // ttvision process DATASET --out FILE.jsonl [--config FILE] [detector overrides]
 #include <unistd.h>
 
-#include <cstdio>
+#include <algorithm>
 #include <array>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "app/app_config.h"
 #include "app/cli.h"
@@ -23,6 +29,67 @@
 #include "ttvision/v1/envelope.pb.h"
 
 namespace ttv {
+namespace {
+
+bool ParseDouble(const std::string& text, double* value) {
+  char* end = nullptr;
+  *value = std::strtod(text.c_str(), &end);
+  return !text.empty() && *end == '\0' && std::isfinite(*value);
+}
+
+// A plain video, or a folder of images numbered from 0 (any fixed number of digits), as a rig of
+// one ball camera `cam0` with nominal intrinsics (f = the image width): enough for 2D.
+Result<Dataset> OpenOneCamera(const std::string& path, double fps) {
+  namespace fs = std::filesystem;
+  RigCamera camera;
+  camera.model.name = "cam0";
+  camera.role = CameraRole::kBall;
+  std::string dir;
+  cv::Mat first;
+  if (fs::is_directory(path)) {
+    std::vector<std::string> names;
+    for (const fs::directory_entry& e : fs::directory_iterator(path)) {
+      const std::string ext = e.path().extension().string();
+      if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp")) {
+        names.push_back(e.path().filename().string());
+      }
+    }
+    std::sort(names.begin(), names.end());
+    if (names.empty()) return Status::NotFound(StrCat(path, ": no images (.png, .jpg, .bmp)"));
+    const std::string& name = names.front();
+    const size_t dot = name.rfind('.');
+    size_t digits = dot;
+    while (digits > 0 && std::isdigit(static_cast<unsigned char>(name[digits - 1]))) --digits;
+    if (digits == dot || std::stoll(name.substr(digits, dot - digits)) != 0) {
+      return Status::Invalid(StrCat(path, ": the first image, ", name, ", is not numbered 0 (e.g. 0000.png)"));
+    }
+    camera.source = StrCat(name.substr(0, digits), "%0", dot - digits, "d", name.substr(dot));
+    first = cv::imread((fs::path(path) / name).string(), cv::IMREAD_UNCHANGED);
+    dir = path;
+    if (fps <= 0.0) fps = 25.0;
+  } else {
+    cv::VideoCapture capture(path);
+    if (!capture.isOpened() || !capture.read(first)) return Status::NotFound(StrCat(path, ": not a video or image folder"));
+    if (fps <= 0.0) fps = capture.get(cv::CAP_PROP_FPS) > 0.0 ? capture.get(cv::CAP_PROP_FPS) : 25.0;
+    dir = fs::absolute(path).parent_path().string();
+    camera.source = fs::absolute(path).filename().string();
+  }
+  if (first.empty()) return Status::Invalid(StrCat(path, ": cannot read the first image"));
+  camera.pixel_format = first.channels() == 1 ? PixelFormat::kMono8 : PixelFormat::kBgr8;
+  camera.model.image_width = first.cols;
+  camera.model.image_height = first.rows;
+  camera.model.fx = camera.model.fy = first.cols;
+  camera.model.cx = 0.5 * (first.cols - 1);
+  camera.model.cy = 0.5 * (first.rows - 1);
+  camera.model.translation_cam_from_table = Eigen::Vector3d(0.0, 0.0, 3.0);
+  camera.exposure_s = 0.5 / fps;  // unknown: the motion method learns the streak per step itself
+  Rig rig;
+  rig.frame_rate = fps;
+  rig.cameras.push_back(camera);
+  return Dataset::FromRig(dir, std::move(rig), /*require_frames_csv=*/false);
+}
+
+}  // namespace
 
 int RunProcess(const std::vector<std::string>& args) {
   ArgParser parser("process",
@@ -50,6 +117,11 @@ int RunProcess(const std::vector<std::string>& args) {
   parser.Flag("no-observations", "leave out the per-camera observations");
   parser.Flag("timings", "fill in observations' processing_s (then the output is not deterministic)");
   parser.Option("frames", "N", "process only the first N frames");
+  parser.Flag("camera-only",
+              "one camera is enough: DATASET may be a plain video file or a folder of numbered images (from 0) "
+              "without rig.yaml, read as one ball camera `cam0` (--fps sets its frame rate, default the video's or 25); "
+              "the ball is found by motion (ball.detector.method: motion) and its 2D track published; no racket");
+  parser.Option("colour", "COLOUR", "override ball.detector.colour: orange | white");
   parser.Option("calibration", "RIG.yaml",
                 "process with this calibration (e.g. from `ttvision calibrate`) instead of the dataset's own; "
                 "the images are the same");
@@ -66,6 +138,18 @@ int RunProcess(const std::vector<std::string>& args) {
       !ball::ParseCentreMethod(parser.Get("centre-method"), &options.detector.centre_method)) {
     return parser.BadInput("--centre-method: expected moments | seed_lsq | fit_ellipse | ams | direct, got '" +
                            parser.Get("centre-method") + "'");
+  }
+  if (parser.Has("colour") && parser.Get("colour") != "orange" && parser.Get("colour") != "white") {
+    return parser.BadInput("--colour: expected orange | white, got '" + parser.Get("colour") + "'");
+  }
+  if (parser.Has("colour")) {
+    options.detector.colour = parser.Get("colour") == "white" ? ball::BallColour::kWhite : ball::BallColour::kOrange;
+  }
+  const bool camera_only = parser.IsSet("camera-only");
+  if (camera_only) {
+    options.detector.method = ball::DetectionMethod::kMotion;
+    options.racket.enabled = false;
+    options.stroke.enabled = false;
   }
   if (parser.IsSet("no-shadow-correction")) options.detector.shadow_correction = false;
   if (parser.IsSet("no-roi")) {
@@ -103,8 +187,8 @@ int RunProcess(const std::vector<std::string>& args) {
     if (!created.ok()) return parser.BadInput(created.status().ToString());
     simulator = std::move(*created);
   } else {
-    if (parser.Has("duration") || parser.Has("size") || parser.Has("seed") || parser.Has("fps")) {
-      return parser.BadInput("--duration, --size, --seed and --fps apply to --scenario only");
+    if (parser.Has("duration") || parser.Has("size") || parser.Has("seed") || (parser.Has("fps") && !camera_only)) {
+      return parser.BadInput("--duration, --size, --seed and --fps apply to --scenario only (--fps also to --camera-only)");
     }
     if (parser.Get("DATASET").ends_with(".mcap")) {
       // A recording made with lossless images: the frame sets the live pipeline processed.
@@ -117,8 +201,16 @@ int RunProcess(const std::vector<std::string>& args) {
       if (!opened.ok()) return parser.BadInput(opened.status().ToString());
       replay = std::move(*opened);
       replay_rig = replay->rig();
+    } else if (camera_only && !std::filesystem::exists(std::filesystem::path(parser.Get("DATASET")) / "rig.yaml")) {
+      double fps = 0.0;
+      if (parser.Has("fps") && (!ParseDouble(parser.Get("fps"), &fps) || fps <= 0.0)) {
+        return parser.BadInput("--fps: expected a positive number, got '" + parser.Get("fps") + "'");
+      }
+      Result<Dataset> opened = OpenOneCamera(parser.Get("DATASET"), fps);
+      if (!opened.ok()) return parser.BadInput(opened.status().ToString());
+      dataset = std::move(*opened);
     } else {
-      Result<Dataset> opened = Dataset::Open(parser.Get("DATASET"));
+      Result<Dataset> opened = Dataset::Open(parser.Get("DATASET"), /*require_frames_csv=*/!camera_only);
       if (!opened.ok()) return parser.BadInput(opened.status().ToString());
       dataset = std::move(*opened);
     }

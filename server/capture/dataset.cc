@@ -44,11 +44,15 @@ Dataset& Dataset::operator=(Dataset&&) noexcept = default;
 
 Result<Dataset> Dataset::Open(const std::string& dir, bool require_frames_csv) {
   if (!std::filesystem::is_directory(dir)) return Status::NotFound(StrCat(dir, ": not a dataset folder"));
-  Dataset d;
-  d.dir_ = dir;
   Result<Rig> rig = ReadRig((std::filesystem::path(dir) / "rig.yaml").string());
   if (!rig.ok()) return rig.status();
-  d.rig_ = std::move(*rig);
+  return FromRig(dir, std::move(*rig), require_frames_csv);
+}
+
+Result<Dataset> Dataset::FromRig(const std::string& dir, Rig rig, bool require_frames_csv) {
+  Dataset d;
+  d.dir_ = dir;
+  d.rig_ = std::move(rig);
   for (size_t i = 0; i < d.rig_.cameras.size(); ++i) {
     RigCamera& c = d.rig_.cameras[i];
     if (c.source.empty()) c.source = c.model.name + "/%06d.png";

@@ -32,6 +32,8 @@ class Dataset {
   // read too (videos and image folders from elsewhere): every camera has every frame, as many
   // as the shortest camera holds, stamped at the rig's frame rate from 0.
   static Result<Dataset> Open(const std::string& dir, bool require_frames_csv = true);
+  // The same with the rig given (sources relative to `dir`), not read from rig.yaml.
+  static Result<Dataset> FromRig(const std::string& dir, Rig rig, bool require_frames_csv = true);
 
   const std::string& dir() const { return dir_; }
   const Rig& rig() const { return rig_; }

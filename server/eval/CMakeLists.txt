@@ -1,5 +1,5 @@
 ttv_add_library(NAME eval
-  SRCS plots.cc results.cc scoring.cc truth.cc
+  SRCS plots.cc results.cc scoring.cc scoring_2d.cc truth.cc
   DEPS ttv_core ttv_msg
   PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_imgproc opencv_imgcodecs)
 

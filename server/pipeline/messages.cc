@@ -21,6 +21,26 @@ void ToMessage(const stroke::StrokeEvent& event, ttvision::v1::StrokeEvent* mess
   message->set_racket_speed(event.racket_speed_mps);
 }
 
+namespace {
+
+void BallDetectionMessage(const ball::BallCandidate& c, bool used, double fps,
+                          ttvision::v1::BallDetection* d) {
+  d->mutable_center()->set_u(c.centre_px.x());
+  d->mutable_center()->set_v(c.centre_px.y());
+  d->set_radius_px(c.radius_px);
+  d->set_score(c.score);
+  d->set_used(used);
+  if (c.track_id == 0) return;
+  d->mutable_midpoint()->set_u(c.midpoint_px.x());
+  d->mutable_midpoint()->set_v(c.midpoint_px.y());
+  d->set_track_id(c.track_id);
+  d->mutable_velocity_px_per_s()->set_u(c.velocity_px_per_frame.x() * fps);
+  d->mutable_velocity_px_per_s()->set_v(c.velocity_px_per_frame.y() * fps);
+  d->set_is_ball(c.is_ball);
+}
+
+}  // namespace
+
 void AppendEnvelopes(const PipelineResult& result, const Rig& rig,
                      std::vector<ttvision::v1::Envelope>* out) {
   for (const CameraResult& camera : result.cameras) {
@@ -30,14 +50,15 @@ void AppendEnvelopes(const PipelineResult& result, const Rig& rig,
     o->set_frame(camera.frame);
     o->set_timestamp_ns(static_cast<uint64_t>(std::max<int64_t>(0, camera.timestamp_ns)));
     o->set_processing_s(camera.processing_s);
+    const double fps = rig.frame_rate > 0.0 ? rig.frame_rate : 0.0;
     for (size_t k = 0; k < camera.balls.size(); ++k) {
-      const ball::BallCandidate& c = camera.balls[k];
-      ttvision::v1::BallDetection* d = o->add_balls();
-      d->mutable_center()->set_u(c.centre_px.x());
-      d->mutable_center()->set_v(c.centre_px.y());
-      d->set_radius_px(c.radius_px);
-      d->set_score(c.score);
-      d->set_used(camera.used[k]);
+      BallDetectionMessage(camera.balls[k], camera.used[k], fps, o->add_balls());
+    }
+    for (const BallRevisionResult& r : camera.revisions) {
+      ttvision::v1::BallRevision* m = o->add_revisions();
+      m->set_frame(r.frame);
+      m->set_timestamp_ns(static_cast<uint64_t>(std::max<int64_t>(0, r.timestamp_ns)));
+      BallDetectionMessage(r.ball, false, fps, m->mutable_ball());
     }
     if (camera.racket) racket::ToMessage(*camera.racket, o->mutable_racket());
     e.set_publish_time_ns(o->timestamp_ns());

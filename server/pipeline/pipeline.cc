@@ -1,5 +1,7 @@
 #include "pipeline/pipeline.h"
 
+#include <deque>
+
 #include <algorithm>
 #include <chrono>
 #include <opencv2/core.hpp>
@@ -39,6 +41,7 @@ class PipelineImpl final : public Pipeline {
       if (!d.ok()) return Status::Invalid(StrCat("camera ", c.model.name, ": ", d.status().message()));
       detectors_.push_back(std::move(*d));
     }
+    seen_.resize(rig_.cameras.size());
     Result<std::unique_ptr<ball::BallTracker>> tracker = ball::BallTracker::Create(options_.tracker);
     if (!tracker.ok()) return tracker.status();
     tracker_ = std::move(*tracker);
@@ -165,6 +168,13 @@ class PipelineImpl final : public Pipeline {
       }
       r.balls = detectors_[i]->Detect(*input.images[i], options_.ball_roi ? hints[k] : std::nullopt);
       r.roi = detectors_[i]->last_used_roi();
+      std::deque<std::pair<uint64_t, int64_t>>& seen = seen_[i];
+      seen.emplace_front(input.frame, r.timestamp_ns);
+      if (seen.size() > 16) seen.pop_back();
+      for (const auto& [back, ball] : detectors_[i]->revisions()) {
+        if (back <= 0 || static_cast<size_t>(back) >= seen.size()) continue;
+        r.revisions.push_back({seen[static_cast<size_t>(back)].first, seen[static_cast<size_t>(back)].second, ball});
+      }
       // A streak whose direction was unknown gives its midpoint: the ball at mid-exposure.
       if (options_.detector.shadow_correction) {
         for (ball::BallCandidate& b : r.balls) {
@@ -414,6 +424,8 @@ class PipelineImpl final : public Pipeline {
   PipelineOptions options_;
   Rig rig_;
   std::vector<std::unique_ptr<ball::BallDetector>> detectors_;
+  // Per camera: the frames and end of exposure of its last images, newest first.
+  std::vector<std::deque<std::pair<uint64_t, int64_t>>> seen_;
   std::unique_ptr<ball::BallTracker> tracker_;
   std::vector<std::pair<double, double>> racket_distances_;  // per camera: near_m, far_m
   std::optional<ball::BallTrackState> last_ball_;             // of a live track (id != 0)

@@ -85,12 +85,20 @@ struct PipelineInput {
   std::vector<int64_t> timestamps_ns;  // per rig camera; -1 where dropped
 };
 
+// An earlier image's ball, as the camera's 2D track decided at this frame.
+struct BallRevisionResult {
+  uint64_t frame = 0;
+  int64_t timestamp_ns = 0;
+  ball::BallCandidate ball;
+};
+
 struct CameraResult {
   size_t camera = 0;  // index into the rig
   uint64_t frame = 0;
   int64_t timestamp_ns = 0;
   std::vector<ball::BallCandidate> balls;
   std::vector<bool> used;  // per ball: contributed to the fused position
+  std::vector<BallRevisionResult> revisions;  // motion method: earlier images' balls
   double processing_s = 0.0;
   bool roi = false;  // the search stayed in the predicted window
   std::optional<racket::RacketImageDetection> racket;  // racket cameras only

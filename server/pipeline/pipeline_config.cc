@@ -10,7 +10,10 @@ void ReadPipelineOptions(ConfigSection section, const std::string& base_dir, Pip
   section.Get("threads", &options->threads);
   ConfigSection d = section.Section("detector");
   ball::BallDetectorOptions& o = options->detector;
+  d.GetEnum("method", {{"background", ball::DetectionMethod::kBackground}, {"motion", ball::DetectionMethod::kMotion}},
+            &o.method);
   d.GetEnum("colour", {{"orange", ball::BallColour::kOrange}, {"white", ball::BallColour::kWhite}}, &o.colour);
+  d.Get("motion_min_contrast", &o.motion_min_contrast);
   d.GetEnum("colour_space", {{"ycbcr", ball::ColourSpace::kYCbCr}, {"hsv", ball::ColourSpace::kHsv}},
             &o.colour_space);
   d.GetEnum("centre_method",
