@@ -42,6 +42,7 @@ ball:                      # the ball pipeline (server/pipeline/pipeline_config.
   roi: true                # search around the track's prediction first, full frame when it misses
   threads: 2               # cameras detected in parallel
   detector:
+    method: background     # background (colour gates, the simulated rig) | motion (real footage, mono8)
     colour: orange         # orange | white
     colour_space: ycbcr    # ycbcr | hsv (gates on the difference from the background)
     centre_method: moments # moments | seed_lsq | fit_ellipse | ams | direct

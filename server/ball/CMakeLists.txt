@@ -8,7 +8,7 @@ ttv_add_library(NAME ball
 
 ttv_add_test(NAME ball_tests
   SRCS bounce_fit_test.cc flight_model_test.cc tracker_test.cc
-       detector_test.cc fusion_test.cc
+       detector_test.cc fusion_test.cc motion_detector_test.cc
   DEPS ttv_ball ttv_proto opencv_imgproc)
 
 ttv_add_benchmark(NAME ball_benchmark SRCS ball_benchmark.cc DEPS ttv_ball)

@@ -11,6 +11,7 @@
 #include "eval/plots.h"
 #include "eval/results.h"
 #include "eval/scoring.h"
+#include "eval/scoring_2d.h"
 #include "eval/truth.h"
 #include "msg/json.h"
 #include "ttvision/v1/envelope.pb.h"
@@ -724,6 +725,81 @@ TEST(Results, CollectsPredictionsWhenAsked) {
   EXPECT_EQ(predictions[0].next_bounce->timestamp_ns, 150);
   EXPECT_EQ(predictions[0].next_bounce->position.x(), 0.5);
   ASSERT_EQ(predictions[0].path.size(), 1u);
+}
+
+}  // namespace
+}  // namespace ttv
+
+namespace ttv {
+namespace {
+
+// Labels of three frames of a one-camera folder, and marks: a hit at 2 px, one at 5 px that a
+// later frame revised to 0.5 px, a mark on a frame without the ball (a false positive).
+TEST(Eval2d, ScoresMarksWithRevisionsLikeTheScorer) {
+  TempDir dir;
+  const fs::path images = fs::path(dir.path()) / "frames" / "clipA";
+  fs::create_directories(images);
+  const std::string labels = (fs::path(dir.path()) / "labels.csv").string();
+  ASSERT_TRUE(WriteFileAtomically(labels,
+                                  "clip,frame_file,visible,u,v,radius_px\n"
+                                  "clipA,frames/clipA/0000.png,-1,,,\n"
+                                  "clipA,frames/clipA/0001.png,1,100,50,3\n"
+                                  "clipA,frames/clipA/0002.png,1,120,52,3\n"
+                                  "clipA,frames/clipA/0003.png,0,,,\n").ok());
+  auto line = [](uint64_t frame, double u, double v, std::optional<std::pair<uint64_t, double>> revision) {
+    ttvision::v1::Envelope e;
+    auto* o = e.mutable_observations();
+    o->set_camera("cam0");
+    o->set_frame(frame);
+    auto* b = o->add_balls();
+    b->mutable_center()->set_u(u);
+    b->mutable_center()->set_v(v);
+    b->set_is_ball(true);
+    b->set_score(0.9);
+    if (revision) {
+      auto* r = o->add_revisions();
+      r->set_frame(revision->first);
+      r->mutable_ball()->mutable_center()->set_u(revision->second);
+      r->mutable_ball()->mutable_center()->set_v(52.0);
+      r->mutable_ball()->set_is_ball(true);
+    }
+    return EnvelopeToJson(e) + "\n";
+  };
+  const std::string results = (fs::path(dir.path()) / "out.jsonl").string();
+  ASSERT_TRUE(WriteFileAtomically(results, line(1, 102, 50, std::nullopt) + line(2, 125, 52, std::nullopt) +
+                                               line(3, 300, 40, std::make_pair(uint64_t{2}, 120.5)))
+                  .ok());
+  const Result<std::vector<Label2d>> read = ReadLabels2d(labels, images.string());
+  ASSERT_TRUE(read.ok()) << read.status().ToString();
+  ASSERT_EQ(read->size(), 4u);
+  EXPECT_EQ((*read)[2].camera, "cam0");
+  EXPECT_EQ((*read)[2].frame, 2u);
+  for (const bool causal : {false, true}) {
+    const auto marks = ReadMarks2d(results, causal);
+    ASSERT_TRUE(marks.ok());
+    const Report2d report = Score2dMarks(*read, *marks, 10.0, causal);
+    const Score2d& s = report.overall;
+    EXPECT_EQ(s.scored_frames, 3);
+    EXPECT_EQ(s.visible_frames, 2);
+    EXPECT_EQ(s.hit6, 2);
+    EXPECT_EQ(s.hit3, causal ? 1 : 2);
+    EXPECT_EQ(s.false_positives, 1);
+    ASSERT_EQ(s.errors_px.size(), 2u);
+    EXPECT_NEAR(s.errors_px[1], causal ? 5.0 : 0.5, 1e-9);
+    EXPECT_EQ(report.clips.at("clipA").hit6, 2);
+    EXPECT_NE(FormatReport2dJson(report).find("\"recall_6px\": 1"), std::string::npos);
+  }
+  const std::string csv = FormatDetectionsCsv(*read, *ReadMarks2d(results, false));
+  EXPECT_NE(csv.find("clipA,frames/clipA/0002.png,120.5,52"), std::string::npos);
+}
+
+TEST(Eval2d, BadLabelsNameTheLine) {
+  TempDir dir;
+  const std::string labels = (fs::path(dir.path()) / "labels.csv").string();
+  ASSERT_TRUE(WriteFileAtomically(labels, "clip,frame_file,visible,u,v\nc,a/0001.png,1,x,3\n").ok());
+  const auto read = ReadLabels2d(labels, dir.path());
+  ASSERT_FALSE(read.ok());
+  EXPECT_NE(read.status().message().find("labels.csv:2"), std::string::npos);
 }
 
 }  // namespace

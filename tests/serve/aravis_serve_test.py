@@ -35,9 +35,12 @@ def setUpModule():
 
 
 class AravisServeTest(unittest.TestCase):
+    FORMAT = "BayerRG8"
+    EXTRA_CONFIG = ""
+
     def start_camera(self, name, address):
         p = subprocess.Popen([ARGS.fake_camera, "--address", address, "--serial", "TTV-" + name, "--camera", name,
-                              "--size", SIZE, "--fps", str(FPS), "--pixel-format", "BayerRG8"],
+                              "--size", SIZE, "--fps", str(FPS), "--pixel-format", self.FORMAT],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         line = p.stdout.readline()
         self.assertIn("ready", line, p.stderr.read() if p.poll() is not None else line)
@@ -47,12 +50,12 @@ class AravisServeTest(unittest.TestCase):
         self.dir = tempfile.mkdtemp(prefix="ttv-aravis-")
         rig = os.path.join(self.dir, "rig.yaml")
         subprocess.run([ARGS.fake_camera, "--write-rig", rig, "--size", SIZE, "--fps", str(FPS),
-                        "--pixel-format", "BayerRG8"], check=True, capture_output=True)
+                        "--pixel-format", self.FORMAT], check=True, capture_output=True)
         self.cameras = {name: self.start_camera(name, address) for name, address in CAMERAS}
-        lines = "\n".join("    - {name: %s, address: %s, pixel_format: BayerRG8}" % c for c in CAMERAS)
+        lines = "\n".join("    - {name: %s, address: %s, pixel_format: %s}" % (c + (self.FORMAT,)) for c in CAMERAS)
         config = ("log_level: warning\nserver:\n  host: 127.0.0.1\n  token: test-token\n"
-                  "  recordings_dir: @DIR@/recordings\nsource:\n  type: aravis\n  rig: %s\n  cameras:\n%s\n"
-                  % (rig, lines))
+                  "  recordings_dir: @DIR@/recordings\nsource:\n  type: aravis\n  rig: %s\n  cameras:\n%s\n%s"
+                  % (rig, lines, self.EXTRA_CONFIG))
         self.server = ServerProcess(ARGS.binary, config)
 
     def tearDown(self):
@@ -81,6 +84,8 @@ class AravisServeTest(unittest.TestCase):
         return {c["name"]: c["state"] for c in body["cameras"]}
 
     def test_streams_over_gige_vision_and_survives_a_lost_camera(self):
+        if self.FORMAT != "BayerRG8":
+            self.skipTest("the Bayer rig's test")
         body, took = self.wait_for(lambda b: set(self.states(b).values()) == {"CAMERA_STATE_STREAMING"}
                                    and b["fps"] > 0.8 * FPS and all(c["fps"] > 0.8 * FPS for c in b["cameras"]),
                                    20, "four cameras streaming at the rate")
@@ -126,6 +131,34 @@ class AravisServeTest(unittest.TestCase):
         self.cameras["cam1"] = self.start_camera("cam1", "127.0.0.22")
         body, took = self.wait_for(lambda b: self.states(b)["cam1"] == "CAMERA_STATE_STREAMING", 20, "cam1 reconnected")
         print("cam1 reconnected after %.1f s" % took, file=sys.stderr)
+
+
+class AravisMono8ServeTest(AravisServeTest):
+    """Monochrome industrial cameras: the motion method finds the ball by brightness and motion."""
+    FORMAT = "Mono8"
+    EXTRA_CONFIG = "ball:\n  detector:\n    method: motion\nracket:\n  enabled: false\nstroke:\n  enabled: false\n"
+
+    def test_mono8_cameras_publish_the_balls_2d_track(self):
+        self.wait_for(lambda b: set(self.states(b).values()) == {"CAMERA_STATE_STREAMING"}, 20,
+                      "four mono8 cameras streaming")
+        seen = {"observations": 0, "tracked": 0, "marked": 0}
+
+        async def run():
+            async for e in ttvision_client.stream(self.server.ws, topics=["observations"]):
+                if e.WhichOneof("payload") != "observations":
+                    continue
+                seen["observations"] += 1
+                for b in e.observations.balls:
+                    seen["tracked"] += b.track_id > 0
+                    seen["marked"] += b.is_ball
+        try:
+            asyncio.run(asyncio.wait_for(run(), 6.0))
+        except asyncio.TimeoutError:
+            pass
+        print("mono8 over GigE Vision: %s" % seen, file=sys.stderr)
+        self.assertGreater(seen["observations"], FPS)
+        self.assertGreater(seen["tracked"], 0)
+        self.assertGreater(seen["marked"], 0)
 
 
 if __name__ == "__main__":
