@@ -9,6 +9,9 @@
 #include <fstream>
 #include <sstream>
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include "cli_harness.h"
 
 namespace {
@@ -219,6 +222,55 @@ TEST_F(Process, RacketDuringStrokesIsTrackedBySpeed) {
   EXPECT_GE(strokes["matched"].as<int>(), strokes["truth"].as<int>() - 1) << run.out;
   EXPECT_EQ(strokes["duplicates"].as<int>(), 0) << run.out;
   EXPECT_NE(Slurp(out).find("STROKE_TRIGGER_PEAK_SPEED"), std::string::npos);
+}
+
+}  // namespace
+
+namespace {
+
+// A folder of plain numbered images (a phone's frames, say): a white ball's streak crossing a grey
+// floor past a still white logo. `process --camera-only` reads it as one camera and `eval
+// --labels` scores the 2D marks against the streaks' middles.
+TEST(ProcessCameraOnly, ImageFolderGivesTheBallsTwoDimensionalTrack) {
+  const fs::path dir = fs::temp_directory_path() / ("ttv_camera_only_" + std::to_string(::getpid()));
+  const fs::path frames = dir / "frames" / "clip";
+  fs::create_directories(frames);
+  std::ostringstream labels;
+  labels << "clip,frame_file,visible,u,v,radius_px\n";
+  auto at = [](double t) { return cv::Point2d(30.0 + 16.0 * t, 80.0 + 3.0 * t + 0.3 * t * t); };
+  for (int k = 0; k < 16; ++k) {
+    cv::Mat image(240, 320, CV_8UC3, cv::Scalar(60, 60, 60));
+    cv::rectangle(image, cv::Rect(240, 30, 40, 14), cv::Scalar(240, 240, 240), cv::FILLED);
+    const cv::Point2d a = at(k), b = at(k + 0.5);
+    cv::line(image, cv::Point(static_cast<int>(a.x * 16), static_cast<int>(a.y * 16)),
+             cv::Point(static_cast<int>(b.x * 16), static_cast<int>(b.y * 16)), cv::Scalar(235, 235, 235), 5,
+             cv::LINE_AA, 4);
+    char name[16];
+    std::snprintf(name, sizeof(name), "%04d.png", k);
+    ASSERT_TRUE(cv::imwrite((frames / name).string(), image));
+    const cv::Point2d mid = 0.5 * (a + b);
+    labels << "clip,frames/clip/" << name << ",1," << mid.x << "," << mid.y << ",2.5\n";
+  }
+  std::ofstream(dir / "labels.csv") << labels.str();
+  const RunResult run = Ttvision(dir, "process " + frames.string() + " --camera-only --colour white "
+                                      "--no-shadow-correction --fps 60 --out " + (dir / "out.jsonl").string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const RunResult scored = Ttvision(dir, "eval " + frames.string() + " --labels " + (dir / "labels.csv").string() +
+                                         " --results " + (dir / "out.jsonl").string());
+  ASSERT_EQ(scored.exit_code, 0) << scored.err;
+  const YAML::Node report = YAML::Load(scored.out);
+  // Frames 0-1 fill the three-frame difference; the track is marked from its third blob and then
+  // names the two before it.
+  EXPECT_GE(report["overall"]["recall_3px"].as<double>(), 0.8) << scored.out;
+  EXPECT_EQ(report["overall"]["false_positives"].as<int>(), 0) << scored.out;
+  EXPECT_LT(report["overall"]["median_err_px"].as<double>(), 1.0) << scored.out;
+  EXPECT_EQ(report["cameras"]["cam0"]["visible_frames"].as<int>(), 16);
+  // A folder whose first image is not numbered 0 is refused, naming it.
+  fs::rename(frames / "0000.png", dir / "0000.png");
+  const RunResult bad = Ttvision(dir, "process " + frames.string() + " --camera-only --out " + (dir / "x.jsonl").string());
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("0001.png"), std::string::npos) << bad.err;
+  fs::remove_all(dir);
 }
 
 }  // namespace
