@@ -31,12 +31,6 @@
 namespace ttv {
 namespace {
 
-bool ParseDouble(const std::string& text, double* value) {
-  char* end = nullptr;
-  *value = std::strtod(text.c_str(), &end);
-  return !text.empty() && *end == '\0' && std::isfinite(*value);
-}
-
 // A plain video, or a folder of images numbered from 0 (any fixed number of digits), as a rig of
 // one ball camera `cam0` with nominal intrinsics (f = the image width): enough for 2D.
 Result<Dataset> OpenOneCamera(const std::string& path, double fps) {

@@ -127,10 +127,16 @@ struct BallCandidate {
 
 // What a detector has learnt of the ball's look in its camera (the motion method; the
 // background method learns nothing and reports samples = 0).
+// Image pixels and 8-bit units.
 struct LearntAppearance {
-  int samples = 0;
-  double width_px = 0.0, contrast = 0.0, luma = 0.0, cb = 0.0, cr = 0.0;
-  double exposure_fraction = 0.0;  // streak length per frame step: exposure / frame period
+  int samples = 0;  // marked blobs of long tracks learnt from
+  double width_px = 0.0;
+  double contrast = 0.0;  // peak brightness over the previous frames
+  double energy = 0.0;    // contrast x length / width: the blur-free contrast, roughly
+  double luma = 0.0;
+  double cb = 0.0, cr = 0.0;
+  double exposure_fraction = 0.0;  // (length - width) / step: exposure / frame period; 0: unknown
+  double step_px = 0.0;            // the ball's mean step between frames
 };
 
 // Stateful (background model, previous candidates): one per camera, frames in time order.

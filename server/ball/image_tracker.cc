@@ -91,14 +91,6 @@ double ImageTracker::PairAgreement(const MotionBlob& a, const MotionBlob& b,
   return agreement;
 }
 
-std::optional<Eigen::Vector2d> ImageTracker::Predicted(uint64_t frame) const {
-  for (const Track& t : tracks_) {
-    if (t.id != ball_track_ || !t.confirmed) continue;
-    return t.blobs.back().centre + t.velocity * static_cast<double>(frame - t.frames.back());
-  }
-  return std::nullopt;
-}
-
 void ImageTracker::Learn(const Track& t) {
   const MotionBlob& b = t.blobs.back();
   const double r = learnt_.samples == 0 ? 1.0 : std::max(kLearnRate, 1.0 / (learnt_.samples + 1));
@@ -180,14 +172,13 @@ std::vector<TrackedBlob> ImageTracker::Update(uint64_t frame, const std::vector<
   });
   // A confirmed track takes its blob for itself; tentative tracks may share blobs (a wrong
   // first link must not starve the ball's own chain), each extending by its best link.
-  std::vector<bool> blob_confirmed(blobs.size(), false), track_taken(tracks_.size(), false);
+  std::vector<bool> blob_confirmed(blobs.size(), false);
   std::vector<int> blob_of_track(tracks_.size(), -1);
-  std::vector<double> track_score(tracks_.size(), 0.0);
+  std::vector<const Link*> link_of_track(tracks_.size(), nullptr);
   for (const Link& l : links) {
-    if (track_taken[l.track] || blob_confirmed[l.blob]) continue;
-    track_taken[l.track] = true;
+    if (blob_of_track[l.track] >= 0 || blob_confirmed[l.blob]) continue;
     blob_of_track[l.track] = static_cast<int>(l.blob);
-    track_score[l.track] = l.score;
+    link_of_track[l.track] = &l;
     if (tracks_[l.track].confirmed) blob_confirmed[l.blob] = true;
   }
   // A tentative track that ends on a confirmed track's blob is that track's shadow.
@@ -208,14 +199,13 @@ std::vector<TrackedBlob> ImageTracker::Update(uint64_t frame, const std::vector<
       const Eigen::Vector2d step = blobs[i].centre - t.blobs.back().centre;
       const bool smooth = t.blobs.size() >= 2 && (step / gap - t.velocity).norm() <=
                                                      3.0 + 0.25 * t.velocity.norm() + 0.5 * blobs[i].width_px;
-      const bool turned = t.confirmed && !smooth && (blobs[i].centre - (t.blobs.back().centre + t.velocity * gap)).norm() >
-                                                   4.0 + 0.3 * t.velocity.norm() * gap + blobs[i].width_px;
-      t.since_turn = turned ? 0 : t.since_turn + 1;
+      const Link& link = *link_of_track[ti];
+      t.since_turn = link.tier == 1 ? 0 : t.since_turn + 1;
       t.velocity = step / gap;
       t.frames.push_back(frame);
       t.blobs.push_back(blobs[i]);
-      t.evidence += track_score[ti];
-      t.recent.push_back(track_score[ti]);
+      t.evidence += link.score;
+      t.recent.push_back(link.score);
       if (t.recent.size() > 4) t.recent.erase(t.recent.begin());
       t.linked_now = gap == 1.0;
       t.misses = 0;
@@ -265,7 +255,6 @@ std::vector<TrackedBlob> ImageTracker::Update(uint64_t frame, const std::vector<
   for (size_t i = 0; i < blobs.size(); ++i) out[i].blob = blobs[i];
   int best = -1;
   double best_rank = 0.0;
-  auto appearance_of = [&](size_t i) { return appearance[i]; };
   for (size_t ti = 0; ti < tracks_.size(); ++ti) {
     const Track& t = tracks_[ti];
     if (!next_blob[ti]) continue;
@@ -284,7 +273,7 @@ std::vector<TrackedBlob> ImageTracker::Update(uint64_t frame, const std::vector<
     if (speed < std::max(2.0 * width, 0.25 * learnt_.step_px)) continue;
     double rank = 0.0;
     for (double r : t.recent) rank += r / static_cast<double>(t.recent.size());
-    rank *= appearance_of(*next_blob[ti]) * std::min(1.0, speed / (3.0 * width));
+    rank *= appearance[*next_blob[ti]] * std::min(1.0, speed / (3.0 * width));
     if (t.id == ball_track_ && t.linked_now) rank *= 1.3;
     if (best < 0 || rank > best_rank) {
       best = static_cast<int>(ti);

@@ -25,6 +25,7 @@
 #include <optional>
 #include <vector>
 
+#include "ball/detector.h"
 #include "core/status.h"
 
 namespace ttv::ball {
@@ -40,18 +41,6 @@ struct MotionBlob {
   double cb = 0.0, cr = 0.0;  // mean chroma of the blob (0 for mono), 8-bit units around 0
   int area_px = 0;
   double fill = 0.0;  // area / (length x width): a ball's streak is a filled capsule
-};
-
-// What the tracker has learnt of the ball in this camera (reported in status).
-struct LearntBall {
-  int samples = 0;  // marked blobs of long tracks learnt from
-  double width_px = 0.0;
-  double contrast = 0.0;
-  double energy = 0.0;  // contrast x length / width: the blur-free contrast, roughly
-  double luma = 0.0;
-  double cb = 0.0, cr = 0.0;
-  double exposure_fraction = 0.0;  // (length - width) / step; 0: not yet known
-  double step_px = 0.0;            // the ball's mean step between frames
 };
 
 struct ImageTrackerOptions {
@@ -97,12 +86,10 @@ class ImageTracker {
   // Returns every blob, the marked ball (if any) first, then the others by confidence.
   std::vector<TrackedBlob> Update(uint64_t frame, const std::vector<MotionBlob>& blobs);
   void SetOptions(const ImageTrackerOptions& options) { options_ = options; }
-  const LearntBall& learnt() const { return learnt_; }
+  const LearntAppearance& learnt() const { return learnt_; }
   // Marks of earlier frames (up to `revision_frames` back) changed by the last Update, oldest
   // first; each frame's newest revision is the one that holds.
   const std::vector<BallRevision>& revisions() const { return revisions_; }
-  // Where the marked ball's track expects the ball next frame (for a search window).
-  std::optional<Eigen::Vector2d> Predicted(uint64_t frame) const;
 
  private:
   struct Track {
@@ -127,7 +114,7 @@ class ImageTracker {
   int image_width_;
   std::vector<Track> tracks_;
   std::vector<Track> lost_;  // confirmed tracks that ended in the last frames
-  LearntBall learnt_;
+  LearntAppearance learnt_;
   struct Mark {
     uint64_t frame = 0;
     uint32_t track = 0;

@@ -32,11 +32,7 @@ class MotionDetectorImpl final : public BallDetector {
   bool last_used_roi() const override { return false; }
   std::vector<std::pair<int, BallCandidate>> revisions() const override { return revisions_; }
 
-  LearntAppearance learnt() const override {
-    const LearntBall& l = tracker_.learnt();
-    const double s = cell_;
-    return {l.samples, l.width_px * s, l.contrast, l.luma, l.cb, l.cr, l.exposure_fraction};
-  }
+  LearntAppearance learnt() const override { return tracker_.learnt(); }
 
   std::vector<BallCandidate> Detect(const cv::Mat& image,
                                     const std::optional<DetectionHint>& /*hint*/) override {
@@ -66,9 +62,14 @@ class MotionDetectorImpl final : public BallDetector {
   }
 
  private:
+  // The 2D track's colour prior (none for mono cameras) and size range, from the detector's.
   ImageTrackerOptions TrackerOptions(const BallDetectorOptions& options) const {
-    ImageTrackerOptions o = TrackerOptionsFor(options);
-    if (format_ == PixelFormat::kMono8) o.colour = ImageTrackerOptions::Colour::kAny;
+    ImageTrackerOptions o;
+    o.colour = format_ == PixelFormat::kMono8           ? ImageTrackerOptions::Colour::kAny
+               : options.colour == BallColour::kWhite ? ImageTrackerOptions::Colour::kWhite
+                                                      : ImageTrackerOptions::Colour::kOrange;
+    o.min_width_px = std::max(1.5, 1.25 * options.min_radius_px);
+    o.max_width_px = 2.0 * options.max_radius_px * 1.2;
     return o;
   }
 
@@ -115,7 +116,7 @@ class MotionDetectorImpl final : public BallDetector {
     cv::subtract(luma_[0], luma_[1], d1);  // saturating: brighter than before, else 0
     cv::subtract(luma_[0], luma_[2], d2);
     cv::min(d1, d2, moved_);
-    const LearntAppearance l = learnt();
+    const LearntAppearance& l = tracker_.learnt();
     const double threshold =
         std::max(options_.motion_min_contrast, l.samples >= 8 ? 0.25 * l.contrast : 0.0);
     cv::threshold(moved_, mask_, threshold, 255, cv::THRESH_BINARY);
@@ -217,15 +218,6 @@ class MotionDetectorImpl final : public BallDetector {
 };
 
 }  // namespace
-
-ImageTrackerOptions TrackerOptionsFor(const BallDetectorOptions& options) {
-  ImageTrackerOptions o;
-  o.colour = options.colour == BallColour::kWhite ? ImageTrackerOptions::Colour::kWhite
-                                                   : ImageTrackerOptions::Colour::kOrange;
-  o.min_width_px = std::max(1.5, 1.25 * options.min_radius_px);
-  o.max_width_px = 2.0 * options.max_radius_px * 1.2;
-  return o;
-}
 
 std::unique_ptr<BallDetector> CreateMotionDetector(const BallDetectorOptions& options,
                                                    PixelFormat format, int width, int height) {

@@ -18,9 +18,6 @@
 
 namespace ttv::ball {
 
-// The 2D tracker's options for a detector's (the colour prior, the size range).
-ImageTrackerOptions TrackerOptionsFor(const BallDetectorOptions& options);
-
 // The motion method behind BallDetector::Create (options.method == kMotion).
 std::unique_ptr<BallDetector> CreateMotionDetector(const BallDetectorOptions& options,
                                                    PixelFormat format, int width, int height);

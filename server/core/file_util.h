@@ -25,6 +25,8 @@ Status ForEachLine(std::string_view text,
 std::string_view TrimSpace(std::string_view text);
 // The comma-separated cells of one CSV line, each trimmed (no quoting); "" gives one empty cell.
 std::vector<std::string> SplitCsvLine(std::string_view line);
+// A whole cell or argument as a finite number ("1.5", "-2e-3"); false for "", "1.5x", "inf".
+bool ParseDouble(const std::string& text, double* value);
 
 // A name that is safe as a file or folder name and in a URL path: 1 to `max_size` ASCII letters,
 // digits, '-' or '_' (recording ids, calibration slots, scenario names).

@@ -15,15 +15,6 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
-// Linear interpolation between order statistics (numpy's default) of sorted samples.
-double Quantile(const std::vector<double>& sorted, double q) {
-  const double rank = q * static_cast<double>(sorted.size() - 1);
-  const size_t below = static_cast<size_t>(std::floor(rank));
-  const size_t above = std::min(below + 1, sorted.size() - 1);
-  const double fraction = rank - static_cast<double>(below);
-  return sorted[below] + fraction * (sorted[above] - sorted[below]);
-}
-
 std::optional<double> Ratio(size_t numerator, size_t denominator) {
   if (denominator == 0) return std::nullopt;
   return static_cast<double>(numerator) / static_cast<double>(denominator);
@@ -291,6 +282,14 @@ Status EvalOptions::Check() const {
   TTV_OPTION_GT(prediction_lead_s, 0.0);
   TTV_OPTION_GE(prediction_path_after_s, 0.0);
   return Status::Ok();
+}
+
+double Quantile(const std::vector<double>& sorted, double q) {
+  const double rank = q * static_cast<double>(sorted.size() - 1);
+  const size_t below = static_cast<size_t>(std::floor(rank));
+  const size_t above = std::min(below + 1, sorted.size() - 1);
+  const double fraction = rank - static_cast<double>(below);
+  return sorted[below] + fraction * (sorted[above] - sorted[below]);
 }
 
 ErrorStats ComputeStats(std::vector<double> samples) {

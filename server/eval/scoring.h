@@ -36,6 +36,8 @@ struct ErrorStats {
   std::optional<double> mean, median, p95, max;
 };
 ErrorStats ComputeStats(std::vector<double> samples);
+// Linear interpolation between order statistics (numpy's default) of sorted, non-empty samples.
+double Quantile(const std::vector<double>& sorted, double q);
 
 // Ball or racket. A measured result is matched in time to its nearest truth frame (at most one
 // frame period away, else it is `unmatched` and counts nowhere else). It is a true positive when

@@ -5,9 +5,11 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "core/file_util.h"
+#include "eval/scoring.h"
 #include "msg/json.h"
 #include "ttvision/v1/envelope.pb.h"
 
@@ -16,41 +18,28 @@ namespace {
 
 namespace fs = std::filesystem;
 
-bool ParseNumber(const std::string& text, double* value) {
-  char* end = nullptr;
-  *value = std::strtod(text.c_str(), &end);
-  return !text.empty() && *end == '\0' && std::isfinite(*value);
-}
+using Json = nlohmann::ordered_json;
 
-double Percentile(std::vector<double> values, double q) {
-  std::sort(values.begin(), values.end());
-  const double k = (static_cast<double>(values.size()) - 1.0) * q;
-  const size_t lo = static_cast<size_t>(std::floor(k)), hi = static_cast<size_t>(std::ceil(k));
-  return values[lo] + (values[hi] - values[lo]) * (k - static_cast<double>(lo));
-}
-
-std::string Json(const Score2d& s) {
-  std::ostringstream out;
-  out.precision(6);
-  auto ratio = [&](int a, int b) -> std::string {
-    if (b == 0) return "null";
-    std::ostringstream r;
-    r.precision(4);
-    r << static_cast<double>(a) / b;
-    return r.str();
+// score_2d.py's fields and rounding.
+Json ToJson(const Score2d& s) {
+  auto ratio = [](int a, int b) -> Json {
+    return b == 0 ? Json(nullptr) : Json(std::round(1e4 * a / b) / 1e4);
   };
-  out << "{\"scored_frames\": " << s.scored_frames << ", \"visible_frames\": " << s.visible_frames
-      << ", \"absent_frames\": " << s.absent_frames << ", \"recall_3px\": " << ratio(s.hit3, s.visible_frames)
-      << ", \"recall_6px\": " << ratio(s.hit6, s.visible_frames) << ", \"matched\": " << s.errors_px.size()
-      << ", \"median_err_px\": ";
-  if (s.errors_px.empty()) {
-    out << "null, \"p90_err_px\": null";
-  } else {
-    out << Percentile(s.errors_px, 0.5) << ", \"p90_err_px\": " << Percentile(s.errors_px, 0.9);
-  }
-  out << ", \"false_positives\": " << s.false_positives
-      << ", \"fp_per_frame\": " << ratio(s.false_positives, s.scored_frames) << "}";
-  return out.str();
+  std::vector<double> sorted = s.errors_px;
+  std::sort(sorted.begin(), sorted.end());
+  auto quantile = [&](double q) { return sorted.empty() ? Json(nullptr) : Json(Quantile(sorted, q)); };
+  Json j;
+  j["scored_frames"] = s.scored_frames;
+  j["visible_frames"] = s.visible_frames;
+  j["absent_frames"] = s.absent_frames;
+  j["recall_3px"] = ratio(s.hit3, s.visible_frames);
+  j["recall_6px"] = ratio(s.hit6, s.visible_frames);
+  j["matched"] = s.errors_px.size();
+  j["median_err_px"] = quantile(0.5);
+  j["p90_err_px"] = quantile(0.9);
+  j["false_positives"] = s.false_positives;
+  j["fp_per_frame"] = ratio(s.false_positives, s.scored_frames);
+  return j;
 }
 
 }  // namespace
@@ -84,7 +73,7 @@ Result<std::vector<Label2d>> ReadLabels2d(const std::string& labels_path, const 
       return Status::Invalid(StrCat(where, "visible must be 1, 0 or -1, got '", cells[2], "'"));
     }
     l.visible = std::atoi(cells[2].c_str());
-    if (l.visible == 1 && (!ParseNumber(cells[3], &l.u) || !ParseNumber(cells[4], &l.v))) {
+    if (l.visible == 1 && (!ParseDouble(cells[3], &l.u) || !ParseDouble(cells[4], &l.v))) {
       return Status::Invalid(where + "a visible ball needs numbers u and v");
     }
     const fs::path image = fs::weakly_canonical(base / l.frame_file, error);
@@ -164,22 +153,14 @@ Report2d Score2dMarks(const std::vector<Label2d>& labels,
 }
 
 std::string FormatReport2dJson(const Report2d& report) {
-  std::ostringstream out;
-  out << "{\n  \"overall\": " << Json(report.overall) << ",\n  \"clips\": {";
-  bool first = true;
-  for (const auto& [name, s] : report.clips) {
-    out << (first ? "\n" : ",\n") << "    \"" << name << "\": " << Json(s);
-    first = false;
+  Json json;
+  json["overall"] = ToJson(report.overall);
+  for (const auto& [group, scores] : {std::pair{"clips", &report.clips}, std::pair{"cameras", &report.cameras}}) {
+    Json& out = json[group] = Json::object();
+    for (const auto& [name, s] : *scores) out[name] = ToJson(s);
   }
-  out << "\n  },\n  \"cameras\": {";
-  first = true;
-  for (const auto& [name, s] : report.cameras) {
-    out << (first ? "\n" : ",\n") << "    \"" << name << "\": " << Json(s);
-    first = false;
-  }
-  out << "\n  },\n  \"settings\": {\"fp_gate_px\": " << report.fp_gate_px
-      << ", \"marks\": \"" << (report.causal ? "causal" : "revised") << "\"}\n}\n";
-  return out.str();
+  json["settings"] = {{"fp_gate_px", report.fp_gate_px}, {"marks", report.causal ? "causal" : "revised"}};
+  return json.dump(2) + "\n";
 }
 
 std::string FormatDetectionsCsv(const std::vector<Label2d>& labels,
