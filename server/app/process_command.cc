@@ -177,6 +177,9 @@ int RunProcess(const std::vector<std::string>& args) {
     Result<sim::SimulatorOptions> scenario = sim::LoadScenario(parser.Get("scenario"));
     if (!scenario.ok()) return parser.BadInput(scenario.status().message());
     if (auto exit = ApplyScenarioOverrides(parser, &*scenario)) return *exit;
+    if (const Status in_memory = sim::CheckRenderableInMemory(*scenario); !in_memory.ok()) {
+      return parser.BadInput(in_memory.message());
+    }
     Result<std::unique_ptr<sim::Simulator>> created = sim::Simulator::Create(*scenario);
     if (!created.ok()) return parser.BadInput(created.status().ToString());
     simulator = std::move(*created);

@@ -14,9 +14,9 @@ namespace ttv {
 
 void AddScenarioOverrides(ArgParser* parser) {
   parser->Option("duration", "SECONDS", "override the scenario's duration");
-  parser->Option("size", "WxH", "override the image size (5:4, e.g. 320x256)");
+  parser->Option("size", "WxH", "override the image size (the preset's aspect: 5:4, e.g. 320x256; broadcast1 16:9, e.g. 320x180)");
   parser->Option("seed", "N", "override the scenario's seed");
-  parser->Option("fps", "HZ", "override the rig's frame rate");
+  parser->Option("fps", "HZ", "override the rig's frame rate (an exposure longer than the frame becomes half a frame)");
 }
 
 std::optional<int> ApplyScenarioOverrides(const ArgParser& parser, sim::SimulatorOptions* options) {
@@ -46,6 +46,7 @@ std::optional<int> ApplyScenarioOverrides(const ArgParser& parser, sim::Simulato
     char* end = nullptr;
     options->rig.frame_rate = std::strtod(parser.Get("fps").c_str(), &end);
     if (*end != '\0' || !(options->rig.frame_rate > 0.0)) return parser.BadInput("--fps: expected a positive frame rate");
+    if (options->rig.exposure_s >= 1.0 / options->rig.frame_rate) options->rig.exposure_s = 0.5 / options->rig.frame_rate;
   }
   return std::nullopt;
 }

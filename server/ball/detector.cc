@@ -561,12 +561,12 @@ class DetectorImpl final : public BallDetector {
 
 Result<std::unique_ptr<BallDetector>> BallDetector::Create(const BallDetectorOptions& options,
                                                            PixelFormat format, int width,
-                                                           int height) {
+                                                           int height, double frame_rate_hz) {
   TTV_RETURN_IF_ERROR(options.Check());
   if (width < 16 || height < 16) {
     return Status::Invalid(StrCat("image size ", width, "x", height, " is too small"));
   }
-  if (options.method == DetectionMethod::kMotion) return CreateMotionDetector(options, format, width, height);
+  if (options.method == DetectionMethod::kMotion) return CreateMotionDetector(options, format, width, height, frame_rate_hz);
   if (format == PixelFormat::kMono8) {
     return Status::Invalid(
         "the background method needs colour: pixel_format mono8 takes ball.detector.method: motion");

@@ -144,8 +144,11 @@ class BallDetector {
  public:
   virtual ~BallDetector() = default;
   // `format`: bgr8 or bayer_rg8; mono8 too with the motion method (brightness and motion only).
+  // `frame_rate_hz`: the camera's (0: unknown, taken as 25 Hz); the motion method scales its
+  // frame-to-frame gates with it.
   static Result<std::unique_ptr<BallDetector>> Create(const BallDetectorOptions& options,
-                                                      PixelFormat format, int width, int height);
+                                                      PixelFormat format, int width, int height,
+                                                      double frame_rate_hz = 0.0);
 
   // Candidates, best first (empty when none). With a hint, searches around it first and falls
   // back to the full frame when nothing is found there. The image must have the size and format

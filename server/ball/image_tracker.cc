@@ -14,6 +14,14 @@ double Gauss(double x, double sigma) { return std::exp(-0.5 * x * x / (sigma * s
 
 double Energy(const MotionBlob& b) { return b.contrast * b.length_px / std::max(b.width_px, 1.0); }
 
+// How far chroma point c is off the segment from a to b: the L1 norm of c minus its nearest
+// point on the segment.
+double SegmentDistance(const Eigen::Vector2d& c, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  const Eigen::Vector2d ab = b - a;
+  const double s = ab.squaredNorm() > 1e-9 ? std::clamp((c - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+  return (c - (a + s * ab)).lpNorm<1>();
+}
+
 }  // namespace
 
 Status ImageTrackerOptions::Check() const {
@@ -22,6 +30,7 @@ Status ImageTrackerOptions::Check() const {
   TTV_OPTION_GT(max_streak_px, 0.0);
   TTV_OPTION_GE(min_fill, 0.0);
   TTV_OPTION_LE(min_fill, 1.0);
+  TTV_OPTION_GT(frame_rate_hz, 0.0);
   TTV_OPTION_GT(max_step_fraction, 0.0);
   TTV_OPTION_LE(max_step_fraction, 1.0);
   TTV_OPTION_GE(min_step_widths, 0.0);
@@ -38,16 +47,35 @@ Status ImageTrackerOptions::Check() const {
 ImageTracker::ImageTracker(const ImageTrackerOptions& options, int image_width)
     : options_(options), image_width_(image_width) {}
 
+double ImageTracker::MaxStep() const {
+  return std::max(0.02, options_.max_step_fraction * std::min(1.0, 25.0 / options_.frame_rate_hz)) * image_width_;
+}
+
 double ImageTracker::Appearance(const MotionBlob& b) const {
   double a = 1.0;
-  const double chroma = std::abs(b.cb) + std::abs(b.cr);
+  // A blurred or small ball is blended with what is behind it: its blob's chroma lies between
+  // the ball's and the background's.
+  const Eigen::Vector2d chroma(b.cb, b.cr), background(b.background_cb, b.background_cr);
   switch (options_.colour) {
-    case ImageTrackerOptions::Colour::kWhite:
-      a *= chroma <= 0.12 * b.luma + 8.0 ? 1.0 : Gauss(chroma - 0.12 * b.luma - 8.0, 6.0);
+    case ImageTrackerOptions::Colour::kWhite: {
+      const double off = SegmentDistance(chroma, Eigen::Vector2d::Zero(), background);
+      const double allowed = 0.12 * b.luma + 8.0;
+      a *= off <= allowed ? 1.0 : Gauss(off - allowed, 4.0);
       break;
-    case ImageTrackerOptions::Colour::kOrange:
-      a *= b.cr >= 12.0 && b.cb < 0.0 ? 1.0 : Gauss(std::max(12.0 - b.cr, b.cb), 6.0);
+    }
+    case ImageTrackerOptions::Colour::kOrange: {
+      // Orange itself, or the background moved towards an orange of the blob's brightness
+      // (chroma about (-0.46, 0.44) x luma) by at least a fifth of the way.
+      const double own = b.cr >= 12.0 && b.cb < 0.0 ? 1.0 : Gauss(std::max(12.0 - b.cr, b.cb), 6.0);
+      const Eigen::Vector2d orange = b.luma * Eigen::Vector2d(-0.46, 0.44);
+      const Eigen::Vector2d to_orange = orange - background;
+      const double s = to_orange.squaredNorm() > 1e-9 ? (chroma - background).dot(to_orange) / to_orange.squaredNorm() : 0.0;
+      const double off = SegmentDistance(chroma, background, orange);
+      const double allowed = 0.12 * b.luma + 8.0;
+      const double blended = s < 0.2 ? 0.0 : off <= allowed ? 1.0 : Gauss(off - allowed, 4.0);
+      a *= std::max(own, blended);
       break;
+    }
     case ImageTrackerOptions::Colour::kAny: break;
   }
   if (learnt_.samples >= kMinLearnt) {
@@ -56,7 +84,11 @@ double ImageTracker::Appearance(const MotionBlob& b) const {
     const double energy = Energy(b);
     if (energy < 0.5 * learnt_.energy) a *= Gauss(0.5 * learnt_.energy - energy, 0.2 * learnt_.energy + 4.0);
     if (options_.colour != ImageTrackerOptions::Colour::kAny) {
-      a *= Gauss(std::hypot(b.cb - learnt_.cb, b.cr - learnt_.cr), 6.0 + 0.05 * learnt_.luma);
+      // The learnt chroma is that of blended blobs: the ball's own is as saturated or more.
+      const Eigen::Vector2d learnt(learnt_.cb, learnt_.cr);
+      const double off = std::min(SegmentDistance(chroma, learnt, background),
+                                  SegmentDistance(chroma, learnt, 2.5 * learnt));
+      a *= Gauss(off, 6.0 + 0.05 * learnt_.luma);
     }
   }
   return a;
@@ -66,8 +98,9 @@ double ImageTracker::PairAgreement(const MotionBlob& a, const MotionBlob& b,
                                    const Eigen::Vector2d& step, double frames) const {
   const double per_frame = step.norm() / frames;
   const double width = 0.5 * (a.width_px + b.width_px);
-  if (per_frame < std::max(2.0, options_.min_step_widths * width)) return 0.0;
-  if (per_frame > options_.max_step_fraction * image_width_) return 0.0;
+  const double rate = 25.0 / options_.frame_rate_hz;  // the gates are per frame at 25 Hz
+  if (per_frame < std::max(2.0 * std::min(1.0, rate), options_.min_step_widths * width * rate)) return 0.0;
+  if (per_frame > MaxStep()) return 0.0;
   const Eigen::Vector2d dir = step / step.norm();
   double agreement = Gauss(a.width_px - b.width_px, 0.3 * width + 1.0);
   // The same ball keeps its brightness over the streak's length.
@@ -135,7 +168,7 @@ std::vector<TrackedBlob> ImageTracker::Update(uint64_t frame, const std::vector<
     double score;
   };
   std::vector<Link> links;
-  const double max_step = options_.max_step_fraction * image_width_;
+  const double max_step = MaxStep();
   for (size_t ti = 0; ti < tracks_.size(); ++ti) {
     const Track& t = tracks_[ti];
     const MotionBlob& last = t.blobs.back();
@@ -225,8 +258,8 @@ std::vector<TrackedBlob> ImageTracker::Update(uint64_t frame, const std::vector<
     if (t.misses <= allowed) {
       next.push_back(std::move(t));
       next_blob.push_back(std::nullopt);
-    } else if (t.confirmed) {
-      lost_.push_back(std::move(t));
+    } else if (t.confirmed && t.id == ball_track_) {
+      lost_.push_back(std::move(t));  // the ball's track: a bounce or a hit may go on as a new one
     }
   }
   lost_.erase(std::remove_if(lost_.begin(), lost_.end(),
@@ -270,10 +303,11 @@ std::vector<TrackedBlob> ImageTracker::Update(uint64_t frame, const std::vector<
     // Recent agreement, the look of this blob, and speed: a ball in play does not crawl.
     const double width = std::max(1.0, t.blobs.back().width_px);
     const double speed = t.velocity.norm();
-    if (speed < std::max(2.0 * width, 0.25 * learnt_.step_px)) continue;
+    if (speed < std::max(2.0 * width * 25.0 / options_.frame_rate_hz, 0.25 * learnt_.step_px)) continue;
     double rank = 0.0;
     for (double r : t.recent) rank += r / static_cast<double>(t.recent.size());
-    rank *= appearance[*next_blob[ti]] * std::min(1.0, speed / (3.0 * width));
+    // A long, consistent track over a young one.
+    rank *= appearance[*next_blob[ti]] * std::min(1.0, speed / (3.0 * width)) * confidence;
     if (t.id == ball_track_ && t.linked_now) rank *= 1.3;
     if (best < 0 || rank > best_rank) {
       best = static_cast<int>(ti);

@@ -39,6 +39,9 @@ struct MotionBlob {
   double contrast = 0.0;     // peak brightness over the previous frames, 8-bit units
   double luma = 0.0;         // mean brightness of the blob, 8-bit units
   double cb = 0.0, cr = 0.0;  // mean chroma of the blob (0 for mono), 8-bit units around 0
+  // The previous frame's mean chroma at the blob's pixels: what the ball is blended with (a
+  // streak mixes the ball's colour with the background's; 0 for mono).
+  double background_cb = 0.0, background_cr = 0.0;
   int area_px = 0;
   double fill = 0.0;  // area / (length x width): a ball's streak is a filled capsule
 };
@@ -50,8 +53,12 @@ struct ImageTrackerOptions {
   double max_width_px = 48.0;
   double max_streak_px = 100.0;  // longest blob (streak plus diameter)
   double min_fill = 0.35;
-  // Largest step of the ball between frames, as a fraction of the image's width (at the
-  // camera's frame rate; the ball crosses a broadcast view in about 10 frames at 25 fps).
+  // The camera's frame rate: the step gates below are per frame at 25 Hz and scale with
+  // 25 / frame_rate_hz (a ball in play moves at least about 2 m/s, i.e. 2 of its widths per
+  // frame at 25 Hz, half a width at 100 Hz).
+  double frame_rate_hz = 25.0;
+  // Largest step of the ball between frames, as a fraction of the image's width (the ball
+  // crosses a broadcast view in about 10 frames at 25 fps).
   double max_step_fraction = 0.12;
   double min_step_widths = 1.0;     // a ball moves at least this many of its widths per frame
   double min_alignment = 0.85;      // |cos| between the streak's axis and the step
@@ -106,6 +113,7 @@ class ImageTracker {
     int misses = 0;
   };
   double Appearance(const MotionBlob& b) const;
+  double MaxStep() const;  // pixels per frame
   double PairAgreement(const MotionBlob& a, const MotionBlob& b, const Eigen::Vector2d& step,
                        double frames) const;
   void Learn(const Track& t);

@@ -14,13 +14,18 @@ namespace {
 
 class MotionDetectorImpl final : public BallDetector {
  public:
-  MotionDetectorImpl(const BallDetectorOptions& options, PixelFormat format, int width, int height)
+  MotionDetectorImpl(const BallDetectorOptions& options, PixelFormat format, int width, int height,
+                     double frame_rate_hz)
       : options_(options),
         format_(format),
         width_(width),
         height_(height),
         cell_(format == PixelFormat::kBayerRg8 ? 2 : 1),
-        tracker_(TrackerOptions(options), width) {}
+        frame_rate_hz_(frame_rate_hz > 0.0 ? frame_rate_hz : 25.0),
+        stride_(std::max(1, static_cast<int>(std::lround(frame_rate_hz_ / 50.0)))),
+        tracker_(TrackerOptions(options), width),
+        luma_(static_cast<size_t>(2 * stride_ + 1)),
+        colour_(static_cast<size_t>(stride_)) {}
 
   Status SetOptions(const BallDetectorOptions& options) override {
     TTV_RETURN_IF_ERROR(options.Check());
@@ -40,13 +45,23 @@ class MotionDetectorImpl final : public BallDetector {
               image.type() == (format_ == PixelFormat::kBgr8 ? CV_8UC3 : CV_8UC1))
         << "image " << image.cols << "x" << image.rows << " type " << image.type()
         << " does not match the detector's";
-    std::swap(luma_[2], luma_[1]);
-    std::swap(luma_[1], luma_[0]);
+    // luma_[0] is this frame, luma_[j] the one j frames back; colour_[j - 1] likewise.
+    std::rotate(luma_.rbegin(), luma_.rbegin() + 1, luma_.rend());
     Luma(image, &luma_[0]);
     const uint64_t frame = frame_++;
     revisions_.clear();
-    if (luma_[2].empty()) return {};
+    const bool colour = format_ != PixelFormat::kMono8;
+    auto remember = [&] {
+      if (!colour) return;
+      std::rotate(colour_.rbegin(), colour_.rbegin() + 1, colour_.rend());
+      image.copyTo(colour_[0]);
+    };
+    if (luma_.back().empty()) {
+      remember();
+      return {};
+    }
     const std::vector<MotionBlob> blobs = FindBlobs(image);
+    remember();
     const std::vector<TrackedBlob> tracked = tracker_.Update(frame, blobs);
     revisions_.clear();
     for (const BallRevision& r : tracker_.revisions()) {
@@ -70,6 +85,7 @@ class MotionDetectorImpl final : public BallDetector {
                                                       : ImageTrackerOptions::Colour::kOrange;
     o.min_width_px = std::max(1.5, 1.25 * options.min_radius_px);
     o.max_width_px = 2.0 * options.max_radius_px * 1.2;
+    o.frame_rate_hz = frame_rate_hz_;
     return o;
   }
 
@@ -78,9 +94,19 @@ class MotionDetectorImpl final : public BallDetector {
     return cell_ == 1 ? p : Eigen::Vector2d(2.0 * p.x() + 0.5, 2.0 * p.y() + 0.5);
   }
 
+  // The motion signal: luma, or for an orange ball on a colour camera its red channel (an
+  // orange ball is far brighter in red than a blue or green table and floor, and not much
+  // brighter in luma).
   void Luma(const cv::Mat& image, cv::Mat* luma) const {
+    const bool red = options_.colour == BallColour::kOrange;
     switch (format_) {
-      case PixelFormat::kBgr8: cv::cvtColor(image, *luma, cv::COLOR_BGR2GRAY); break;
+      case PixelFormat::kBgr8:
+        if (red) {
+          cv::extractChannel(image, *luma, 2);
+        } else {
+          cv::cvtColor(image, *luma, cv::COLOR_BGR2GRAY);
+        }
+        break;
       case PixelFormat::kMono8: image.copyTo(*luma); break;
       case PixelFormat::kBayerRg8: {
         luma->create(height_ / 2, width_ / 2, CV_8U);
@@ -91,7 +117,7 @@ class MotionDetectorImpl final : public BallDetector {
           for (int x = 0; x < luma->cols; ++x) {
             // R G / G B: Y = 0.299 R + 0.587 G + 0.114 B, G the mean of the two.
             const int r = r0[2 * x], g = r0[2 * x + 1] + r1[2 * x], b = r1[2 * x + 1];
-            o[x] = static_cast<uint8_t>((306 * r + 300 * g + 117 * b + 512) >> 10);
+            o[x] = red ? static_cast<uint8_t>(r) : static_cast<uint8_t>((306 * r + 300 * g + 117 * b + 512) >> 10);
           }
         }
         break;
@@ -113,8 +139,10 @@ class MotionDetectorImpl final : public BallDetector {
 
   std::vector<MotionBlob> FindBlobs(const cv::Mat& image) {
     cv::Mat d1, d2;
-    cv::subtract(luma_[0], luma_[1], d1);  // saturating: brighter than before, else 0
-    cv::subtract(luma_[0], luma_[2], d2);
+    const size_t k = static_cast<size_t>(stride_);
+    cv::subtract(luma_[0], luma_[k], d1);  // saturating: brighter than before, else 0
+    cv::subtract(luma_[0], luma_[2 * k], d2);
+    const cv::Mat& before = colour_.empty() ? image : colour_.back();  // k frames back
     cv::min(d1, d2, moved_);
     const LearntAppearance& l = tracker_.learnt();
     const double threshold =
@@ -134,6 +162,7 @@ class MotionDetectorImpl final : public BallDetector {
       if (area < min_area || bw > max_extent || bh > max_extent) continue;
       const int x0 = stats.at<int>(k, cv::CC_STAT_LEFT), y0 = stats.at<int>(k, cv::CC_STAT_TOP);
       double sw = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0, peak = 0, sl = 0, sb = 0, sg = 0, sr = 0;
+      double pb = 0, pg = 0, pr = 0;
       for (int y = y0; y < y0 + bh; ++y) {
         const int* lab = labels.ptr<int>(y);
         const uint8_t* m = moved_.ptr<uint8_t>(y);
@@ -150,6 +179,8 @@ class MotionDetectorImpl final : public BallDetector {
             double b, g, r;
             Colour(image, x, y, &b, &g, &r);
             sb += w * b, sg += w * g, sr += w * r;
+            Colour(before, x, y, &b, &g, &r);
+            pb += w * b, pg += w * g, pr += w * r;
           }
         }
       }
@@ -169,8 +200,12 @@ class MotionDetectorImpl final : public BallDetector {
       b.luma = sl / sw;
       if (colour) {
         const double y = 0.299 * sr / sw + 0.587 * sg / sw + 0.114 * sb / sw;
+        b.luma = y;  // the motion signal may be the red channel
         b.cb = 0.564 * (sb / sw - y);
         b.cr = 0.713 * (sr / sw - y);
+        const double py = 0.299 * pr / sw + 0.587 * pg / sw + 0.114 * pb / sw;
+        b.background_cb = 0.564 * (pb / sw - py);
+        b.background_cr = 0.713 * (pr / sw - py);
       }
       b.area_px = static_cast<int>(area * s * s);
       const double capsule = swept * b.width_px + M_PI * 0.25 * b.width_px * b.width_px;
@@ -210,8 +245,12 @@ class MotionDetectorImpl final : public BallDetector {
   PixelFormat format_;
   int width_, height_;
   int cell_;  // luma pixel size in image pixels: 2 for a Bayer mosaic
+  double frame_rate_hz_;
+  int stride_;  // k: the difference is taken against the frames k and 2k back
   ImageTracker tracker_;
-  std::array<cv::Mat, 3> luma_;  // this frame, the previous one, the one before
+  std::vector<cv::Mat> luma_;    // this frame and the 2k before it, newest first
+  std::vector<cv::Mat> colour_;  // the last k colour images (BGR or Bayer), newest first: the
+                                 // background's chroma under a blob, k frames back
   cv::Mat moved_, mask_;
   uint64_t frame_ = 0;
   std::vector<std::pair<int, BallCandidate>> revisions_;
@@ -220,8 +259,9 @@ class MotionDetectorImpl final : public BallDetector {
 }  // namespace
 
 std::unique_ptr<BallDetector> CreateMotionDetector(const BallDetectorOptions& options,
-                                                   PixelFormat format, int width, int height) {
-  return std::make_unique<MotionDetectorImpl>(options, format, width, height);
+                                                   PixelFormat format, int width, int height,
+                                                   double frame_rate_hz) {
+  return std::make_unique<MotionDetectorImpl>(options, format, width, height, frame_rate_hz);
 }
 
 }  // namespace ttv::ball

@@ -37,7 +37,7 @@ class PipelineImpl final : public Pipeline {
         continue;
       }
       Result<std::unique_ptr<ball::BallDetector>> d = ball::BallDetector::Create(
-          options_.detector, c.pixel_format, c.model.image_width, c.model.image_height);
+          options_.detector, c.pixel_format, c.model.image_width, c.model.image_height, rig_.frame_rate);
       if (!d.ok()) return Status::Invalid(StrCat("camera ", c.model.name, ": ", d.status().message()));
       detectors_.push_back(std::move(*d));
     }

@@ -7,6 +7,7 @@
 namespace ttv::sim {
 
 Result<std::unique_ptr<LiveSimulator>> LiveSimulator::Create(const SimulatorOptions& options) {
+  TTV_RETURN_IF_ERROR(CheckRenderableInMemory(options));
   Result<std::unique_ptr<Simulator>> simulator = Simulator::Create(options);
   if (!simulator.ok()) return simulator.status();
   if ((*simulator)->num_frames() == 0) {
@@ -43,6 +44,9 @@ void LiveSimulator::BuildLoop() {
       building_generation_ = generation;
     }
     Result<std::unique_ptr<Simulator>> simulator = Simulator::Create(options);
+    if (simulator.ok()) {
+      if (const Status in_memory = CheckRenderableInMemory(options); !in_memory.ok()) simulator = in_memory;
+    }
     if (simulator.ok() && (*simulator)->num_frames() > 0) {
       std::lock_guard<std::mutex> lock(mutex_);
       pending_ = std::move(simulator).value();

@@ -6,6 +6,7 @@
 #include <limits>
 #include <opencv2/aruco/charuco.hpp>
 #include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <cstring>
 #if defined(__SSE2__)
@@ -226,13 +227,17 @@ double RayHandle(const Vec3& o, const Vec3& d, const RacketAxes& r) {
 }
 
 // A body part's shaded colour at point p on its surface, with `grain` (about -1..1) of texture.
-Eigen::Vector3f BodyColour(const Capsule& part, const Vec3& p, float grain) {
+Eigen::Vector3f BodyColour(const Capsule& part, const Vec3& p, float grain, bool white_clothes) {
   const Vec3 ab = part.b - part.a;
   const double s =
       ab.squaredNorm() > 1e-12 ? std::clamp((p - part.a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
   const Vec3 n = (p - (part.a + s * ab)).normalized();
-  const Eigen::Vector3f base = part.material == 0 ? Eigen::Vector3f(92.f, 52.f, 34.f)    // shirt
-                                                  : Eigen::Vector3f(128.f, 152.f, 184.f);  // skin
+  // Shirt and shoes: dark blue and dark grey, or white (ball-white: the hardest distractor).
+  const Eigen::Vector3f white(226.f, 228.f, 230.f);
+  const Eigen::Vector3f base = part.material == 1   ? Eigen::Vector3f(128.f, 152.f, 184.f)  // skin
+                               : white_clothes      ? white
+                               : part.material == 0 ? Eigen::Vector3f(92.f, 52.f, 34.f)
+                                                    : Eigen::Vector3f(48.f, 48.f, 52.f);
   return Lit(base, n, 0.4) * (1.f + 0.06f * grain);
 }
 
@@ -252,6 +257,13 @@ Status RenderOptions::Check() const {
   TTV_OPTION_LE(exposure_drift, 0.5);
   TTV_OPTION_GE(white_balance_drift, 0.0);
   TTV_OPTION_LE(white_balance_drift, 0.5);
+  TTV_OPTION_GE(jpeg_quality, 5);
+  TTV_OPTION_LE(jpeg_quality, 100);
+  if (bayer && mono) return Status::BadField("mono", "bayer and mono exclude each other");
+  if (bayer && compression != Compression::kNone) {
+    return Status::BadField("compression", "a Bayer mosaic is not compressed (cameras that compress send "
+                                           "colour images): set bayer false or compression none");
+  }
   return Status::Ok();
 }
 
@@ -631,7 +643,22 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
       }
     }
   }
-  PostProcess(composed, base_roi, t_end_s, frame, image);
+  if (!options_.mono && options_.compression != RenderOptions::Compression::kJpeg) {
+    PostProcess(composed, base_roi, t_end_s, frame, image);
+    return;
+  }
+  thread_local cv::Mat bgr;
+  PostProcess(composed, base_roi, t_end_s, frame, &bgr);
+  if (options_.mono) {
+    cv::cvtColor(bgr, *image, cv::COLOR_BGR2GRAY);
+  } else {
+    bgr.copyTo(*image);
+  }
+  if (options_.compression == RenderOptions::Compression::kJpeg) {
+    thread_local std::vector<uint8_t> bytes;
+    cv::imencode(".jpg", *image, bytes, {cv::IMWRITE_JPEG_QUALITY, options_.jpeg_quality});
+    cv::imdecode(bytes, options_.mono ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR, image);
+  }
 }
 
 void CameraRenderer::DrawBodyPart(const Capsule& part, const cv::Rect& box, const cv::Rect& roi,
@@ -662,7 +689,7 @@ void CameraRenderer::DrawBodyPart(const Capsule& part, const cv::Rect& box, cons
       for (int u = box.x; u < box.x + box.width; ++u) {
         const Vec3 d = ray(u, v);
         const double t = RayCapsule(o, d, part.a, part.b, part.radius);
-        if (t < kInf) plot(u, v, t, BodyColour(part, o + t * d, 0.f));
+        if (t < kInf) plot(u, v, t, BodyColour(part, o + t * d, 0.f, options_.white_clothes));
       }
     }
     return;
@@ -689,7 +716,8 @@ void CameraRenderer::DrawBodyPart(const Capsule& part, const cv::Rect& box, cons
     const double t = (centre - o).norm() - part.radius * std::sqrt(1.0 - lateral);
     const int ix = std::clamp(static_cast<int>(x), 0, w - 1);
     const int iy = std::clamp(static_cast<int>(y), 0, m.image_height - 1);
-    return Shaded{t, BodyColour(part, o + t * ray(ix, iy), grain[static_cast<size_t>(s * 64.0 + 0.5)])};
+    return Shaded{t, BodyColour(part, o + t * ray(ix, iy), grain[static_cast<size_t>(s * 64.0 + 0.5)],
+                                  options_.white_clothes)};
   };
   const int blocks = box.width / 2 + 2;
   std::vector<Shaded> block(static_cast<size_t>(blocks));

@@ -30,6 +30,16 @@ struct RenderOptions {
   bool distractors = false;        // an orange ball basket and a red chair off the table
   BallColor ball_color = BallColor::kOrange;
   bool bayer = false;              // output BayerRG8 (1 channel) instead of BGR
+  bool mono = false;               // output mono8 (1 channel, BT.601 luma) instead of BGR
+  // The player's shirt (sleeves included) and shoes: dark, or white (moving white distractors
+  // like those of real footage).
+  bool white_clothes = false;
+  // Lossy compression of each frame: none, JPEG at jpeg_quality (applied here, every frame), or
+  // H.264 (a written dataset's camera becomes one <camera>.mkv, encoded by libx264 through
+  // OpenCV; in-memory rendering cannot give it).
+  enum class Compression { kNone, kJpeg, kH264 };
+  Compression compression = Compression::kNone;
+  int jpeg_quality = 75;
 
   Status Check() const;
 };
@@ -42,7 +52,7 @@ class CameraRenderer {
   CameraRenderer(const RigCamera& camera, const RenderOptions& options, uint64_t seed);
 
   // Renders the frame whose exposure ends at `t_end_s` (scene time). `frame` picks the noise.
-  // Output: CV_8UC3 BGR, or CV_8UC1 BayerRG8 when options.bayer.
+  // Output: CV_8UC3 BGR, or CV_8UC1 BayerRG8 (options.bayer) or mono8 (options.mono).
   void Render(const Scene& scene, double t_end_s, uint64_t frame, cv::Mat* image) const;
 
   // Depth (distance along the pixel's ray, m) of the static scene; +inf where nothing is hit.

@@ -39,11 +39,15 @@ RigCamera MakeCamera(const std::string& name, CameraRole role, const Eigen::Vect
 
 Status RigPresetOptions::Check() const {
   TTV_OPTION_GE(image_width, 64);
-  TTV_OPTION_GE(image_height, 48);
-  if (image_width * 4 != image_height * 5) {
-    return Status::BadField("image_width", StrCat("the presets are 5:4 (1280x1024, 640x512, "
-                                                  "320x256), got ", image_width, "x",
-                                                  image_height));
+  TTV_OPTION_GE(image_height, 36);
+  // Each preset keeps its own aspect: 5:4 (1280x1024), or 16:9 (1280x720) for broadcast1.
+  const bool wide = name == "broadcast1";
+  if (wide ? image_width * 9 != image_height * 16 : image_width * 4 != image_height * 5) {
+    return Status::BadField("image_width",
+                            wide ? StrCat("broadcast1 is 16:9 (1280x720, 640x360, 320x180), got ",
+                                          image_width, "x", image_height)
+                                 : StrCat("the presets are 5:4 (1280x1024, 640x512, 320x256), got ",
+                                          image_width, "x", image_height));
   }
   TTV_OPTION_GT(frame_rate, 0.0);
   TTV_OPTION_GT(exposure_s, 0.0);
@@ -83,9 +87,18 @@ Result<Rig> MakePresetRig(const RigPresetOptions& options) {
                                      {-0.09, 0.06, 0.0, 0.0, 0.0}, options));
     rig.cameras.push_back(MakeCamera("cam1", CameraRole::kBoth, right, rotation, 1200.0, scale,
                                      {-0.09, 0.06, 0.0, 0.0, 0.0}, options));
+  } else if (options.name == "broadcast1") {
+    // One camera as match broadcasts film it: an elevated side view from 6.2 m off the table's
+    // side, 2.4 m above the surface; f 850 px, so that the ball is about 5 px across at the
+    // table's centre. Ball role only (one camera: the 2D track and monocular bounces).
+    const Eigen::Vector3d c0(0.3, -6.2, 2.4);
+    RigCamera camera = MakeCamera("cam0", CameraRole::kBall, c0, LookAt(c0, Eigen::Vector3d(-0.3, 0.0, -0.15)),
+                                  850.0, scale, {-0.03, 0.01, 0.0, 0.0, 0.0}, options);
+    camera.model.cy = (360.0 + 1.5) * scale - 0.5 * (1.0 - scale);
+    rig.cameras.push_back(camera);
   } else {
     return Status::BadField("rig", StrCat("unknown rig preset \"", options.name,
-                                          "\" (corners4 | parallel2)"));
+                                          "\" (corners4 | parallel2 | broadcast1)"));
   }
   TTV_RETURN_IF_ERROR(rig.Check());
   return rig;

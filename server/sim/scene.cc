@@ -420,6 +420,12 @@ BodyPose Scene::BodyAt(double t, const RacketState& racket) const {
   body.parts.push_back({hip, neck, 0.17, 0});
   body.parts.push_back({Eigen::Vector3d(x, y + 0.1, 0.1), Eigen::Vector3d(x, y + 0.12, -0.76), 0.08, 0});
   body.parts.push_back({Eigen::Vector3d(x, y - 0.1, 0.1), Eigen::Vector3d(x, y - 0.12, -0.76), 0.08, 0});
+  // Shoes, stepping with the player's sway (the floor is z = -0.76 m).
+  for (const double foot : {0.12, -0.12}) {
+    const double step = 0.03 * std::sin(1.7 * t + (foot > 0 ? 0.0 : M_PI));
+    body.parts.push_back({Eigen::Vector3d(x - 0.06 + step, y + foot, -0.725),
+                          Eigen::Vector3d(x + 0.10 + step, y + foot, -0.725), 0.035, 2});
+  }
   const Eigen::Vector3d head(x + 0.02, y, 0.8);
   body.parts.push_back({head, head, 0.1, 1});
   const Eigen::Vector3d shoulder(x + 0.03, y + 0.2 * side, 0.57);

@@ -96,7 +96,7 @@ struct Capsule {
   Eigen::Vector3d a = Eigen::Vector3d::Zero();
   Eigen::Vector3d b = Eigen::Vector3d::Zero();
   double radius = 0.0;
-  int material = 0;  // 0 shirt, 1 skin
+  int material = 0;  // 0 shirt, 1 skin, 2 shoe
 };
 struct BodyPose {
   std::vector<Capsule> parts;

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iomanip>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 #include <random>
 #include <sstream>
 #include <thread>
@@ -62,6 +63,15 @@ Status SimulatorOptions::Check() const {
   TTV_OPTION_LE(timestamp_jitter_s, 0.001);
   TTV_OPTION_GE(drop_probability, 0.0);
   TTV_OPTION_LT(drop_probability, 0.5);
+  return Status::Ok();
+}
+
+Status CheckRenderableInMemory(const SimulatorOptions& options) {
+  if (options.render.compression == RenderOptions::Compression::kH264) {
+    return Status::BadField("render.compression", StrCat("scenario ", options.name, ": h264 needs a "
+                                                         "written dataset (ttvision simulate, then "
+                                                         "process its folder); jpeg works in memory"));
+  }
   return Status::Ok();
 }
 
@@ -211,6 +221,13 @@ Result<SimulatorOptions> LoadScenario(const std::string& name_or_file,
   render.GetEnum("ball_color", {{"orange", BallColor::kOrange}, {"white", BallColor::kWhite}},
                  &options.render.ball_color);
   render.Get("bayer", &options.render.bayer);
+  render.Get("mono", &options.render.mono);
+  render.Get("white_clothes", &options.render.white_clothes);
+  using Compression = RenderOptions::Compression;
+  render.GetEnum("compression",
+                 {{"none", Compression::kNone}, {"jpeg", Compression::kJpeg}, {"h264", Compression::kH264}},
+                 &options.render.compression);
+  render.Get("jpeg_quality", &options.render.jpeg_quality);
   render.Check(options.render.Check());
 
   TTV_RETURN_IF_ERROR(reader->Finish());
@@ -228,6 +245,9 @@ Result<std::unique_ptr<Simulator>> Simulator::Create(const SimulatorOptions& opt
   sim->rig_ = *rig;
   for (RigCamera& camera : sim->rig_.cameras) {
     if (options.render.bayer) camera.pixel_format = PixelFormat::kBayerRg8;
+    if (options.render.mono) camera.pixel_format = PixelFormat::kMono8;
+    // H.264: the dataset holds one video per camera (WriteDataset).
+    if (options.render.compression == RenderOptions::Compression::kH264) camera.source = camera.model.name + ".mkv";
   }
   SceneOptions scene_options = options.scene;
   scene_options.cameras.clear();
@@ -420,6 +440,47 @@ Status WriteCalibrationPlan(const Simulator& simulator, const std::string& path)
   return Status::Ok();
 }
 
+// A ball slower than this is not in play (2D labels).
+constexpr double kInPlaySpeed = 1.5;  // m/s
+
+std::string Simulator::Labels2dCsv(uint64_t frame) const {
+  std::ostringstream out;
+  out << std::setprecision(7);
+  for (size_t c = 0; c < renderers_.size(); ++c) {
+    const CameraRenderer& renderer = *renderers_[c];
+    const CameraModel& model = renderer.camera().model;
+    char file[64];
+    std::snprintf(file, sizeof(file), "%s/%06llu.png", model.name.c_str(), static_cast<unsigned long long>(frame));
+    const std::optional<double> end = ExposureEnd(c, frame);
+    if (!end) continue;
+    // The ball at mid-exposure: the middle of its streak.
+    const SceneSample sample = scene_->At(*end - 0.5 * renderer.camera().exposure_s);
+    int visible = 0;
+    Eigen::Vector2d pixel(0.0, 0.0);
+    double radius_px = 0.0;
+    if (sample.ball) {
+      const Eigen::Vector3d centre = model.CenterInTable();
+      const Eigen::Vector3d to_ball = sample.ball->position - centre;
+      const std::optional<Eigen::Vector2d> projected = model.Project(sample.ball->position);
+      if (projected && model.InImage(*projected)) {
+        pixel = *projected;
+        radius_px = model.fx * kBallRadius / to_ball.norm();
+        // Hidden by the table, the net, the racket or the player, or not in play (slower than
+        // kInPlaySpeed: a dead ball dribbling or rolling): not scored.
+        const bool hidden = !renderer.Sees(sample.ball->position) ||
+                            NearestDynamicHit(centre, to_ball.normalized(), sample, false, true) <
+                                to_ball.norm() - kBallRadius;
+        visible = hidden || sample.ball->velocity.norm() < kInPlaySpeed ? -1 : 1;
+      }
+    }
+    out << "sim," << file << "," << visible << ",";
+    if (visible != 0) out << pixel.x() << "," << pixel.y() << "," << radius_px;
+    else out << ",,";
+    out << "\n";
+  }
+  return out.str();
+}
+
 Status WriteDataset(const Simulator& simulator, const std::string& out_dir,
                     const std::function<void(uint64_t, uint64_t)>& progress, bool images) {
   const fs::path final_dir(out_dir);
@@ -432,12 +493,28 @@ Status WriteDataset(const Simulator& simulator, const std::string& out_dir,
   fs::create_directories(tmp, error);
   if (error) return Status::Internal(StrCat(tmp.string(), ": ", error.message()));
   const Rig& rig = simulator.rig();
-  if (images) {
+  const bool h264 = simulator.options().render.compression == RenderOptions::Compression::kH264;
+  std::vector<cv::VideoWriter> videos;
+  if (images && h264) {
+    for (const RigCamera& camera : rig.cameras) {
+      const fs::path file = tmp / camera.source;
+      videos.emplace_back(file.string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'),
+                          rig.frame_rate, cv::Size(camera.model.image_width, camera.model.image_height),
+                          camera.pixel_format == PixelFormat::kBgr8);
+      if (!videos.back().isOpened()) {
+        fs::remove_all(tmp, error);
+        return Status::Internal(StrCat(file.string(), ": cannot open an H.264 writer (OpenCV's FFmpeg "
+                                                      "backend with libx264)"));
+      }
+    }
+  } else if (images) {
     for (const RigCamera& camera : rig.cameras) fs::create_directories(tmp / camera.model.name);
   }
   TTV_RETURN_IF_ERROR(WriteRig(rig, (tmp / "rig.yaml").string()));
   std::ofstream frames(tmp / "frames.csv");
   std::ofstream truth(tmp / "truth.jsonl");
+  std::ofstream labels(tmp / "labels_2d.csv");
+  labels << "clip,frame_file,visible,u,v,radius_px\n";
   frames << "frame";
   for (const RigCamera& camera : rig.cameras) frames << "," << camera.model.name << "_ns";
   frames << "\n";
@@ -458,9 +535,18 @@ Status WriteDataset(const Simulator& simulator, const std::string& out_dir,
     frames << frame;
     for (size_t c = 0; c < set.timestamps_ns.size(); ++c) {
       frames << ",";
+      if (images && h264) {
+        // A video holds every frame; a dropped one is black.
+        if (set.images[c].empty()) {
+          const RigCamera& camera = rig.cameras[c];
+          set.images[c] = cv::Mat::zeros(camera.model.image_height, camera.model.image_width,
+                                         camera.pixel_format == PixelFormat::kBgr8 ? CV_8UC3 : CV_8UC1);
+        }
+        videos[c].write(set.images[c]);
+      }
       if (set.timestamps_ns[c] < 0) continue;
       frames << set.timestamps_ns[c];
-      if (!images) continue;
+      if (!images || h264) continue;
       char name[32];
       std::snprintf(name, sizeof(name), "%06llu.png", static_cast<unsigned long long>(frame));
       const fs::path file = tmp / rig.cameras[c].model.name / name;
@@ -471,13 +557,16 @@ Status WriteDataset(const Simulator& simulator, const std::string& out_dir,
     }
     frames << "\n";
     truth << simulator.TruthJson(frame) << "\n";
+    labels << simulator.Labels2dCsv(frame);
     if (progress) progress(frame + 1, total);
   }
+  for (cv::VideoWriter& video : videos) video.release();
   frames.close();
   truth.close();
-  if (!frames || !truth) {
+  labels.close();
+  if (!frames || !truth || !labels) {
     fs::remove_all(tmp, error);
-    return Status::Internal(StrCat(out_dir, ": cannot write frames.csv or truth.jsonl"));
+    return Status::Internal(StrCat(out_dir, ": cannot write frames.csv, truth.jsonl or labels_2d.csv"));
   }
   if (simulator.scene().options().type == ScenarioType::kCalibrationBoard) {
     const Status plan = WriteCalibrationPlan(simulator, (tmp / "calibration_plan.csv").string());

@@ -37,6 +37,10 @@ struct SimulatorOptions {
 Result<SimulatorOptions> LoadScenario(const std::string& name_or_file,
                                       const std::string& scenarios_dir = "config/scenarios");
 
+// Whether frames rendered in memory (the live source, `process --scenario`) are the dataset's
+// frames: not for H.264, whose encoder needs the whole stream (an error says so).
+Status CheckRenderableInMemory(const SimulatorOptions& options);
+
 struct FrameSet {
   uint64_t frame = 0;
   std::vector<cv::Mat> images;         // per camera; empty where the camera dropped the frame
@@ -58,6 +62,12 @@ class Simulator {
   void Render(uint64_t frame, FrameSet* set) const;
   // The truth.jsonl line of a frame (no newline), at cam0's timestamp.
   std::string TruthJson(uint64_t frame) const;
+  // The labels_2d.csv rows of a frame, one per camera that has an image (each ends in a
+  // newline): the real-video labels' format, `sim,<camera>/NNNNNN.png,visible,u,v,radius_px`,
+  // with the ball's centre at mid-exposure (the middle of its streak) projected through the
+  // camera's model; visible 1 seen, 0 no ball in the image, -1 not scored: hidden (table, net,
+  // racket, player) or not in play (slower than 1.5 m/s: a dead ball dribbling or rolling).
+  std::string Labels2dCsv(uint64_t frame) const;
   // End of exposure of `camera`'s frame, scene seconds; nullopt when dropped.
   std::optional<double> ExposureEnd(size_t camera, uint64_t frame) const;
 
@@ -78,7 +88,8 @@ class Simulator {
 // table_placements on table rows, else -1. What the operator knew, not the board's pose.
 Status WriteCalibrationPlan(const Simulator& simulator, const std::string& path);
 
-// Writes a dataset (rig.yaml, <camera>/NNNNNN.png, frames.csv, truth.jsonl) into `out_dir`,
+// Writes a dataset (rig.yaml, <camera>/NNNNNN.png or <camera>.mkv, frames.csv, truth.jsonl,
+// labels_2d.csv) into `out_dir`,
 // via a temporary folder renamed at the end: no half-written dataset is left behind.
 // `progress(done, total)` is called after each frame. Without `images`, only rig.yaml,
 // frames.csv and truth.jsonl are written (nothing is rendered): the truth for scoring
