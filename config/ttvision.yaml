@@ -52,6 +52,11 @@ ball:                      # the ball pipeline (server/pipeline/pipeline_config.
     max_radius_px: 40.0
     coarse_stride: 0       # 0: 4 px from 960 px wide, else 2
     background_slices: 64  # background rows refreshed per frame: every 64th
+  monocular:               # one ball camera registered to the table, method motion: bounces (/bounce)
+    enabled: true
+    before_s: 0.16         # the 2D track's marks fitted before and after a contact
+    after_s: 0.12          # (a bounce is published this late)
+    max_rms_px: 2.0        # a worse fit is no bounce
   fusion:
     pixel_sigma: 0.3       # detection noise for the covariance, px
     max_reprojection_px: 2.5  # a camera farther than this from the fused ball is dropped

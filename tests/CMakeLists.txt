@@ -13,7 +13,7 @@ ttv_add_test(NAME proto_compat_tests SRCS proto_compat_test.cc DEPS ttv_proto LA
 
 ttv_add_test(NAME packages_tests SRCS packages_test.cc LABELS unit)
 
-ttv_add_test(NAME process_cli_tests SRCS process_cli_test.cc DEPS yaml-cpp opencv_imgcodecs opencv_imgproc LABELS e2e)
+ttv_add_test(NAME process_cli_tests SRCS process_cli_test.cc DEPS yaml-cpp ttv_sim ttv_calib opencv_imgcodecs opencv_imgproc LABELS e2e)
 target_compile_definitions(process_cli_tests PRIVATE TTV_BINARY="$<TARGET_FILE:ttvision>"
                           TTV_FIXTURE_ROOT="${CMAKE_CURRENT_BINARY_DIR}/fixtures")
 add_dependencies(process_cli_tests ttvision)

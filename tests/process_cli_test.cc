@@ -12,7 +12,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "calib/table_corners.h"
 #include "cli_harness.h"
+#include "sim/rig_presets.h"
 
 namespace {
 
@@ -270,6 +272,78 @@ TEST(ProcessCameraOnly, ImageFolderGivesTheBallsTwoDimensionalTrack) {
   const RunResult bad = Ttvision(dir, "process " + frames.string() + " --camera-only --out " + (dir / "x.jsonl").string());
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("0001.png"), std::string::npos) << bad.err;
+  fs::remove_all(dir);
+}
+
+
+// The broadcast hard case end to end: one H.264 camera, a white ball about 5 px across, white
+// clothes; its 2D track scored against the simulator's 2D labels and its monocular bounces
+// against the truth; then the same video as a coach's plain phone file, registered to the table
+// by its corners.
+TEST(ProcessCameraOnly, BroadcastRallyGivesTheTrackAndMonocularBounces) {
+  const fs::path dir = fs::temp_directory_path() / ("ttv_broadcast_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string ds = (dir / "ds").string();
+  const RunResult simulated = Ttvision(dir, "simulate --scenario ball_broadcast --duration 6 --out " + ds);
+  ASSERT_EQ(simulated.exit_code, 0) << simulated.err;
+  ASSERT_TRUE(fs::exists(dir / "ds" / "cam0.mkv"));
+  const std::string out = (dir / "out.jsonl").string();
+  const RunResult run = Ttvision(dir, "process " + ds + " --camera-only --colour white --no-shadow-correction --out " + out);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const RunResult scored = Ttvision(dir, "eval " + ds + " --labels " + ds + "/labels_2d.csv --results " + out);
+  ASSERT_EQ(scored.exit_code, 0) << scored.err;
+  const YAML::Node report = YAML::Load(scored.out);
+  EXPECT_GE(report["overall"]["recall_6px"].as<double>(), 0.75) << scored.out;
+  EXPECT_LE(report["overall"]["fp_per_frame"].as<double>(), 0.1) << scored.out;
+  const RunResult bounces = Ttvision(dir, "eval " + ds + " --results " + out);
+  ASSERT_EQ(bounces.exit_code, 0) << bounces.err;
+  const YAML::Node b = YAML::Load(bounces.out)["bounces"];
+  ASSERT_TRUE(b.IsDefined()) << bounces.out;
+  EXPECT_GE(b["matched"].as<int>(), 3) << bounces.out;
+  EXPECT_LE(b["false_bounces"].as<int>(), 0) << bounces.out;
+  EXPECT_LT(b["position_error_m"]["median"].as<double>(), 0.05) << bounces.out;
+  EXPECT_LT(b["speed_in_error"]["median"].as<double>(), 0.1) << bounces.out;
+
+  // The video alone: no rig.yaml, the focal length and pose from the table's corners.
+  fs::create_directories(dir / "phone");
+  fs::copy_file(dir / "ds" / "cam0.mkv", dir / "phone" / "rally.mkv");
+  ttv::sim::RigPresetOptions preset;
+  preset.name = "broadcast1";
+  preset.image_width = 1280;
+  preset.image_height = 720;
+  preset.frame_rate = 25.0;
+  preset.exposure_s = 0.02;
+  const ttv::CameraModel camera = ttv::sim::MakePresetRig(preset).value().cameras[0].model;
+  std::string corners;
+  for (const Eigen::Vector3d& c : ttv::calib::TableCornersInTable()) {
+    const Eigen::Vector2d p = *camera.Project(c);
+    corners += (corners.empty() ? "" : ",") + std::to_string(p.x()) + "," + std::to_string(p.y());
+  }
+  const std::string phone_out = (dir / "phone.jsonl").string();
+  const RunResult phone = Ttvision(dir, "process " + (dir / "phone" / "rally.mkv").string() +
+                                            " --camera-only --colour white --no-shadow-correction --table-corners " +
+                                            corners + " --out " + phone_out);
+  ASSERT_EQ(phone.exit_code, 0) << phone.err;
+  EXPECT_NE(phone.err.find("registered cam0 to the table"), std::string::npos) << phone.err;
+  std::ifstream lines(phone_out);
+  std::string line;
+  int published = 0;
+  while (std::getline(lines, line)) {
+    if (line.find("\"bounce\"") == std::string::npos) continue;
+    const YAML::Node e = YAML::Load(line)["bounce"];
+    EXPECT_TRUE(e["monocular"].as<bool>()) << line;
+    EXPECT_LE(std::abs(e["position"]["x"].as<double>()), 1.40) << line;
+    EXPECT_GT(e["speedInMps"].as<double>(), 1.0) << line;
+    EXPECT_GT(e["positionSigmaXM"].as<double>(), 0.0) << line;
+    ++published;
+  }
+  EXPECT_GE(published, 3);
+  // Corners that are not four points are refused, saying why.
+  const RunResult bad = Ttvision(dir, "process " + (dir / "phone" / "rally.mkv").string() +
+                                          " --camera-only --table-corners 10,10,20,20 --out " + phone_out);
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("expected 8 numbers"), std::string::npos) << bad.err;
   fs::remove_all(dir);
 }
 

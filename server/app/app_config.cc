@@ -246,6 +246,12 @@ std::string FormatAppConfig(const AppConfig& config) {
   out << YAML::Key << "max_radius_px" << YAML::Value << d.max_radius_px;
   out << YAML::Key << "min_score" << YAML::Value << d.min_score;
   out << YAML::EndMap;
+  out << YAML::Key << "monocular" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "enabled" << YAML::Value << p.monocular.enabled;
+  out << YAML::Key << "before_s" << YAML::Value << p.monocular.before_s;
+  out << YAML::Key << "after_s" << YAML::Value << p.monocular.after_s;
+  out << YAML::Key << "max_rms_px" << YAML::Value << p.monocular.max_rms_px;
+  out << YAML::EndMap;
   out << YAML::Key << "fusion" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "pixel_sigma" << YAML::Value << p.fusion.pixel_sigma;
   out << YAML::Key << "max_reprojection_px" << YAML::Value << p.fusion.max_reprojection_px;

@@ -45,6 +45,12 @@ int Eval2d(ArgParser& parser) {
     const Status written = WriteFileAtomically(parser.Get(flag), contents);
     if (!written.ok()) return parser.Failure(written.message());
   }
+  if (parser.Has("plots")) {
+    const Result<std::vector<std::string>> sheets =
+        WriteMarkSheets(*labels, *marks, parser.Get("DATASET"), gate, parser.Get("plots"));
+    if (!sheets.ok()) return parser.Failure(sheets.status().message());
+    for (const std::string& path : *sheets) TTV_LOG(INFO) << "wrote " << path;
+  }
   return kExitOk;
 }
 
@@ -86,7 +92,8 @@ int RunEval(const std::vector<std::string>& args) {
   parser.Option("detections-csv", "FILE", "2D: also write the scored marks as clip,frame_file,u,v,score");
   parser.Option("out", "FILE", "also write the JSON to FILE");
   parser.Option("plots", "DIR",
-                "write PNG plots (stroke confusion matrix, error histograms) into DIR");
+                "write PNG plots (stroke confusion matrix, error histograms; with --labels, contact sheets of the "
+                "marks on the labelled images) into DIR");
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("results")) return parser.BadInput("--results FILE.jsonl is required");
   if (parser.Has("labels")) return Eval2d(parser);
@@ -114,10 +121,11 @@ int RunEval(const std::vector<std::string>& args) {
   const Result<Truth> truth = ReadTruth(parser.Get("DATASET"));
   if (!truth.ok()) return parser.BadInput(truth.status().ToString());
   std::vector<PredictionRecord> predictions;
+  std::vector<BounceRecord> bounces;
   const Result<std::vector<ResultRecord>> results =
-      ReadResults(parser.Get("results"), &predictions);
+      ReadResults(parser.Get("results"), &predictions, &bounces);
   if (!results.ok()) return parser.BadInput(results.status().ToString());
-  Result<EvalReport> report = Evaluate(options, *truth, *results, predictions);
+  Result<EvalReport> report = Evaluate(options, *truth, *results, predictions, bounces);
   if (!report.ok()) return parser.BadInput(report.status().ToString());
   report->dataset = parser.Get("DATASET");
   report->results = parser.Get("results");

@@ -171,7 +171,7 @@ std::string OpenApiDocument(const std::string& version) {
         {"description",
          "Control and status of a ttvision server. The stream is the WebSocket /ws (binary "
          "ttvision.v1.Envelope messages, server_info first, ?topics=ball,prediction,racket,stroke,status,"
-         "calibration,recording,preview). Bound to loopback, GETs are open and POST/PATCH/DELETE need the "
+         "calibration,recording,bounce,preview,observations). Bound to loopback, GETs are open and POST/PATCH/DELETE need the "
          "token; bound beyond loopback, everything does. Errors: {\"error\": {\"code\", \"message\"}}."}}},
       {"paths", paths},
       {"components",

@@ -17,6 +17,7 @@
 #include "app/cli.h"
 #include "app/commands.h"
 #include "app/scenario_args.h"
+#include "calib/table_corners.h"
 #include "capture/dataset.h"
 #include "capture/frame_source.h"
 #include "core/file_util.h"
@@ -101,6 +102,11 @@ int RunProcess(const std::vector<std::string>& args) {
   parser.Option("centre-method", "METHOD",
                 "override ball.detector.centre_method: moments | seed_lsq | fit_ellipse | ams | direct");
   parser.Flag("no-shadow-correction", "report the streak's centre, not its leading end");
+  parser.Option("table-corners", "U1,V1,...,U4,V4",
+                "register the one ball camera to the table from the image of its playing surface's corners (pixels, "
+                "one long side left to right, then the other right to left): with the motion method it then publishes "
+                "monocular bounces (/bounce); a plain video's focal length comes from the corners too");
+  parser.Option("focal-px", "F", "with --table-corners: the camera's focal length in pixels, if known");
   parser.Flag("no-roi", "search every full frame (no window around the prediction), ball and racket");
   parser.Flag("no-racket", "leave out the racket and the strokes (racket.enabled: false)");
   parser.Flag("no-strokes", "leave out the stroke classification (stroke.enabled: false)");
@@ -219,6 +225,41 @@ int RunProcess(const std::vector<std::string>& args) {
     Result<Rig> merged = MergeCalibration(rig, *calibration);
     if (!merged.ok()) return parser.BadInput("--calibration: " + merged.status().ToString());
     rig = std::move(merged).value();
+  }
+  if (parser.Has("table-corners")) {
+    // One ball camera registered to the table from its corners (monocular bounces).
+    std::vector<double> v;
+    for (const std::string& cell : SplitCsvLine(parser.Get("table-corners"))) {
+      double x = 0.0;
+      if (!ParseDouble(cell, &x)) return parser.BadInput("--table-corners: '" + cell + "' is not a number");
+      v.push_back(x);
+    }
+    if (v.size() != 8) return parser.BadInput(StrCat("--table-corners: expected 8 numbers (u,v of 4 corners), got ", v.size()));
+    RigCamera* camera = nullptr;
+    for (RigCamera& c : rig.cameras) {
+      if (c.SeesBall() && camera == nullptr) camera = &c;
+      else if (c.SeesBall()) return parser.BadInput("--table-corners: the rig has more than one ball camera");
+    }
+    if (camera == nullptr) return parser.BadInput("--table-corners: the rig has no ball camera");
+    calib::TableCornerPixels corners;
+    for (size_t i = 0; i < 4; ++i) corners[i] = Eigen::Vector2d(v[2 * i], v[2 * i + 1]);
+    double focal = 0.0;
+    if (parser.Has("focal-px")) {
+      if (!ParseDouble(parser.Get("focal-px"), &focal) || focal <= 0.0) {
+        return parser.BadInput("--focal-px: expected a positive number, got '" + parser.Get("focal-px") + "'");
+      }
+      camera->model.fx = camera->model.fy = focal;
+    }
+    // A plain video's camera has no calibration: its focal length comes from the corners.
+    const bool estimate = focal <= 0.0 && camera_only && !std::filesystem::exists(std::filesystem::path(parser.Get("DATASET")) / "rig.yaml");
+    double rms = 0.0;
+    Result<CameraModel> registered = calib::RegisterTableFromCorners(camera->model, corners, estimate, &rms);
+    if (!registered.ok()) return parser.BadInput("--table-corners: " + registered.status().message());
+    camera->model = *registered;
+    TTV_LOG(INFO) << "registered " << camera->model.name << " to the table from its corners: f " << camera->model.fx
+                  << " px, centre " << camera->model.CenterInTable().transpose() << " m, corner RMS " << rms << " px";
+  } else if (parser.Has("focal-px")) {
+    return parser.BadInput("--focal-px goes with --table-corners");
   }
   Result<std::unique_ptr<Pipeline>> pipeline = Pipeline::Create(options, rig);
   if (!pipeline.ok()) return parser.BadInput(pipeline.status().ToString());

@@ -69,6 +69,24 @@ struct StatusPublisher::Impl {
       c->set_exposure_s(h.exposure_s);
       c->set_gain_db(h.gain_db);
     }
+    // The motion method's learnt ball, by camera name (the health list is in rig order).
+    const Rig rig = live->source().rig();
+    for (size_t i = 0; i < stats.learnt.size() && i < rig.cameras.size(); ++i) {
+      if (!stats.learnt[i]) continue;
+      for (ttvision::v1::CameraStatus& c : *s.mutable_cameras()) {
+        if (c.name() != rig.cameras[i].model.name) continue;
+        const ball::LearntAppearance& l = *stats.learnt[i];
+        ttvision::v1::LearntBallAppearance* m = c.mutable_learnt_ball();
+        m->set_samples(static_cast<uint32_t>(std::max(0, l.samples)));
+        m->set_width_px(l.width_px);
+        m->set_contrast(l.contrast);
+        m->set_luma(l.luma);
+        m->set_cb(l.cb);
+        m->set_cr(l.cr);
+        m->set_exposure_fraction(l.exposure_fraction);
+        m->set_step_px(l.step_px);
+      }
+    }
     s.set_fps(stats.fps);
     s.set_latency_p50_s(stats.latency.p50_s);
     s.set_latency_p99_s(stats.latency.p99_s);

@@ -47,9 +47,7 @@ Status ImageTrackerOptions::Check() const {
 ImageTracker::ImageTracker(const ImageTrackerOptions& options, int image_width)
     : options_(options), image_width_(image_width) {}
 
-double ImageTracker::MaxStep() const {
-  return std::max(0.02, options_.max_step_fraction * std::min(1.0, 25.0 / options_.frame_rate_hz)) * image_width_;
-}
+double ImageTracker::MaxStep() const { return options_.max_step_fraction * image_width_; }
 
 double ImageTracker::Appearance(const MotionBlob& b) const {
   double a = 1.0;

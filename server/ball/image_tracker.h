@@ -53,7 +53,7 @@ struct ImageTrackerOptions {
   double max_width_px = 48.0;
   double max_streak_px = 100.0;  // longest blob (streak plus diameter)
   double min_fill = 0.35;
-  // The camera's frame rate: the step gates below are per frame at 25 Hz and scale with
+  // The camera's frame rate: the smallest steps below are per frame at 25 Hz and scale with
   // 25 / frame_rate_hz (a ball in play moves at least about 2 m/s, i.e. 2 of its widths per
   // frame at 25 Hz, half a width at 100 Hz).
   double frame_rate_hz = 25.0;

@@ -196,7 +196,7 @@ TEST(Eval, DoesNotInterpolateAcrossABounce) {
     std::tie(ball.position, ball.velocity) = ball_at(frame.timestamp_ns);
     ball.visible_in = {"cam1", "cam2"};
     frame.ball = ball;
-    if (i == 5) frame.events.push_back({TruthEventType::kBounce, t_bounce, at_bounce});
+    if (i == 5) frame.events.push_back({TruthEventType::kBounce, t_bounce, at_bounce, {}, {}});
     truth.frames.push_back(frame);
   }
   // Both sides of the bounce; 1 ms after it is nearer frame 4 but must come from frame 5.
@@ -653,7 +653,7 @@ TEST(Eval, ScoresThePredictionIssuedBeforeEachBounce) {
     ball.velocity = frame.timestamp_ns < t_bounce ? v_in : v_out;
     ball.visible_in = {"cam1", "cam2"};
     frame.ball = ball;
-    if (i == 26) frame.events.push_back({TruthEventType::kBounce, t_bounce, at_bounce});
+    if (i == 26) frame.events.push_back({TruthEventType::kBounce, t_bounce, at_bounce, {}, {}});
     truth.frames.push_back(frame);
   }
   std::vector<PredictionRecord> predictions;
@@ -735,6 +735,77 @@ namespace {
 
 // Labels of three frames of a one-camera folder, and marks: a hit at 2 px, one at 5 px that a
 // later frame revised to 0.5 px, a mark on a frame without the ball (a false positive).
+// Measured bounces against the truth's table bounces: in play only, nearest within the gate,
+// position and speed errors, false bounces, and the parser of /bounce payloads.
+TEST(EvalBounces, MatchesBouncesInPlayAndScoresPositionAndSpeed) {
+  Truth truth;
+  truth.rig = MakeRig();
+  for (int k = 0; k < 100; ++k) {
+    TruthFrame f;
+    f.frame = k;
+    f.timestamp_ns = FrameTime(k);
+    truth.frames.push_back(f);
+  }
+  auto bounce = [&](int frame, Vector3d p, Vector3d vin, Vector3d vout) {
+    TruthEvent e;
+    e.type = TruthEventType::kBounce;
+    e.timestamp_ns = FrameTime(frame) - kPeriod / 2;
+    e.position = p;
+    e.velocity_in = vin;
+    e.velocity_out = vout;
+    truth.frames[static_cast<size_t>(frame)].events.push_back(e);
+    return e.timestamp_ns;
+  };
+  const int64_t t1 = bounce(10, {-0.6, 0.2, 0.02}, {-6.0, 0.0, -2.0}, {-5.0, 0.0, 1.8});
+  const int64_t t2 = bounce(40, {0.8, -0.3, 0.02}, {4.0, 3.0, -2.5}, {3.2, 2.4, 2.2});  // 5 m/s in
+  bounce(70, {0.1, 0.0, 0.02}, {0.3, 0.0, -0.5}, {0.25, 0.0, 0.4});                   // a dribble
+  bounce(90, {-0.2, 0.1, 0.02}, {-3.0, 0.0, -2.0}, {-2.5, 0.0, 1.5});                 // missed
+  // Two bounce results (one 2 cm off with the speeds 2 % and 4 % off, one exact), one on the
+  // dribble (not scored), one where nothing bounced.
+  std::string jsonl;
+  auto add = [&](int64_t t, Vector3d p, double sin, double sout, double sigma) {
+    ttvision::v1::Envelope e;
+    ttvision::v1::Bounce* b = e.mutable_bounce();
+    b->set_timestamp_ns(static_cast<uint64_t>(t));
+    b->mutable_position()->set_x(p.x());
+    b->mutable_position()->set_y(p.y());
+    b->mutable_position()->set_z(p.z());
+    b->set_position_sigma_x_m(sigma);
+    b->set_position_sigma_y_m(sigma);
+    b->set_speed_in_mps(sin);
+    b->set_speed_out_mps(sout);
+    b->set_monocular(true);
+    b->set_camera("cam0");
+    jsonl += EnvelopeToJson(e) + "\n";
+  };
+  add(t1 + 3'000'000, {-0.6, 0.22, 0.02}, 6.12, 4.8, 0.03);
+  add(t2, {0.8, -0.3, 0.02}, 5.0, 4.0, 0.01);
+  add(FrameTime(70), {0.1, 0.0, 0.02}, 0.3, 0.2, 0.01);
+  add(FrameTime(55), {0.0, 0.0, 0.02}, 3.0, 3.0, 0.01);
+  std::vector<PredictionRecord> predictions;
+  std::vector<BounceRecord> bounces;
+  const Result<std::vector<ResultRecord>> results = ParseResults(jsonl, "out.jsonl", &predictions, &bounces);
+  ASSERT_TRUE(results.ok()) << results.status().ToString();
+  ASSERT_EQ(bounces.size(), 4u);
+  EXPECT_TRUE(bounces[0].monocular);
+  EXPECT_EQ(bounces[0].camera, "cam0");
+  const Result<EvalReport> report = Evaluate(EvalOptions(), truth, *results, predictions, bounces);
+  ASSERT_TRUE(report.ok()) << report.status().ToString();
+  const BounceScore& b = report->bounces;
+  EXPECT_EQ(b.results, 4u);
+  EXPECT_EQ(b.bounces, 3u);  // the dribble is not in play
+  EXPECT_EQ(b.matched, 2u);
+  EXPECT_EQ(b.false_bounces, 1u);
+  EXPECT_NEAR(*b.recall, 2.0 / 3.0, 1e-12);
+  EXPECT_NEAR(*b.position_error_m.max, 0.02, 1e-9);
+  EXPECT_NEAR(*b.speed_in_error.max, 0.02, 1e-9);
+  EXPECT_NEAR(*b.speed_out_error.max, 0.04, 1e-9);
+  EXPECT_NEAR(*b.within_1_sigma, 1.0, 1e-12);
+  const json formatted = json::parse(FormatReportJson(*report));
+  EXPECT_EQ(formatted["bounces"]["matched"], 2);
+  EXPECT_EQ(formatted["bounces"]["false_bounces"], 1);
+}
+
 TEST(Eval2d, ScoresMarksWithRevisionsLikeTheScorer) {
   TempDir dir;
   const fs::path images = fs::path(dir.path()) / "frames" / "clipA";

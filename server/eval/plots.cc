@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "core/file_util.h"
 
@@ -239,6 +240,89 @@ Result<std::vector<std::string>> WritePlots(const EvalReport& report, const std:
   const bool speeds = std::any_of(report.racket.by_speed.begin(), report.racket.by_speed.end(),
                                   [](const RacketSpeedBin& bin) { return bin.position_error_m.count > 0; });
   if (speeds) TTV_RETURN_IF_ERROR(write(SpeedBinsImage(report.racket), "racket_error_by_speed.png"));
+  return written;
+}
+
+Result<std::vector<std::string>> WriteMarkSheets(const std::vector<Label2d>& labels,
+                                                 const std::map<std::string, std::map<uint64_t, Mark2d>>& marks,
+                                                 const std::string& dataset_dir, double fp_gate_px,
+                                                 const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code error;
+  fs::create_directories(dir, error);
+  if (error) return Status::Internal(StrCat(dir, ": ", error.message()));
+  constexpr int kCropW = 64, kCropH = 44, kZoom = 3, kColumns = 6, kMaxTiles = 48, kCaption = 18;
+  std::map<std::string, std::vector<const Label2d*>> by_camera;
+  for (const Label2d& l : labels) {
+    if (l.visible < 0) continue;
+    const auto cam = marks.find(l.camera);
+    const bool marked = cam != marks.end() && cam->second.count(l.frame) > 0;
+    if (l.visible == 1 || marked) by_camera[l.camera].push_back(&l);
+  }
+  std::vector<std::string> written;
+  for (auto& [camera, list] : by_camera) {
+    std::sort(list.begin(), list.end(), [](const Label2d* a, const Label2d* b) { return a->frame < b->frame; });
+    std::vector<const Label2d*> tiles;
+    const size_t n = std::min<size_t>(list.size(), kMaxTiles);
+    for (size_t k = 0; k < n; ++k) tiles.push_back(list[k * list.size() / n]);
+    const int rows = static_cast<int>((tiles.size() + kColumns - 1) / kColumns);
+    cv::Mat sheet(rows * (kCropH * kZoom + kCaption), kColumns * kCropW * kZoom, CV_8UC3, kWhite);
+    cv::VideoCapture video;
+    int64_t video_next = 0;
+    cv::Mat image;
+    for (size_t k = 0; k < tiles.size(); ++k) {
+      const Label2d& l = *tiles[k];
+      image = cv::imread(l.image, cv::IMREAD_COLOR);
+      if (image.empty()) {  // an H.264 dataset: the camera's video, read forwards
+        if (!video.isOpened()) {
+          video.open((fs::path(dataset_dir) / (camera + ".mkv")).string());
+          video_next = 0;
+        }
+        while (video.isOpened() && video_next <= static_cast<int64_t>(l.frame) && video.read(image)) ++video_next;
+        if (video_next != static_cast<int64_t>(l.frame) + 1) image.release();
+        if (!image.empty() && image.channels() == 1) cv::cvtColor(image, image, cv::COLOR_GRAY2BGR);
+      }
+      if (image.empty()) return Status::NotFound(StrCat(l.image, ": missing, and no frame ", l.frame, " in ", camera, ".mkv"));
+      const auto cam = marks.find(camera);
+      const Mark2d* mark = nullptr;
+      if (cam != marks.end()) {
+        const auto m = cam->second.find(l.frame);
+        if (m != cam->second.end()) mark = &m->second;
+      }
+      const cv::Point2d centre = l.visible == 1 ? cv::Point2d(l.u, l.v) : cv::Point2d(mark->u, mark->v);
+      const cv::Rect crop(static_cast<int>(std::lround(centre.x)) - kCropW / 2,
+                          static_cast<int>(std::lround(centre.y)) - kCropH / 2, kCropW, kCropH);
+      cv::Mat tile(kCropH, kCropW, CV_8UC3, kGrey);
+      const cv::Rect inside = crop & cv::Rect(0, 0, image.cols, image.rows);
+      if (inside.area() > 0) image(inside).copyTo(tile(inside - crop.tl()));
+      cv::Mat zoomed;
+      cv::resize(tile, zoomed, {}, kZoom, kZoom, cv::INTER_NEAREST);
+      auto to_tile = [&](double u, double v) {
+        return cv::Point(static_cast<int>(std::lround((u - crop.x + 0.5) * kZoom)),
+                         static_cast<int>(std::lround((v - crop.y + 0.5) * kZoom)));
+      };
+      std::string caption = StrCat("#", l.frame);
+      if (l.visible == 1) cv::circle(zoomed, to_tile(l.u, l.v), 6 * kZoom, cv::Scalar(60, 200, 60), 1, cv::LINE_AA);
+      if (mark != nullptr) {
+        const double err = l.visible == 1 ? std::hypot(mark->u - l.u, mark->v - l.v) : 1e9;
+        const bool fp = err > fp_gate_px;
+        const cv::Scalar colour = fp ? cv::Scalar(0, 140, 255) : cv::Scalar(40, 40, 230);
+        const cv::Point p = to_tile(mark->u, mark->v);
+        cv::line(zoomed, p - cv::Point(5, 0), p + cv::Point(5, 0), colour, 1, cv::LINE_AA);
+        cv::line(zoomed, p - cv::Point(0, 5), p + cv::Point(0, 5), colour, 1, cv::LINE_AA);
+        caption += fp ? " false positive" : " " + Format("%.1f px", err);
+      } else {
+        caption += " missed";
+      }
+      const int x = static_cast<int>(k % kColumns) * kCropW * kZoom;
+      const int y = static_cast<int>(k / kColumns) * (kCropH * kZoom + kCaption);
+      zoomed.copyTo(sheet(cv::Rect(x, y, zoomed.cols, zoomed.rows)));
+      Text(&sheet, caption, x + 4, y + kCropH * kZoom + 13, -1, 0.4);
+    }
+    const std::string path = (fs::path(dir) / ("marks_" + camera + ".png")).string();
+    TTV_RETURN_IF_ERROR(WritePng(sheet, path));
+    written.push_back(path);
+  }
   return written;
 }
 

@@ -6,6 +6,7 @@
 
 #include "core/status.h"
 #include "eval/scoring.h"
+#include "eval/scoring_2d.h"
 
 namespace ttv {
 
@@ -18,6 +19,16 @@ namespace ttv {
 // Histograms span the 99th percentile; rarer outliers are counted in the last bin.
 // Returns the paths written, in that order.
 Result<std::vector<std::string>> WritePlots(const EvalReport& report, const std::string& dir);
+// Contact sheets of the 2D marks on the labelled images (`eval --labels ... --plots DIR`): per
+// camera `marks_<camera>.png`, up to 48 tiles spread evenly over the scored frames that have a
+// ball or a mark, each a 3x zoom of 64x44 px around the label (or the mark): the label as a
+// green ring, the mark as a red cross (orange: a false positive), the frame and the error
+// below. An image comes from the label's file or, where that is missing (an H.264 dataset),
+// from the frame of `<dataset_dir>/<camera>.mkv`. Returns the paths written.
+Result<std::vector<std::string>> WriteMarkSheets(const std::vector<Label2d>& labels,
+                                                 const std::map<std::string, std::map<uint64_t, Mark2d>>& marks,
+                                                 const std::string& dataset_dir, double fp_gate_px,
+                                                 const std::string& dir);
 // The 5x5 stroke confusion matrix alone (as stroke_confusion.png), e.g. for `strokes test`.
 Status WriteConfusionPlot(const StrokeScore& strokes, const std::string& path);
 

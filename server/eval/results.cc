@@ -24,7 +24,8 @@ Status ToTimestamp(uint64_t value, const std::string& name, int line, int64_t* o
 
 Result<std::vector<ResultRecord>> ParseResults(std::string_view text,
                                                const std::string& name,
-                                               std::vector<PredictionRecord>* predictions) {
+                                               std::vector<PredictionRecord>* predictions,
+                                               std::vector<BounceRecord>* bounces) {
   using ttvision::v1::Envelope;
   std::vector<ResultRecord> records;
   const Status status = ForEachLine(text, [&](int line, std::string_view content) -> Status {
@@ -98,6 +99,23 @@ Result<std::vector<ResultRecord>> ParseResults(std::string_view text,
         predictions->push_back(std::move(out));
         return Status::Ok();
       }
+      case Envelope::kBounce: {
+        if (bounces == nullptr) return Status::Ok();
+        const auto& bounce = envelope.bounce();
+        BounceRecord out;
+        out.line = line;
+        TTV_RETURN_IF_ERROR(ToTimestamp(bounce.timestamp_ns(), name, line, &out.timestamp_ns));
+        out.position = ToVector(bounce.position());
+        out.position_sigma_m = Eigen::Vector2d(bounce.position_sigma_x_m(), bounce.position_sigma_y_m());
+        out.speed_in_mps = bounce.speed_in_mps();
+        out.speed_out_mps = bounce.speed_out_mps();
+        out.speed_in_sigma_mps = bounce.speed_in_sigma_mps();
+        out.speed_out_sigma_mps = bounce.speed_out_sigma_mps();
+        out.monocular = bounce.monocular();
+        out.camera = bounce.camera();
+        bounces->push_back(std::move(out));
+        return Status::Ok();
+      }
       default:
         return Status::Ok();  // other topics are not scored
     }
@@ -109,10 +127,11 @@ Result<std::vector<ResultRecord>> ParseResults(std::string_view text,
 }
 
 Result<std::vector<ResultRecord>> ReadResults(const std::string& path,
-                                              std::vector<PredictionRecord>* predictions) {
+                                              std::vector<PredictionRecord>* predictions,
+                                              std::vector<BounceRecord>* bounces) {
   const Result<std::string> text = ReadFileToString(path);
   if (!text.ok()) return text.status();
-  return ParseResults(*text, path, predictions);
+  return ParseResults(*text, path, predictions, bounces);
 }
 
 }  // namespace ttv

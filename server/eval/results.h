@@ -45,16 +45,30 @@ struct PredictionRecord {
   int line = 0;
 };
 
+// A `bounce` payload (ttvision.v1.Bounce): a measured bounce on the table.
+struct BounceRecord {
+  int64_t timestamp_ns = 0;  // the contact
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  Eigen::Vector2d position_sigma_m = Eigen::Vector2d::Zero();
+  double speed_in_mps = 0.0, speed_out_mps = 0.0;
+  double speed_in_sigma_mps = 0.0, speed_out_sigma_mps = 0.0;
+  bool monocular = false;
+  std::string camera;
+  int line = 0;
+};
+
 // Parses JSONL text; blank lines are skipped and payloads other than ball, racket and stroke
 // (prediction, status, ...) are not returned as records; `prediction` payloads go to
-// `predictions` when it is given. `name` stands for the file in errors, which name the line:
+// `predictions` and `bounce` payloads to `bounces` when they are given. `name` stands for the file in errors, which name the line:
 // "results.jsonl:4: not a ttvision.v1.Envelope: ...".
 Result<std::vector<ResultRecord>> ParseResults(
     std::string_view text,
     const std::string& name,
-    std::vector<PredictionRecord>* predictions = nullptr);
+    std::vector<PredictionRecord>* predictions = nullptr,
+    std::vector<BounceRecord>* bounces = nullptr);
 // Reads and parses a results file.
 Result<std::vector<ResultRecord>> ReadResults(const std::string& path,
-                                              std::vector<PredictionRecord>* predictions = nullptr);
+                                              std::vector<PredictionRecord>* predictions = nullptr,
+                                              std::vector<BounceRecord>* bounces = nullptr);
 
 }  // namespace ttv

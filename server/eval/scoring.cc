@@ -311,10 +311,77 @@ std::string StrokeTypeLabel(int type) {
              : StrCat("STROKE_TYPE_", type);
 }
 
+namespace {
+
+constexpr double kInPlaySpeed = 1.5;  // m/s, horizontal, before a bounce
+
+void ScoreBounces(const Truth& truth, const std::vector<BounceRecord>& results, BounceScore* score) {
+  score->results = results.size();
+  const int64_t gate_ns = static_cast<int64_t>(std::llround(score->gate_s * 1e9));
+  std::vector<bool> used(results.size(), false);
+  size_t within1 = 0, within2 = 0;
+  for (const TruthFrame& frame : truth.frames) {
+    for (const TruthEvent& event : frame.events) {
+      if (event.type != TruthEventType::kBounce || !event.position) continue;
+      if (event.velocity_in && event.velocity_in->head<2>().norm() < kInPlaySpeed) continue;
+      ++score->bounces;
+      int best = -1;
+      for (size_t k = 0; k < results.size(); ++k) {
+        const int64_t dt = std::abs(results[k].timestamp_ns - event.timestamp_ns);
+        if (used[k] || dt > gate_ns) continue;
+        if (best < 0 || dt < std::abs(results[static_cast<size_t>(best)].timestamp_ns - event.timestamp_ns)) {
+          best = static_cast<int>(k);
+        }
+      }
+      if (best < 0) continue;
+      const BounceRecord& r = results[static_cast<size_t>(best)];
+      used[static_cast<size_t>(best)] = true;
+      ++score->matched;
+      const double error = (r.position.head<2>() - event.position->head<2>()).norm();
+      score->position_errors_m.push_back(error);
+      const double sigma = r.position_sigma_m.maxCoeff();
+      within1 += error <= sigma ? 1 : 0;
+      within2 += error <= 2.0 * sigma ? 1 : 0;
+      if (event.velocity_in) {
+        const double v = event.velocity_in->head<2>().norm();
+        score->speed_in_errors.push_back(std::abs(r.speed_in_mps - v) / v);
+      }
+      if (event.velocity_out && event.velocity_out->head<2>().norm() > 0.1) {
+        const double v = event.velocity_out->head<2>().norm();
+        score->speed_out_errors.push_back(std::abs(r.speed_out_mps - v) / v);
+      }
+    }
+  }
+  // A result matching no bounce in play is false, unless it matches a dead ball's bounce (not
+  // scored either way).
+  for (size_t k = 0; k < results.size(); ++k) {
+    if (used[k]) continue;
+    bool dead_ball = false;
+    for (const TruthFrame& frame : truth.frames) {
+      for (const TruthEvent& event : frame.events) {
+        dead_ball = dead_ball || (event.type == TruthEventType::kBounce &&
+                                  std::abs(results[k].timestamp_ns - event.timestamp_ns) <= gate_ns);
+      }
+    }
+    score->false_bounces += dead_ball ? 0 : 1;
+  }
+  if (score->bounces > 0) score->recall = static_cast<double>(score->matched) / static_cast<double>(score->bounces);
+  if (score->matched > 0) {
+    score->within_1_sigma = static_cast<double>(within1) / static_cast<double>(score->matched);
+    score->within_2_sigma = static_cast<double>(within2) / static_cast<double>(score->matched);
+  }
+  score->position_error_m = ComputeStats(score->position_errors_m);
+  score->speed_in_error = ComputeStats(score->speed_in_errors);
+  score->speed_out_error = ComputeStats(score->speed_out_errors);
+}
+
+}  // namespace
+
 Result<EvalReport> Evaluate(const EvalOptions& options,
                             const Truth& truth,
                             const std::vector<ResultRecord>& results,
-                            const std::vector<PredictionRecord>& predictions) {
+                            const std::vector<PredictionRecord>& predictions,
+                            const std::vector<BounceRecord>& bounces) {
   TTV_RETURN_IF_ERROR(options.Check());
   if (!(truth.rig.frame_rate > 0.0)) {
     return Status::BadField("frame_rate", StrCat("must be > 0, got ", truth.rig.frame_rate));
@@ -403,6 +470,7 @@ Result<EvalReport> Evaluate(const EvalOptions& options,
 
   ScoreStrokes(truth, results, options.stroke_window_frames, &report.strokes);
   ScorePredictions(options, truth, results, predictions, &report.prediction);
+  ScoreBounces(truth, bounces, &report.bounces);
   return report;
 }
 
@@ -466,6 +534,22 @@ std::string FormatReportJson(const EvalReport& report) {
   // The prediction object only when the results hold predictions (older readers' key order).
   const PredictionScore& p = report.prediction;
   if (p.predictions > 0) json["prediction"] = PredictionJson(p);
+  const BounceScore& b = report.bounces;
+  if (b.results > 0) {
+    Json bounces;
+    bounces["results"] = b.results;
+    bounces["bounces"] = b.bounces;
+    bounces["matched"] = b.matched;
+    bounces["false_bounces"] = b.false_bounces;
+    bounces["recall"] = b.recall ? Json(*b.recall) : Json();
+    bounces["gate_s"] = b.gate_s;
+    bounces["position_error_m"] = StatsJson(b.position_error_m);
+    bounces["speed_in_error"] = StatsJson(b.speed_in_error);
+    bounces["speed_out_error"] = StatsJson(b.speed_out_error);
+    bounces["within_1_sigma"] = b.within_1_sigma ? Json(*b.within_1_sigma) : Json();
+    bounces["within_2_sigma"] = b.within_2_sigma ? Json(*b.within_2_sigma) : Json();
+    json["bounces"] = std::move(bounces);
+  }
   std::string text;
   AppendPretty(json, 0, &text);
   return text + "\n";

@@ -119,6 +119,25 @@ struct PredictionScore {
   ErrorStats landing_error_m, bounce_time_error_ms, path_error_m;
 };
 
+// Measured bounces (`bounce` results, e.g. one camera's monocular estimates) per truth table
+// bounce in play (its horizontal speed before the contact at least 1.5 m/s: not a dead ball's
+// dribble): the bounce result nearest in time within `gate_s` matches it. Position error: x, y
+// against the event's; speed errors: |speed - truth| / truth for the horizontal speed before and
+// after the contact (truth: the event's velocity_in, velocity_out); a result matching no truth
+// bounce is a false bounce. `within_1_sigma`: the fraction of matches whose position error is
+// within the result's own 1-sigma ellipse's larger axis (calibration of the uncertainty).
+struct BounceScore {
+  double gate_s = 0.05;
+  size_t results = 0;        // bounce results
+  size_t bounces = 0;        // truth table bounces in play
+  size_t matched = 0;
+  size_t false_bounces = 0;
+  std::optional<double> recall;
+  std::vector<double> position_errors_m, speed_in_errors, speed_out_errors;
+  ErrorStats position_error_m, speed_in_error, speed_out_error;  // speed errors: fractions
+  std::optional<double> within_1_sigma, within_2_sigma;
+};
+
 struct EvalReport {
   std::string dataset;  // set by the caller; shown as given
   std::string results;
@@ -128,20 +147,23 @@ struct EvalReport {
   RacketScore racket;
   StrokeScore strokes;
   PredictionScore prediction;
+  BounceScore bounces;
 };
 
 // Pure: no files. Fails on invalid options or a truth without a positive frame rate.
 Result<EvalReport> Evaluate(const EvalOptions& options,
                             const Truth& truth,
                             const std::vector<ResultRecord>& results,
-                            const std::vector<PredictionRecord>& predictions = {});
+                            const std::vector<PredictionRecord>& predictions = {},
+                            const std::vector<BounceRecord>& bounces = {});
 
 // "STROKE_TYPE_COUNTER_HIT" ... for StrokeType values 1..5.
 std::string StrokeTypeLabel(int type);
 
 // The report as one pretty-printed JSON object (2-space indent, trailing newline):
 // {"dataset", "results", "frames", "frame_rate", "ball": {...}, "racket": {...},
-//  "strokes": {...}, "prediction": {...}}, "prediction" only when there were prediction results;
+//  "strokes": {...}, "prediction": {...}, "bounces": {...}}, "prediction" only when there were
+// prediction results, "bounces" only when there were bounce results;
 // absent values (empty stats, recall without truth) are null.
 std::string FormatReportJson(const EvalReport& report);
 

@@ -77,6 +77,7 @@ Result<std::vector<Label2d>> ReadLabels2d(const std::string& labels_path, const 
       return Status::Invalid(where + "a visible ball needs numbers u and v");
     }
     const fs::path image = fs::weakly_canonical(base / l.frame_file, error);
+    l.image = image.string();
     l.camera = image.parent_path() == scored ? "cam0" : image.parent_path().filename().string();
     const std::string stem = image.stem().string();
     size_t digits = stem.size();

@@ -29,6 +29,7 @@ struct Label2d {
   double u = 0.0, v = 0.0;
   std::string camera;  // resolved
   uint64_t frame = 0;  // resolved
+  std::string image;   // resolved: the image file's path
 };
 
 // Reads the labels and resolves each image to (camera, frame) as the header says.

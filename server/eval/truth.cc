@@ -214,6 +214,13 @@ Status ParseEvents(const json& value, const Where& where, std::vector<TruthEvent
       TTV_RETURN_IF_ERROR(ParseVec3(*position, where, key + ".position", &p));
       event.position = p;
     }
+    for (auto [name, field] : {std::pair{"velocity_in", &event.velocity_in}, std::pair{"velocity_out", &event.velocity_out}}) {
+      if (const json* v = Optional(item, name)) {
+        Eigen::Vector3d p;
+        TTV_RETURN_IF_ERROR(ParseVec3(*v, where, StrCat(key, ".", name), &p));
+        *field = p;
+      }
+    }
     events->push_back(event);
   }
   return Status::Ok();

@@ -41,6 +41,8 @@ struct TruthEvent {
   TruthEventType type = TruthEventType::kBounce;
   int64_t timestamp_ns = 0;                 // exact instant of the event
   std::optional<Eigen::Vector3d> position;  // metres, table frame; may be absent
+  // The ball just before and after the contact, m/s; may be absent.
+  std::optional<Eigen::Vector3d> velocity_in, velocity_out;
 };
 
 struct TruthFrame {

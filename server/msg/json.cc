@@ -42,6 +42,7 @@ std::string TopicOf(const ttvision::v1::Envelope& envelope) {
     case Envelope::kImage: return "/" + envelope.image().camera() + "/image";
     case Envelope::kCalibration: return "/calibration";
     case Envelope::kRecording: return "/recording";
+    case Envelope::kBounce: return "/bounce";
     case Envelope::PAYLOAD_NOT_SET: break;
   }
   return {};

@@ -8,7 +8,7 @@ namespace ttv::net {
 namespace {
 
 constexpr std::string_view kNames[] = {"ball",   "prediction", "racket",  "stroke",
-                                       "status", "calibration", "recording", "preview",
+                                       "status", "calibration", "recording", "bounce",   "preview",
                                        "observations", "server_info"};
 
 }  // namespace
@@ -72,6 +72,7 @@ Topic TopicOfEnvelope(const ttvision::v1::Envelope& envelope) {
     case E::kImage: return Topic::kPreview;
     case E::kCalibration: return Topic::kCalibration;
     case E::kRecording: return Topic::kRecording;
+    case E::kBounce: return Topic::kBounce;
     case E::PAYLOAD_NOT_SET: break;
   }
   return Topic::kCount;

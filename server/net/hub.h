@@ -25,6 +25,7 @@ enum class Topic : int {
   kStatus,
   kCalibration,
   kRecording,
+  kBounce,
   kPreview,
   kObservations,
   kServerInfo,

@@ -128,6 +128,7 @@ struct LivePipeline::Impl {
 
   // Figures.
   mutable std::mutex stats_mutex;
+  std::vector<std::optional<ball::LearntAppearance>> learnt;  // per rig camera (stats_mutex)
   int64_t start_ns = NowMonotonicNs();
   uint64_t read = 0, processed = 0, dropped = 0, failed = 0;
   SampleRing latency{2048}, capture_latency{2048}, processing{2048};
@@ -263,6 +264,10 @@ struct LivePipeline::Impl {
 
       const int64_t end_mono = NowMonotonicNs();
       std::lock_guard<std::mutex> stats(stats_mutex);
+      learnt.resize(rig.cameras.size());
+      for (const CameraResult& c : result->cameras) {
+        if (c.learnt && c.camera < learnt.size()) learnt[c.camera] = c.learnt;
+      }
       ++processed;
       latency.Add(NanosToSeconds(publish_ns - newest_ns));
       capture_latency.Add(capture_s);
@@ -377,6 +382,7 @@ LiveStats LivePipeline::stats() const {
   s.latency = impl_->latency.Figures();
   s.capture_latency = impl_->capture_latency.Figures();
   s.processing = impl_->processing.Figures();
+  s.learnt = impl_->learnt;
   return s;
 }
 

@@ -78,6 +78,9 @@ struct LiveStats {
   LatencyFigures capture_latency;    // newest end of exposure to entering the pipeline
   LatencyFigures processing;         // Pipeline::Process and message building
   bool source_ended = false;
+  // Per rig camera: what the motion method learnt of the ball (absent: another method, or the
+  // camera sees no ball).
+  std::vector<std::optional<ball::LearntAppearance>> learnt;
 };
 
 // The source's rig with the camera models (intrinsics, distortion, cam_from_table) of the

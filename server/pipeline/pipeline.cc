@@ -42,6 +42,18 @@ class PipelineImpl final : public Pipeline {
       detectors_.push_back(std::move(*d));
     }
     seen_.resize(rig_.cameras.size());
+    // One ball camera registered to the table: its bounces from the 2D track (motion method).
+    monocular_.resize(rig_.cameras.size());
+    size_t ball_cameras = 0;
+    for (const RigCamera& c : rig_.cameras) ball_cameras += c.SeesBall() ? 1 : 0;
+    if (options_.monocular.enabled && ball_cameras == 1 && options_.detector.method == ball::DetectionMethod::kMotion) {
+      for (size_t i = 0; i < rig_.cameras.size(); ++i) {
+        const RigCamera& c = rig_.cameras[i];
+        if (!c.SeesBall() || !ball::RegisteredToTable(c.model)) continue;
+        monocular_[i] = std::make_unique<ball::MonocularBounceFinder>(c.model, options_.monocular, options_.tracker.model.aero,
+                                                                      rig_.frame_rate);
+      }
+    }
     Result<std::unique_ptr<ball::BallTracker>> tracker = ball::BallTracker::Create(options_.tracker);
     if (!tracker.ok()) return tracker.status();
     tracker_ = std::move(*tracker);
@@ -168,6 +180,7 @@ class PipelineImpl final : public Pipeline {
       }
       r.balls = detectors_[i]->Detect(*input.images[i], options_.ball_roi ? hints[k] : std::nullopt);
       r.roi = detectors_[i]->last_used_roi();
+      if (options_.detector.method == ball::DetectionMethod::kMotion) r.learnt = detectors_[i]->learnt();
       std::deque<std::pair<uint64_t, int64_t>>& seen = seen_[i];
       seen.emplace_front(input.frame, r.timestamp_ns);
       if (seen.size() > 16) seen.pop_back();
@@ -191,6 +204,7 @@ class PipelineImpl final : public Pipeline {
     } else {
       for (size_t k = 0; k < active.size(); ++k) detect(k);
     }
+    FindMonocularBounces(input.frame, &result);
     // The racket first: its handle's wood looks like a ball to the ball detector.
     if (options_.racket.enabled) {
       ProcessRacket(input, &result);
@@ -421,8 +435,29 @@ class PipelineImpl final : public Pipeline {
     return hint;
   }
 
+  // The marks (the ball at mid-exposure) of this frame and the revised earlier ones, to the
+  // monocular bounce finders.
+  void FindMonocularBounces(uint64_t frame, PipelineResult* result) {
+    for (const CameraResult& r : result->cameras) {
+      ball::MonocularBounceFinder* finder = monocular_[r.camera].get();
+      if (finder == nullptr) continue;
+      const int64_t half = SecondsToNanos(0.5 * rig_.cameras[r.camera].exposure_s);
+      for (const BallRevisionResult& revision : r.revisions) {
+        finder->AddMark(revision.frame, revision.timestamp_ns - half, revision.ball.midpoint_px, revision.ball.track_id);
+      }
+      for (const ball::BallCandidate& b : r.balls) {
+        if (b.is_ball) finder->AddMark(frame, r.timestamp_ns - half, b.midpoint_px, b.track_id);
+      }
+    }
+    for (size_t i = 0; i < monocular_.size(); ++i) {
+      if (monocular_[i] == nullptr) continue;
+      for (const ball::MonocularBounce& b : monocular_[i]->Update(frame)) result->bounces.push_back({i, b});
+    }
+  }
+
   PipelineOptions options_;
   Rig rig_;
+  std::vector<std::unique_ptr<ball::MonocularBounceFinder>> monocular_;  // per camera, or null
   std::vector<std::unique_ptr<ball::BallDetector>> detectors_;
   // Per camera: the frames and end of exposure of its last images, newest first.
   std::vector<std::deque<std::pair<uint64_t, int64_t>>> seen_;
@@ -466,6 +501,7 @@ Status PipelineOptions::Check() const {
   TTV_RETURN_IF_ERROR(detector.Check());
   TTV_RETURN_IF_ERROR(fusion.Check());
   TTV_RETURN_IF_ERROR(tracker.Check());
+  TTV_RETURN_IF_ERROR(monocular.Check().WithPrefix("monocular"));
   TTV_OPTION_GE(threads, 1);
   return Status::Ok();
 }

@@ -13,6 +13,7 @@
 
 #include "ball/detector.h"
 #include "ball/fusion.h"
+#include "ball/monocular.h"
 #include "ball/tracker.h"
 #include "core/rig.h"
 #include "core/status.h"
@@ -72,6 +73,9 @@ struct PipelineOptions {
   ball::BallDetectorOptions detector;
   ball::FusionOptions fusion;
   ball::BallTrackerOptions tracker;
+  // A rig with one ball camera, registered to the table, using the motion method: its bounces
+  // (position, speed along the table) from the 2D track alone.
+  ball::MonocularOptions monocular;
   bool ball_roi = true;  // search around the track's prediction first
   int threads = 2;       // per-camera detection in parallel
 
@@ -103,6 +107,15 @@ struct CameraResult {
   bool roi = false;  // the search stayed in the predicted window
   std::optional<racket::RacketImageDetection> racket;  // racket cameras only
   bool racket_used = false;  // contributed to the racket's pose
+  // The motion method's learnt ball appearance after this image (absent for the background
+  // method).
+  std::optional<ball::LearntAppearance> learnt;
+};
+
+// A bounce one camera saw (monocular estimate).
+struct MonocularBounceResult {
+  size_t camera = 0;  // index into the rig
+  ball::MonocularBounce bounce;
 };
 
 struct PipelineResult {
@@ -113,6 +126,7 @@ struct PipelineResult {
   std::optional<racket::RacketTrackState> racket;         // measured or coasted
   std::optional<racket::RacketPoseEstimate> racket_pose;  // this frame's fit, if any
   std::optional<stroke::StrokeEvent> stroke;              // a stroke classified at this frame
+  std::vector<MonocularBounceResult> bounces;             // decided at this frame (a few frames late)
   // The last state of a track that ended at this frame (lost, or replaced by a new track).
   std::optional<ball::BallTrackState> ball_ended;
   std::optional<racket::RacketTrackState> racket_ended;

@@ -53,6 +53,12 @@ void ReadPipelineOptions(ConfigSection section, const std::string& base_dir, Pip
   f.Get("max_prior_distance_m", &options->fusion.max_prior_distance_m);
   f.Check(options->fusion.Check());
   ball::ReadBallTrackerOptions(section.Section("tracker"), base_dir, &options->tracker);
+  ConfigSection m = section.Section("monocular");
+  m.Get("enabled", &options->monocular.enabled);
+  m.Get("after_s", &options->monocular.after_s);
+  m.Get("before_s", &options->monocular.before_s);
+  m.Get("max_rms_px", &options->monocular.max_rms_px);
+  m.Check(options->monocular.Check());
   if (options->threads < 1) section.Fail("threads", "must be >= 1");
 }
 

@@ -96,6 +96,7 @@ void BallWorld::Step(double dt, std::vector<FlightEvent>* events) {
   BallState at = Rk4Step(options_.aero, start, hi);
   FlightEvent event;
   event.time_s = time_ + hi;
+  event.velocity_in = at.velocity;
   switch (contact) {
     case Contact::kTable:
       at.position.z() = kBallRadius;
@@ -127,6 +128,7 @@ void BallWorld::Step(double dt, std::vector<FlightEvent>* events) {
     case Contact::kNone: break;
   }
   event.position = at.position;
+  event.velocity_out = at.velocity;
   if (events != nullptr) events->push_back(event);
   state_ = at;
   time_ += hi;

@@ -16,6 +16,8 @@ struct FlightEvent {
   FlightEventType type = FlightEventType::kBounce;
   double time_s = 0.0;                                 // exact time of the contact
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // ball centre at the contact, m
+  Eigen::Vector3d velocity_in = Eigen::Vector3d::Zero();   // just before and after, m/s
+  Eigen::Vector3d velocity_out = Eigen::Vector3d::Zero();
 };
 
 struct BallWorldOptions {

@@ -2,10 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <chrono>
+#include <filesystem>
+#include <fstream>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/ball_physics.h"
 #include "core/time.h"
 
 namespace ttv::sim {
@@ -83,6 +88,115 @@ TEST(Renderer, CheckerboardIsFoundByOpenCv) {
     }
   }
   EXPECT_GE(found, 2);
+}
+
+}  // namespace
+}  // namespace ttv::sim
+
+namespace ttv::sim {
+namespace {
+
+SimulatorOptions Broadcast(double duration) {
+  SimulatorOptions options;
+  options.name = "broadcast";
+  options.scene.type = ScenarioType::kRally;
+  options.scene.duration_s = duration;
+  options.scene.seed = 19;
+  options.rig.name = "broadcast1";
+  options.rig.image_width = 640;
+  options.rig.image_height = 360;
+  options.rig.frame_rate = 25.0;
+  options.rig.exposure_s = 0.02;
+  options.render.ball_color = BallColor::kWhite;
+  options.render.white_clothes = true;
+  return options;
+}
+
+TEST(Renderer, MonoIsTheColourRendersLumaAndJpegStaysClose) {
+  SimulatorOptions options = Small(ScenarioType::kRally, 2.0);
+  const auto colour = std::move(Simulator::Create(options)).value();
+  options.render.mono = true;
+  const auto mono = std::move(Simulator::Create(options)).value();
+  EXPECT_EQ(mono->rig().cameras[0].pixel_format, PixelFormat::kMono8);
+  options.render.compression = RenderOptions::Compression::kJpeg;
+  options.render.jpeg_quality = 60;
+  const auto jpeg = std::move(Simulator::Create(options)).value();
+  const FrameSet a = colour->Render(100), b = mono->Render(100), c = jpeg->Render(100);
+  ASSERT_FALSE(a.images[0].empty());
+  ASSERT_EQ(b.images[0].type(), CV_8UC1);
+  cv::Mat luma;
+  cv::cvtColor(a.images[0], luma, cv::COLOR_BGR2GRAY);
+  EXPECT_EQ(cv::norm(luma, b.images[0], cv::NORM_INF), 0.0);
+  // Compressed: not the same pixels, but close on average.
+  ASSERT_EQ(c.images[0].type(), CV_8UC1);
+  const double mean_error = cv::norm(b.images[0], c.images[0], cv::NORM_L1) / b.images[0].total();
+  EXPECT_GT(mean_error, 0.1);
+  EXPECT_LT(mean_error, 6.0);
+  // A mosaic is never compressed, nor mono.
+  options.render.bayer = true;
+  EXPECT_FALSE(Simulator::Create(options).ok());
+}
+
+TEST(Renderer, WhiteClothesAreBallWhite) {
+  SimulatorOptions options = Broadcast(2.0);
+  options.render.noise = false;
+  const auto white = std::move(Simulator::Create(options)).value();
+  options.render.white_clothes = false;
+  const auto dark = std::move(Simulator::Create(options)).value();
+  const FrameSet a = white->Render(20), b = dark->Render(20);
+  // The player's body is the only thing that changes: brighter everywhere it differs.
+  cv::Mat ga, gb, diff;
+  cv::cvtColor(a.images[0], ga, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(b.images[0], gb, cv::COLOR_BGR2GRAY);
+  cv::subtract(ga, gb, diff);
+  EXPECT_GT(cv::countNonZero(diff > 60), 100);
+  cv::subtract(gb, ga, diff);
+  EXPECT_EQ(cv::countNonZero(diff > 5), 0);
+}
+
+TEST(RigPresets, BroadcastIsOneWideBallCameraWithAFivePixelBall) {
+  SimulatorOptions options = Broadcast(1.0);
+  options.rig.image_width = 1280;
+  options.rig.image_height = 720;
+  const auto simulator = std::move(Simulator::Create(options)).value();
+  ASSERT_EQ(simulator->rig().cameras.size(), 1u);
+  const RigCamera& c = simulator->rig().cameras[0];
+  EXPECT_EQ(c.role, CameraRole::kBall);
+  const double distance = c.model.CenterInTable().norm();
+  EXPECT_NEAR(c.model.fx * 2.0 * kBallRadius / distance, 5.0, 0.5);  // at the table's centre
+  options.rig.image_height = 1024;  // 5:4 is not the broadcast preset's
+  const Result<std::unique_ptr<Simulator>> bad = Simulator::Create(options);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("16:9"), std::string::npos) << bad.status().ToString();
+}
+
+TEST(Simulator, H264DatasetIsOneVideoPerCameraWithTwoDimensionalLabels) {
+  SimulatorOptions options = Broadcast(3.0);  // the first launch and its bounce
+  options.render.compression = RenderOptions::Compression::kH264;
+  const auto simulator = std::move(Simulator::Create(options)).value();
+  EXPECT_EQ(simulator->rig().cameras[0].source, "cam0.mkv");
+  // In memory it cannot be rendered as written.
+  EXPECT_FALSE(CheckRenderableInMemory(options).ok());
+  EXPECT_FALSE(LiveSimulator::Create(options).ok());
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("ttv_h264_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  ASSERT_TRUE(WriteDataset(*simulator, dir.string()).ok());
+  EXPECT_TRUE(std::filesystem::exists(dir / "cam0.mkv"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "cam0"));
+  std::ifstream labels(dir / "labels_2d.csv");
+  std::string line;
+  std::getline(labels, line);
+  EXPECT_EQ(line, "clip,frame_file,visible,u,v,radius_px");
+  size_t rows = 0, visible = 0;
+  while (std::getline(labels, line)) {
+    ++rows;
+    visible += line.find(",1,") != std::string::npos ? 1 : 0;
+    EXPECT_EQ(line.rfind("sim,cam0/", 0), 0u) << line;
+  }
+  EXPECT_EQ(rows, simulator->num_frames());
+  EXPECT_GT(visible, 0u);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -161,7 +161,8 @@ std::optional<BallState> Scene::Fly(double t0, const BallState& start, double st
     world.AdvanceTo(next, &events);
     for (const FlightEvent& event : events) {
       if (event.type == FlightEventType::kFloor) continue;  // the ball is dead, no truth event
-      events_.push_back({FlightEventName(event.type), event.time_s, event.position});
+      events_.push_back({FlightEventName(event.type), event.time_s, event.position, event.velocity_in,
+                         event.velocity_out});
     }
     segment.samples.push_back(world.state());
     const bool far = std::abs(world.state().position.x()) > 4.0 ||

@@ -89,6 +89,9 @@ struct SceneEvent {
   std::string type;  // "bounce" | "net" | "hit" | "floor"
   double time_s = 0.0;
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  // The ball just before and just after the contact (bounce, net; a hit: zero), m/s.
+  Eigen::Vector3d velocity_in = Eigen::Vector3d::Zero();
+  Eigen::Vector3d velocity_out = Eigen::Vector3d::Zero();
 };
 
 // The player's body as capsules (segment end points and radius, m) and a head sphere.

@@ -407,7 +407,11 @@ std::string Simulator::TruthJson(uint64_t frame) const {
   for (const SceneEvent& event : scene_->EventsBetween(previous, t)) {
     out << (first ? "" : ", ") << "{\"type\": \"" << event.type
         << "\", \"timestamp_ns\": " << options_.start_time_ns + SecondsToNanos(event.time_s)
-        << ", \"position\": " << Json3(event.position) << "}";
+        << ", \"position\": " << Json3(event.position);
+    if (event.type != "hit") {
+      out << ", \"velocity_in\": " << Json3(event.velocity_in) << ", \"velocity_out\": " << Json3(event.velocity_out);
+    }
+    out << "}";
     first = false;
   }
   out << "]}";

@@ -26,8 +26,9 @@ except ImportError as _error:
 from ._proto import Envelope
 
 # Topics as the server names them (the ?topics= query and the {"topics": [...]} message).
-TOPICS = ("ball", "prediction", "racket", "stroke", "status", "calibration", "recording", "preview", "observations")
-DEFAULT_TOPICS = ("ball", "prediction", "racket", "stroke", "status", "calibration", "recording")
+TOPICS = ("ball", "prediction", "racket", "stroke", "status", "calibration", "recording", "bounce", "preview",
+          "observations")
+DEFAULT_TOPICS = ("ball", "prediction", "racket", "stroke", "status", "calibration", "recording", "bounce")
 # Envelope payload field per topic, where the two differ.
 _PAYLOAD_OF_TOPIC = {"preview": "image"}
 
@@ -41,11 +42,12 @@ class LatestState:
     """The newest message of each kind, safe to read from any thread.
 
     Attributes are the payload names (ball, prediction, racket, stroke, status, calibration,
-    recording, server_info), None until one arrives; `images` and `observations` are dicts by
+    recording, bounce, server_info), None until one arrives; `images` and `observations` are dicts by
     camera. `age(kind)` is the seconds since the newest of that kind arrived (inf if none).
     """
 
-    _KINDS = ("server_info", "ball", "prediction", "racket", "stroke", "status", "calibration", "recording")
+    _KINDS = ("server_info", "ball", "prediction", "racket", "stroke", "status", "calibration", "recording",
+              "bounce")
 
     def __init__(self):
         self._lock = threading.Lock()
@@ -94,7 +96,7 @@ class Client:
     """An asyncio client of the stream. Reconnects with a growing delay (min_backoff_s doubling
     to max_backoff_s) unless reconnect=False; `on(kind, callback)` registers a callback per
     payload kind ("ball", "prediction", "racket", "stroke", "status", "calibration",
-    "recording", "image", "observations", "server_info") that gets the payload, or "*" for
+    "recording", "bounce", "image", "observations", "server_info") that gets the payload, or "*" for
     every Envelope; coroutine callbacks are awaited. Callbacks run in the reader: keep them
     short (a slow one makes the server drop this client's oldest stream messages, which `stats.gaps` counts).
     """
