@@ -30,7 +30,7 @@ for name in h264_25 jpeg_mono_25 h264_60 h264_120 h264_240 orange_h264_25; do
   [[ $name == h264_120 || $name == h264_240 ]] && duration=$(( seconds / 2 ))
   rm -rf "$work/$name"
   "$ttv" simulate --scenario "$work/$name.yaml" --duration "$duration" --out "$work/$name" > /dev/null
-  "$ttv" process "$work/$name" --camera-only --colour $colour --no-shadow-correction --out "$work/$name.jsonl" 2> /dev/null
+  "$ttv" process "$work/$name" --camera-only --colour $colour --no-shadow-correction --out "$work/$name.jsonl" > /dev/null 2>&1
   "$ttv" eval "$work/$name" --labels "$work/$name/labels_2d.csv" --results "$work/$name.jsonl" > "$work/$name.2d.json"
   "$ttv" eval "$work/$name" --results "$work/$name.jsonl" > "$work/$name.3d.json"
   /usr/bin/python3 - "$name" "$work/$name.2d.json" "$work/$name.3d.json" <<'PY'

@@ -8,6 +8,7 @@ namespace ttv::ball {
 namespace {
 
 constexpr int kParams = 9;  // contact x, y, time; velocity before; velocity after
+constexpr size_t kMaxMarks = 10;  // per side of a contact
 using Params = Eigen::Matrix<double, kParams, 1>;
 
 // A mark as the fit sees it: seconds from the reference instant, ideal normalised coordinates.
@@ -129,6 +130,9 @@ Status MonocularOptions::Check() const {
   TTV_OPTION_GT(max_vertical_ratio, min_vertical_ratio);
   TTV_OPTION_GT(max_speed_ratio, min_speed_ratio);
   TTV_OPTION_GT(pixel_sigma_px, 0.0);
+  TTV_OPTION_GE(model_position_sigma_m, 0.0);
+  TTV_OPTION_GE(model_speed_fraction, 0.0);
+  TTV_OPTION_GT(max_position_sigma_m, 0.0);
   TTV_OPTION_GT(prior_horizontal_sigma_mps, 0.0);
   TTV_OPTION_GT(prior_vertical_sigma_mps, 0.0);
   return Status::Ok();
@@ -145,6 +149,9 @@ MonocularBounceFinder::MonocularBounceFinder(const CameraModel& camera, const Mo
     : camera_(camera), options_(options), aero_(aero), frame_rate_hz_(frame_rate_hz > 0.0 ? frame_rate_hz : 25.0) {
   before_frames_ = std::max(options_.min_before, static_cast<int>(std::lround(options_.before_s * frame_rate_hz_)));
   after_frames_ = std::max(options_.min_after, static_cast<int>(std::lround(options_.after_s * frame_rate_hz_)));
+  // Candidates this close are one bounce (the best fit is kept); the next bounce comes later.
+  merge_frames_ = static_cast<uint64_t>(std::max(2L, std::lround(0.06 * frame_rate_hz_)));
+  gap_frames_ = static_cast<uint64_t>(std::max(3L, std::lround(0.1 * frame_rate_hz_)));
 }
 
 void MonocularBounceFinder::AddMark(uint64_t frame, int64_t mid_exposure_ns, const Eigen::Vector2d& pixel,
@@ -164,10 +171,10 @@ std::vector<MonocularBounce> MonocularBounceFinder::Update(uint64_t frame) {
     last_published_split_ = pending_->first;
     pending_.reset();
   };
-  if (pending_ && split > pending_->first + 2) publish();
+  if (pending_ && split > pending_->first + merge_frames_) publish();
   const auto first_after = marks_.find(split);
   if (first_after == marks_.end() || first_after == marks_.begin()) return out;
-  if (last_published_split_ > 0 && split <= last_published_split_ + 3) return out;
+  if (last_published_split_ > 0 && split <= last_published_split_ + gap_frames_) return out;
   std::vector<Mark> before, after;
   for (auto it = marks_.begin(); it != first_after; ++it) {
     if (it->first + static_cast<uint64_t>(before_frames_) >= split) before.push_back(it->second);
@@ -178,16 +185,33 @@ std::vector<MonocularBounce> MonocularBounceFinder::Update(uint64_t frame) {
     return out;
   }
   // The whole windows first; then, as a hit or a lost mark may end the flight close to the
-  // contact, fewer marks before (down to min_before), or fewer after (down to min_after).
-  std::optional<MonocularBounce> bounce = Fit(before, after);
-  for (size_t n = before.size() - 1; !bounce && n >= static_cast<size_t>(options_.min_before); --n) {
-    bounce = Fit(std::vector<Mark>(before.end() - static_cast<std::ptrdiff_t>(n), before.end()), after);
+  // contact, fewer of them, nearest the contact (not below min_before, min_after). Each side is thinned to at most kMaxMarks evenly spread marks, the one next to
+  // the contact kept: more says little more at high frame rates and costs time.
+  auto thin = [](const std::vector<Mark>& marks, size_t keep, bool from_end) {
+    std::vector<Mark> near(from_end ? marks.end() - static_cast<std::ptrdiff_t>(keep) : marks.begin(),
+                           from_end ? marks.end() : marks.begin() + static_cast<std::ptrdiff_t>(keep));
+    if (near.size() <= kMaxMarks) return near;
+    std::vector<Mark> out;
+    for (size_t k = 0; k < kMaxMarks; ++k) out.push_back(near[k * (near.size() - 1) / (kMaxMarks - 1)]);
+    return out;
+  };
+  // Window sizes: all, then about a third fewer each time (one fewer in short windows).
+  auto sizes = [](size_t n, size_t least) {
+    std::vector<size_t> out{n};
+    while (out.size() < 4 && out.back() > least) out.push_back(std::max(least, out.back() - std::max<size_t>(1, out.back() / 3)));
+    return out;
+  };
+  std::optional<MonocularBounce> bounce;
+  for (size_t nb : sizes(before.size(), static_cast<size_t>(options_.min_before))) {
+    if (bounce) break;
+    bounce = Fit(thin(before, nb, true), thin(after, after.size(), false));
   }
-  for (size_t n = after.size() - 1; !bounce && n >= static_cast<size_t>(options_.min_after); --n) {
-    bounce = Fit(before, std::vector<Mark>(after.begin(), after.begin() + static_cast<std::ptrdiff_t>(n)));
+  const std::vector<size_t> after_sizes = sizes(after.size(), static_cast<size_t>(options_.min_after));
+  for (size_t k = 1; k < after_sizes.size() && !bounce; ++k) {
+    bounce = Fit(thin(before, before.size(), true), thin(after, after_sizes[k], false));
   }
   if (!bounce) return out;
-  if (pending_ && split <= pending_->first + 2) {
+  if (pending_ && split <= pending_->first + merge_frames_) {
     if (bounce->rms_px < pending_->second.rms_px) pending_ = {split, *bounce};
   } else {
     pending_ = {split, *bounce};
@@ -233,7 +257,7 @@ std::optional<MonocularBounce> MonocularBounceFinder::Fit(const std::vector<Mark
       best = p;
     }
   }
-  if (!best || best_rms > 10.0 * options_.max_rms_px) return std::nullopt;
+  if (!best || best_rms > 5.0 * options_.max_rms_px) return std::nullopt;
 
   // Gauss-Newton with Levenberg-Marquardt damping, drag included, numeric Jacobian.
   Params p = *best;
@@ -313,18 +337,22 @@ std::optional<MonocularBounce> MonocularBounceFinder::Fit(const std::vector<Mark
   if (lu.rank() == kParams) {
     const double sigma = std::max(b.rms_px, options_.pixel_sigma_px);
     const Eigen::Matrix<double, kParams, kParams> cov = sigma * sigma * lu.inverse();
-    b.position_sigma_m = Eigen::Vector2d(std::sqrt(std::max(0.0, cov(0, 0))), std::sqrt(std::max(0.0, cov(1, 1))));
+    // The fit's own spread plus the model's error (spin is not modelled).
+    const double floor = options_.model_position_sigma_m;
+    b.position_sigma_m = Eigen::Vector2d(std::sqrt(std::max(0.0, cov(0, 0)) + floor * floor),
+                                         std::sqrt(std::max(0.0, cov(1, 1)) + floor * floor));
     for (int side = 0; side < 2; ++side) {
       const int o = side == 0 ? 3 : 6;
       const Eigen::Vector2d v = p.segment<2>(o);
       const Eigen::Vector2d grad = v.norm() > 1e-9 ? Eigen::Vector2d(v / v.norm()) : Eigen::Vector2d::Zero();
-      const double var = grad.dot(cov.block<2, 2>(o, o) * grad);
+      const double model = options_.model_speed_fraction * v.norm();
+      const double var = grad.dot(cov.block<2, 2>(o, o) * grad) + model * model;
       (side == 0 ? b.speed_in_sigma_mps : b.speed_out_sigma_mps) = std::sqrt(std::max(0.0, var));
     }
   } else {
-    b.position_sigma_m = Eigen::Vector2d::Constant(1.0);
-    b.speed_in_sigma_mps = b.speed_out_sigma_mps = b.speed_in_mps;
+    return std::nullopt;  // not determined
   }
+  if (b.position_sigma_m.maxCoeff() > options_.max_position_sigma_m) return std::nullopt;
   return b;
 }
 

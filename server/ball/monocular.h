@@ -38,13 +38,18 @@ struct MonocularOptions {
   int min_before = 2;      // at least this many marks on each side (more are used when there)
   int min_after = 3;
   double max_rms_px = 2.0;       // reprojection RMS of a bounce's fit
-  double table_margin_m = 0.03;  // contact points this far outside the table still count
+  double table_margin_m = 0.0;   // contact points this far outside the table still count
   double max_turn_rad = 0.6;     // horizontal direction change at a bounce
   double min_vertical_ratio = 0.3;  // -vz after / vz before
   double max_vertical_ratio = 1.2;
   double min_speed_ratio = 0.4;  // horizontal speed after / before
   double max_speed_ratio = 1.3;
-  double pixel_sigma_px = 1.2;   // floor of a mark's noise (and the model's error), for the uncertainty
+  double pixel_sigma_px = 1.2;   // floor of a mark's noise, for the uncertainty
+  // The flight model's own error (no spin), added to the fit's: position, and speed as a
+  // fraction of it.
+  double model_position_sigma_m = 0.015;
+  double model_speed_fraction = 0.02;
+  double max_position_sigma_m = 0.08;  // a less certain contact point is not published
   // A weak prior on the bounce: velocity after = (ratio x, ratio y, -ratio z) x before, within
   // the sigmas (friction and spin change the horizontal speed, restitution the vertical).
   double prior_horizontal_ratio = 0.8;
@@ -102,6 +107,7 @@ class MonocularBounceFinder {
   AeroOptions aero_;
   double frame_rate_hz_;
   int before_frames_, after_frames_;
+  uint64_t merge_frames_, gap_frames_;
   std::map<uint64_t, Mark> marks_;
   std::optional<std::pair<uint64_t, MonocularBounce>> pending_;  // split frame, its bounce
   uint64_t last_published_split_ = 0;

@@ -159,6 +159,15 @@ class AravisMono8ServeTest(AravisServeTest):
         self.assertGreater(seen["observations"], FPS)
         self.assertGreater(seen["tracked"], 0)
         self.assertGreater(seen["marked"], 0)
+        # What the motion method learnt of the ball, per camera, in /api/status.
+        learnt = {c["name"]: c.get("learntBall") for c in self.status()["cameras"]}
+        print("learnt: %s" % learnt, file=sys.stderr)
+        # cam0 and cam1 watch the ball (corners4); the racket cameras run no ball detector.
+        for name in ("cam0", "cam1"):
+            self.assertIsNotNone(learnt[name], learnt)
+            self.assertGreater(learnt[name]["samples"], 0, learnt)
+            self.assertGreater(learnt[name]["widthPx"], 1.0, learnt)
+        self.assertIsNone(learnt["cam2"], learnt)
 
 
 if __name__ == "__main__":
