@@ -55,7 +55,7 @@ ball:                      # the ball pipeline (server/pipeline/pipeline_config.
   monocular:               # one ball camera registered to the table, method motion: bounces (/bounce)
     enabled: true
     before_s: 0.16         # the 2D track's marks fitted before and after a contact
-    after_s: 0.12          # (a bounce is published this late)
+    after_s: 0.2           # (a bounce is published this late)
     max_rms_px: 2.0        # a worse fit is no bounce
   fusion:
     pixel_sigma: 0.3       # detection noise for the covariance, px

@@ -272,7 +272,7 @@ Result<std::vector<std::string>> WriteMarkSheets(const std::vector<Label2d>& lab
     cv::Mat image;
     for (size_t k = 0; k < tiles.size(); ++k) {
       const Label2d& l = *tiles[k];
-      image = cv::imread(l.image, cv::IMREAD_COLOR);
+      image = fs::exists(l.image) ? cv::imread(l.image, cv::IMREAD_COLOR) : cv::Mat();
       if (image.empty()) {  // an H.264 dataset: the camera's video, read forwards
         if (!video.isOpened()) {
           video.open((fs::path(dataset_dir) / (camera + ".mkv")).string());
