@@ -13,7 +13,7 @@ import { Stream, streamUrl, type ConnectionState } from "./stream";
 import { StrokeBoard } from "./strokes";
 import { api, ms } from "./ui";
 
-const BASE_TOPICS = ["ball", "prediction", "racket", "stroke", "status", "calibration", "recording"];
+const BASE_TOPICS = ["ball", "prediction", "racket", "stroke", "status", "calibration", "recording", "bounce"];
 const CAMERA_TOPICS = ["preview", "observations"];
 
 const $ = (id: string) => document.getElementById(id)!;
@@ -89,6 +89,9 @@ function onEnvelope(e: Envelope): void {
       break;
     case "recording":
       recording.onStatus(p.value);
+      break;
+    case "bounce":
+      if (p.value.position) scene.addMeasuredBounce(p.value.position, p.value.positionSigmaXM, p.value.positionSigmaYM);
       break;
   }
 }

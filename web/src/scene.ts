@@ -44,6 +44,9 @@ export class TableScene {
   private trailCount = 0;
   private readonly path: THREE.Line;
   private readonly bounce: THREE.Mesh;
+  // Measured bounces (/bounce, e.g. one camera's monocular estimates): the last few, each a
+  // disc of its 1-sigma ellipse.
+  private readonly measuredBounces: THREE.Mesh[] = [];
   private readonly crossing: THREE.Mesh;
   private readonly racket = new THREE.Group();
   private readonly racketMaterials: THREE.MeshStandardMaterial[] = [];
@@ -252,6 +255,23 @@ export class TableScene {
     if (bounce) this.bounce.position.set(bounce.x, bounce.y, 0.002);
     this.crossing.visible = !!crossing;
     if (crossing) this.crossing.position.set(crossing.x, crossing.y, crossing.z);
+  }
+
+  addMeasuredBounce(position: Vec3Like, sigmaX: number, sigmaY: number): void {
+    const disc = new THREE.Mesh(
+      new THREE.CircleGeometry(1, 32),
+      new THREE.MeshBasicMaterial({ color: 0xff9a3c, transparent: true, opacity: 0.55, side: THREE.DoubleSide }),
+    );
+    disc.scale.set(Math.max(0.02, sigmaX), Math.max(0.02, sigmaY), 1);
+    disc.position.set(position.x, position.y, 0.003);
+    this.scene.add(disc);
+    this.measuredBounces.push(disc);
+    while (this.measuredBounces.length > 8) {
+      const old = this.measuredBounces.shift()!;
+      this.scene.remove(old);
+      old.geometry.dispose();
+      (old.material as THREE.Material).dispose();
+    }
   }
 
   clearPrediction(): void {
