@@ -139,9 +139,9 @@ class MotionDetectorImpl final : public BallDetector {
 
   std::vector<MotionBlob> FindBlobs(const cv::Mat& image) {
     cv::Mat d1, d2;
-    const size_t k = static_cast<size_t>(stride_);
-    cv::subtract(luma_[0], luma_[k], d1);  // saturating: brighter than before, else 0
-    cv::subtract(luma_[0], luma_[2 * k], d2);
+    const size_t stride = static_cast<size_t>(stride_);
+    cv::subtract(luma_[0], luma_[stride], d1);  // saturating: brighter than before, else 0
+    cv::subtract(luma_[0], luma_[2 * stride], d2);
     const cv::Mat& before = colour_.empty() ? image : colour_.back();  // k frames back
     cv::min(d1, d2, moved_);
     const LearntAppearance& l = tracker_.learnt();
