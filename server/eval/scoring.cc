@@ -414,6 +414,7 @@ Result<EvalReport> Evaluate(const EvalOptions& options,
   racket.below_3_mps.max_mps = 3.0;
   const auto bins_of = [&](const TruthFrame& frame) {
     std::vector<RacketSpeedBin*> bins;
+    if (frame.racket && !frame.racket->look.empty()) bins.push_back(&racket.by_look[frame.racket->look]);
     if (!frame.racket || !frame.racket->speed) return bins;
     const double v = *frame.racket->speed;
     for (RacketSpeedBin& bin : racket.by_speed) {
@@ -461,6 +462,7 @@ Result<EvalReport> Evaluate(const EvalOptions& options,
          std::vector<RacketSpeedBin*> all;
          for (RacketSpeedBin& b : racket.by_speed) all.push_back(&b);
          all.push_back(&racket.below_3_mps);
+         for (auto& [name, b] : racket.by_look) all.push_back(&b);
          return all;
        }()) {
     bin->recall = Ratio(bin->frames_measured, bin->frames_visible);
@@ -508,6 +510,16 @@ std::string FormatReportJson(const EvalReport& report) {
   for (const RacketSpeedBin& bin : report.racket.by_speed) bins.push_back(bin_json(bin));
   racket["by_speed"] = std::move(bins);
   racket["below_3_mps"] = bin_json(report.racket.below_3_mps);
+  if (!report.racket.by_look.empty()) {
+    Json looks;
+    for (const auto& [name, bin] : report.racket.by_look) {
+      Json b = bin_json(bin);
+      b.erase("min_mps");
+      b.erase("max_mps");
+      looks[name] = std::move(b);
+    }
+    racket["by_look"] = std::move(looks);
+  }
   AddCounts(report.racket, &racket);
   json["racket"] = std::move(racket);
 

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -74,6 +75,8 @@ struct RacketScore : DetectionScore {
   // By speed (frames whose truth has a speed): 0-1, 1-3, 3-5, 5-7, >= 7 m/s, and < 3 m/s.
   std::vector<RacketSpeedBin> by_speed;
   RacketSpeedBin below_3_mps;
+  // By the simulator's racket look (truth racket.look; its min/max speeds unused).
+  std::map<std::string, RacketSpeedBin> by_look;
 };
 
 // Truth strokes are the frames with stroke.hit; detections are the stroke results. Pairs at most

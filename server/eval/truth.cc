@@ -151,6 +151,10 @@ Status ParseRacket(const json& value, const Where& where, const Rig& rig, TruthR
     if (!speed->is_number()) return where.Fail("racket.speed", "expected a number");
     racket->speed = speed->get<double>();
   }
+  if (const json* look = Optional(value, "look")) {
+    if (!look->is_string()) return where.Fail("racket.look", "expected a string");
+    racket->look = look->get<std::string>();
+  }
   if (const json* q = Optional(value, "orientation")) {
     if (!q->is_array() || q->size() != 4 || !std::all_of(q->begin(), q->end(), [](const json& v) { return v.is_number(); })) {
       return where.Fail("racket.orientation", "expected [w, x, y, z]");

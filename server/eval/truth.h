@@ -28,6 +28,7 @@ struct TruthRacket {
   std::optional<double> speed;                         // m/s; may be absent
   std::optional<Eigen::Vector3d> tip;  // handle -> tip (unit), from "orientation" [w, x, y, z]
   std::vector<std::string> visible_in;                 // cameras that see the red face
+  std::string look;  // the simulator's racket look (sim/racket_look.h); empty when not given
 };
 
 struct TruthStroke {

@@ -1,5 +1,5 @@
 ttv_add_library(NAME sim
-  SRCS ball_world.cc live_simulator.cc renderer.cc rig_presets.cc scene.cc scene_board.cc simulator.cc
+  SRCS ball_world.cc live_simulator.cc racket_look.cc renderer.cc rig_presets.cc scene.cc scene_board.cc simulator.cc
        stroke.cc
   DEPS ttv_core opencv_core
   PRIVATE_DEPS opencv_imgproc opencv_imgcodecs opencv_videoio opencv_aruco)

@@ -201,3 +201,51 @@ TEST(Simulator, H264DatasetIsOneVideoPerCameraWithTwoDimensionalLabels) {
 
 }  // namespace
 }  // namespace ttv::sim
+
+namespace ttv::sim {
+namespace {
+
+// The racket looks change what is drawn: the face's colour, the blade's size, the camera.
+TEST(Renderer, RacketLooksChangeTheRacketNotItsPose) {
+  SimulatorOptions options = Small(ScenarioType::kRacketPoses, 0.5);
+  options.render.noise = false;
+  options.scene.pose_hold_s = 0.5;
+  const auto nominal = std::move(Simulator::Create(options)).value();
+  auto with = [&](const std::string& look) {
+    SimulatorOptions o = options;
+    o.scene.racket_looks = {look};
+    return std::move(Simulator::Create(o)).value();
+  };
+  const FrameSet a = nominal->Render(10);
+  // The racket camera (cam2) sees the red face: count red and pink pixels.
+  auto count = [](const cv::Mat& bgr, const cv::Scalar& lo, const cv::Scalar& hi) {
+    cv::Mat mask;
+    cv::inRange(bgr, lo, hi, mask);
+    return cv::countNonZero(mask);
+  };
+  const cv::Scalar red_lo(0, 0, 100), red_hi(90, 90, 255);
+  const int red = count(a.images[2], red_lo, red_hi);
+  ASSERT_GT(red, 40);  // at 320x256
+  const FrameSet pink = with("pink")->Render(10);
+  EXPECT_LT(count(pink.images[2], red_lo, red_hi), red / 3);  // its blended rim only
+  EXPECT_GT(count(pink.images[2], cv::Scalar(100, 40, 150), cv::Scalar(220, 140, 255)), red / 2);
+  const FrameSet large = with("blade_large")->Render(10), small = with("blade_small")->Render(10);
+  EXPECT_GT(count(large.images[2], red_lo, red_hi), count(small.images[2], red_lo, red_hi));
+  // The camera's looks change the whole image.
+  const FrameSet dark = with("underexposed")->Render(10);
+  EXPECT_LT(cv::mean(dark.images[0])[1], 0.7 * cv::mean(a.images[0])[1]);
+  // The truth names the look; the pose is the same.
+  const std::string truth = with("tape_silver")->TruthJson(10);
+  EXPECT_NE(truth.find("\"look\": \"tape_silver\""), std::string::npos) << truth;
+  EXPECT_EQ(nominal->TruthJson(10).find("\"look\""), std::string::npos);
+  EXPECT_EQ(truth.substr(0, truth.find("\"look\"")).substr(0, 200), nominal->TruthJson(10).substr(0, 200));
+  // An unknown look is refused, naming the known ones.
+  SimulatorOptions bad = options;
+  bad.scene.racket_looks = {"plaid"};
+  const Result<std::unique_ptr<Simulator>> refused = Simulator::Create(bad);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("tape_black"), std::string::npos) << refused.status().ToString();
+}
+
+}  // namespace
+}  // namespace ttv::sim

@@ -15,6 +15,7 @@
 #include <random>
 
 #include "core/ball_physics.h"
+#include "sim/racket_look.h"
 
 namespace ttv::sim {
 namespace {
@@ -200,8 +201,10 @@ Eigen::Vector3f StaticColour(const Vec3& o, const Vec3& d, bool distractors, flo
 // The racket's axes, computed once per sample.
 struct RacketAxes {
   Vec3 centre, n, x, y;
-  explicit RacketAxes(const RacketState& racket)
-      : centre(racket.position), n(racket.normal()), x(racket.tip_direction()), y(n.cross(x)) {}
+  const RacketLook* look;
+  explicit RacketAxes(const RacketState& racket, const RacketLook* racket_look = nullptr)
+      : centre(racket.position), n(racket.normal()), x(racket.tip_direction()), y(n.cross(x)),
+        look(racket_look != nullptr ? racket_look : &StandardRacketLooks().front()) {}
 };
 
 namespace {
@@ -214,16 +217,21 @@ double RayBlade(const Vec3& o, const Vec3& d, const RacketAxes& r, double max_t,
   if (!(t < max_t)) return kInf;
   const Vec3 q = o + t * d - r.centre;
   const double along = q.dot(r.x), across = q.dot(r.y);
-  const double a = along / kBladeSemiAlong, b = across / kBladeSemiAcross;
+  const double a = along / r.look->blade_semi_along_m, b = across / r.look->blade_semi_across_m;
   if (a * a + b * b > 1.0) return kInf;
   if (rim2 != nullptr) *rim2 = a * a + b * b;
   if (local != nullptr) *local = Eigen::Vector2d(along, across);
   return t;
 }
 
-// The handle: a capsule from the blade's rim back along the racket's x.
+// The handle: from the blade's rim back along the racket's x, two capsules (a flared handle
+// widens in its back half).
 double RayHandle(const Vec3& o, const Vec3& d, const RacketAxes& r) {
-  return RayCapsule(o, d, r.centre - 0.085 * r.x, r.centre - 0.19 * r.x, 0.014);
+  const RacketLook& l = *r.look;
+  const double from = l.blade_semi_along_m - 0.005, to = from + 0.105;
+  const Vec3 a = r.centre - from * r.x, m = r.centre - 0.5 * (from + to) * r.x, b = r.centre - to * r.x;
+  return std::min(RayCapsule(o, d, a, m, l.handle_radius_m),
+                  RayCapsule(o, d, m, b, 0.5 * (l.handle_radius_m + l.handle_end_radius_m)));
 }
 
 // A body part's shaded colour at point p on its surface, with `grain` (about -1..1) of texture.
@@ -383,26 +391,32 @@ Eigen::Vector3f CameraRenderer::Shade(int index,
     if (t < best) {
       {
         best = t;
+        const RacketLook& look = *axes.look;
         const bool red_side = d.dot(n) < 0.0;
         const float pimples = 7.f * Hash(int(q.x() * 600), int(q.y() * 600), 5);
         const float light = static_cast<float>(0.55 + 0.45 * std::abs(n.dot(kLight)));
-        if (rr > 0.955) {
-          colour = Eigen::Vector3f(62.f, 98.f, 138.f) * light;  // wooden edge of the blade
+        const double rim = std::sqrt(rr);  // elliptic radius, 1 at the rim
+        const double tape = look.tape_m / std::min(look.blade_semi_along_m, look.blade_semi_across_m);
+        if (rim > 1.0 - tape) {
+          colour = look.tape_bgr * light;  // edge tape round the rim
+        } else if (rim > 1.0 - look.wood_edge_fraction) {
+          colour = look.wood_bgr * light;  // wooden edge of the blade
         } else if (red_side) {
-          colour = (Eigen::Vector3f(38.f, 34.f, 196.f) + Eigen::Vector3f::Constant(pimples)) * light;
+          colour = (look.rubber_bgr + Eigen::Vector3f::Constant(pimples)) * light;
         } else {
-          colour = Eigen::Vector3f(30.f + pimples, 28.f + pimples, 29.f + pimples) * light;
+          colour = (look.back_bgr + Eigen::Vector3f::Constant(pimples)) * light;
         }
       }
     }
-    const Vec3 handle_a = axes.centre - 0.085 * axes.x, handle_b = axes.centre - 0.19 * axes.x;
+    const double from = axes.look->blade_semi_along_m - 0.005;
+    const Vec3 handle_a = axes.centre - from * axes.x, handle_b = axes.centre - (from + 0.105) * axes.x;
     const double th = RayHandle(o, d, axes);
     if (th < best) {
       best = th;
       const Vec3 p = o + th * d;
       const Vec3 axis = (handle_b - handle_a).normalized();
       const Vec3 n_h = (p - handle_a - (p - handle_a).dot(axis) * axis).normalized();
-      colour = Lit(Eigen::Vector3f(78.f, 128.f, 176.f), n_h, 0.5);
+      colour = Lit(axes.look->handle_bgr, n_h, 0.5);
     }
   }
   return colour;
@@ -427,11 +441,11 @@ cv::Rect RacketBox(const CameraModel& m, const RacketState& racket) {
   const Vec3 x = racket.tip_direction(), y = racket.normal().cross(x);
   cv::Rect box;
   double min_u = 1e9, min_v = 1e9, max_u = -1e9, max_v = -1e9;
-  for (const Vec3& corner : {Vec3(kBladeSemiAlong * x + kBladeSemiAcross * y),
-                             Vec3(kBladeSemiAlong * x - kBladeSemiAcross * y),
-                             Vec3(-kBladeSemiAlong * x + kBladeSemiAcross * y),
-                             Vec3(-kBladeSemiAlong * x - kBladeSemiAcross * y),
-                             Vec3(-0.19 * x + 0.015 * y), Vec3(-0.19 * x - 0.015 * y)}) {
+  // Large enough for every look (sim/racket_look.h): blades up to 92 mm, flared handles.
+  constexpr double kAlong = 0.092, kAcross = 0.082;
+  for (const Vec3& corner : {Vec3(kAlong * x + kAcross * y), Vec3(kAlong * x - kAcross * y),
+                             Vec3(-kAlong * x + kAcross * y), Vec3(-kAlong * x - kAcross * y),
+                             Vec3(-0.20 * x + 0.022 * y), Vec3(-0.20 * x - 0.022 * y)}) {
     const Vec3 p = racket.position + corner;
     if (m.CamFromTable(p).z() < 0.05) return SphereBox(m, racket.position, 0.2);
     const std::optional<Eigen::Vector2d> pixel = m.Project(p);
@@ -442,7 +456,7 @@ cv::Rect RacketBox(const CameraModel& m, const RacketState& racket) {
     max_v = std::max(max_v, pixel->y());
   }
   // The handle's thickness and the distortion between corners: a few pixels of margin.
-  const double margin = 4.0 + m.fx * 0.015 / std::max(0.1, m.CamFromTable(racket.position).z());
+  const double margin = 4.0 + m.fx * 0.022 / std::max(0.1, m.CamFromTable(racket.position).z());
   box = cv::Rect(static_cast<int>(min_u - margin), static_cast<int>(min_v - margin),
                  static_cast<int>(max_u - min_u + 2 * margin) + 1,
                  static_cast<int>(max_v - min_v + 2 * margin) + 1);
@@ -524,6 +538,18 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
   SceneSample middle = at[static_cast<size_t>(samples / 2)];
   middle.ball.reset();
   middle.racket.reset();
+  // The racket's looks (the scene's list by name; the nominal one without a list).
+  std::vector<const RacketLook*> looks;
+  for (const std::string& name : scene.options().racket_looks) {
+    const RacketLook* found = &StandardRacketLooks().front();
+    for (const RacketLook& look : StandardRacketLooks()) {
+      if (look.name == name) found = &look;
+    }
+    looks.push_back(found);
+  }
+  const auto look_of = [&](const SceneSample& sample) {
+    return sample.racket_look < looks.size() ? looks[sample.racket_look] : &StandardRacketLooks().front();
+  };
 
   // Boxes: per body part and board (slow: one sample), per sample for ball and racket (fast).
   std::vector<cv::Rect> part_boxes;
@@ -605,7 +631,7 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
     cv::Mat hits(fast_roi.size(), CV_32F, cv::Scalar::all(0));
     auto visit = [&](const SceneSample& sample, const cv::Rect& box, bool skip_ball_union, float weight) {
       std::optional<RacketAxes> axes;
-      if (sample.racket) axes.emplace(*sample.racket);
+      if (sample.racket) axes.emplace(*sample.racket, look_of(sample));
       for (int v = box.y; v < box.y + box.height; ++v) {
         for (int u = box.x; u < box.x + box.width; ++u) {
           if (skip_ball_union && ball_union.contains(cv::Point(u, v))) continue;
@@ -643,12 +669,24 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
       }
     }
   }
-  if (!options_.mono && options_.compression != RenderOptions::Compression::kJpeg) {
+  // The look's camera: exposure, white balance and defocus over the whole image (BGR and mono
+  // output; a Bayer mosaic is left as it is).
+  const RacketLook& camera_look = *look_of(at[static_cast<size_t>(samples / 2)]);
+  const bool look_camera = !options_.bayer && (camera_look.exposure_gain != 1.0 || camera_look.defocus_sigma_px > 0.0 ||
+                                               camera_look.white_balance != Eigen::Vector3f::Ones());
+  if (!options_.mono && options_.compression != RenderOptions::Compression::kJpeg && !look_camera) {
     PostProcess(composed, base_roi, t_end_s, frame, image);
     return;
   }
   thread_local cv::Mat bgr;
   PostProcess(composed, base_roi, t_end_s, frame, &bgr);
+  if (look_camera) {
+    const Eigen::Vector3f g = static_cast<float>(camera_look.exposure_gain) * camera_look.white_balance;
+    cv::multiply(bgr, cv::Scalar(g.x(), g.y(), g.z()), bgr);
+    if (camera_look.defocus_sigma_px > 0.0) {
+      cv::GaussianBlur(bgr, bgr, cv::Size(), camera_look.defocus_sigma_px * m.image_width / 1280.0);
+    }
+  }
   if (options_.mono) {
     cv::cvtColor(bgr, *image, cv::COLOR_BGR2GRAY);
   } else {

@@ -461,6 +461,16 @@ SceneSample Scene::At(double t) const {
   }
   sample.ball = BallAt(t);
   sample.racket = RacketAt(t);
+  if (options_.racket_looks.size() > 1) {
+    // The pose (or the stroke) the instant belongs to picks the look.
+    size_t index = 0;
+    if (!static_poses_.empty()) {
+      while (index + 1 < static_poses_.size() && t >= static_poses_[index].end_s) ++index;
+    } else {
+      while (index + 1 < strokes_.size() && t > strokes_[index].end_time_s()) ++index;
+    }
+    sample.racket_look = index % options_.racket_looks.size();
+  }
   if (options_.type != ScenarioType::kRacketPoses) sample.body = BodyAt(t, *sample.racket);
   for (const Stroke& s : strokes_) {
     if (t >= s.start_time_s() && t <= s.end_time_s()) sample.stroke = &s;

@@ -78,6 +78,9 @@ struct SceneOptions {
   // The rig's cameras (the simulator sets them from its rig): intrinsics and extrinsics poses
   // are placed where these cameras see the whole board.
   std::vector<CameraModel> cameras;
+  // Racket looks (sim/racket_look.h names) cycled over the racket: one per static pose in
+  // racket_poses, one per stroke otherwise; empty: the nominal look.
+  std::vector<std::string> racket_looks;
   double launch_speed_min_mps = 4.0;          // robot's balls
   double launch_speed_max_mps = 9.0;
   double launch_spin_max_rad_s = 120.0;
@@ -177,6 +180,8 @@ struct SceneSample {
   std::optional<BodyPose> body;       // absent in racket_poses (a robot holds the racket)
   std::optional<BoardPose> board;
   const Stroke* stroke = nullptr;     // the stroke under way, if any
+  // Index into SceneOptions::racket_looks of the racket's look (0 when there is no list).
+  size_t racket_look = 0;
 };
 
 class Scene {

@@ -16,6 +16,7 @@
 #include "core/config_reader.h"
 #include "core/file_util.h"
 #include "core/time.h"
+#include "sim/racket_look.h"
 
 namespace ttv::sim {
 namespace {
@@ -50,6 +51,9 @@ std::string JsonList(const std::vector<std::string>& names) {
 
 Status SimulatorOptions::Check() const {
   TTV_RETURN_IF_ERROR(scene.Check());
+  for (const std::string& look : scene.racket_looks) {
+    if (const Result<RacketLook> found = FindRacketLook(look); !found.ok()) return found.status();
+  }
   TTV_RETURN_IF_ERROR(rig.Check());
   TTV_RETURN_IF_ERROR(render.Check().WithPrefix("render"));
   TTV_OPTION_GE(time_offset_max_s, 0.0);
@@ -183,6 +187,12 @@ Result<SimulatorOptions> LoadScenario(const std::string& name_or_file,
     }
   }
   root.Get("launch_speed_min_mps", &scene.launch_speed_min_mps);
+  root.Get("racket_looks", &scene.racket_looks);
+  // "all": every standard look, in order.
+  if (scene.racket_looks.size() == 1 && scene.racket_looks[0] == "all") {
+    scene.racket_looks.clear();
+    for (const RacketLook& look : StandardRacketLooks()) scene.racket_looks.push_back(look.name);
+  }
   root.Get("launch_speed_max_mps", &scene.launch_speed_max_mps);
   root.Get("launch_spin_max_rad_s", &scene.launch_spin_max_rad_s);
   root.Check(scene.Check());
@@ -367,8 +377,11 @@ std::string Simulator::TruthJson(uint64_t frame) const {
     out << ", \"racket\": {\"position\": " << Json3(racket.position)
         << ", \"normal\": " << Json3(racket.normal())
         << ", \"orientation\": [" << q.w() << ", " << q.x() << ", " << q.y() << ", " << q.z()
-        << "], \"speed\": " << racket.velocity.norm() << ", \"visible_in\": " << JsonList(seen)
-        << "}";
+        << "], \"speed\": " << racket.velocity.norm() << ", \"visible_in\": " << JsonList(seen);
+    if (!options_.scene.racket_looks.empty()) {
+      out << ", \"look\": \"" << options_.scene.racket_looks[sample.racket_look % options_.scene.racket_looks.size()] << "\"";
+    }
+    out << "}";
   } else {
     out << ", \"racket\": null";
   }
