@@ -134,6 +134,8 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options) 
   p.Get("pixel_sigma", &q.pixel_sigma);
   p.Get("max_rms_px", &q.max_rms_px);
   p.Get("max_scale_error", &q.max_scale_error);
+  p.Get("aspect_prior_sigma", &q.aspect_prior_sigma);
+  p.Get("max_aspect_error", &q.max_aspect_error);
   p.Get("min_coverage", &q.min_coverage);
   p.Get("find_handle", &q.find_handle);
   p.Get("handle_from_m", &q.handle_from_m);

@@ -18,7 +18,7 @@ using Eigen::Vector2d;
 using Eigen::Vector3d;
 
 constexpr double kPi = std::numbers::pi;
-constexpr int kParams = 7;  // position 3, rotation 3 (right-multiplied), scale 1
+constexpr int kParams = 8;  // position 3, rotation 3 (right-multiplied), scale 1, aspect 1
 
 Matrix3d Skew(const Vector3d& v) {
   Matrix3d m;
@@ -60,6 +60,7 @@ struct Pose {
   Vector3d p = Vector3d::Zero();
   Matrix3d r = Matrix3d::Identity();
   double s = 1.0;
+  double e = 0.0;  // aspect: the semi-axes are s (1 + e) along and s (1 - e) across
 };
 
 Pose Apply(const Pose& base, const Eigen::Matrix<double, kParams, 1>& dx) {
@@ -67,6 +68,7 @@ Pose Apply(const Pose& base, const Eigen::Matrix<double, kParams, 1>& dx) {
   out.p = base.p + dx.head<3>();
   out.r = base.r * Exp(dx.segment<3>(3));
   out.s = base.s + dx[6];
+  out.e = base.e + dx[7];
   return out;
 }
 
@@ -108,8 +110,8 @@ class ModelFit {
               ? Matrix3d(Eigen::AngleAxisd(angular * v.dt_s, motion_.angular / angular) * pose.r)
               : pose.r;
       Matrix3d h;
-      h.col(0) = v.rotation * r.col(0) * (pose.s * o_.rubber_semi_along_m);
-      h.col(1) = v.rotation * r.col(1) * (pose.s * o_.rubber_semi_across_m);
+      h.col(0) = v.rotation * r.col(0) * (pose.s * (1.0 + pose.e) * o_.rubber_semi_along_m);
+      h.col(1) = v.rotation * r.col(1) * (pose.s * (1.0 - pose.e) * o_.rubber_semi_across_m);
       h.col(2) = v.rotation * p + v.translation;
       const Eigen::FullPivLU<Matrix3d> lu(h);
       if (!lu.isInvertible()) {
@@ -136,7 +138,8 @@ class ModelFit {
       cost += a <= o_.huber_px ? 0.5 * a * a : o_.huber_px * (a - 0.5 * o_.huber_px);
     }
     const double ds = (pose.s - 1.0) / o_.scale_prior_sigma;
-    return cost + 0.5 * ds * ds;
+    const double de = pose.e / o_.aspect_prior_sigma;
+    return cost + 0.5 * ds * ds + 0.5 * de * de;
   }
 
   // Levenberg-Marquardt on the Huber cost (IRLS weights); returns the final cost.
@@ -163,6 +166,8 @@ class ModelFit {
       Eigen::Matrix<double, kParams, 1> b = -(jac.transpose() * (w.array() * r0.array()).matrix());
       a(6, 6) += 1.0 / (o_.scale_prior_sigma * o_.scale_prior_sigma);
       b[6] -= (pose->s - 1.0) / (o_.scale_prior_sigma * o_.scale_prior_sigma);
+      a(7, 7) += 1.0 / (o_.aspect_prior_sigma * o_.aspect_prior_sigma);
+      b[7] -= pose->e / (o_.aspect_prior_sigma * o_.aspect_prior_sigma);
       *information = a;
       bool improved = false;
       for (int attempt = 0; attempt < 6; ++attempt) {
@@ -246,6 +251,8 @@ Status RacketPoseOptions::Check() const {
   TTV_OPTION_GT(pixel_sigma, 0.0);
   TTV_OPTION_GT(max_rms_px, 0.0);
   TTV_OPTION_GT(max_scale_error, 0.0);
+  TTV_OPTION_GT(aspect_prior_sigma, 0.0);
+  TTV_OPTION_GT(max_aspect_error, 0.0);
   TTV_OPTION_GE(min_coverage, 0.0);
   TTV_OPTION_LE(min_coverage, 1.0);
   TTV_OPTION_GT(handle_to_m, handle_from_m);
@@ -451,6 +458,7 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
   estimate.rms_px = std::sqrt(sum2 / inliers);
   if (estimate.rms_px > o.max_rms_px) return std::nullopt;
   if (std::abs(pose.s - 1.0) > o.max_scale_error) return std::nullopt;
+  if (std::abs(pose.e) > o.max_aspect_error) return std::nullopt;
 
   // Coverage: the share of the rim (16 sectors of the model's ellipse) that each view's inlier
   // edge points support. A view whose outline is mostly an occluder's (the player's body in
@@ -517,6 +525,7 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
   estimate.axis = axis;
   estimate.tip_known = tip_known;
   estimate.scale = pose.s;
+  estimate.aspect = pose.e;
   const double sigma = std::max(o.pixel_sigma, estimate.rms_px);
   const Eigen::Matrix<double, kParams, kParams> covariance = information.inverse() * sigma * sigma;
   estimate.position_covariance = covariance.topLeftCorner<3, 3>();

@@ -62,10 +62,14 @@ struct RacketPoseOptions {
   bool refine = true;  // the model fit
   int refine_iterations = 15;
   double huber_px = 0.7;
-  double scale_prior_sigma = 0.03;
+  double scale_prior_sigma = 0.08;
   double pixel_sigma = 0.25;  // edge noise, for the covariances
   double max_rms_px = 1.5;    // a fit worse than this is no measurement
-  double max_scale_error = 0.12;     // |s - 1| beyond this is no measurement
+  double max_scale_error = 0.25;     // |s - 1| beyond this is no measurement
+  // The outline's aspect e (semi-axes s (1 + e) along, s (1 - e) across): real blades differ
+  // in shape, not only in size.
+  double aspect_prior_sigma = 0.08;
+  double max_aspect_error = 0.4;
   double min_coverage = 0.6;         // share of the rim each view's edge must support
 
   // Handle: sampled from handle_from_m to handle_to_m beyond the centre along -x.
@@ -121,6 +125,7 @@ struct RacketPoseEstimate {
                                                        // meaningful only when tip_known
   bool tip_known = false;
   double scale = 1.0;
+  double aspect = 0.0;  // the fit's outline aspect (RacketPoseOptions::aspect_prior_sigma)
   double rms_px = 0.0;
   Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Identity() * 1e-6;
   double normal_sigma_rad = 0.01;

@@ -32,8 +32,9 @@ double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
          std::numbers::pi;
 }
 
-// Renders `poses` static poses at `width` and estimates each from the racket cameras.
-PoseErrors RunStaticPoses(int width, int poses, bool noise) {
+// Renders `poses` static poses at `width` (the racket drawn with `look`, sim/racket_look.h) and
+// estimates each from the racket cameras.
+PoseErrors RunStaticPoses(int width, int poses, bool noise, const std::string& look = "nominal") {
   sim::SimulatorOptions options;
   options.scene.type = sim::ScenarioType::kRacketPoses;
   options.scene.racket_poses = poses;
@@ -43,6 +44,7 @@ PoseErrors RunStaticPoses(int width, int poses, bool noise) {
   options.rig.image_width = width;
   options.rig.image_height = width * 4 / 5;
   options.render.noise = noise;
+  options.scene.racket_looks = {look};
   const auto simulator = std::move(sim::Simulator::Create(options)).value();
   const Rig& rig = simulator->rig();
   std::vector<size_t> cameras;
@@ -97,10 +99,10 @@ PoseErrors RunStaticPoses(int width, int poses, bool noise) {
     }
   }
   std::printf(
-      "static poses at %d px: found %d/%d, position mean %.2f max %.2f mm, normal mean %.2f max "
+      "static poses (%s) at %d px: found %d/%d, position mean %.2f max %.2f mm, normal mean %.2f max "
       "%.2f deg; "
       "tip known %d right %d; paper ok %d: %.2f mm %.2f deg\n",
-      width, errors.found, errors.poses, Mean(errors.position_mm), Max(errors.position_mm),
+      look.c_str(), width, errors.found, errors.poses, Mean(errors.position_mm), Max(errors.position_mm),
       Mean(errors.normal_deg), Max(errors.normal_deg), errors.tip_known, errors.tip_right,
       errors.paper_ok, Mean(errors.paper_position_mm), Mean(errors.paper_normal_deg));
   return errors;
@@ -154,6 +156,17 @@ TEST(RacketPose, StaticPosesFromRenderedImages) {
   EXPECT_LT(Mean(e.normal_deg), 2.5);
   EXPECT_GE(e.tip_right, e.tip_known - 1);
   EXPECT_GE(e.paper_ok, poses / 2);
+}
+
+// Blades of other shapes and sizes than the model's: the fit's scale and aspect take them
+// (with one scale only, a round blade's normal was 10 degrees off).
+TEST(RacketPose, OtherBladeShapesAndSizes) {
+  for (const char* look : {"blade_round", "blade_small", "blade_large"}) {
+    const PoseErrors e = RunStaticPoses(640, 8, true, look);
+    EXPECT_GE(e.found, 7) << look;
+    EXPECT_LT(Mean(e.position_mm), 4.0) << look;
+    EXPECT_LT(Mean(e.normal_deg), 2.5) << look;
+  }
 }
 
 }  // namespace
