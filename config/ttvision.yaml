@@ -96,6 +96,7 @@ racket:                    # the racket pipeline (server/pipeline/pipeline_confi
   enabled: true            # on the cameras whose role is racket or both
   roi: true                # search around the track's prediction first, full frame when it misses
   detector:
+    rubber_colour: red     # red | pink | blue | green | violet: the coloured rubber (or rubber_hue_deg: N)
     hue_half_width_deg: 20 # red rubber: hue within this of 0 degrees (wraps), HSV
     saturation_min: 110    # 0..255
     value_min: 50

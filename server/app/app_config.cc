@@ -273,6 +273,7 @@ std::string FormatAppConfig(const AppConfig& config) {
   out << YAML::Key << "enabled" << YAML::Value << r.enabled;
   out << YAML::Key << "roi" << YAML::Value << r.roi;
   out << YAML::Key << "detector" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "rubber_hue_deg" << YAML::Value << r.detector.rubber_hue_deg;
   out << YAML::Key << "hue_half_width_deg" << YAML::Value << r.detector.hue_half_width_deg;
   out << YAML::Key << "saturation_min" << YAML::Value << r.detector.saturation_min;
   out << YAML::Key << "value_min" << YAML::Value << r.detector.value_min;

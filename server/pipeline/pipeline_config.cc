@@ -93,6 +93,12 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options) 
   ConfigSection d = section.Section("detector");
   racket::RacketDetectorOptions& o = options->detector;
   d.Get("hue_half_width_deg", &o.hue_half_width_deg);
+  d.Get("rubber_hue_deg", &o.rubber_hue_deg);
+  std::string colour;
+  d.Get("rubber_colour", &colour);
+  if (!colour.empty() && !racket::ParseRubberColour(colour, &o.rubber_hue_deg)) {
+    d.Fail("rubber_colour", "expected red | pink | blue | green | violet, got \"" + colour + "\"");
+  }
   d.Get("saturation_min", &o.saturation_min);
   d.Get("value_min", &o.value_min);
   d.Get("foreground_diff", &o.foreground_diff);
@@ -222,6 +228,7 @@ void CopyLiveOptions(const PipelineOptions& from, PipelineOptions* to) {
   to->tracker.forecast.path_horizon_s = from.tracker.forecast.path_horizon_s;
   // The racket's.
   to->racket.detector.hue_half_width_deg = from.racket.detector.hue_half_width_deg;
+  to->racket.detector.rubber_hue_deg = from.racket.detector.rubber_hue_deg;
   to->racket.detector.saturation_min = from.racket.detector.saturation_min;
   to->racket.detector.value_min = from.racket.detector.value_min;
   to->racket.pose.max_rms_px = from.racket.pose.max_rms_px;

@@ -30,6 +30,21 @@ struct RedTest {
 
 cv::Rect Clip(const cv::Rect& r, int w, int h) { return r & cv::Rect(0, 0, w, h); }
 
+// The hue rotation by `deg` degrees about the grey axis, for B, G, R vectors (a rotation of
+// RGB space that keeps grey grey and the chroma's length).
+cv::Matx33f HueRotation(double deg) {
+  const double t = deg * kPi / 180.0, c = std::cos(t), s = std::sin(t) / std::sqrt(3.0), k = (1.0 - c) / 3.0;
+  // In R, G, B order; hue runs R -> G -> B.
+  const cv::Matx33d rgb(c + k, k - s, k + s,
+                        k + s, c + k, k - s,
+                        k - s, k + s, c + k);
+  cv::Matx33d bgr;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) bgr(i, j) = rgb(2 - i, 2 - j);
+  }
+  return cv::Matx33f(bgr);
+}
+
 // Even origin and size, for a Bayer mosaic's 2x2 cells.
 cv::Rect EvenAligned(cv::Rect r, int w, int h) {
   const int x0 = r.x & ~1, y0 = r.y & ~1;
@@ -95,6 +110,7 @@ class RacketDetectorImpl final : public RacketDetector {
     red_.half_width_x60 = static_cast<int>(std::lround(std::min(60.0, o.hue_half_width_deg)));
     red_.saturation_min = o.saturation_min;
     red_.value_min = o.value_min;
+    SetHue(o.rubber_hue_deg);
   }
 
   Status SetOptions(const RacketDetectorOptions& o) override {
@@ -103,11 +119,15 @@ class RacketDetectorImpl final : public RacketDetector {
     red_.half_width_x60 = static_cast<int>(std::lround(std::min(60.0, o.hue_half_width_deg)));
     red_.saturation_min = o.saturation_min;
     red_.value_min = o.value_min;
+    SetHue(o.rubber_hue_deg);
     return Status::Ok();
   }
 
-  std::optional<RacketImageDetection> Detect(const cv::Mat& image,
+  std::optional<RacketImageDetection> Detect(const cv::Mat& input,
                                              const std::optional<RacketHint>& hint) override {
+    // Another rubber colour than red: its hue turned to red first.
+    if (rotate_) cv::transform(input, rotated_, rotation_);
+    const cv::Mat& image = rotate_ ? rotated_ : input;
     if (background_.empty()) {
       background_ = image.clone();
       known_ = cv::Mat(height_, width_, CV_8U, cv::Scalar(0));
@@ -141,12 +161,22 @@ class RacketDetectorImpl final : public RacketDetector {
   bool Foreground(const cv::Mat& image, int x, int y) const override {
     if (background_.empty() || x < 0 || y < 0 || x >= width_ || y >= height_) return false;
     if (known_.at<uint8_t>(y, x) == 0) return true;
-    const std::array<int, 3> p = At(image, x, y), q = At(background_, x, y);
+    std::array<int, 3> p = At(image, x, y);
+    if (rotate_) {
+      const cv::Vec3f v = rotation_ * cv::Vec3f(static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]));
+      for (int k = 0; k < 3; ++k) p[static_cast<size_t>(k)] = std::clamp(static_cast<int>(std::lround(v[k])), 0, 255);
+    }
+    const std::array<int, 3> q = At(background_, x, y);
     return std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])}) >
            o_.foreground_diff;
   }
 
  private:
+  void SetHue(double deg) {
+    rotate_ = !bayer_ && std::abs(std::remainder(deg, 360.0)) > 0.5;
+    rotation_ = HueRotation(-deg);
+  }
+
   double FaceArea(double z) const {
     return kPi * o_.rubber_semi_along_m * o_.rubber_semi_across_m * focal_px_ * focal_px_ / (z * z);
   }
@@ -484,6 +514,9 @@ class RacketDetectorImpl final : public RacketDetector {
 
   RacketDetectorOptions o_;
   bool bayer_;
+  bool rotate_ = false;       // rubber_hue_deg is not red (BGR only)
+  cv::Matx33f rotation_;
+  cv::Mat rotated_;
   int width_, height_;
   double focal_px_;
   RedTest red_;
@@ -494,6 +527,18 @@ class RacketDetectorImpl final : public RacketDetector {
 };
 
 }  // namespace
+
+bool ParseRubberColour(std::string_view text, double* hue_deg) {
+  static const std::pair<std::string_view, double> kColours[] = {
+      {"red", 0.0}, {"pink", 330.0}, {"blue", 218.0}, {"green", 130.0}, {"violet", 275.0}};
+  for (const auto& [name, hue] : kColours) {
+    if (text == name) {
+      *hue_deg = hue;
+      return true;
+    }
+  }
+  return false;
+}
 
 Result<std::unique_ptr<RacketDetector>> RacketDetector::Create(const RacketDetectorOptions& options,
                                                                PixelFormat format,

@@ -54,9 +54,16 @@ namespace ttv::racket {
 // kLs: cv::fitEllipse, kAms: cv::fitEllipseAMS, kDirect: cv::fitEllipseDirect.
 enum class EllipseFit { kLs = 0, kAms = 1, kDirect = 2 };
 bool ParseEllipseFit(std::string_view text, EllipseFit* fit);  // ls | ams | direct
+// "red" | "pink" | "blue" | "green" | "violet" -> the rubber's hue, degrees.
+bool ParseRubberColour(std::string_view text, double* hue_deg);
 std::string_view EllipseFitName(EllipseFit fit);
 
 struct RacketDetectorOptions {
+  // The coloured rubber's hue, degrees (red 0; since 2021 also pink about 330, blue 218, green
+  // 130, violet 275: racket.detector.rubber_colour names them). Another hue than red turns
+  // each image's hues about the grey axis by -rubber_hue_deg first, so that the rubber is red
+  // to everything below (BGR cameras; a Bayer mosaic stays red only).
+  double rubber_hue_deg = 0.0;
   // HSV threshold of the red rubber: hue within this of 0 degrees (wrapping), saturation and
   // value (0..255) at least these.
   double hue_half_width_deg = 20.0;

@@ -12,10 +12,10 @@ cv::Mat Background(int w, int h) { return cv::Mat(h, w, CV_8UC3, cv::Scalar(60, 
 
 // The rubber's colour blended by its exact coverage of each pixel (8 x 8 samples), so that
 // the 50 % level is the true outline (cv::ellipse fills about half a pixel too wide).
-void DrawRubber(cv::Mat* image, cv::Point2f centre, cv::Size2f axes, float angle_deg) {
+void DrawRubber(cv::Mat* image, cv::Point2f centre, cv::Size2f axes, float angle_deg,
+                const cv::Vec3d& red = cv::Vec3d(38, 34, 196)) {
   const double c = std::cos(angle_deg * CV_PI / 180.0), s = std::sin(angle_deg * CV_PI / 180.0);
   const double reach = std::max(axes.width, axes.height) + 2.0;
-  const cv::Vec3d red(38, 34, 196);
   for (int y = static_cast<int>(centre.y - reach); y <= static_cast<int>(centre.y + reach); ++y) {
     for (int x = static_cast<int>(centre.x - reach); x <= static_cast<int>(centre.x + reach); ++x) {
       int inside = 0;
@@ -69,6 +69,38 @@ TEST(RacketDetector, FindsTheEllipseAndItsSubPixelEdge) {
     worst = std::max(worst, std::abs(rho - 1.0) / g);
   }
   EXPECT_LT(worst, 0.15);
+}
+
+// The coloured rubbers allowed since 2021: found when their colour is the configured prior, and
+// not taken for red.
+TEST(RacketDetector, ColouredRubbersByTheirConfiguredHue) {
+  const std::pair<const char*, cv::Vec3d> rubbers[] = {{"pink", {160, 90, 225}}, {"blue", {190, 90, 30}},
+                                                       {"green", {60, 160, 40}}, {"violet", {160, 40, 110}}};
+  const cv::Mat empty = Background(640, 512);
+  for (const auto& [name, bgr] : rubbers) {
+    cv::Mat image = empty.clone();
+    DrawRubber(&image, {300.3f, 200.6f}, {40.f, 30.f}, 25.f, bgr);
+    RacketDetectorOptions options;
+    ASSERT_TRUE(ParseRubberColour(name, &options.rubber_hue_deg)) << name;
+    for (const bool configured : {false, true}) {
+      auto detector = std::move(RacketDetector::Create(configured ? options : RacketDetectorOptions{},
+                                                       PixelFormat::kBgr8, 640, 512, 700.0)).value();
+      for (int i = 0; i < 40; ++i) detector->Detect(empty, std::nullopt);
+      const std::optional<RacketImageDetection> d = detector->Detect(image, std::nullopt);
+      if (!configured) {
+        EXPECT_FALSE(d.has_value()) << name << " taken for red";
+        continue;
+      }
+      ASSERT_TRUE(d.has_value()) << name;
+      EXPECT_NEAR(d->centre_px.x(), 300.3, 0.3) << name;
+      EXPECT_NEAR(d->centre_px.y(), 200.6, 0.3) << name;
+      EXPECT_NEAR(d->semi_major_px, 40.0, 1.0) << name;
+      EXPECT_TRUE(detector->Foreground(image, 300, 200)) << name;
+      EXPECT_FALSE(detector->Foreground(empty, 100, 100)) << name;
+    }
+  }
+  double hue = 0.0;
+  EXPECT_FALSE(ParseRubberColour("plaid", &hue));
 }
 
 TEST(RacketDetector, RejectsStaticRedThingsAndWrongShapes) {
