@@ -66,4 +66,20 @@ void ToMessage(const BallForecast& forecast, ttvision::v1::BallPrediction* messa
                                 : ttvision::v1::BOUNCE_MODEL_PHYSICAL);
 }
 
+void ToMessage(const MonocularBounce& bounce, ttvision::v1::Bounce* message) {
+  message->set_timestamp_ns(Unsigned(bounce.timestamp_ns));
+  SetVec3(bounce.position, message->mutable_position());
+  message->set_position_sigma_x_m(bounce.position_sigma_m.x());
+  message->set_position_sigma_y_m(bounce.position_sigma_m.y());
+  message->set_speed_in_mps(bounce.speed_in_mps);
+  message->set_speed_out_mps(bounce.speed_out_mps);
+  message->set_speed_in_sigma_mps(bounce.speed_in_sigma_mps);
+  message->set_speed_out_sigma_mps(bounce.speed_out_sigma_mps);
+  SetVec3(bounce.velocity_in, message->mutable_velocity_in());
+  SetVec3(bounce.velocity_out, message->mutable_velocity_out());
+  message->set_monocular(true);
+  message->set_track_id(bounce.track_id);
+  message->set_reprojection_rms_px(bounce.rms_px);
+}
+
 }  // namespace ttv::ball

@@ -3,11 +3,13 @@
 #pragma once
 
 #include "ball/forecast.h"
+#include "ball/monocular.h"
 #include "ball/tracker.h"
 
 namespace ttvision::v1 {
 class BallState;
 class BallPrediction;
+class Bounce;
 }  // namespace ttvision::v1
 
 namespace ttv::ball {
@@ -16,5 +18,7 @@ namespace ttv::ball {
 // (the message's timestamp_ns is unsigned).
 void ToMessage(const BallTrackState& state, ttvision::v1::BallState* message);
 void ToMessage(const BallForecast& forecast, ttvision::v1::BallPrediction* message);
+// A monocular bounce (`monocular` set); the caller sets `camera`.
+void ToMessage(const MonocularBounce& bounce, ttvision::v1::Bounce* message);
 
 }  // namespace ttv::ball

@@ -318,58 +318,57 @@ constexpr double kInPlaySpeed = 1.5;  // m/s, horizontal, before a bounce
 void ScoreBounces(const Truth& truth, const std::vector<BounceRecord>& results, BounceScore* score) {
   score->results = results.size();
   const int64_t gate_ns = static_cast<int64_t>(std::llround(score->gate_s * 1e9));
-  std::vector<bool> used(results.size(), false);
-  size_t within1 = 0, within2 = 0;
+  std::vector<const TruthEvent*> table_bounces;
   for (const TruthFrame& frame : truth.frames) {
     for (const TruthEvent& event : frame.events) {
-      if (event.type != TruthEventType::kBounce || !event.position) continue;
-      if (event.velocity_in && event.velocity_in->head<2>().norm() < kInPlaySpeed) continue;
-      ++score->bounces;
-      int best = -1;
-      for (size_t k = 0; k < results.size(); ++k) {
-        const int64_t dt = std::abs(results[k].timestamp_ns - event.timestamp_ns);
-        if (used[k] || dt > gate_ns) continue;
-        if (best < 0 || dt < std::abs(results[static_cast<size_t>(best)].timestamp_ns - event.timestamp_ns)) {
-          best = static_cast<int>(k);
-        }
+      if (event.type == TruthEventType::kBounce) table_bounces.push_back(&event);
+    }
+  }
+  std::vector<bool> used(results.size(), false);
+  size_t within1 = 0, within2 = 0;
+  for (const TruthEvent* bounce : table_bounces) {
+    const TruthEvent& event = *bounce;
+    if (!event.position) continue;
+    if (event.velocity_in && event.velocity_in->head<2>().norm() < kInPlaySpeed) continue;
+    ++score->bounces;
+    int best = -1;
+    for (size_t k = 0; k < results.size(); ++k) {
+      const int64_t dt = std::abs(results[k].timestamp_ns - event.timestamp_ns);
+      if (used[k] || dt > gate_ns) continue;
+      if (best < 0 || dt < std::abs(results[static_cast<size_t>(best)].timestamp_ns - event.timestamp_ns)) {
+        best = static_cast<int>(k);
       }
-      if (best < 0) continue;
-      const BounceRecord& r = results[static_cast<size_t>(best)];
-      used[static_cast<size_t>(best)] = true;
-      ++score->matched;
-      const double error = (r.position.head<2>() - event.position->head<2>()).norm();
-      score->position_errors_m.push_back(error);
-      const double sigma = r.position_sigma_m.maxCoeff();
-      within1 += error <= sigma ? 1 : 0;
-      within2 += error <= 2.0 * sigma ? 1 : 0;
-      if (event.velocity_in) {
-        const double v = event.velocity_in->head<2>().norm();
-        score->speed_in_errors.push_back(std::abs(r.speed_in_mps - v) / v);
-      }
-      if (event.velocity_out && event.velocity_out->head<2>().norm() > 0.1) {
-        const double v = event.velocity_out->head<2>().norm();
-        score->speed_out_errors.push_back(std::abs(r.speed_out_mps - v) / v);
-      }
+    }
+    if (best < 0) continue;
+    const BounceRecord& r = results[static_cast<size_t>(best)];
+    used[static_cast<size_t>(best)] = true;
+    ++score->matched;
+    const double error = (r.position.head<2>() - event.position->head<2>()).norm();
+    score->position_errors_m.push_back(error);
+    const double sigma = r.position_sigma_m.maxCoeff();
+    within1 += error <= sigma ? 1 : 0;
+    within2 += error <= 2.0 * sigma ? 1 : 0;
+    if (event.velocity_in) {
+      const double v = event.velocity_in->head<2>().norm();
+      score->speed_in_errors.push_back(std::abs(r.speed_in_mps - v) / v);
+    }
+    if (event.velocity_out && event.velocity_out->head<2>().norm() > 0.1) {
+      const double v = event.velocity_out->head<2>().norm();
+      score->speed_out_errors.push_back(std::abs(r.speed_out_mps - v) / v);
     }
   }
   // A result matching no bounce in play is false, unless it matches a dead ball's bounce (not
   // scored either way).
   for (size_t k = 0; k < results.size(); ++k) {
     if (used[k]) continue;
-    bool dead_ball = false;
-    for (const TruthFrame& frame : truth.frames) {
-      for (const TruthEvent& event : frame.events) {
-        dead_ball = dead_ball || (event.type == TruthEventType::kBounce &&
-                                  std::abs(results[k].timestamp_ns - event.timestamp_ns) <= gate_ns);
-      }
-    }
+    const bool dead_ball = std::any_of(table_bounces.begin(), table_bounces.end(), [&](const TruthEvent* e) {
+      return std::abs(results[k].timestamp_ns - e->timestamp_ns) <= gate_ns;
+    });
     score->false_bounces += dead_ball ? 0 : 1;
   }
-  if (score->bounces > 0) score->recall = static_cast<double>(score->matched) / static_cast<double>(score->bounces);
-  if (score->matched > 0) {
-    score->within_1_sigma = static_cast<double>(within1) / static_cast<double>(score->matched);
-    score->within_2_sigma = static_cast<double>(within2) / static_cast<double>(score->matched);
-  }
+  score->recall = Ratio(score->matched, score->bounces);
+  score->within_1_sigma = Ratio(within1, score->matched);
+  score->within_2_sigma = Ratio(within2, score->matched);
   score->position_error_m = ComputeStats(score->position_errors_m);
   score->speed_in_error = ComputeStats(score->speed_in_errors);
   score->speed_out_error = ComputeStats(score->speed_out_errors);

@@ -91,32 +91,14 @@ void AppendEnvelopes(const PipelineResult& result, const Rig& rig,
     racket::ToMessage(*result.racket, e.mutable_racket());
     e.set_publish_time_ns(e.racket().timestamp_ns());
   }
+  // Bounces are published when decided (the frame set's latest end of exposure), not at the
+  // contact.
+  int64_t decided = 0;
+  for (const CameraResult& c : result.cameras) decided = std::max(decided, c.timestamp_ns);
   for (const MonocularBounceResult& r : result.bounces) {
     ttvision::v1::Envelope& e = out->emplace_back();
-    ttvision::v1::Bounce* m = e.mutable_bounce();
-    const ball::MonocularBounce& b = r.bounce;
-    m->set_timestamp_ns(static_cast<uint64_t>(std::max<int64_t>(0, b.timestamp_ns)));
-    auto vec = [](const Eigen::Vector3d& v, ttvision::v1::Vec3* to) {
-      to->set_x(v.x());
-      to->set_y(v.y());
-      to->set_z(v.z());
-    };
-    vec(b.position, m->mutable_position());
-    m->set_position_sigma_x_m(b.position_sigma_m.x());
-    m->set_position_sigma_y_m(b.position_sigma_m.y());
-    m->set_speed_in_mps(b.speed_in_mps);
-    m->set_speed_out_mps(b.speed_out_mps);
-    m->set_speed_in_sigma_mps(b.speed_in_sigma_mps);
-    m->set_speed_out_sigma_mps(b.speed_out_sigma_mps);
-    vec(b.velocity_in, m->mutable_velocity_in());
-    vec(b.velocity_out, m->mutable_velocity_out());
-    m->set_monocular(true);
-    m->set_camera(rig.cameras[r.camera].model.name);
-    m->set_track_id(b.track_id);
-    m->set_reprojection_rms_px(b.rms_px);
-    // Published when decided (the frame set's latest end of exposure), not at the contact.
-    int64_t decided = 0;
-    for (const CameraResult& c : result.cameras) decided = std::max(decided, c.timestamp_ns);
+    ball::ToMessage(r.bounce, e.mutable_bounce());
+    e.mutable_bounce()->set_camera(rig.cameras[r.camera].model.name);
     e.set_publish_time_ns(static_cast<uint64_t>(std::max<int64_t>(0, decided)));
   }
   if (result.stroke) {

@@ -43,10 +43,9 @@ void LiveSimulator::BuildLoop() {
       generation = request_generation_;
       building_generation_ = generation;
     }
-    Result<std::unique_ptr<Simulator>> simulator = Simulator::Create(options);
-    if (simulator.ok()) {
-      if (const Status in_memory = CheckRenderableInMemory(options); !in_memory.ok()) simulator = in_memory;
-    }
+    const Status in_memory = CheckRenderableInMemory(options);
+    Result<std::unique_ptr<Simulator>> simulator =
+        in_memory.ok() ? Simulator::Create(options) : Result<std::unique_ptr<Simulator>>(in_memory);
     if (simulator.ok() && (*simulator)->num_frames() > 0) {
       std::lock_guard<std::mutex> lock(mutex_);
       pending_ = std::move(simulator).value();

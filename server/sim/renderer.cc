@@ -538,17 +538,8 @@ void CameraRenderer::Render(const Scene& scene, double t_end_s, uint64_t frame,
   SceneSample middle = at[static_cast<size_t>(samples / 2)];
   middle.ball.reset();
   middle.racket.reset();
-  // The racket's looks (the scene's list by name; the nominal one without a list).
-  std::vector<const RacketLook*> looks;
-  for (const std::string& name : scene.options().racket_looks) {
-    const RacketLook* found = &StandardRacketLooks().front();
-    for (const RacketLook& look : StandardRacketLooks()) {
-      if (look.name == name) found = &look;
-    }
-    looks.push_back(found);
-  }
-  const auto look_of = [&](const SceneSample& sample) {
-    return sample.racket_look < looks.size() ? looks[sample.racket_look] : &StandardRacketLooks().front();
+  const auto look_of = [](const SceneSample& sample) {
+    return sample.racket_look != nullptr ? sample.racket_look : &StandardRacketLooks().front();
   };
 
   // Boxes: per body part and board (slow: one sample), per sample for ball and racket (fast).

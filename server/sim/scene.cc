@@ -87,6 +87,9 @@ const char* ScenarioTypeName(ScenarioType type) {
 }
 
 Status SceneOptions::Check() const {
+  for (const std::string& look : racket_looks) {
+    if (const Result<RacketLook> found = FindRacketLook(look); !found.ok()) return found.status();
+  }
   if (type == ScenarioType::kCalibrationBoard) {
     TTV_OPTION_GE(duration_s, 0.0);  // 0: as long as the plan
   } else {
@@ -132,6 +135,11 @@ Result<Scene> Scene::Build(const SceneOptions& options) {
   if (!player.ok()) return player.status();
   Scene scene(options);
   scene.player_ = *player;
+  for (const std::string& name : options.racket_looks) {
+    for (const RacketLook& look : StandardRacketLooks()) {
+      if (look.name == name) scene.looks_.push_back(&look);
+    }
+  }
   switch (options.type) {
     case ScenarioType::kRally: scene.BuildRally(true, true); break;
     case ScenarioType::kStrokes: scene.BuildRally(false, true); break;
@@ -461,7 +469,8 @@ SceneSample Scene::At(double t) const {
   }
   sample.ball = BallAt(t);
   sample.racket = RacketAt(t);
-  if (options_.racket_looks.size() > 1) {
+  if (looks_.size() == 1) sample.racket_look = looks_.front();
+  if (looks_.size() > 1) {
     // The pose (or the stroke) the instant belongs to picks the look.
     size_t index = 0;
     if (!static_poses_.empty()) {
@@ -469,7 +478,7 @@ SceneSample Scene::At(double t) const {
     } else {
       while (index + 1 < strokes_.size() && t > strokes_[index].end_time_s()) ++index;
     }
-    sample.racket_look = index % options_.racket_looks.size();
+    sample.racket_look = looks_[index % looks_.size()];
   }
   if (options_.type != ScenarioType::kRacketPoses) sample.body = BodyAt(t, *sample.racket);
   for (const Stroke& s : strokes_) {

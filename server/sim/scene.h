@@ -14,6 +14,7 @@
 #include "core/camera.h"
 #include "core/status.h"
 #include "sim/ball_world.h"
+#include "sim/racket_look.h"
 #include "sim/stroke.h"
 
 namespace ttv::sim {
@@ -180,8 +181,8 @@ struct SceneSample {
   std::optional<BodyPose> body;       // absent in racket_poses (a robot holds the racket)
   std::optional<BoardPose> board;
   const Stroke* stroke = nullptr;     // the stroke under way, if any
-  // Index into SceneOptions::racket_looks of the racket's look (0 when there is no list).
-  size_t racket_look = 0;
+  // The racket's look (SceneOptions::racket_looks); null without a list: the nominal look.
+  const RacketLook* racket_look = nullptr;
 };
 
 class Scene {
@@ -237,6 +238,7 @@ class Scene {
   std::vector<Stroke> strokes_;
   std::vector<StaticPose> static_poses_;
   std::vector<BoardKey> board_keys_;
+  std::vector<const RacketLook*> looks_;  // options_.racket_looks resolved
   std::vector<CalibrationPlanRow> plan_;
   PlayerProfile player_;
 };

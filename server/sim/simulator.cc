@@ -47,13 +47,22 @@ std::string JsonList(const std::vector<std::string>& names) {
   return out + "]";
 }
 
+// Whether `renderer`'s camera sees the sample's ball: in the image, not behind the static scene,
+// not behind the racket or the player.
+bool BallSeen(const CameraRenderer& renderer, const SceneSample& sample) {
+  const Eigen::Vector3d centre = renderer.camera().model.CenterInTable();
+  const Eigen::Vector3d to_ball = sample.ball->position - centre;
+  if (!renderer.Sees(sample.ball->position)) return false;
+  return NearestDynamicHit(centre, to_ball.normalized(), sample, false, true) >= to_ball.norm() - kBallRadius;
+}
+
+// A ball slower than this is not in play (2D labels).
+constexpr double kInPlaySpeed = 1.5;  // m/s
+
 }  // namespace
 
 Status SimulatorOptions::Check() const {
   TTV_RETURN_IF_ERROR(scene.Check());
-  for (const std::string& look : scene.racket_looks) {
-    if (const Result<RacketLook> found = FindRacketLook(look); !found.ok()) return found.status();
-  }
   TTV_RETURN_IF_ERROR(rig.Check());
   TTV_RETURN_IF_ERROR(render.Check().WithPrefix("render"));
   TTV_OPTION_GE(time_offset_max_s, 0.0);
@@ -343,12 +352,7 @@ std::string Simulator::TruthJson(uint64_t frame) const {
   if (sample.ball) {
     std::vector<std::string> seen;
     for (const auto& renderer : renderers_) {
-      const Eigen::Vector3d centre = renderer->camera().model.CenterInTable();
-      const Eigen::Vector3d to_ball = sample.ball->position - centre;
-      if (!renderer->Sees(sample.ball->position)) continue;
-      const double blocker = NearestDynamicHit(centre, to_ball.normalized(), sample, false, true);
-      if (blocker < to_ball.norm() - kBallRadius) continue;
-      seen.push_back(renderer->camera().model.name);
+      if (BallSeen(*renderer, sample)) seen.push_back(renderer->camera().model.name);
     }
     out << ", \"ball\": {\"position\": " << Json3(sample.ball->position)
         << ", \"velocity\": " << Json3(sample.ball->velocity)
@@ -378,9 +382,7 @@ std::string Simulator::TruthJson(uint64_t frame) const {
         << ", \"normal\": " << Json3(racket.normal())
         << ", \"orientation\": [" << q.w() << ", " << q.x() << ", " << q.y() << ", " << q.z()
         << "], \"speed\": " << racket.velocity.norm() << ", \"visible_in\": " << JsonList(seen);
-    if (!options_.scene.racket_looks.empty()) {
-      out << ", \"look\": \"" << options_.scene.racket_looks[sample.racket_look % options_.scene.racket_looks.size()] << "\"";
-    }
+    if (sample.racket_look != nullptr) out << ", \"look\": \"" << sample.racket_look->name << "\"";
     out << "}";
   } else {
     out << ", \"racket\": null";
@@ -457,9 +459,6 @@ Status WriteCalibrationPlan(const Simulator& simulator, const std::string& path)
   return Status::Ok();
 }
 
-// A ball slower than this is not in play (2D labels).
-constexpr double kInPlaySpeed = 1.5;  // m/s
-
 std::string Simulator::Labels2dCsv(uint64_t frame) const {
   std::ostringstream out;
   out << std::setprecision(7);
@@ -476,18 +475,14 @@ std::string Simulator::Labels2dCsv(uint64_t frame) const {
     Eigen::Vector2d pixel(0.0, 0.0);
     double radius_px = 0.0;
     if (sample.ball) {
-      const Eigen::Vector3d centre = model.CenterInTable();
-      const Eigen::Vector3d to_ball = sample.ball->position - centre;
+      const double distance = (sample.ball->position - model.CenterInTable()).norm();
       const std::optional<Eigen::Vector2d> projected = model.Project(sample.ball->position);
       if (projected && model.InImage(*projected)) {
         pixel = *projected;
-        radius_px = model.fx * kBallRadius / to_ball.norm();
+        radius_px = model.fx * kBallRadius / distance;
         // Hidden by the table, the net, the racket or the player, or not in play (slower than
         // kInPlaySpeed: a dead ball dribbling or rolling): not scored.
-        const bool hidden = !renderer.Sees(sample.ball->position) ||
-                            NearestDynamicHit(centre, to_ball.normalized(), sample, false, true) <
-                                to_ball.norm() - kBallRadius;
-        visible = hidden || sample.ball->velocity.norm() < kInPlaySpeed ? -1 : 1;
+        visible = BallSeen(renderer, sample) && sample.ball->velocity.norm() >= kInPlaySpeed ? 1 : -1;
       }
     }
     out << "sim," << file << "," << visible << ",";
