@@ -96,7 +96,8 @@ racket:                    # the racket pipeline (server/pipeline/pipeline_confi
   enabled: true            # on the cameras whose role is racket or both
   roi: true                # search around the track's prediction first, full frame when it misses
   detector:
-    rubber_colour: red     # red | pink | blue | green | violet: the coloured rubber (or rubber_hue_deg: N)
+    rubber_colour: red     # red | pink | blue | green | violet: the prior of the coloured rubber (or rubber_hue_deg: N)
+    learn_colour: true     # try the other colours when this one is not seen; follow the confirmed hue
     hue_half_width_deg: 20 # red rubber: hue within this of 0 degrees (wraps), HSV
     saturation_min: 110    # 0..255
     value_min: 50

@@ -3,6 +3,7 @@
 #include <deque>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utility.hpp>
@@ -341,7 +342,21 @@ class PipelineImpl final : public Pipeline {
       (r.racket->dark ? dark_camera : view_camera).push_back(k);
     }
     if (latest < 0) return;
-    // The red face in two cameras, else the black side's silhouette (best effort).
+    // The coloured face in two cameras (of one colour: the one most cameras found), else the
+    // black side's silhouette (best effort).
+    if (views.size() > 2) {
+      std::array<int, racket::kRubberColours> count{};
+      for (const racket::RacketView& v : views) ++count[static_cast<size_t>(v.detection->colour)];
+      const int colour = static_cast<int>(std::max_element(count.begin(), count.end()) - count.begin());
+      for (size_t v = views.size(); v-- > 0;) {
+        if (views[v].detection->colour == colour) continue;
+        views.erase(views.begin() + static_cast<std::ptrdiff_t>(v));
+        view_camera.erase(view_camera.begin() + static_cast<std::ptrdiff_t>(v));
+      }
+    } else if (views.size() == 2 && views[0].detection->colour != views[1].detection->colour) {
+      views.clear();
+      view_camera.clear();
+    }
     bool black = false;
     if (views.size() < 2 && dark_views.size() >= 2) {
       views = std::move(dark_views);
@@ -367,7 +382,10 @@ class PipelineImpl final : public Pipeline {
     }
     if (estimate) {
       for (size_t v = 0; v < views.size(); ++v) {
-        if (estimate->used[v]) result->cameras[view_camera[v]].racket_used = true;
+        if (!estimate->used[v]) continue;
+        CameraResult& c = result->cameras[view_camera[v]];
+        c.racket_used = true;
+        racket_detectors_[c.camera]->Confirm(*c.racket);  // the colour held a pose
       }
       racket::RacketMeasurement m;
       m.frame = input.frame;

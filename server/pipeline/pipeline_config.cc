@@ -99,6 +99,9 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options) 
   if (!colour.empty() && !racket::ParseRubberColour(colour, &o.rubber_hue_deg)) {
     d.Fail("rubber_colour", "expected red | pink | blue | green | violet, got \"" + colour + "\"");
   }
+  d.Get("learn_colour", &o.learn_colour);
+  d.Get("colour_learn_rate", &o.colour_learn_rate);
+  d.Get("colour_learn_max_deg", &o.colour_learn_max_deg);
   d.Get("saturation_min", &o.saturation_min);
   d.Get("value_min", &o.value_min);
   d.Get("foreground_diff", &o.foreground_diff);
@@ -229,6 +232,7 @@ void CopyLiveOptions(const PipelineOptions& from, PipelineOptions* to) {
   // The racket's.
   to->racket.detector.hue_half_width_deg = from.racket.detector.hue_half_width_deg;
   to->racket.detector.rubber_hue_deg = from.racket.detector.rubber_hue_deg;
+  to->racket.detector.learn_colour = from.racket.detector.learn_colour;
   to->racket.detector.saturation_min = from.racket.detector.saturation_min;
   to->racket.detector.value_min = from.racket.detector.value_min;
   to->racket.pose.max_rms_px = from.racket.pose.max_rms_px;

@@ -45,6 +45,14 @@ cv::Matx33f HueRotation(double deg) {
   return cv::Matx33f(bgr);
 }
 
+// The mean colour's hue of a window's masked pixels, degrees: its angle about the grey axis
+// (the angle HueRotation turns), R at 0, G at 120, B at 240.
+double MeanHue(const cv::Mat& bgr, const cv::Mat& mask) {
+  const cv::Scalar m = cv::mean(bgr, mask);
+  const double x = m[2] - 0.5 * (m[0] + m[1]), y = std::sqrt(3.0) / 2.0 * (m[1] - m[0]);
+  return std::atan2(y, x) * 180.0 / kPi;
+}
+
 // Even origin and size, for a Bayer mosaic's 2x2 cells.
 cv::Rect EvenAligned(cv::Rect r, int w, int h) {
   const int x0 = r.x & ~1, y0 = r.y & ~1;
@@ -107,53 +115,70 @@ class RacketDetectorImpl final : public RacketDetector {
         width_(w),
         height_(h),
         focal_px_(focal_px) {
-    red_.half_width_x60 = static_cast<int>(std::lround(std::min(60.0, o.hue_half_width_deg)));
-    red_.saturation_min = o.saturation_min;
-    red_.value_min = o.value_min;
-    SetHue(o.rubber_hue_deg);
+    SetThresholds(o);
+    SetPrior(o.rubber_hue_deg);
   }
 
   Status SetOptions(const RacketDetectorOptions& o) override {
     TTV_RETURN_IF_ERROR(o.Check());
     o_ = o;
-    red_.half_width_x60 = static_cast<int>(std::lround(std::min(60.0, o.hue_half_width_deg)));
-    red_.saturation_min = o.saturation_min;
-    red_.value_min = o.value_min;
-    SetHue(o.rubber_hue_deg);
+    SetThresholds(o);
+    // A changed prior starts the learning again; otherwise what was learnt is kept.
+    if (std::abs(std::remainder(o.rubber_hue_deg - prior_hue_deg_, 360.0)) > 1e-9) SetPrior(o.rubber_hue_deg);
     return Status::Ok();
   }
 
-  std::optional<RacketImageDetection> Detect(const cv::Mat& input,
+  void Confirm(const RacketImageDetection& d) override {
+    if (d.dark || d.colour < 0 || d.colour >= kRubberColours) return;
+    ++learnt_.confirmed;
+    if (!o_.learn_colour) return;
+    if (d.colour != learnt_.colour) {
+      // Another colour held a pose: it is the rubber now, at its measured hue.
+      learnt_.colour = d.colour;
+      learnt_.hue_deg = ClampHue(d.colour, d.hue_deg);
+    } else {
+      learnt_.hue_deg =
+          ClampHue(d.colour, learnt_.hue_deg + o_.colour_learn_rate * std::remainder(d.hue_deg - learnt_.hue_deg, 360.0));
+    }
+  }
+
+  LearntRubberColour learnt_colour() const override { return learnt_; }
+
+  std::optional<RacketImageDetection> Detect(const cv::Mat& image,
                                              const std::optional<RacketHint>& hint) override {
-    // Another rubber colour than red: its hue turned to red first.
-    if (rotate_) cv::transform(input, rotated_, rotation_);
-    const cv::Mat& image = rotate_ ? rotated_ : input;
     if (background_.empty()) {
       background_ = image.clone();
       known_ = cv::Mat(height_, width_, CV_8U, cv::Scalar(0));
     }
+    const Candidate learnt = MakeCandidate(learnt_.colour, learnt_.hue_deg);
     std::optional<RacketImageDetection> found;
+    cv::Rect window;
+    double area_min = 0.0, area_max = 0.0;
     if (hint) {
       const double reach = o_.roi_margin * hint->radius_px + hint->motion_px.norm() + 6.0;
-      const cv::Rect window =
-          Clip(cv::Rect(static_cast<int>(hint->centre_px.x() - reach),
-                        static_cast<int>(hint->centre_px.y() - reach),
-                        static_cast<int>(2 * reach) + 1, static_cast<int>(2 * reach) + 1),
-               width_, height_);
+      window = Clip(cv::Rect(static_cast<int>(hint->centre_px.x() - reach),
+                             static_cast<int>(hint->centre_px.y() - reach),
+                             static_cast<int>(2 * reach) + 1, static_cast<int>(2 * reach) + 1),
+                    width_, height_);
       const double z_ratio = hint->radius_px / std::max(1.0, o_.rubber_semi_along_m * focal_px_);
       const double face = kPi * o_.rubber_semi_along_m * o_.rubber_semi_across_m * focal_px_ *
                           focal_px_ * z_ratio * z_ratio;
       const double blur = 2.0 * hint->radius_px * hint->motion_px.norm();
-            found = SearchWindow(image, window, 0.7 * o_.area_min_fraction * face,
-                           o_.area_max_fraction * (face + blur), hint->motion_px, /*border_ok=*/false);
-      if (!found && o_.dark_side) {
-        found = SearchWindow(image, window, 0.7 * o_.area_min_fraction * face,
-                             o_.area_max_fraction * (face + blur), hint->motion_px, /*border_ok=*/false,
-                             /*dark=*/true);
-      }
+      area_min = 0.7 * o_.area_min_fraction * face;
+      area_max = o_.area_max_fraction * (face + blur);
+      found = SearchWindow(image, window, area_min, area_max, hint->motion_px, /*border_ok=*/false, learnt);
       if (found) found->roi = true;
     }
-    if (!found) found = SearchFullFrame(image);
+    // The learnt colour anywhere comes before the black side in the window: a racket that
+    // jumped (a new pose, a lost track) would else be taken for its dark surroundings. The
+    // other colours come last, while tracked: a player's blue shirt is no racket's black side.
+    if (!found) found = SearchFullFrame(image, learnt, /*others=*/!hint);
+    if (!found && hint && o_.dark_side) {
+      found = SearchWindow(image, window, area_min, area_max, hint->motion_px, /*border_ok=*/false, learnt,
+                           /*dark=*/true);
+      if (found) found->roi = true;
+    }
+    if (!found && hint && o_.learn_colour) found = SearchFullFrame(image, learnt, /*others=*/true, /*learnt_too=*/false);
     UpdateBackground(image, found, hint.has_value());
     return found;
   }
@@ -161,20 +186,58 @@ class RacketDetectorImpl final : public RacketDetector {
   bool Foreground(const cv::Mat& image, int x, int y) const override {
     if (background_.empty() || x < 0 || y < 0 || x >= width_ || y >= height_) return false;
     if (known_.at<uint8_t>(y, x) == 0) return true;
-    std::array<int, 3> p = At(image, x, y);
-    if (rotate_) {
-      const cv::Vec3f v = rotation_ * cv::Vec3f(static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]));
-      for (int k = 0; k < 3; ++k) p[static_cast<size_t>(k)] = std::clamp(static_cast<int>(std::lround(v[k])), 0, 255);
-    }
+    const std::array<int, 3> p = At(image, x, y);
     const std::array<int, 3> q = At(background_, x, y);
     return std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])}) >
            o_.foreground_diff;
   }
 
  private:
-  void SetHue(double deg) {
-    rotate_ = !bayer_ && std::abs(std::remainder(deg, 360.0)) > 0.5;
-    rotation_ = HueRotation(-deg);
+  // One colour the coarse pass and a window search look for: its hue turned to red.
+  struct Candidate {
+    int colour = 0;
+    bool rotate = false;
+    cv::Matx33f rotation = cv::Matx33f::eye();
+    bool operator()(const RedTest& red, std::array<int, 3> p) const {
+      if (rotate) {
+        const cv::Vec3f v = rotation * cv::Vec3f(static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]));
+        for (int k = 0; k < 3; ++k) p[static_cast<size_t>(k)] = std::clamp(static_cast<int>(std::lround(v[k])), 0, 255);
+      }
+      return red(p[0], p[1], p[2]);
+    }
+  };
+
+  // The threshold, and a looser one for the background: a rubber-coloured pixel is foreground
+  // where the background is far from the rubber's colour, else where it differs by more than
+  // foreground_diff (a static red thing of the scene). The first rule keeps a dark rubber over a
+  // dark background whose exposure changed.
+  void SetThresholds(const RacketDetectorOptions& o) {
+    red_.half_width_x60 = static_cast<int>(std::lround(std::min(60.0, o.hue_half_width_deg)));
+    red_.saturation_min = o.saturation_min;
+    red_.value_min = o.value_min;
+    reddish_.half_width_x60 = static_cast<int>(std::lround(std::min(60.0, 1.5 * o.hue_half_width_deg)));
+    reddish_.saturation_min = o.saturation_min / 2;
+    reddish_.value_min = o.value_min / 2;
+  }
+
+  static Candidate MakeCandidate(int colour, double hue_deg) {
+    Candidate c;
+    c.colour = colour;
+    c.rotate = std::abs(std::remainder(hue_deg, 360.0)) > 1.0;
+    if (c.rotate) c.rotation = HueRotation(-hue_deg);
+    return c;
+  }
+
+  void SetPrior(double hue_deg) {
+    prior_hue_deg_ = hue_deg;
+    learnt_.colour = NearestRubberColour(hue_deg);
+    learnt_.hue_deg = hue_deg;
+  }
+
+  double ClampHue(int colour, double hue_deg) const {
+    const double nominal = RubberColourHue(colour);
+    const double off = std::clamp(std::remainder(hue_deg - nominal, 360.0), -o_.colour_learn_max_deg, o_.colour_learn_max_deg);
+    return std::remainder(nominal + off, 360.0);
   }
 
   double FaceArea(double z) const {
@@ -185,27 +248,54 @@ class RacketDetectorImpl final : public RacketDetector {
     return SampleBgr(m, bayer_ ? PixelFormat::kBayerRg8 : PixelFormat::kBgr8, x, y);
   }
 
-  std::optional<RacketImageDetection> SearchFullFrame(const cv::Mat& image) {
+  std::optional<RacketImageDetection> SearchFullFrame(const cv::Mat& image, const Candidate& learnt, bool others,
+                                                      bool learnt_too = true) {
+    // The learnt colour first, then (learning) the other allowed ones at their nominal hues.
+    std::vector<Candidate> candidates;
+    if (learnt_too) candidates.push_back(learnt);
+    if (o_.learn_colour && others) {
+      for (int c = 0; c < kRubberColours; ++c) {
+        if (c != learnt.colour) candidates.push_back(MakeCandidate(c, RubberColourHue(c)));
+      }
+    }
     const int stride = bayer_ ? std::max(2, o_.coarse_stride & ~1) : std::max(1, o_.coarse_stride);
     const int gw = width_ / stride, gh = height_ / stride;
-    cv::Mat grid(gh, gw, CV_8U, cv::Scalar(0));
+    std::vector<cv::Mat> grids(candidates.size());
     for (int gy = 0; gy < gh; ++gy) {
       const int y = gy * stride;
       const uint8_t* known = known_.ptr<uint8_t>(y);
-      uint8_t* cell = grid.ptr<uint8_t>(gy);
       for (int gx = 0; gx < gw; ++gx) {
         const int x = gx * stride;
         const std::array<int, 3> p = At(image, x, y);
-        if (!red_(p[0], p[1], p[2])) continue;
-        if (known[x] != 0) {
-          const std::array<int, 3> q = At(background_, x, y);
-          const int diff =
-              std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])});
-          if (diff <= o_.foreground_diff) continue;
+        // Saturated and bright enough for any hue (the hue turn keeps the chroma's length
+        // about), then foreground, then each colour in turn.
+        const int hi = std::max({p[0], p[1], p[2]}), lo = std::min({p[0], p[1], p[2]});
+        if (hi < red_.value_min / 2 || (hi - lo) * 255 < red_.saturation_min * hi / 2) continue;
+        bool moved = known[x] == 0;
+        std::array<int, 3> q{};
+        if (!moved) {
+          q = At(background_, x, y);
+          moved = std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])}) >
+                  o_.foreground_diff;
         }
-        cell[gx] = 255;
+        for (size_t c = 0; c < candidates.size(); ++c) {
+          if (!candidates[c](red_, p) || (!moved && candidates[c](reddish_, q))) continue;
+          if (grids[c].empty()) grids[c] = cv::Mat(gh, gw, CV_8U, cv::Scalar(0));
+          grids[c].at<uint8_t>(gy, gx) = 255;
+          break;
+        }
       }
     }
+    for (size_t c = 0; c < candidates.size(); ++c) {
+      if (grids[c].empty()) continue;
+      std::optional<RacketImageDetection> best = SearchGrid(image, grids[c], stride, candidates[c]);
+      if (best) return best;
+    }
+    return std::nullopt;
+  }
+
+  // The coarse grid's largest blobs, each searched in its window at full resolution.
+  std::optional<RacketImageDetection> SearchGrid(const cv::Mat& image, cv::Mat& grid, int stride, const Candidate& candidate) {
     cv::dilate(grid, grid, cv::Mat());
     cv::Mat labels, stats, centroids;
     const int n = cv::connectedComponentsWithStats(grid, labels, stats, centroids, 8, CV_32S);
@@ -226,7 +316,7 @@ class RacketDetectorImpl final : public RacketDetector {
                         stats.at<int>(k, cv::CC_STAT_HEIGHT) * stride + 2 * margin),
                width_, height_);
       std::optional<RacketImageDetection> d = SearchWindow(
-          image, window, area_min, area_max, Eigen::Vector2d::Zero(), /*border_ok=*/true);
+          image, window, area_min, area_max, Eigen::Vector2d::Zero(), /*border_ok=*/true, candidate);
       if (d && (!best || d->area_px > best->area_px)) best = std::move(d);
     }
     return best;
@@ -239,27 +329,38 @@ class RacketDetectorImpl final : public RacketDetector {
                                                    double area_max,
                                                    const Eigen::Vector2d& motion_px,
                                                    bool border_ok,
+                                                   const Candidate& candidate,
                                                    bool dark = false) {
     if (bayer_) window = EvenAligned(window, width_, height_);
     if (window.width < 8 || window.height < 8) return std::nullopt;
-    cv::Mat colour, back;
-    WindowBgr(image, bayer_, window, &colour);
+    // `raw` against the background; `colour`, the window with the rubber's hue turned to red.
+    cv::Mat raw, back, colour;
+    WindowBgr(image, bayer_, window, &raw);
     WindowBgr(background_, bayer_, window, &back);
+    cv::Mat back_colour;  // the background, turned likewise
+    if (candidate.rotate && !dark) {
+      cv::transform(raw, colour, candidate.rotation);
+      cv::transform(back, back_colour, candidate.rotation);
+    } else {
+      colour = raw;
+      back_colour = back;
+    }
     cv::Mat hsv;
     cv::cvtColor(colour, hsv, cv::COLOR_BGR2HSV);
     const int hh = static_cast<int>(std::lround(o_.hue_half_width_deg / 2.0));
     cv::Mat mask(window.size(), CV_8U);
     for (int y = 0; y < window.height; ++y) {
       const uint8_t* h = hsv.ptr<uint8_t>(y);
-      const uint8_t* c = colour.ptr<uint8_t>(y);
+      const uint8_t* c = raw.ptr<uint8_t>(y);
       const uint8_t* b = back.ptr<uint8_t>(y);
+      const uint8_t* bc = back_colour.ptr<uint8_t>(y);
       const uint8_t* known = known_.ptr<uint8_t>(y + window.y) + window.x;
       uint8_t* m = mask.ptr<uint8_t>(y);
       for (int x = 0; x < window.width; ++x) {
         const int hue = h[3 * x], sat = h[3 * x + 1], val = h[3 * x + 2];
         bool on = dark ? val <= o_.dark_value_max && known[x] != 0
                        : (hue <= hh || hue >= 180 - hh) && sat >= o_.saturation_min && val >= o_.value_min;
-        if (on && known[x] != 0) {
+        if (on && known[x] != 0 && (dark || reddish_(bc[3 * x], bc[3 * x + 1], bc[3 * x + 2]))) {
           const int diff =
               std::max({std::abs(c[3 * x] - b[3 * x]), std::abs(c[3 * x + 1] - b[3 * x + 1]),
                         std::abs(c[3 * x + 2] - b[3 * x + 2])});
@@ -336,6 +437,8 @@ class RacketDetectorImpl final : public RacketDetector {
       }
     }
     d.dark = dark;
+    d.colour = candidate.colour;
+    d.hue_deg = MeanHue(raw, blob);
     EdgePoints(colour, blob, outline, *ellipse, motion_px, offset, dark, &d.edge_points);
     return d;
   }
@@ -514,12 +617,11 @@ class RacketDetectorImpl final : public RacketDetector {
 
   RacketDetectorOptions o_;
   bool bayer_;
-  bool rotate_ = false;       // rubber_hue_deg is not red (BGR only)
-  cv::Matx33f rotation_;
-  cv::Mat rotated_;
+  double prior_hue_deg_ = 0.0;  // rubber_hue_deg
+  LearntRubberColour learnt_;
   int width_, height_;
   double focal_px_;
-  RedTest red_;
+  RedTest red_, reddish_;
   cv::Mat background_, known_;
   int phase_ = 0;
   int static_frames_ = 0;
@@ -527,18 +629,6 @@ class RacketDetectorImpl final : public RacketDetector {
 };
 
 }  // namespace
-
-bool ParseRubberColour(std::string_view text, double* hue_deg) {
-  static const std::pair<std::string_view, double> kColours[] = {
-      {"red", 0.0}, {"pink", 330.0}, {"blue", 218.0}, {"green", 130.0}, {"violet", 275.0}};
-  for (const auto& [name, hue] : kColours) {
-    if (text == name) {
-      *hue_deg = hue;
-      return true;
-    }
-  }
-  return false;
-}
 
 Result<std::unique_ptr<RacketDetector>> RacketDetector::Create(const RacketDetectorOptions& options,
                                                                PixelFormat format,

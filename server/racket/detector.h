@@ -23,13 +23,22 @@
 // - Ellipse fit of the outline: LS (cv::fitEllipse), AMS or Direct; the overlap degree D of
 //   eq. (7) = pixels common to the outline and the drawn ellipse / outline pixels; the common
 //   pixels are the feature points (Fig. 3).
-// - The black side (beyond the paper, best effort): with a hint and no red in its window, the
-//   dark foreground blob takes the red one's place (detection.dark).
+// - The black side (beyond the paper, best effort): with a hint and no red in its window nor
+//   in the full frame, the dark foreground blob takes the red one's place (detection.dark).
 // - Beyond the paper: sub-pixel edge points. Along the fitted ellipse's normal through each
 //   outline point, the profile of the redness r = R - (G + B) / 2 (linear in the mix of rubber
 //   and background, so its 50 % level is the 50 % coverage) is searched for the crossing of the
 //   level halfway between the rubber's and the outside's. Under motion blur that crossing is the
 //   outline at mid-exposure (a uniformly moving edge covers a pixel half the exposure there).
+//
+// The rubber's colour (issue 26): red, or since 2021 pink, blue, green or violet. Each camera's
+// detector holds a learnt colour (the configured one to begin with) and its learnt hue. A window
+// is turned about the grey axis by the learnt hue first, so that the rubber is red to the steps
+// above. When the learnt colour is nowhere in the frame, the coarse pass also tries the other
+// allowed colours (learn_colour); a detection of another colour becomes the learnt one once the
+// pose stage confirms it (Confirm: the outline held a pose with another camera's). Confirmed
+// detections also move the learnt hue towards their measured one (white balance, rubber
+// shade), at most colour_learn_max_deg from the colour's nominal hue.
 //
 // Images are 8-bit BGR or BayerRG8 (demosaiced per window); mono8 cannot show red and is
 // refused. Pixels follow OpenCV (0, 0 = centre of the top-left pixel), distorted (raw image).
@@ -37,6 +46,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string_view>
@@ -56,14 +66,25 @@ enum class EllipseFit { kLs = 0, kAms = 1, kDirect = 2 };
 bool ParseEllipseFit(std::string_view text, EllipseFit* fit);  // ls | ams | direct
 // "red" | "pink" | "blue" | "green" | "violet" -> the rubber's hue, degrees.
 bool ParseRubberColour(std::string_view text, double* hue_deg);
+// The allowed rubber colours, in this order (index: RacketImageDetection::colour).
+inline constexpr int kRubberColours = 5;
+std::string_view RubberColourName(int colour);  // "red" .. "violet"
+double RubberColourHue(int colour);             // nominal hue, degrees
+// The allowed colour nearest to `hue_deg`.
+int NearestRubberColour(double hue_deg);
 std::string_view EllipseFitName(EllipseFit fit);
 
 struct RacketDetectorOptions {
   // The coloured rubber's hue, degrees (red 0; since 2021 also pink about 330, blue 218, green
-  // 130, violet 275: racket.detector.rubber_colour names them). Another hue than red turns
-  // each image's hues about the grey axis by -rubber_hue_deg first, so that the rubber is red
-  // to everything below (BGR cameras; a Bayer mosaic stays red only).
+  // 130, violet 275: racket.detector.rubber_colour names them): the prior the learnt colour
+  // starts from (see the header).
   double rubber_hue_deg = 0.0;
+  // Learn the colour: search the other allowed colours when the learnt one is not in the frame,
+  // and follow the confirmed detections' hue (by this share per frame, at most max from the
+  // colour's nominal hue).
+  bool learn_colour = true;
+  double colour_learn_rate = 0.05;
+  double colour_learn_max_deg = 25.0;
   // HSV threshold of the red rubber: hue within this of 0 degrees (wrapping), saturation and
   // value (0..255) at least these.
   double hue_half_width_deg = 20.0;
@@ -133,6 +154,15 @@ struct RacketImageDetection {
   std::array<int, 4> box{};                          // x, y, width, height of the outline
   bool roi = false;                                  // found inside the hint's window
   bool dark = false;  // the black side's silhouette (no red in the window)
+  int colour = 0;     // the allowed colour it was found as (RubberColourName)
+  double hue_deg = 0.0;  // the outline's pixels' mean hue, degrees (turning R -> G -> B)
+};
+
+// What a detector has learnt of the rubber's colour.
+struct LearntRubberColour {
+  int colour = 0;           // RubberColourName
+  double hue_deg = 0.0;     // learnt hue
+  int64_t confirmed = 0;    // detections confirmed so far
 };
 
 class RacketDetector {
@@ -153,6 +183,10 @@ class RacketDetector {
   // New thresholds from the next Detect on (a live change); the background is kept. Checked
   // first.
   virtual Status SetOptions(const RacketDetectorOptions& options) = 0;
+  // The pose stage confirms `detection` (from this detector's last Detect): its colour becomes
+  // the learnt one and its hue refines the learnt hue. The black side's silhouette is ignored.
+  virtual void Confirm(const RacketImageDetection& detection) = 0;
+  virtual LearntRubberColour learnt_colour() const = 0;
 };
 
 // D of eq. (7) for an outline (closed, pixel coordinates) and an ellipse (centre, semi-axes,

@@ -1,6 +1,9 @@
 // The racket detector's options: names and checks.
 #include "racket/detector.h"
 
+#include <cmath>
+#include <utility>
+
 namespace ttv::racket {
 
 bool ParseEllipseFit(std::string_view text, EllipseFit* fit) {
@@ -27,6 +30,42 @@ std::string_view EllipseFitName(EllipseFit fit) {
   return "direct";
 }
 
+namespace {
+constexpr std::pair<std::string_view, double> kColours[kRubberColours] = {
+    {"red", 0.0}, {"pink", 330.0}, {"blue", 218.0}, {"green", 130.0}, {"violet", 275.0}};
+}  // namespace
+
+bool ParseRubberColour(std::string_view text, double* hue_deg) {
+  for (const auto& [name, hue] : kColours) {
+    if (text == name) {
+      *hue_deg = hue;
+      return true;
+    }
+  }
+  return false;
+}
+
+std::string_view RubberColourName(int colour) {
+  return colour >= 0 && colour < kRubberColours ? kColours[colour].first : "red";
+}
+
+double RubberColourHue(int colour) {
+  return colour >= 0 && colour < kRubberColours ? kColours[colour].second : 0.0;
+}
+
+int NearestRubberColour(double hue_deg) {
+  int best = 0;
+  double best_d = 1e9;
+  for (int c = 0; c < kRubberColours; ++c) {
+    const double d = std::abs(std::remainder(hue_deg - kColours[c].second, 360.0));
+    if (d < best_d) {
+      best_d = d;
+      best = c;
+    }
+  }
+  return best;
+}
+
 Status RacketDetectorOptions::Check() const {
   TTV_OPTION_GT(hue_half_width_deg, 0.0);
   TTV_OPTION_LE(hue_half_width_deg, 60.0);
@@ -37,6 +76,10 @@ Status RacketDetectorOptions::Check() const {
   TTV_OPTION_GE(foreground_diff, 0);
   TTV_OPTION_GE(background_slices, 1);
   TTV_OPTION_GE(static_learn_frames, 1);
+  TTV_OPTION_GE(colour_learn_rate, 0.0);
+  TTV_OPTION_LE(colour_learn_rate, 1.0);
+  TTV_OPTION_GE(colour_learn_max_deg, 0.0);
+  TTV_OPTION_LE(colour_learn_max_deg, 60.0);
   TTV_OPTION_GE(dark_value_max, 0);
   TTV_OPTION_LE(dark_value_max, 255);
   TTV_OPTION_GE(coarse_stride, 1);

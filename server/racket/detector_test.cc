@@ -71,36 +71,67 @@ TEST(RacketDetector, FindsTheEllipseAndItsSubPixelEdge) {
   EXPECT_LT(worst, 0.15);
 }
 
-// The coloured rubbers allowed since 2021: found when their colour is the configured prior, and
-// not taken for red.
-TEST(RacketDetector, ColouredRubbersByTheirConfiguredHue) {
+// The coloured rubbers allowed since 2021: found when their colour is the configured prior;
+// with the default red prior, found as their own colour and learnt once confirmed; never taken
+// for red when learning is off.
+TEST(RacketDetector, ColouredRubbersByPriorOrLearnt) {
   const std::pair<const char*, cv::Vec3d> rubbers[] = {{"pink", {160, 90, 225}}, {"blue", {190, 90, 30}},
                                                        {"green", {60, 160, 40}}, {"violet", {160, 40, 110}}};
   const cv::Mat empty = Background(640, 512);
   for (const auto& [name, bgr] : rubbers) {
     cv::Mat image = empty.clone();
     DrawRubber(&image, {300.3f, 200.6f}, {40.f, 30.f}, 25.f, bgr);
-    RacketDetectorOptions options;
-    ASSERT_TRUE(ParseRubberColour(name, &options.rubber_hue_deg)) << name;
-    for (const bool configured : {false, true}) {
-      auto detector = std::move(RacketDetector::Create(configured ? options : RacketDetectorOptions{},
-                                                       PixelFormat::kBgr8, 640, 512, 700.0)).value();
+    RacketDetectorOptions configured;
+    ASSERT_TRUE(ParseRubberColour(name, &configured.rubber_hue_deg)) << name;
+    const int colour = NearestRubberColour(configured.rubber_hue_deg);
+    EXPECT_EQ(RubberColourName(colour), name);
+    RacketDetectorOptions red_only;
+    red_only.learn_colour = false;
+    for (const auto& [options, mode] : {std::pair{configured, "configured"}, std::pair{RacketDetectorOptions{}, "learnt"},
+                                        std::pair{red_only, "red only"}}) {
+      auto detector = std::move(RacketDetector::Create(options, PixelFormat::kBgr8, 640, 512, 700.0)).value();
       for (int i = 0; i < 40; ++i) detector->Detect(empty, std::nullopt);
       const std::optional<RacketImageDetection> d = detector->Detect(image, std::nullopt);
-      if (!configured) {
+      if (!options.learn_colour) {
         EXPECT_FALSE(d.has_value()) << name << " taken for red";
         continue;
       }
-      ASSERT_TRUE(d.has_value()) << name;
+      ASSERT_TRUE(d.has_value()) << name << ", " << mode;
+      EXPECT_EQ(d->colour, colour) << name << ", " << mode;
       EXPECT_NEAR(d->centre_px.x(), 300.3, 0.3) << name;
       EXPECT_NEAR(d->centre_px.y(), 200.6, 0.3) << name;
       EXPECT_NEAR(d->semi_major_px, 40.0, 1.0) << name;
       EXPECT_TRUE(detector->Foreground(image, 300, 200)) << name;
       EXPECT_FALSE(detector->Foreground(empty, 100, 100)) << name;
+      // Learnt only once the pose stage confirms it; then it is the colour searched first.
+      EXPECT_EQ(detector->learnt_colour().colour, std::string_view(mode) == "configured" ? colour : 0);
+      detector->Confirm(*d);
+      const LearntRubberColour learnt = detector->learnt_colour();
+      EXPECT_EQ(learnt.colour, colour) << name;
+      EXPECT_EQ(learnt.confirmed, 1);
+      EXPECT_LE(std::abs(std::remainder(learnt.hue_deg - RubberColourHue(colour), 360.0)),
+                options.colour_learn_max_deg + 1e-9);
+      EXPECT_NEAR(std::remainder(d->hue_deg - learnt.hue_deg, 360.0), 0.0,
+                  std::string_view(mode) == "configured" ? 60.0 : 1e-6);
     }
   }
   double hue = 0.0;
   EXPECT_FALSE(ParseRubberColour("plaid", &hue));
+}
+
+// A dark rubber over a dark background that was learnt at another exposure: the background is
+// not rubber-coloured, so the rubber is foreground even where it differs from it by less than
+// foreground_diff.
+TEST(RacketDetector, DarkRubberOverABackgroundOfAnotherExposure) {
+  const auto detector = MakeDetector();
+  cv::Mat bright(512, 640, CV_8UC3, cv::Scalar(60, 60, 60));
+  for (int i = 0; i < 40; ++i) detector->Detect(bright, std::nullopt);
+  cv::Mat dark(512, 640, CV_8UC3, cv::Scalar(30, 30, 30));
+  DrawRubber(&dark, {320.f, 260.f}, {40.f, 30.f}, 10.f, {32, 30, 88});  // within 30 of the old background
+  const std::optional<RacketImageDetection> d = detector->Detect(dark, std::nullopt);
+  ASSERT_TRUE(d.has_value());
+  EXPECT_NEAR(d->semi_major_px, 40.0, 1.5);
+  EXPECT_NEAR(d->area_px, 3.14159 * 40 * 30, 0.1 * 3.14159 * 40 * 30);
 }
 
 TEST(RacketDetector, RejectsStaticRedThingsAndWrongShapes) {
