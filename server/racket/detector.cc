@@ -198,10 +198,17 @@ class RacketDetectorImpl final : public RacketDetector {
     int colour = 0;
     bool rotate = false;
     cv::Matx33f rotation = cv::Matx33f::eye();
+    int hue = 0;  // degrees, 0..359
+    // The coarse pass's test: a hexagonal (HSV) hue within `half` of this colour's.
+    bool Coarse(int pixel_hue, int half) const {
+      int d = pixel_hue - hue;
+      d += d < -180 ? 360 : d > 180 ? -360 : 0;
+      return std::abs(d) <= half;
+    }
     bool operator()(const RedTest& red, std::array<int, 3> p) const {
       if (rotate) {
         const cv::Vec3f v = rotation * cv::Vec3f(static_cast<float>(p[0]), static_cast<float>(p[1]), static_cast<float>(p[2]));
-        for (int k = 0; k < 3; ++k) p[static_cast<size_t>(k)] = std::clamp(static_cast<int>(std::lround(v[k])), 0, 255);
+        for (int k = 0; k < 3; ++k) p[static_cast<size_t>(k)] = static_cast<int>(std::clamp(v[k], 0.f, 255.f) + 0.5f);
       }
       return red(p[0], p[1], p[2]);
     }
@@ -218,6 +225,9 @@ class RacketDetectorImpl final : public RacketDetector {
     reddish_.half_width_x60 = static_cast<int>(std::lround(std::min(60.0, 1.5 * o.hue_half_width_deg)));
     reddish_.saturation_min = o.saturation_min / 2;
     reddish_.value_min = o.value_min / 2;
+    // The coarse pass's hue test on the raw pixel: HSV's hue and the angle a window is turned by
+    // differ by up to about 8 degrees between the primaries.
+    coarse_half_deg_ = static_cast<int>(std::lround(std::min(60.0, o.hue_half_width_deg))) + 10;
   }
 
   static Candidate MakeCandidate(int colour, double hue_deg) {
@@ -225,6 +235,7 @@ class RacketDetectorImpl final : public RacketDetector {
     c.colour = colour;
     c.rotate = std::abs(std::remainder(hue_deg, 360.0)) > 1.0;
     if (c.rotate) c.rotation = HueRotation(-hue_deg);
+    c.hue = static_cast<int>(std::lround(std::fmod(std::fmod(hue_deg, 360.0) + 360.0, 360.0))) % 360;
     return c;
   }
 
@@ -242,6 +253,27 @@ class RacketDetectorImpl final : public RacketDetector {
 
   double FaceArea(double z) const {
     return kPi * o_.rubber_semi_along_m * o_.rubber_semi_across_m * focal_px_ * focal_px_ / (z * z);
+  }
+
+  static std::array<int, 3> Bgr(const cv::Mat& m, int x, int y) {
+    const uint8_t* p = m.ptr<uint8_t>(y) + 3 * x;
+    return {p[0], p[1], p[2]};
+  }
+
+  // Saturated and bright enough to be a rubber of some colour (the coarse pass: 80 % of the
+  // thresholds; the hue turn of a window changes S and V a little).
+  bool Coloured(const std::array<int, 3>& p) const {
+    const int hi = std::max({p[0], p[1], p[2]}), lo = std::min({p[0], p[1], p[2]});
+    return 5 * hi >= 4 * red_.value_min && 5 * (hi - lo) * 255 >= 4 * red_.saturation_min * hi;
+  }
+
+  // HSV's hue of B, G, R in whole degrees, 0..359 (of a saturated pixel).
+  static int HexHue(const std::array<int, 3>& p) {
+    const int b = p[0], g = p[1], r = p[2];
+    const int hi = std::max({b, g, r}), range = hi - std::min({b, g, r});
+    if (range == 0) return 0;
+    int h = hi == r ? 60 * (g - b) / range : hi == g ? 120 + 60 * (b - r) / range : 240 + 60 * (r - g) / range;
+    return h < 0 ? h + 360 : h;
   }
 
   std::array<int, 3> At(const cv::Mat& m, int x, int y) const {
@@ -266,24 +298,23 @@ class RacketDetectorImpl final : public RacketDetector {
       const uint8_t* known = known_.ptr<uint8_t>(y);
       for (int gx = 0; gx < gw; ++gx) {
         const int x = gx * stride;
-        const std::array<int, 3> p = At(image, x, y);
+        const std::array<int, 3> p = bayer_ ? At(image, x, y) : Bgr(image, x, y);
         // Saturated and bright enough for any hue (the hue turn keeps the chroma's length
-        // about), then foreground, then each colour in turn.
-        const int hi = std::max({p[0], p[1], p[2]}), lo = std::min({p[0], p[1], p[2]});
-        if (hi < red_.value_min / 2 || (hi - lo) * 255 < red_.saturation_min * hi / 2) continue;
-        bool moved = known[x] == 0;
-        std::array<int, 3> q{};
-        if (!moved) {
-          q = At(background_, x, y);
-          moved = std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])}) >
-                  o_.foreground_diff;
+        // about), then foreground, then each colour in turn (unless the background there is of
+        // that colour too and within foreground_diff: a static thing of the scene).
+        if (!Coloured(p)) continue;
+        const int hue = HexHue(p);
+        size_t c = 0;
+        while (c < candidates.size() && !candidates[c].Coarse(hue, coarse_half_deg_)) ++c;
+        if (c == candidates.size()) continue;
+        if (known[x] != 0) {
+          const std::array<int, 3> q = bayer_ ? At(background_, x, y) : Bgr(background_, x, y);
+          const bool moved = std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])}) >
+                             o_.foreground_diff;
+          if (!moved && Coloured(q) && candidates[c].Coarse(HexHue(q), coarse_half_deg_)) continue;
         }
-        for (size_t c = 0; c < candidates.size(); ++c) {
-          if (!candidates[c](red_, p) || (!moved && candidates[c](reddish_, q))) continue;
-          if (grids[c].empty()) grids[c] = cv::Mat(gh, gw, CV_8U, cv::Scalar(0));
-          grids[c].at<uint8_t>(gy, gx) = 255;
-          break;
-        }
+        if (grids[c].empty()) grids[c] = cv::Mat(gh, gw, CV_8U, cv::Scalar(0));
+        grids[c].at<uint8_t>(gy, gx) = 255;
       }
     }
     for (size_t c = 0; c < candidates.size(); ++c) {
@@ -622,6 +653,7 @@ class RacketDetectorImpl final : public RacketDetector {
   int width_, height_;
   double focal_px_;
   RedTest red_, reddish_;
+  int coarse_half_deg_ = 30;
   cv::Mat background_, known_;
   int phase_ = 0;
   int static_frames_ = 0;

@@ -154,6 +154,18 @@ void BM_PoseEstimate(benchmark::State& state, bool refine) {
     ++calls;
   }
   state.counters["found"] = static_cast<double>(ok) / std::max<size_t>(1, calls);
+  // What the time depends on: the sets every camera detected, their feature and edge points.
+  double features = 0.0, edges = 0.0;
+  for (const auto& set : detected.per_set) {
+    for (const RacketImageDetection& d : set) {
+      features += static_cast<double>(d.feature_points.size());
+      edges += static_cast<double>(d.edge_points.size());
+    }
+  }
+  const double views = static_cast<double>(std::max<size_t>(1, 2 * detected.per_set.size()));
+  state.counters["sets"] = static_cast<double>(detected.per_set.size());
+  state.counters["features"] = features / views;
+  state.counters["edges"] = edges / views;
 }
 BENCHMARK_CAPTURE(BM_PoseEstimate, paper_and_model_fit, true)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_PoseEstimate, paper_only, false)->Unit(benchmark::kMicrosecond);
