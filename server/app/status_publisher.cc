@@ -87,6 +87,24 @@ struct StatusPublisher::Impl {
         m->set_step_px(l.step_px);
       }
     }
+    // The racket detectors' learnt rubber colours, and the learnt rubber outline.
+    for (size_t i = 0; i < stats.rubber.size() && i < rig.cameras.size(); ++i) {
+      if (!stats.rubber[i]) continue;
+      for (ttvision::v1::CameraStatus& c : *s.mutable_cameras()) {
+        if (c.name() != rig.cameras[i].model.name) continue;
+        const racket::LearntRubberColour& l = *stats.rubber[i];
+        ttvision::v1::LearntRubberColour* m = c.mutable_learnt_rubber();
+        m->set_colour(std::string(racket::RubberColourName(l.colour)));
+        m->set_hue_deg(l.hue_deg);
+        m->set_confirmed(static_cast<uint64_t>(std::max<int64_t>(0, l.confirmed)));
+      }
+    }
+    if (stats.racket_shape) {
+      ttvision::v1::LearntRacketShape* m = s.mutable_racket_shape();
+      m->set_semi_along_m(stats.racket_shape->semi_along_m);
+      m->set_semi_across_m(stats.racket_shape->semi_across_m);
+      m->set_poses(static_cast<uint64_t>(std::max<int64_t>(0, stats.racket_shape->poses)));
+    }
     s.set_fps(stats.fps);
     s.set_latency_p50_s(stats.latency.p50_s);
     s.set_latency_p99_s(stats.latency.p99_s);

@@ -129,6 +129,8 @@ struct LivePipeline::Impl {
   // Figures.
   mutable std::mutex stats_mutex;
   std::vector<std::optional<ball::LearntAppearance>> learnt;  // per rig camera (stats_mutex)
+  std::vector<std::optional<racket::LearntRubberColour>> rubber;  // per rig camera (stats_mutex)
+  std::optional<racket::LearntRacketShape> racket_shape;          // (stats_mutex)
   int64_t start_ns = NowMonotonicNs();
   uint64_t read = 0, processed = 0, dropped = 0, failed = 0;
   SampleRing latency{2048}, capture_latency{2048}, processing{2048};
@@ -265,9 +267,12 @@ struct LivePipeline::Impl {
       const int64_t end_mono = NowMonotonicNs();
       std::lock_guard<std::mutex> stats(stats_mutex);
       learnt.resize(rig.cameras.size());
+      rubber.resize(rig.cameras.size());
       for (const CameraResult& c : result->cameras) {
         if (c.learnt && c.camera < learnt.size()) learnt[c.camera] = c.learnt;
+        if (c.rubber && c.camera < rubber.size()) rubber[c.camera] = c.rubber;
       }
+      if (result->racket_shape) racket_shape = result->racket_shape;
       ++processed;
       latency.Add(NanosToSeconds(publish_ns - newest_ns));
       capture_latency.Add(capture_s);
@@ -383,6 +388,8 @@ LiveStats LivePipeline::stats() const {
   s.capture_latency = impl_->capture_latency.Figures();
   s.processing = impl_->processing.Figures();
   s.learnt = impl_->learnt;
+  s.rubber = impl_->rubber;
+  s.racket_shape = impl_->racket_shape;
   return s;
 }
 

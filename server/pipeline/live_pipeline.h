@@ -81,6 +81,9 @@ struct LiveStats {
   // Per rig camera: what the motion method learnt of the ball (absent: another method, or the
   // camera sees no ball).
   std::vector<std::optional<ball::LearntAppearance>> learnt;
+  // Per rig camera: what the racket detector learnt of the rubber's colour (racket cameras).
+  std::vector<std::optional<racket::LearntRubberColour>> rubber;
+  std::optional<racket::LearntRacketShape> racket_shape;  // racket rigs
 };
 
 // The source's rig with the camera models (intrinsics, distortion, cam_from_table) of the

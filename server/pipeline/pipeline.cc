@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <limits>
 #include <chrono>
 #include <opencv2/core.hpp>
 #include <opencv2/core/utility.hpp>
@@ -61,6 +62,7 @@ class PipelineImpl final : public Pipeline {
     Result<std::unique_ptr<racket::RacketTracker>> racket_tracker = racket::RacketTracker::Create(options_.racket.tracker);
     if (!racket_tracker.ok()) return racket_tracker.status();
     racket_tracker_ = std::move(*racket_tracker);
+    shape_learner_ = std::make_unique<racket::RacketShapeLearner>(options_.racket.pose);
     if (options_.stroke.enabled && options_.racket.enabled) {
       Result<std::unique_ptr<stroke::StrokeClassifier>> classifier =
           stroke::StrokeClassifier::Load(options_.stroke.classifier, ResolveConfigPath(options_.stroke.model_path),
@@ -174,7 +176,10 @@ class PipelineImpl final : public Pipeline {
       r.camera = i;
       r.frame = input.frame;
       r.timestamp_ns = input.timestamps_ns[i];
-      if (racket_detectors_[i]) r.racket = racket_detectors_[i]->Detect(*input.images[i], racket_hints[k]);
+      if (racket_detectors_[i]) {
+        r.racket = racket_detectors_[i]->Detect(*input.images[i], racket_hints[k]);
+        r.rubber = racket_detectors_[i]->learnt_colour();
+      }
       if (!detectors_[i]) {
         r.processing_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         return;
@@ -378,14 +383,18 @@ class PipelineImpl final : public Pipeline {
         if (p->orientation_valid) q.tip = p->orientation * Eigen::Vector3d::UnitX();
         prior = q;
       }
-      estimate = racket::EstimateRacketPose(options_.racket.pose, views, prior, black);
+      // The fit's priors centred on the player's learnt rubber outline.
+      estimate = racket::EstimateRacketPose(shape_learner_->Apply(options_.racket.pose), views, prior, black);
+      if (estimate) shape_learner_->Add(*estimate, prior ? prior->velocity.norm() : std::numeric_limits<double>::infinity());
     }
+    result->racket_shape = shape_learner_->shape();
     if (estimate) {
       for (size_t v = 0; v < views.size(); ++v) {
         if (!estimate->used[v]) continue;
         CameraResult& c = result->cameras[view_camera[v]];
         c.racket_used = true;
-        racket_detectors_[c.camera]->Confirm(*c.racket);  // the colour held a pose
+        // The colour held a pose (the model fit's: the paper's fall-back is the weaker).
+        if (estimate->method == racket::RacketPoseMethod::kModelFit) racket_detectors_[c.camera]->Confirm(*c.racket);
       }
       racket::RacketMeasurement m;
       m.frame = input.frame;
@@ -399,6 +408,8 @@ class PipelineImpl final : public Pipeline {
       m.num_cameras = estimate->num_cameras;
       m.confidence = estimate->confidence;
       m.face = estimate->black ? racket::RacketFace::kBlack : racket::RacketFace::kRed;
+      m.method = estimate->method;
+      m.colour = views.front().detection->colour;  // one colour (grouped above)
       result->racket = racket_tracker_->Update(m);
       result->racket_pose = std::move(estimate);
     } else {
@@ -485,6 +496,7 @@ class PipelineImpl final : public Pipeline {
   std::optional<racket::RacketTrackState> last_racket_;
   std::vector<std::unique_ptr<racket::RacketDetector>> racket_detectors_;
   std::unique_ptr<racket::RacketTracker> racket_tracker_;
+  std::unique_ptr<racket::RacketShapeLearner> shape_learner_;
   std::unique_ptr<stroke::StrokeClassifier> strokes_;
 };
 

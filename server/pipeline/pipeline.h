@@ -110,6 +110,8 @@ struct CameraResult {
   // The motion method's learnt ball appearance after this image (absent for the background
   // method).
   std::optional<ball::LearntAppearance> learnt;
+  // What the racket detector learnt of the rubber's colour (racket cameras only).
+  std::optional<racket::LearntRubberColour> rubber;
 };
 
 // A bounce one camera saw (monocular estimate).
@@ -125,6 +127,7 @@ struct PipelineResult {
   std::optional<ball::BallForecast> forecast;
   std::optional<racket::RacketTrackState> racket;         // measured or coasted
   std::optional<racket::RacketPoseEstimate> racket_pose;  // this frame's fit, if any
+  std::optional<racket::LearntRacketShape> racket_shape;  // the learnt rubber outline (racket rigs)
   std::optional<stroke::StrokeEvent> stroke;              // a stroke classified at this frame
   std::vector<MonocularBounceResult> bounces;             // decided at this frame (a few frames late)
   // The last state of a track that ended at this frame (lost, or replaced by a new track).

@@ -146,6 +146,15 @@ void ReadRacketStageOptions(ConfigSection section, RacketStageOptions* options) 
   p.Get("aspect_prior_sigma", &q.aspect_prior_sigma);
   p.Get("max_aspect_error", &q.max_aspect_error);
   p.Get("min_coverage", &q.min_coverage);
+  p.Get("learn_shape", &q.learn_shape);
+  p.Get("shape_min_poses", &q.shape_min_poses);
+  p.Get("shape_max_rms_px", &q.shape_max_rms_px);
+  p.Get("shape_max_speed_mps", &q.shape_max_speed_mps);
+  p.Get("shape_memory", &q.shape_memory);
+  p.Get("paper_fallback", &q.paper_fallback);
+  p.Get("paper_fallback_min_inliers", &q.paper_fallback_min_inliers);
+  p.Get("paper_fallback_max_jump_m", &q.paper_fallback_max_jump_m);
+  p.Get("paper_fallback_max_jump_deg", &q.paper_fallback_max_jump_deg);
   p.Get("find_handle", &q.find_handle);
   p.Get("handle_from_m", &q.handle_from_m);
   p.Get("handle_to_m", &q.handle_to_m);

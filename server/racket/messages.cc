@@ -1,6 +1,7 @@
 #include "racket/messages.h"
 
 #include <algorithm>
+#include <string>
 
 #include "ttvision/v1/camera.pb.h"
 #include "ttvision/v1/racket.pb.h"
@@ -45,6 +46,8 @@ void ToMessage(const RacketTrackState& state, ttvision::v1::RacketPose* message)
   SetVec3(state.velocity, message->mutable_velocity());
   SetVec3(state.angular_velocity, message->mutable_angular_velocity());
   message->set_num_cameras(static_cast<uint32_t>(std::max(0, state.num_cameras)));
+  message->set_method(static_cast<ttvision::v1::RacketPoseMethod>(state.measured ? static_cast<int>(state.method) : 0));
+  if (state.measured && state.colour >= 0) message->set_rubber_colour(std::string(RubberColourName(state.colour)));
 }
 
 void ToMessage(const RacketImageDetection& detection,

@@ -137,8 +137,8 @@ class ModelFit {
       const double a = std::abs((*r)[i]);
       cost += a <= o_.huber_px ? 0.5 * a * a : o_.huber_px * (a - 0.5 * o_.huber_px);
     }
-    const double ds = (pose.s - 1.0) / o_.scale_prior_sigma;
-    const double de = pose.e / o_.aspect_prior_sigma;
+    const double ds = (pose.s - o_.scale_prior) / o_.scale_prior_sigma;
+    const double de = (pose.e - o_.aspect_prior) / o_.aspect_prior_sigma;
     return cost + 0.5 * ds * ds + 0.5 * de * de;
   }
 
@@ -165,9 +165,9 @@ class ModelFit {
       Eigen::Matrix<double, kParams, kParams> a = jac.transpose() * w.asDiagonal() * jac;
       Eigen::Matrix<double, kParams, 1> b = -(jac.transpose() * (w.array() * r0.array()).matrix());
       a(6, 6) += 1.0 / (o_.scale_prior_sigma * o_.scale_prior_sigma);
-      b[6] -= (pose->s - 1.0) / (o_.scale_prior_sigma * o_.scale_prior_sigma);
+      b[6] -= (pose->s - o_.scale_prior) / (o_.scale_prior_sigma * o_.scale_prior_sigma);
       a(7, 7) += 1.0 / (o_.aspect_prior_sigma * o_.aspect_prior_sigma);
-      b[7] -= pose->e / (o_.aspect_prior_sigma * o_.aspect_prior_sigma);
+      b[7] -= (pose->e - o_.aspect_prior) / (o_.aspect_prior_sigma * o_.aspect_prior_sigma);
       *information = a;
       bool improved = false;
       for (int attempt = 0; attempt < 6; ++attempt) {
@@ -253,6 +253,20 @@ Status RacketPoseOptions::Check() const {
   TTV_OPTION_GT(max_scale_error, 0.0);
   TTV_OPTION_GT(aspect_prior_sigma, 0.0);
   TTV_OPTION_GT(max_aspect_error, 0.0);
+  TTV_OPTION_GT(scale_prior, 0.0);
+  TTV_OPTION_GT(aspect_prior, -1.0);
+  TTV_OPTION_LT(aspect_prior, 1.0);
+  TTV_OPTION_GE(shape_min_poses, 1);
+  TTV_OPTION_GT(shape_max_rms_px, 0.0);
+  TTV_OPTION_GT(shape_max_speed_mps, 0.0);
+  TTV_OPTION_GE(shape_memory, 1);
+  TTV_OPTION_GE(paper_fallback_min_inliers, 4);
+  TTV_OPTION_GT(paper_fallback_max_jump_m, 0.0);
+  TTV_OPTION_GT(paper_fallback_max_jump_deg, 0.0);
+  TTV_OPTION_GT(paper_fallback_sigma_m, 0.0);
+  TTV_OPTION_GT(paper_fallback_sigma_deg, 0.0);
+  TTV_OPTION_GT(paper_fallback_confidence, 0.f);
+  TTV_OPTION_LE(paper_fallback_confidence, 1.f);
   TTV_OPTION_GE(min_coverage, 0.0);
   TTV_OPTION_LE(min_coverage, 1.0);
   TTV_OPTION_GT(handle_to_m, handle_from_m);
@@ -345,6 +359,41 @@ PaperMatch MatchPaper(const RacketPoseOptions& o,
   return match;
 }
 
+// The paper's pose when the model fit was rejected (RacketPoseOptions::paper_fallback).
+std::optional<RacketPoseEstimate> PaperFallback(const RacketPoseOptions& o,
+                                                const PaperMatch& paper,
+                                                std::span<const RacketView> views,
+                                                size_t first,
+                                                size_t second,
+                                                const std::optional<RacketPrior>& prior,
+                                                bool black,
+                                                int64_t t_ref) {
+  if (!o.paper_fallback || !paper.ok || black) return std::nullopt;
+  if (prior) {
+    if (paper.inliers < o.paper_fallback_min_inliers) return std::nullopt;
+    if ((paper.position - prior->position).norm() > o.paper_fallback_max_jump_m) return std::nullopt;
+    const double cos_angle = std::clamp(paper.normal.dot(prior->normal.normalized()), -1.0, 1.0);
+    if (std::acos(cos_angle) > o.paper_fallback_max_jump_deg * kPi / 180.0) return std::nullopt;
+  } else if (paper.inliers < 2 * o.paper_fallback_min_inliers) {
+    return std::nullopt;
+  }
+  RacketPoseEstimate e;
+  e.paper = paper;
+  e.method = RacketPoseMethod::kPaperMatching;
+  e.timestamp_ns = t_ref;
+  e.position = paper.position;
+  e.normal = paper.normal;
+  e.axis = FrameWithNormal(paper.normal).col(0);
+  e.position_covariance = Eigen::Matrix3d::Identity() * (o.paper_fallback_sigma_m * o.paper_fallback_sigma_m);
+  e.normal_sigma_rad = o.paper_fallback_sigma_deg * kPi / 180.0;
+  e.num_cameras = 2;
+  e.edge_points = paper.inliers;
+  e.used.assign(views.size(), false);
+  e.used[first] = e.used[second] = true;
+  e.confidence = o.paper_fallback_confidence;
+  return e;
+}
+
 std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
                                                      std::span<const RacketView> views,
                                                      const std::optional<RacketPrior>& prior,
@@ -403,6 +452,8 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
 
   // Start: the paper's pose, else the prior, else the centre facing the cameras.
   Pose start;
+  start.s = o.scale_prior;
+  start.e = o.aspect_prior;
   std::optional<Vector3d> start_axis;
   if (estimate.paper.ok) {
     start.p = estimate.paper.position;
@@ -453,12 +504,14 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
       ++inliers;
     }
   }
+  const size_t first = order[0], second = order[1];
+  auto fallback = [&]() { return PaperFallback(o, estimate.paper, views, first, second, prior, black, t_ref); };
   if (inliers < o.min_edge_points * 2 || inliers < 0.5 * static_cast<double>(residuals.size()))
-    return std::nullopt;
+    return fallback();
   estimate.rms_px = std::sqrt(sum2 / inliers);
-  if (estimate.rms_px > o.max_rms_px) return std::nullopt;
-  if (std::abs(pose.s - 1.0) > o.max_scale_error) return std::nullopt;
-  if (std::abs(pose.e) > o.max_aspect_error) return std::nullopt;
+  if (estimate.rms_px > o.max_rms_px) return fallback();
+  if (std::abs(pose.s - 1.0) > o.max_scale_error) return fallback();
+  if (std::abs(pose.e) > o.max_aspect_error) return fallback();
 
   // Coverage: the share of the rim (16 sectors of the model's ellipse) that each view's inlier
   // edge points support. A view whose outline is mostly an occluder's (the player's body in
@@ -540,6 +593,23 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
       static_cast<float>(quality * (tip_known ? 1.0 : 0.85) * (black ? o.black_confidence : 1.0));
   estimate.black = black;
   return estimate;
+}
+
+void RacketShapeLearner::Add(const RacketPoseEstimate& e, double speed_mps) {
+  if (!options_.learn_shape || e.method != RacketPoseMethod::kModelFit || e.black || e.num_cameras < 2) return;
+  if (e.rms_px > options_.shape_max_rms_px || !(speed_mps <= options_.shape_max_speed_mps)) return;
+  ++poses_;
+  const double w = 1.0 / static_cast<double>(std::min<int64_t>(poses_, options_.shape_memory));
+  scale_ += w * (e.scale - scale_);
+  aspect_ += w * (e.aspect - aspect_);
+}
+
+RacketPoseOptions RacketShapeLearner::Apply(const RacketPoseOptions& options) const {
+  RacketPoseOptions out = options;
+  if (!learnt()) return out;
+  out.scale_prior = scale_;
+  out.aspect_prior = aspect_;
+  return out;
 }
 
 }  // namespace ttv::racket

@@ -39,6 +39,7 @@
 #include "core/rig.h"
 #include "core/status.h"
 #include "racket/detector.h"
+#include "racket/tracker.h"
 
 namespace cv {
 class Mat;
@@ -71,6 +72,29 @@ struct RacketPoseOptions {
   double aspect_prior_sigma = 0.08;
   double max_aspect_error = 0.4;
   double min_coverage = 0.6;         // share of the rim each view's edge must support
+  // The priors' centres: the scale and aspect the rubber is expected to have (1 and 0: the
+  // model's size; RacketShapeLearner moves them to the player's racket).
+  double scale_prior = 1.0;
+  double aspect_prior = 0.0;
+  // The rubber's shape learnt online (RacketShapeLearner): from poses of the coloured face with
+  // an RMS of at most shape_max_rms_px and the racket slower than shape_max_speed_mps, used
+  // once shape_min_poses were seen, the mean over the last shape_memory of them.
+  bool learn_shape = true;
+  int shape_min_poses = 30;
+  double shape_max_rms_px = 0.5;
+  double shape_max_speed_mps = 1.0;
+  int shape_memory = 600;
+  // The seed paper's matching as the fall-back when the model fit is rejected (its RMS, scale,
+  // aspect or inliers): with at least paper_fallback_min_inliers homography inliers and, while
+  // tracked, within paper_fallback_max_jump_m and _deg of the track's prediction (without a
+  // track twice the inliers). Its confidence is paper_fallback_confidence.
+  bool paper_fallback = true;
+  int paper_fallback_min_inliers = 16;
+  double paper_fallback_max_jump_m = 0.03;
+  double paper_fallback_max_jump_deg = 10.0;
+  double paper_fallback_sigma_m = 0.005;
+  double paper_fallback_sigma_deg = 3.0;
+  float paper_fallback_confidence = 0.4f;
 
   // Handle: sampled from handle_from_m to handle_to_m beyond the centre along -x.
   bool find_handle = true;
@@ -135,6 +159,37 @@ struct RacketPoseEstimate {
   bool black = false;      // from the black side's silhouette
   std::vector<bool> used;  // per view given
   PaperMatch paper;
+  RacketPoseMethod method = RacketPoseMethod::kModelFit;
+};
+
+// What RacketShapeLearner holds, for the status.
+struct LearntRacketShape {
+  double semi_along_m = 0.0, semi_across_m = 0.0;  // the learnt outline's semi-axes
+  int64_t poses = 0;                               // poses learnt from
+};
+
+// The rubber's outline learnt from confident poses (issue 26: players' blades differ in size
+// and shape). Add each pose with the racket's speed; Apply gives the pose options with the
+// learnt scale and aspect as the priors' centres.
+class RacketShapeLearner {
+ public:
+  explicit RacketShapeLearner(const RacketPoseOptions& options) : options_(options) {}
+  void Add(const RacketPoseEstimate& estimate, double speed_mps);
+  // Unchanged until shape_min_poses were learnt (or learn_shape is off).
+  RacketPoseOptions Apply(const RacketPoseOptions& options) const;
+  int64_t poses() const { return poses_; }
+  bool learnt() const { return options_.learn_shape && poses_ >= options_.shape_min_poses; }
+  double scale() const { return scale_; }
+  double aspect() const { return aspect_; }
+  // The learnt outline's semi-axes, m.
+  double semi_along_m() const { return options_.rubber_semi_along_m * scale_ * (1.0 + aspect_); }
+  double semi_across_m() const { return options_.rubber_semi_across_m * scale_ * (1.0 - aspect_); }
+  LearntRacketShape shape() const { return {semi_along_m(), semi_across_m(), poses_}; }
+
+ private:
+  RacketPoseOptions options_;
+  int64_t poses_ = 0;
+  double scale_ = 1.0, aspect_ = 0.0;
 };
 
 // Empty when fewer than two views have enough edge points or no fit converges within

@@ -169,5 +169,130 @@ TEST(RacketPose, OtherBladeShapesAndSizes) {
   }
 }
 
+// Two racket views of one rendered static pose (640 px), their detections kept alive.
+struct RenderedViews {
+  std::unique_ptr<sim::Simulator> simulator;
+  std::vector<std::unique_ptr<RacketDetector>> detectors;
+  std::vector<RacketImageDetection> found;
+  std::vector<RacketView> views;
+  sim::RacketState truth;
+};
+
+RenderedViews RenderViews(const std::string& look = "nominal") {
+  RenderedViews r;
+  sim::SimulatorOptions options;
+  options.scene.type = sim::ScenarioType::kRacketPoses;
+  options.scene.duration_s = 0.4;
+  options.scene.racket_looks = {look};
+  options.rig.image_width = 640;
+  options.rig.image_height = 512;
+  r.simulator = std::move(sim::Simulator::Create(options)).value();
+  const Rig& rig = r.simulator->rig();
+  const sim::FrameSet set = r.simulator->Render(10);
+  r.found.reserve(rig.cameras.size());
+  for (size_t i = 0; i < rig.cameras.size(); ++i) {
+    if (!rig.cameras[i].SeesRacket()) continue;
+    const CameraModel& m = rig.cameras[i].model;
+    r.detectors.push_back(std::move(RacketDetector::Create({}, PixelFormat::kBgr8, m.image_width, m.image_height, m.fx)).value());
+    r.found.push_back(*r.detectors.back()->Detect(set.images[i], std::nullopt));
+    r.views.push_back({&m, set.timestamps_ns[i], 0.004, &r.found.back(), nullptr, PixelFormat::kBgr8, nullptr});
+  }
+  r.truth = *r.simulator->scene().At(1e-9 * static_cast<double>(set.timestamps_ns[0] - options.start_time_ns)).racket;
+  return r;
+}
+
+// The paper's matching stands in when the model fit is rejected: near the track's prediction,
+// or without a track when it has twice the inliers; never when switched off or far from the
+// prediction.
+TEST(RacketPose, PaperMatchingWhenTheFitIsRejected) {
+  const RenderedViews r = RenderViews();
+  RacketPoseOptions o;
+  const auto fit = EstimateRacketPose(o, r.views, std::nullopt);
+  ASSERT_TRUE(fit);
+  EXPECT_EQ(fit->method, RacketPoseMethod::kModelFit);
+  ASSERT_TRUE(fit->paper.ok);
+  o.max_rms_px = 1e-3;  // no fit passes
+  RacketPrior prior;
+  prior.position = r.truth.position;
+  prior.normal = r.truth.normal();
+  const auto paper = EstimateRacketPose(o, r.views, prior);
+  ASSERT_TRUE(paper);
+  EXPECT_EQ(paper->method, RacketPoseMethod::kPaperMatching);
+  EXPECT_LT((paper->position - r.truth.position).norm(), 0.01);
+  EXPECT_GT(paper->normal.dot(r.truth.normal()), std::cos(5.0 * std::numbers::pi / 180.0));
+  EXPECT_LT(paper->confidence, fit->confidence);
+  EXPECT_GT(paper->position_covariance.trace(), fit->position_covariance.trace());
+  EXPECT_EQ(std::count(paper->used.begin(), paper->used.end(), true), 2);
+  // Far from the prediction: nothing.
+  RacketPrior far = prior;
+  far.position += Eigen::Vector3d(0.1, 0.0, 0.0);
+  EXPECT_FALSE(EstimateRacketPose(o, r.views, far).has_value());
+  o.paper_fallback = false;
+  EXPECT_FALSE(EstimateRacketPose(o, r.views, prior).has_value());
+}
+
+// The shape learner: only confident, slow poses of the coloured face from the model fit count;
+// once shape_min_poses are in, the fit's priors are centred on the learnt scale and aspect.
+TEST(RacketPose, ShapeLearntFromConfidentPoses) {
+  RacketPoseOptions o;
+  o.shape_min_poses = 5;
+  RacketShapeLearner learner(o);
+  RacketPoseEstimate e;
+  e.num_cameras = 2;
+  e.rms_px = 0.3;
+  e.scale = 0.9;
+  e.aspect = 0.04;
+  RacketPoseEstimate fast = e, rough = e, black = e, paper = e;
+  rough.rms_px = 1.0;
+  black.black = true;
+  paper.method = RacketPoseMethod::kPaperMatching;
+  for (int i = 0; i < 10; ++i) {
+    learner.Add(fast, 3.0);
+    learner.Add(rough, 0.1);
+    learner.Add(black, 0.1);
+    learner.Add(paper, 0.1);
+  }
+  EXPECT_EQ(learner.poses(), 0);
+  EXPECT_DOUBLE_EQ(learner.Apply(o).scale_prior, 1.0);
+  for (int i = 0; i < 4; ++i) learner.Add(e, 0.1);
+  EXPECT_FALSE(learner.learnt());
+  EXPECT_DOUBLE_EQ(learner.Apply(o).scale_prior, 1.0);
+  learner.Add(e, 0.1);
+  ASSERT_TRUE(learner.learnt());
+  const RacketPoseOptions applied = learner.Apply(o);
+  EXPECT_NEAR(applied.scale_prior, 0.9, 1e-9);
+  EXPECT_NEAR(applied.aspect_prior, 0.04, 1e-9);
+  EXPECT_NEAR(learner.shape().semi_along_m, o.rubber_semi_along_m * 0.9 * 1.04, 1e-12);
+  EXPECT_NEAR(learner.shape().semi_across_m, o.rubber_semi_across_m * 0.9 * 0.96, 1e-12);
+  EXPECT_EQ(learner.shape().poses, 5);
+  o.learn_shape = false;
+  RacketShapeLearner off(o);
+  for (int i = 0; i < 10; ++i) off.Add(e, 0.1);
+  EXPECT_DOUBLE_EQ(off.Apply(o).scale_prior, 1.0);
+}
+
+// A small blade: a tight prior at the model's size pulls the fit towards 88 x 73 mm; centred on
+// the learnt shape (what a weak prior's fit gave) it does not.
+TEST(RacketPose, LearntShapeCentresThePrior) {
+  const RenderedViews r = RenderViews("blade_small");
+  RacketPoseOptions o;
+  const auto learnt = EstimateRacketPose(o, r.views, std::nullopt);
+  ASSERT_TRUE(learnt);
+  o.scale_prior_sigma = o.aspect_prior_sigma = 0.01;
+  const auto model = EstimateRacketPose(o, r.views, std::nullopt);
+  o.scale_prior = learnt->scale;
+  o.aspect_prior = learnt->aspect;
+  const auto centred = EstimateRacketPose(o, r.views, std::nullopt);
+  ASSERT_TRUE(model && centred);
+  // blade_small's rubber: 76 x 72 mm less the 2 mm wooden edge.
+  auto size_error = [&](const RacketPoseEstimate& e) {
+    return std::hypot(o.rubber_semi_along_m * e.scale * (1.0 + e.aspect) - 0.0760 * 0.977,
+                      o.rubber_semi_across_m * e.scale * (1.0 - e.aspect) - 0.0720 * 0.977);
+  };
+  EXPECT_LT(size_error(*centred), 0.002);
+  EXPECT_LT(size_error(*centred), 0.5 * size_error(*model));
+  EXPECT_LT((centred->position - r.truth.position).norm(), 0.003);
+}
+
 }  // namespace
 }  // namespace ttv::racket

@@ -281,6 +281,8 @@ RacketTrackState RacketTracker::Update(const RacketMeasurement& m) {
   state.measured = true;
   state.num_cameras = m.num_cameras;
   state.face = m.face;
+  state.method = m.method;
+  state.colour = m.face == RacketFace::kRed ? m.colour : -1;
   return state;
 }
 

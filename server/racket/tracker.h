@@ -53,6 +53,8 @@ namespace ttv::racket {
 
 // Which side of the racket the cameras see; values as ttvision.v1.RacketFace.
 enum class RacketFace { kUnknown = 0, kRed = 1, kBlack = 2 };
+// How a measured pose was found (ttvision.v1.RacketPoseMethod).
+enum class RacketPoseMethod { kNone = 0, kModelFit = 1, kPaperMatching = 2 };
 
 // One fused 3D pose measurement.
 struct RacketMeasurement {
@@ -66,6 +68,8 @@ struct RacketMeasurement {
   int num_cameras = 0;
   float confidence = 1.f;
   RacketFace face = RacketFace::kRed;
+  RacketPoseMethod method = RacketPoseMethod::kModelFit;
+  int colour = 0;  // the coloured face's rubber colour (racket::RubberColourName)
 };
 
 // Maps onto ttvision.v1.RacketPose.
@@ -86,6 +90,8 @@ struct RacketTrackState {
   int num_cameras = 0;    // 0 when not measured
   float confidence = 0.f;
   RacketFace face = RacketFace::kUnknown;
+  RacketPoseMethod method = RacketPoseMethod::kNone;  // kNone when not measured
+  int colour = -1;  // of the coloured face when measured from it, else -1
 };
 
 struct RacketTrackerOptions {

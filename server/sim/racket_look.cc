@@ -32,6 +32,11 @@ const std::vector<RacketLook>& StandardRacketLooks() {
     add("warm", [](RacketLook* l) { l->white_balance = {0.8f, 1.0f, 1.2f}; });
     add("cool", [](RacketLook* l) { l->white_balance = {1.2f, 1.0f, 0.8f}; });
     add("defocus", [](RacketLook* l) { l->defocus_sigma_px = 1.5; });
+    // Light from the side and low (a window, a hall lit from its walls), a dim corner, and a
+    // glossy rubber's highlight.
+    add("light_side", [](RacketLook* l) { l->light_direction = {0.0, 1.0, 0.35}; l->light_ambient = 0.35; });
+    add("light_dim", [](RacketLook* l) { l->light_ambient = 0.3; l->light_direction = {-0.3, 0.0, 1.0}; });
+    add("glossy", [](RacketLook* l) { l->gloss = 140.0; });
     return out;
   }();
   return looks;

@@ -29,13 +29,19 @@ struct RacketLook {
   // Camera and light: a gain on the whole image (exposure), per channel (white balance), and
   // a Gaussian defocus of the whole image (sigma, pixels at 1280 px width).
   double exposure_gain = 1.0;
+  // The light on the blade: its direction (zero: the hall's overhead lights), the ambient share
+  // (the face turned away from the light gets this much) and a specular highlight's peak (8-bit
+  // units; 0: matt rubber).
+  Eigen::Vector3d light_direction = Eigen::Vector3d::Zero();
+  double light_ambient = 0.55;
+  double gloss = 0.0;
   Eigen::Vector3f white_balance{1.f, 1.f, 1.f};
   double defocus_sigma_px = 0.0;
 };
 
 // The named variations: nominal, blade_large, blade_small, blade_round, rubber_full (no wood at
 // the rim), wood_wide, tape_black, tape_silver, pink, blue, green, violet, handle_dark,
-// handle_flared, overexposed, underexposed, warm, cool, defocus.
+// handle_flared, overexposed, underexposed, warm, cool, defocus, light_side, light_dim, glossy.
 const std::vector<RacketLook>& StandardRacketLooks();
 // A look by name, or an error naming the known ones.
 Result<RacketLook> FindRacketLook(const std::string& name);

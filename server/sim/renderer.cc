@@ -394,7 +394,12 @@ Eigen::Vector3f CameraRenderer::Shade(int index,
         const RacketLook& look = *axes.look;
         const bool red_side = d.dot(n) < 0.0;
         const float pimples = 7.f * Hash(int(q.x() * 600), int(q.y() * 600), 5);
-        const float light = static_cast<float>(0.55 + 0.45 * std::abs(n.dot(kLight)));
+        const Vec3 to_light = look.light_direction.squaredNorm() > 0.0 ? Vec3(look.light_direction.normalized()) : kLight;
+        const float light =
+            static_cast<float>(look.light_ambient + (1.0 - look.light_ambient) * std::abs(n.dot(to_light)));
+        const Vec3 reflected = d - 2.0 * d.dot(n) * n;
+        const float gloss =
+            look.gloss > 0.0 ? static_cast<float>(look.gloss * std::pow(std::max(0.0, reflected.dot(to_light)), 25)) : 0.f;
         const double rim = std::sqrt(rr);  // elliptic radius, 1 at the rim
         const double tape = look.tape_m / std::min(look.blade_semi_along_m, look.blade_semi_across_m);
         if (rim > 1.0 - tape) {
@@ -402,9 +407,9 @@ Eigen::Vector3f CameraRenderer::Shade(int index,
         } else if (rim > 1.0 - look.wood_edge_fraction) {
           colour = look.wood_bgr * light;  // wooden edge of the blade
         } else if (red_side) {
-          colour = (look.rubber_bgr + Eigen::Vector3f::Constant(pimples)) * light;
+          colour = (look.rubber_bgr + Eigen::Vector3f::Constant(pimples)) * light + Eigen::Vector3f::Constant(gloss);
         } else {
-          colour = (look.back_bgr + Eigen::Vector3f::Constant(pimples)) * light;
+          colour = (look.back_bgr + Eigen::Vector3f::Constant(pimples)) * light + Eigen::Vector3f::Constant(gloss);
         }
       }
     }
