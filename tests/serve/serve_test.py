@@ -110,6 +110,9 @@ class ServeTest(unittest.TestCase):
                 n = e.racket.normal
                 self.assertAlmostEqual(n.x * n.x + n.y * n.y + n.z * n.z, 1.0, places=6)
                 self.assertLess(e.racket.position.x, 0.5)  # the player's side
+                if e.racket.measured and e.racket.face == 1:  # the coloured face: its colour and method
+                    self.assertEqual(e.racket.rubber_colour, "red")
+                    self.assertIn(e.racket.method, (1, 2))
             elif kind == "stroke":
                 self.assertIn(e.stroke.type, range(1, 6))
                 self.assertEqual(len(e.stroke.probabilities), 5)
@@ -118,6 +121,13 @@ class ServeTest(unittest.TestCase):
                 s = e.status
                 self.assertEqual(s.source, "sim")
                 self.assertEqual(len(s.cameras), 4)
+                # The racket cameras' learnt rubber colour (the red prior) and the learnt outline.
+                rubbers = [c.learnt_rubber.colour for c in s.cameras if c.HasField("learnt_rubber")]
+                self.assertGreaterEqual(len(rubbers), 2, s)
+                self.assertEqual(set(rubbers), {"red"})
+                if s.racket_shape.poses > 0:
+                    self.assertGreater(s.racket_shape.semi_along_m, 0.06)
+                    self.assertLess(s.racket_shape.semi_along_m, 0.11)
                 self.assertGreater(s.fps, 30.0)
                 self.assertGreater(s.latency_p50_s, 0.0)
                 self.assertLess(s.latency_p50_s, 0.5)
