@@ -203,6 +203,38 @@ TEST_F(Process, RacketPosesAreAccurate) {
   EXPECT_LE(racket["tip_error_deg"]["mean"].as<double>(), 5.0) << run.out;
 }
 
+// Issue 26's unusual rackets at a small size: coloured rubbers found with the default config (the
+// red prior; the colour learnt), a small blade, under- and overexposure, side light and a glossy
+// rubber, each pose with the next look. eval reports each look.
+TEST_F(Process, UnusualRacketsAndLearntRubberColours) {
+  const fs::path scenario = dir_ / "looks.yaml";
+  std::ofstream(scenario) << "type: racket_poses\nracket_poses: 14\npose_hold_s: 0.1\nseed: 26\n"
+                             "racket_looks: [blue, underexposed, violet, blade_small, green, glossy, light_side]\n"
+                             "rig:\n  preset: corners4\n  image_width: 640\n  image_height: 512\n  frame_rate: 150\n";
+  const std::string args = " --scenario " + scenario.string();
+  ASSERT_EQ(Ttvision(dir_, "simulate" + args + " --truth-only --out " + (dir_ / "lk_truth").string()).exit_code, 0);
+  const fs::path out = dir_ / "lk.jsonl";
+  RunResult run = Ttvision(dir_, "process" + args + " --no-observations --out " + out.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  run = Ttvision(dir_, "eval " + (dir_ / "lk_truth").string() + " --results " + out.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const YAML::Node racket = YAML::Load(run.out)["racket"];
+  EXPECT_GE(racket["recall"].as<double>(), 0.95) << run.out;
+  EXPECT_EQ(racket["false_positives"].as<int>(), 0) << run.out;
+  EXPECT_LE(racket["position_error_m"]["max"].as<double>(), 0.01) << run.out;
+  const YAML::Node by_look = racket["by_look"];
+  for (const char* look : {"blue", "underexposed", "violet", "blade_small", "green", "glossy", "light_side"}) {
+    ASSERT_TRUE(by_look[look]) << look << "\n" << run.out;
+    EXPECT_GE(by_look[look]["recall"].as<double>(), 0.9) << look << "\n" << run.out;
+  }
+  // The poses name the colour the cameras found.
+  const std::string results = Slurp(out);
+  for (const char* colour : {"\"rubberColour\":\"blue\"", "\"rubberColour\":\"violet\"", "\"rubberColour\":\"green\"",
+                             "\"rubberColour\":\"red\""}) {
+    EXPECT_NE(results.find(colour), std::string::npos) << colour;
+  }
+}
+
 TEST_F(Process, RacketDuringStrokesIsTrackedBySpeed) {
   const std::string scenario = " --scenario strokes --duration 4 --size 640x512";
   ASSERT_EQ(Ttvision(dir_, "simulate" + scenario + " --truth-only --out " + (dir_ / "st_truth").string()).exit_code, 0);

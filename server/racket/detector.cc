@@ -317,12 +317,16 @@ class RacketDetectorImpl final : public RacketDetector {
         grids[c].at<uint8_t>(gy, gx) = 255;
       }
     }
+    // The learnt colour when it is there; else the other colour's largest outline (a small blob
+    // of one colour, the table's say, does not hide the racket of another).
+    std::optional<RacketImageDetection> best;
     for (size_t c = 0; c < candidates.size(); ++c) {
       if (grids[c].empty()) continue;
-      std::optional<RacketImageDetection> best = SearchGrid(image, grids[c], stride, candidates[c]);
-      if (best) return best;
+      std::optional<RacketImageDetection> d = SearchGrid(image, grids[c], stride, candidates[c]);
+      if (d && learnt_too && c == 0) return d;
+      if (d && (!best || d->area_px > best->area_px)) best = std::move(d);
     }
-    return std::nullopt;
+    return best;
   }
 
   // The coarse grid's largest blobs, each searched in its window at full resolution.
@@ -471,6 +475,9 @@ class RacketDetectorImpl final : public RacketDetector {
     d.colour = candidate.colour;
     d.hue_deg = MeanHue(raw, blob);
     EdgePoints(colour, blob, outline, *ellipse, motion_px, offset, dark, &d.edge_points);
+    // A blob without an edge to fit is no racket (a fragment of the blue table after an exposure
+    // change, for a blue rubber): the search goes on.
+    if (static_cast<int>(d.edge_points.size()) < o_.min_edge_points) return std::nullopt;
     return d;
   }
 

@@ -120,6 +120,7 @@ struct RacketDetectorOptions {
   bool compare_fits = false;             // also D of the other two fits (Table 1)
   double roi_margin = 1.8;               // window half-size, in blade radii, plus the blur
   int max_edge_points = 240;
+  int min_edge_points = 8;  // fewer sub-pixel edge points: no detection (the search goes on)
   double edge_profile_px = 3.0;  // profile half-length beyond the blur
   // The black side, best effort: when no red is found in the hint's window, its dark pixels
   // (value <= dark_value_max) that differ from a known background, with the same contour

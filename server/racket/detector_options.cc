@@ -97,6 +97,7 @@ Status RacketDetectorOptions::Check() const {
   TTV_OPTION_GE(fill_value, 0);
   TTV_OPTION_GT(roi_margin, 0.0);
   TTV_OPTION_GE(max_edge_points, 6);
+  TTV_OPTION_GE(min_edge_points, 0);
   TTV_OPTION_GT(edge_profile_px, 0.0);
   TTV_OPTION_GT(rubber_semi_along_m, 0.0);
   TTV_OPTION_GT(rubber_semi_across_m, 0.0);
