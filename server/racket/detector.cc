@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 #include <numbers>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -334,14 +335,30 @@ class RacketDetectorImpl final : public RacketDetector {
     cv::dilate(grid, grid, cv::Mat());
     cv::Mat labels, stats, centroids;
     const int n = cv::connectedComponentsWithStats(grid, labels, stats, centroids, 8, CV_32S);
-    std::vector<std::pair<int, int>> components;  // (cells, label)
-    for (int k = 1; k < n; ++k) components.emplace_back(stats.at<int>(k, cv::CC_STAT_AREA), k);
-    std::sort(components.rbegin(), components.rend());
-    if (components.size() > 4) components.resize(4);
     const double area_min = o_.area_min_fraction * FaceArea(o_.far_m);
     const double area_max = o_.area_max_fraction * FaceArea(o_.near_m);
+    // The largest few blobs, those of a plausible size first, strips left out: the blue table
+    // (a blue rubber, after an exposure change or in the rows whose background is not known
+    // yet) would else crowd the racket out. A far larger blob is still searched after them: the
+    // racket may have merged with a reddened floor (warm white balance), the window's full
+    // resolution separates them.
+    std::vector<std::tuple<bool, int, int>> components;  // (oversize, -cells, label)
+    for (int k = 1; k < n; ++k) {
+      const int cells = stats.at<int>(k, cv::CC_STAT_AREA);
+      const int w = stats.at<int>(k, cv::CC_STAT_WIDTH), h = stats.at<int>(k, cv::CC_STAT_HEIGHT);
+      if (std::max(w, h) >= 8 * std::min(w, h)) continue;  // a strip of rows
+      components.emplace_back(cells * stride * stride > 3.0 * area_max, -cells, k);
+    }
+    std::sort(components.begin(), components.end());
+    // Four of a plausible size, and the largest far larger one.
+    const auto oversize = std::find_if(components.begin(), components.end(), [](const auto& c) { return std::get<0>(c); });
+    if (oversize != components.end() && oversize - components.begin() >= 4) {
+      std::iter_swap(components.begin() + 4, oversize);
+    }
+    if (components.size() > 5) components.resize(5);
     std::optional<RacketImageDetection> best;
-    for (const auto& [cells, k] : components) {
+    for (const auto& [oversize, minus_cells, k] : components) {
+      const int cells = -minus_cells;
       if (cells * stride * stride < 0.25 * area_min) continue;
       const int margin = 2 * stride + 6;
       const cv::Rect window =
