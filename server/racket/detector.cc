@@ -137,9 +137,20 @@ class RacketDetectorImpl final : public RacketDetector {
       // Another colour held a pose: it is the rubber now, at its measured hue.
       learnt_.colour = d.colour;
       learnt_.hue_deg = ClampHue(d.colour, d.hue_deg);
+      learnt_.confirmed_colour = 0;
+      learnt_.saturation = 0.0;
+      saturation_sum_ = 0.0;
     } else {
       learnt_.hue_deg =
           ClampHue(d.colour, learnt_.hue_deg + o_.colour_learn_rate * std::remainder(d.hue_deg - learnt_.hue_deg, 360.0));
+    }
+    // The saturation: the mean of the first confirmations, then followed like the hue.
+    ++learnt_.confirmed_colour;
+    if (learnt_.confirmed_colour <= o_.colour_saturation_after) {
+      saturation_sum_ += d.saturation;
+      if (learnt_.confirmed_colour == o_.colour_saturation_after) learnt_.saturation = saturation_sum_ / o_.colour_saturation_after;
+    } else {
+      learnt_.saturation += o_.colour_learn_rate * (d.saturation - learnt_.saturation);
     }
   }
 
@@ -201,10 +212,11 @@ class RacketDetectorImpl final : public RacketDetector {
     cv::Matx33f rotation = cv::Matx33f::eye();
     int hue = 0;  // degrees, 0..359
     // The coarse pass's test: a hexagonal (HSV) hue within `half` of this colour's.
-    bool Coarse(int pixel_hue, int half) const {
+    bool Coarse(int pixel_hue, int half) const { return Distance(pixel_hue) <= half; }
+    int Distance(int pixel_hue) const {
       int d = pixel_hue - hue;
       d += d < -180 ? 360 : d > 180 ? -360 : 0;
-      return std::abs(d) <= half;
+      return std::abs(d);
     }
     bool operator()(const RedTest& red, std::array<int, 3> p) const {
       if (rotate) {
@@ -242,6 +254,8 @@ class RacketDetectorImpl final : public RacketDetector {
 
   void SetPrior(double hue_deg) {
     prior_hue_deg_ = hue_deg;
+    learnt_ = LearntRubberColour{};
+    saturation_sum_ = 0.0;
     learnt_.colour = NearestRubberColour(hue_deg);
     learnt_.hue_deg = hue_deg;
   }
@@ -305,8 +319,16 @@ class RacketDetectorImpl final : public RacketDetector {
         // that colour too and within foreground_diff: a static thing of the scene).
         if (!Coloured(p)) continue;
         const int hue = HexHue(p);
-        size_t c = 0;
-        while (c < candidates.size() && !candidates[c].Coarse(hue, coarse_half_deg_)) ++c;
+        // The colour nearest in hue (pink and red are 30 degrees apart).
+        size_t c = candidates.size();
+        int nearest = coarse_half_deg_ + 1;
+        for (size_t k = 0; k < candidates.size(); ++k) {
+          const int d = candidates[k].Distance(hue);
+          if (d < nearest) {
+            nearest = d;
+            c = k;
+          }
+        }
         if (c == candidates.size()) continue;
         if (known[x] != 0) {
           const std::array<int, 3> q = bayer_ ? At(background_, x, y) : Bgr(background_, x, y);
@@ -400,6 +422,11 @@ class RacketDetectorImpl final : public RacketDetector {
     cv::Mat hsv;
     cv::cvtColor(colour, hsv, cv::COLOR_BGR2HSV);
     const int hh = static_cast<int>(std::lround(o_.hue_half_width_deg / 2.0));
+    // The learnt colour, once its saturation is learnt: at least that less the margin.
+    int sat_min = o_.saturation_min;
+    if (!dark && candidate.colour == learnt_.colour && learnt_.saturation > 0.0 && o_.colour_saturation_margin > 0.0) {
+      sat_min = std::max(sat_min, static_cast<int>(learnt_.saturation - o_.colour_saturation_margin));
+    }
     cv::Mat mask(window.size(), CV_8U);
     for (int y = 0; y < window.height; ++y) {
       const uint8_t* h = hsv.ptr<uint8_t>(y);
@@ -411,7 +438,7 @@ class RacketDetectorImpl final : public RacketDetector {
       for (int x = 0; x < window.width; ++x) {
         const int hue = h[3 * x], sat = h[3 * x + 1], val = h[3 * x + 2];
         bool on = dark ? val <= o_.dark_value_max && known[x] != 0
-                       : (hue <= hh || hue >= 180 - hh) && sat >= o_.saturation_min && val >= o_.value_min;
+                       : (hue <= hh || hue >= 180 - hh) && sat >= sat_min && val >= o_.value_min;
         if (on && known[x] != 0 && (dark || reddish_(bc[3 * x], bc[3 * x + 1], bc[3 * x + 2]))) {
           const int diff =
               std::max({std::abs(c[3 * x] - b[3 * x]), std::abs(c[3 * x + 1] - b[3 * x + 1]),
@@ -491,6 +518,17 @@ class RacketDetectorImpl final : public RacketDetector {
     d.dark = dark;
     d.colour = candidate.colour;
     d.hue_deg = MeanHue(raw, blob);
+    if (!dark) {
+      std::vector<float> saturations;
+      for (int y = 0; y < hsv.rows; ++y) {
+        const uint8_t* h = hsv.ptr<uint8_t>(y);
+        const uint8_t* b = blob.ptr<uint8_t>(y);
+        for (int x = 0; x < hsv.cols; x += 2) {
+          if (b[x] != 0) saturations.push_back(h[3 * x + 1]);
+        }
+      }
+      d.saturation = Median(&saturations);
+    }
     EdgePoints(colour, blob, outline, *ellipse, motion_px, offset, dark, &d.edge_points);
     // A blob without an edge to fit is no racket (a fragment of the blue table after an exposure
     // change, for a blue rubber): the search goes on.
@@ -674,6 +712,7 @@ class RacketDetectorImpl final : public RacketDetector {
   bool bayer_;
   double prior_hue_deg_ = 0.0;  // rubber_hue_deg
   LearntRubberColour learnt_;
+  double saturation_sum_ = 0.0;
   int width_, height_;
   double focal_px_;
   RedTest red_, reddish_;

@@ -85,6 +85,11 @@ struct RacketDetectorOptions {
   bool learn_colour = true;
   double colour_learn_rate = 0.05;
   double colour_learn_max_deg = 25.0;
+  // A window's pixels of the learnt colour need a saturation of at least the learnt one less
+  // this (8-bit units), once colour_saturation_after detections were confirmed: a shirt of the
+  // rubber's hue is less saturated than the rubber (0: off).
+  double colour_saturation_margin = 40.0;
+  int colour_saturation_after = 10;
   // HSV threshold of the red rubber: hue within this of 0 degrees (wrapping), saturation and
   // value (0..255) at least these.
   double hue_half_width_deg = 20.0;
@@ -157,6 +162,7 @@ struct RacketImageDetection {
   bool dark = false;  // the black side's silhouette (no red in the window)
   int colour = 0;     // the allowed colour it was found as (RubberColourName)
   double hue_deg = 0.0;  // the outline's pixels' mean hue, degrees (turning R -> G -> B)
+  double saturation = 0.0;  // their median HSV saturation, 0..255
 };
 
 // What a detector has learnt of the rubber's colour.
@@ -164,6 +170,10 @@ struct LearntRubberColour {
   int colour = 0;           // RubberColourName
   double hue_deg = 0.0;     // learnt hue
   int64_t confirmed = 0;    // detections confirmed so far
+  // The rubber's learnt HSV saturation (0..255; brightness does not change it), once
+  // colour_saturation_after detections of this colour were confirmed; 0 before.
+  double saturation = 0.0;
+  int64_t confirmed_colour = 0;  // of the learnt colour, since it was learnt
 };
 
 class RacketDetector {

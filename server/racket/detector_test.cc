@@ -119,6 +119,41 @@ TEST(RacketDetector, ColouredRubbersByPriorOrLearnt) {
   EXPECT_FALSE(ParseRubberColour("plaid", &hue));
 }
 
+// A shirt of the rubber's hue but less saturated (the player's dark-blue shirt, a blue rubber):
+// found while the rubber's saturation is not learnt yet, not once it is.
+TEST(RacketDetector, LearntSaturationKeepsAShirtOfTheRubbersHueOut) {
+  RacketDetectorOptions options;
+  ASSERT_TRUE(ParseRubberColour("blue", &options.rubber_hue_deg));
+  auto detector = std::move(RacketDetector::Create(options, PixelFormat::kBgr8, 640, 512, 700.0)).value();
+  const cv::Mat empty = Background(640, 512);
+  for (int i = 0; i < 40; ++i) detector->Detect(empty, std::nullopt);
+  cv::Mat rubber = empty.clone(), shirt = empty.clone();
+  DrawRubber(&rubber, {300.f, 200.f}, {40.f, 30.f}, 25.f, {190, 90, 30});  // HSV S 215
+  DrawRubber(&shirt, {300.f, 200.f}, {40.f, 30.f}, 25.f, {90, 60, 40});    // HSV S 142
+  const std::optional<RacketImageDetection> taken = detector->Detect(shirt, std::nullopt);
+  ASSERT_TRUE(taken.has_value());  // nothing learnt: taken
+  double rubber_saturation = 0.0;
+  for (int i = 0; i < options.colour_saturation_after; ++i) {
+    const std::optional<RacketImageDetection> d = detector->Detect(rubber, std::nullopt);
+    ASSERT_TRUE(d.has_value());
+    rubber_saturation = d->saturation;  // of the window turned to red
+    detector->Confirm(*d);
+  }
+  EXPECT_GT(rubber_saturation, taken->saturation + options.colour_saturation_margin);
+  EXPECT_NEAR(detector->learnt_colour().saturation, rubber_saturation, 2.0);
+  EXPECT_FALSE(detector->Detect(shirt, std::nullopt).has_value());
+  EXPECT_TRUE(detector->Detect(rubber, std::nullopt).has_value());
+  // Another colour confirmed: its saturation is learnt afresh.
+  cv::Mat pink = empty.clone();
+  DrawRubber(&pink, {300.f, 200.f}, {40.f, 30.f}, 25.f, {160, 90, 225});
+  const std::optional<RacketImageDetection> p = detector->Detect(pink, std::nullopt);
+  ASSERT_TRUE(p.has_value());
+  detector->Confirm(*p);
+  EXPECT_EQ(RubberColourName(detector->learnt_colour().colour), "pink");
+  EXPECT_EQ(detector->learnt_colour().saturation, 0.0);
+  EXPECT_TRUE(detector->Detect(pink, std::nullopt).has_value());
+}
+
 // A dark rubber over a dark background that was learnt at another exposure: the background is
 // not rubber-coloured, so the rubber is foreground even where it differs from it by less than
 // foreground_diff.
