@@ -79,7 +79,7 @@ struct RacketPoseOptions {
   // The rubber's shape learnt online (RacketShapeLearner): from poses of the coloured face with
   // an RMS of at most shape_max_rms_px and the racket slower than shape_max_speed_mps, used
   // once shape_min_poses were seen, the mean over the last shape_memory of them.
-  bool learn_shape = true;
+  bool learn_shape = false;  // off by default: on `rally` it turned the tip (8.0 deg mean against 1.1)
   int shape_min_poses = 30;
   double shape_max_rms_px = 0.5;
   double shape_max_speed_mps = 1.0;

@@ -235,6 +235,7 @@ TEST(RacketPose, PaperMatchingWhenTheFitIsRejected) {
 // once shape_min_poses are in, the fit's priors are centred on the learnt scale and aspect.
 TEST(RacketPose, ShapeLearntFromConfidentPoses) {
   RacketPoseOptions o;
+  o.learn_shape = true;
   o.shape_min_poses = 5;
   RacketShapeLearner learner(o);
   RacketPoseEstimate e;
