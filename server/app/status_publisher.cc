@@ -69,14 +69,20 @@ struct StatusPublisher::Impl {
       c->set_exposure_s(h.exposure_s);
       c->set_gain_db(h.gain_db);
     }
-    // The motion method's learnt ball, by camera name (the health list is in rig order).
+    // What the stages learnt per rig camera, by camera name (the health list is in rig order).
     const Rig rig = live->source().rig();
-    for (size_t i = 0; i < stats.learnt.size() && i < rig.cameras.size(); ++i) {
-      if (!stats.learnt[i]) continue;
+    auto camera_status = [&](size_t i) -> ttvision::v1::CameraStatus* {
+      if (i >= rig.cameras.size()) return nullptr;
       for (ttvision::v1::CameraStatus& c : *s.mutable_cameras()) {
-        if (c.name() != rig.cameras[i].model.name) continue;
+        if (c.name() == rig.cameras[i].model.name) return &c;
+      }
+      return nullptr;
+    };
+    // The motion method's learnt ball.
+    for (size_t i = 0; i < stats.learnt.size(); ++i) {
+      if (ttvision::v1::CameraStatus* c = stats.learnt[i] ? camera_status(i) : nullptr) {
         const ball::LearntAppearance& l = *stats.learnt[i];
-        ttvision::v1::LearntBallAppearance* m = c.mutable_learnt_ball();
+        ttvision::v1::LearntBallAppearance* m = c->mutable_learnt_ball();
         m->set_samples(static_cast<uint32_t>(std::max(0, l.samples)));
         m->set_width_px(l.width_px);
         m->set_contrast(l.contrast);
@@ -88,12 +94,10 @@ struct StatusPublisher::Impl {
       }
     }
     // The racket detectors' learnt rubber colours, and the learnt rubber outline.
-    for (size_t i = 0; i < stats.rubber.size() && i < rig.cameras.size(); ++i) {
-      if (!stats.rubber[i]) continue;
-      for (ttvision::v1::CameraStatus& c : *s.mutable_cameras()) {
-        if (c.name() != rig.cameras[i].model.name) continue;
+    for (size_t i = 0; i < stats.rubber.size(); ++i) {
+      if (ttvision::v1::CameraStatus* c = stats.rubber[i] ? camera_status(i) : nullptr) {
         const racket::LearntRubberColour& l = *stats.rubber[i];
-        ttvision::v1::LearntRubberColour* m = c.mutable_learnt_rubber();
+        ttvision::v1::LearntRubberColour* m = c->mutable_learnt_rubber();
         m->set_colour(std::string(racket::RubberColourName(l.colour)));
         m->set_hue_deg(l.hue_deg);
         m->set_confirmed(static_cast<uint64_t>(std::max<int64_t>(0, l.confirmed)));

@@ -31,6 +31,14 @@ struct RedTest {
 
 cv::Rect Clip(const cv::Rect& r, int w, int h) { return r & cv::Rect(0, 0, w, h); }
 
+// The largest difference over the three channels of two B, G, R pixels.
+int MaxChannelDiff(const uint8_t* p, const uint8_t* q) {
+  return std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])});
+}
+int MaxChannelDiff(const std::array<int, 3>& p, const std::array<int, 3>& q) {
+  return std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])});
+}
+
 // The hue rotation by `deg` degrees about the grey axis, for B, G, R vectors (a rotation of
 // RGB space that keeps grey grey and the chroma's length).
 cv::Matx33f HueRotation(double deg) {
@@ -200,8 +208,7 @@ class RacketDetectorImpl final : public RacketDetector {
     if (known_.at<uint8_t>(y, x) == 0) return true;
     const std::array<int, 3> p = At(image, x, y);
     const std::array<int, 3> q = At(background_, x, y);
-    return std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])}) >
-           o_.foreground_diff;
+    return MaxChannelDiff(p, q) > o_.foreground_diff;
   }
 
  private:
@@ -332,8 +339,7 @@ class RacketDetectorImpl final : public RacketDetector {
         if (c == candidates.size()) continue;
         if (known[x] != 0) {
           const std::array<int, 3> q = bayer_ ? At(background_, x, y) : Bgr(background_, x, y);
-          const bool moved = std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])}) >
-                             o_.foreground_diff;
+          const bool moved = MaxChannelDiff(p, q) > o_.foreground_diff;
           if (!moved && Coloured(q) && candidates[c].Coarse(HexHue(q), coarse_half_deg_)) continue;
         }
         if (grids[c].empty()) grids[c] = cv::Mat(gh, gw, CV_8U, cv::Scalar(0));
@@ -440,10 +446,7 @@ class RacketDetectorImpl final : public RacketDetector {
         bool on = dark ? val <= o_.dark_value_max && known[x] != 0
                        : (hue <= hh || hue >= 180 - hh) && sat >= sat_min && val >= o_.value_min;
         if (on && known[x] != 0 && (dark || reddish_(bc[3 * x], bc[3 * x + 1], bc[3 * x + 2]))) {
-          const int diff =
-              std::max({std::abs(c[3 * x] - b[3 * x]), std::abs(c[3 * x + 1] - b[3 * x + 1]),
-                        std::abs(c[3 * x + 2] - b[3 * x + 2])});
-          on = diff > o_.foreground_diff;
+          on = MaxChannelDiff(c + 3 * x, b + 3 * x) > o_.foreground_diff;
         }
         m[x] = on ? 255 : 0;
       }
