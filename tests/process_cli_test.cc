@@ -49,6 +49,20 @@ class Process : public ::testing::Test {
 };
 fs::path Process::dir_;
 
+// `simulate --truth-only`, `process` and `eval` of one scenario (`scenario`: its options) in
+// `dir`, files named after `name`: eval's output, empty after a failure (reported).
+std::string ScoreScenario(const fs::path& dir, const std::string& scenario, const std::string& name,
+                          const fs::path& results) {
+  const fs::path truth = dir / (name + "_truth");
+  RunResult run = Ttvision(dir, "simulate" + scenario + " --truth-only --out " + truth.string());
+  if (run.exit_code != 0) return ADD_FAILURE() << "simulate: " << run.err, "";
+  run = Ttvision(dir, "process" + scenario + " --no-observations --out " + results.string());
+  if (run.exit_code != 0) return ADD_FAILURE() << "process: " << run.err, "";
+  run = Ttvision(dir, "eval " + truth.string() + " --results " + results.string());
+  if (run.exit_code != 0) return ADD_FAILURE() << "eval: " << run.err, "";
+  return run.out;
+}
+
 TEST_F(Process, FindsTheBallAccuratelyAndIsDeterministic) {
   const fs::path a = dir_ / "a.jsonl", b = dir_ / "b.jsonl";
   RunResult run = Ttvision(dir_, "process " + (dir_ / "ds").string() + " --out " + a.string());
@@ -211,21 +225,17 @@ TEST_F(Process, UnusualRacketsAndLearntRubberColours) {
   std::ofstream(scenario) << "type: racket_poses\nracket_poses: 14\npose_hold_s: 0.1\nseed: 26\n"
                              "racket_looks: [blue, underexposed, violet, blade_small, green, glossy, light_side]\n"
                              "rig:\n  preset: corners4\n  image_width: 640\n  image_height: 512\n  frame_rate: 150\n";
-  const std::string args = " --scenario " + scenario.string();
-  ASSERT_EQ(Ttvision(dir_, "simulate" + args + " --truth-only --out " + (dir_ / "lk_truth").string()).exit_code, 0);
   const fs::path out = dir_ / "lk.jsonl";
-  RunResult run = Ttvision(dir_, "process" + args + " --no-observations --out " + out.string());
-  ASSERT_EQ(run.exit_code, 0) << run.err;
-  run = Ttvision(dir_, "eval " + (dir_ / "lk_truth").string() + " --results " + out.string());
-  ASSERT_EQ(run.exit_code, 0) << run.err;
-  const YAML::Node racket = YAML::Load(run.out)["racket"];
-  EXPECT_GE(racket["recall"].as<double>(), 0.95) << run.out;
-  EXPECT_EQ(racket["false_positives"].as<int>(), 0) << run.out;
-  EXPECT_LE(racket["position_error_m"]["max"].as<double>(), 0.01) << run.out;
+  const std::string eval = ScoreScenario(dir_, " --scenario " + scenario.string(), "lk", out);
+  ASSERT_FALSE(eval.empty());
+  const YAML::Node racket = YAML::Load(eval)["racket"];
+  EXPECT_GE(racket["recall"].as<double>(), 0.95) << eval;
+  EXPECT_EQ(racket["false_positives"].as<int>(), 0) << eval;
+  EXPECT_LE(racket["position_error_m"]["max"].as<double>(), 0.01) << eval;
   const YAML::Node by_look = racket["by_look"];
   for (const char* look : {"blue", "underexposed", "violet", "blade_small", "green", "glossy", "light_side"}) {
-    ASSERT_TRUE(by_look[look]) << look << "\n" << run.out;
-    EXPECT_GE(by_look[look]["recall"].as<double>(), 0.9) << look << "\n" << run.out;
+    ASSERT_TRUE(by_look[look]) << look << "\n" << eval;
+    EXPECT_GE(by_look[look]["recall"].as<double>(), 0.9) << look << "\n" << eval;
   }
   // The poses name the colour the cameras found.
   const std::string results = Slurp(out);
@@ -236,25 +246,21 @@ TEST_F(Process, UnusualRacketsAndLearntRubberColours) {
 }
 
 TEST_F(Process, RacketDuringStrokesIsTrackedBySpeed) {
-  const std::string scenario = " --scenario strokes --duration 4 --size 640x512";
-  ASSERT_EQ(Ttvision(dir_, "simulate" + scenario + " --truth-only --out " + (dir_ / "st_truth").string()).exit_code, 0);
   const fs::path out = dir_ / "st.jsonl";
-  RunResult run = Ttvision(dir_, "process" + scenario + " --no-observations --out " + out.string());
-  ASSERT_EQ(run.exit_code, 0) << run.err;
-  run = Ttvision(dir_, "eval " + (dir_ / "st_truth").string() + " --results " + out.string());
-  ASSERT_EQ(run.exit_code, 0) << run.err;
-  const YAML::Node racket = YAML::Load(run.out)["racket"];
-  EXPECT_GE(racket["recall"].as<double>(), 0.95) << run.out;
-  EXPECT_LE(racket["position_error_m"]["mean"].as<double>(), 0.012) << run.out;
-  EXPECT_LE(racket["normal_error_deg"]["mean"].as<double>(), 6.0) << run.out;
-  EXPECT_LE(racket["below_3_mps"]["position_error_m"]["mean"].as<double>(), 0.006) << run.out;
-  ASSERT_EQ(racket["by_speed"].size(), 5u) << run.out;
+  const std::string eval = ScoreScenario(dir_, " --scenario strokes --duration 4 --size 640x512", "st", out);
+  ASSERT_FALSE(eval.empty());
+  const YAML::Node racket = YAML::Load(eval)["racket"];
+  EXPECT_GE(racket["recall"].as<double>(), 0.95) << eval;
+  EXPECT_LE(racket["position_error_m"]["mean"].as<double>(), 0.012) << eval;
+  EXPECT_LE(racket["normal_error_deg"]["mean"].as<double>(), 6.0) << eval;
+  EXPECT_LE(racket["below_3_mps"]["position_error_m"]["mean"].as<double>(), 0.006) << eval;
+  ASSERT_EQ(racket["by_speed"].size(), 5u) << eval;
   EXPECT_GT(racket["by_speed"][0]["frames_visible"].as<int>() + racket["by_speed"][1]["frames_visible"].as<int>(), 100);
   // The pipeline classifies the strokes online (no ball: at the swing's peak speed).
-  const YAML::Node strokes = YAML::Load(run.out)["strokes"];
-  ASSERT_GE(strokes["truth"].as<int>(), 2) << run.out;
-  EXPECT_GE(strokes["matched"].as<int>(), strokes["truth"].as<int>() - 1) << run.out;
-  EXPECT_EQ(strokes["duplicates"].as<int>(), 0) << run.out;
+  const YAML::Node strokes = YAML::Load(eval)["strokes"];
+  ASSERT_GE(strokes["truth"].as<int>(), 2) << eval;
+  EXPECT_GE(strokes["matched"].as<int>(), strokes["truth"].as<int>() - 1) << eval;
+  EXPECT_EQ(strokes["duplicates"].as<int>(), 0) << eval;
   EXPECT_NE(Slurp(out).find("STROKE_TRIGGER_PEAK_SPEED"), std::string::npos);
 }
 
