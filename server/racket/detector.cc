@@ -1,6 +1,7 @@
 #include "racket/detector.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <tuple>
 #include <numbers>
@@ -71,12 +72,29 @@ cv::Rect EvenAligned(cv::Rect r, int w, int h) {
   return {x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0)};
 }
 
-double Median(std::vector<float>* values) {
-  if (values->empty()) return 0.0;
-  auto mid = values->begin() + values->size() / 2;
-  std::nth_element(values->begin(), mid, values->end());
-  return *mid;
-}
+// The median of small integer keys (0 .. kBins - 1) by counting: the key at sorted index n / 2,
+// what std::nth_element gives, without storing the values.
+template <int kBins>
+class CountingMedian {
+ public:
+  void Add(int key) {
+    ++counts_[static_cast<size_t>(key)];
+    ++n_;
+  }
+  bool empty() const { return n_ == 0; }
+  int Key() const {
+    int seen = 0;
+    for (int k = 0; k < kBins; ++k) {
+      seen += counts_[static_cast<size_t>(k)];
+      if (seen > n_ / 2) return k;
+    }
+    return 0;
+  }
+
+ private:
+  std::array<int, kBins> counts_{};
+  int n_ = 0;
+};
 
 float Bilinear(const cv::Mat& m, double x, double y) {
   const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
@@ -522,15 +540,15 @@ class RacketDetectorImpl final : public RacketDetector {
     d.colour = candidate.colour;
     d.hue_deg = MeanHue(raw, blob);
     if (!dark) {
-      std::vector<float> saturations;
+      CountingMedian<256> saturation;
       for (int y = 0; y < hsv.rows; ++y) {
         const uint8_t* h = hsv.ptr<uint8_t>(y);
         const uint8_t* b = blob.ptr<uint8_t>(y);
         for (int x = 0; x < hsv.cols; x += 2) {
-          if (b[x] != 0) saturations.push_back(h[3 * x + 1]);
+          if (b[x] != 0) saturation.Add(h[3 * x + 1]);
         }
       }
-      d.saturation = Median(&saturations);
+      d.saturation = saturation.Key();
     }
     EdgePoints(colour, blob, outline, *ellipse, motion_px, offset, dark, &d.edge_points);
     // A blob without an edge to fit is no racket (a fragment of the blue table after an exposure
@@ -546,7 +564,7 @@ class RacketDetectorImpl final : public RacketDetector {
                   double blob_area,
                   std::vector<cv::Point>* outline) {
     cv::Mat rotated = hsv.clone();
-    std::vector<float> hue, sat, val;
+    CountingMedian<256> hue, sat, val;
     cv::Point seed(-1, -1);
     double seed_d2 = 1e18;
     const cv::Moments m = cv::moments(blob, true);
@@ -558,9 +576,9 @@ class RacketDetectorImpl final : public RacketDetector {
       for (int x = 0; x < rotated.cols; ++x) {
         p[3 * x] = static_cast<uint8_t>((p[3 * x] + 90) % 180);
         if (b[x] == 0) continue;
-        hue.push_back(p[3 * x]);
-        sat.push_back(p[3 * x + 1]);
-        val.push_back(p[3 * x + 2]);
+        hue.Add(p[3 * x]);
+        sat.Add(p[3 * x + 1]);
+        val.Add(p[3 * x + 2]);
         const double d2 = (x - cx) * (x - cx) + (y - cy) * (y - cy);
         if (d2 < seed_d2) {
           seed_d2 = d2;
@@ -570,9 +588,9 @@ class RacketDetectorImpl final : public RacketDetector {
     }
     if (seed.x < 0) return;
     uint8_t* s = rotated.ptr<uint8_t>(seed.y) + 3 * seed.x;
-    s[0] = static_cast<uint8_t>(Median(&hue));
-    s[1] = static_cast<uint8_t>(Median(&sat));
-    s[2] = static_cast<uint8_t>(Median(&val));
+    s[0] = static_cast<uint8_t>(hue.Key());
+    s[1] = static_cast<uint8_t>(sat.Key());
+    s[2] = static_cast<uint8_t>(val.Key());
     cv::Mat fill(rotated.rows + 2, rotated.cols + 2, CV_8U, cv::Scalar(0));
     const int flags = 4 | cv::FLOODFILL_FIXED_RANGE | cv::FLOODFILL_MASK_ONLY | (255 << 8);
     cv::floodFill(rotated, fill, seed, cv::Scalar(), nullptr,
@@ -612,7 +630,9 @@ class RacketDetectorImpl final : public RacketDetector {
                   bool dark,
                   std::vector<Eigen::Vector2d>* out) const {
     cv::Mat redness(colour.size(), CV_32F);
-    std::vector<float> inside;
+    // The inside's median by counting integer keys: 2R - G - B + 510 for redness (half steps of
+    // -255 .. 255), 765 - B - G - R for darkness (so that the order is the values').
+    CountingMedian<1021> inside;
     for (int y = 0; y < colour.rows; ++y) {
       const uint8_t* c = colour.ptr<uint8_t>(y);
       const uint8_t* b = blob.ptr<uint8_t>(y);
@@ -621,10 +641,16 @@ class RacketDetectorImpl final : public RacketDetector {
         // Redness, or darkness for the black side: both linear in the mix with the outside.
         r[x] = dark ? -(static_cast<float>(c[3 * x]) + c[3 * x + 1] + c[3 * x + 2]) / 3.f
                     : static_cast<float>(c[3 * x + 2]) - 0.5f * (c[3 * x] + c[3 * x + 1]);
-        if (b[x] != 0) inside.push_back(r[x]);
+        if (b[x] != 0) {
+          inside.Add(dark ? 765 - c[3 * x] - c[3 * x + 1] - c[3 * x + 2]
+                          : 2 * c[3 * x + 2] - c[3 * x] - c[3 * x + 1] + 510);
+        }
       }
     }
-    const double inner = Median(&inside);
+    const int key = inside.Key();
+    const double inner = inside.empty() ? 0.0
+                         : dark         ? -static_cast<float>(765 - key) / 3.f
+                                        : static_cast<float>(key - 510) / 2.f;
     const double ca = std::cos(e.angle), sa = std::sin(e.angle);
     const double minor = std::min(e.a, e.b);
     const size_t step =
