@@ -108,7 +108,7 @@ racket:                    # the racket pipeline (server/pipeline/pipeline_confi
     rubber_semi_across_m: 0.0733
     refine: true           # fit the rubber's model to every camera's edge (beyond the paper)
     max_rms_px: 1.5        # a worse fit is no measurement
-    learn_shape: false     # the player's rubber outline learnt from confident poses (the priors' centre; see the README)
+    learn_shape: true      # the player's rubber outline learnt from confident poses (the priors' centre; see the README)
     paper_fallback: true   # the seed paper's matching when the fit is rejected, near the track
   tracker:
     jerk_psd: 1.0e4        # m^2/s^5, the 15-state Kalman filter's process noise (position)

@@ -475,8 +475,13 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
   }
   Eigen::VectorXd residuals;
   if (start_axis) {
+    // The track's axis, unless the outline prefers the blade turned by 90 degrees: a fit that
+    // once took the axes for each other must not hand that on to every later frame.
     const Vector3d n = start.r.col(2);
     start.r << *start_axis, n.cross(*start_axis), n;
+    Pose turned = start;
+    turned.r = start.r * Eigen::AngleAxisd(kPi / 2.0, Vector3d::UnitZ()).toRotationMatrix();
+    if (fit.Cost(turned, &residuals) < fit.Cost(start, &residuals)) start = turned;
   } else {
     // Coarse search of the in-plane angle (the model's ellipse is symmetric under 180 degrees).
     const Matrix3d base = start.r;
@@ -598,10 +603,25 @@ std::optional<RacketPoseEstimate> EstimateRacketPose(const RacketPoseOptions& o,
 void RacketShapeLearner::Add(const RacketPoseEstimate& e, double speed_mps) {
   if (!options_.learn_shape || e.method != RacketPoseMethod::kModelFit || e.black || e.num_cameras < 2) return;
   if (e.rms_px > options_.shape_max_rms_px || !(speed_mps <= options_.shape_max_speed_mps)) return;
+  const size_t memory = static_cast<size_t>(std::max(1, options_.shape_memory));
+  if (scales_.size() < memory) {
+    scales_.push_back(e.scale);
+    aspects_.push_back(e.aspect);
+  } else {
+    scales_[static_cast<size_t>(poses_) % memory] = e.scale;
+    aspects_[static_cast<size_t>(poses_) % memory] = e.aspect;
+  }
   ++poses_;
-  const double w = 1.0 / static_cast<double>(std::min<int64_t>(poses_, options_.shape_memory));
-  scale_ += w * (e.scale - scale_);
-  aspect_ += w * (e.aspect - aspect_);
+  // The medians, not the means: a fit that took the blade's axes for each other (its aspect
+  // near -0.2, the same outline turned by 90 degrees) must not pull the prior towards a round
+  // blade, where the next fits would turn the tip more easily.
+  const auto median = [](std::vector<double> v) {
+    auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+    std::nth_element(v.begin(), mid, v.end());
+    return *mid;
+  };
+  scale_ = median(scales_);
+  aspect_ = median(aspects_);
 }
 
 RacketPoseOptions RacketShapeLearner::Apply(const RacketPoseOptions& options) const {

@@ -78,8 +78,8 @@ struct RacketPoseOptions {
   double aspect_prior = 0.0;
   // The rubber's shape learnt online (RacketShapeLearner): from poses of the coloured face with
   // an RMS of at most shape_max_rms_px and the racket slower than shape_max_speed_mps, used
-  // once shape_min_poses were seen, the mean over the last shape_memory of them.
-  bool learn_shape = false;  // off by default: on `rally` it turned the tip (8.0 deg mean against 1.1)
+  // once shape_min_poses were seen, the median over the last shape_memory of them.
+  bool learn_shape = true;
   int shape_min_poses = 30;
   double shape_max_rms_px = 0.5;
   double shape_max_speed_mps = 1.0;
@@ -189,6 +189,7 @@ class RacketShapeLearner {
  private:
   RacketPoseOptions options_;
   int64_t poses_ = 0;
+  std::vector<double> scales_, aspects_;  // the last shape_memory poses'
   double scale_ = 1.0, aspect_ = 0.0;
 };
 
