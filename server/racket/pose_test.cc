@@ -231,6 +231,27 @@ TEST(RacketPose, PaperMatchingWhenTheFitIsRejected) {
   EXPECT_FALSE(EstimateRacketPose(o, r.views, prior).has_value());
 }
 
+// A track whose tip is off by 90 degrees (a fit that once took the axes for each other) does not
+// hand that on: the fit starts from the axis the outline prefers.
+TEST(RacketPose, TrackedTipTurnedBy90DegreesIsNotHandedOn) {
+  const RenderedViews r = RenderViews();
+  RacketPoseOptions o;
+  o.find_handle = false;  // the axis from the outline and the track alone
+  const Eigen::Vector3d tip = r.truth.tip_direction();
+  RacketPrior prior;
+  prior.position = r.truth.position;
+  prior.normal = r.truth.normal();
+  prior.tip = tip;
+  const auto right = EstimateRacketPose(o, r.views, prior);
+  ASSERT_TRUE(right);
+  EXPECT_GT(std::abs(right->axis.dot(tip)), std::cos(5.0 * std::numbers::pi / 180.0));
+  prior.tip = prior.normal.cross(tip).normalized();  // turned by 90 degrees in the blade's plane
+  const auto turned = EstimateRacketPose(o, r.views, prior);
+  ASSERT_TRUE(turned);
+  EXPECT_GT(std::abs(turned->axis.dot(tip)), std::cos(5.0 * std::numbers::pi / 180.0));
+  EXPECT_NEAR(turned->aspect, right->aspect, 0.01);
+}
+
 // The shape learner: only confident, slow poses of the coloured face from the model fit count;
 // once shape_min_poses are in, the fit's priors are centred on the learnt scale and aspect.
 TEST(RacketPose, ShapeLearntFromConfidentPoses) {
@@ -270,6 +291,33 @@ TEST(RacketPose, ShapeLearntFromConfidentPoses) {
   RacketShapeLearner off(o);
   for (int i = 0; i < 10; ++i) off.Add(e, 0.1);
   EXPECT_DOUBLE_EQ(off.Apply(o).scale_prior, 1.0);
+}
+
+// Fits that took the blade's axes for each other (the outline turned by 90 degrees, an aspect
+// near -0.2) do not move the learnt shape while they are the fewer; the memory forgets the old.
+TEST(RacketPose, LearntShapeIgnoresTurnedFitsAndForgets) {
+  RacketPoseOptions o;
+  o.shape_min_poses = 5;
+  o.shape_memory = 20;
+  RacketShapeLearner learner(o);
+  RacketPoseEstimate e;
+  e.num_cameras = 2;
+  e.rms_px = 0.3;
+  e.scale = 1.02;
+  e.aspect = 0.01;
+  RacketPoseEstimate turned = e;
+  turned.scale = 1.1;
+  turned.aspect = -0.2;
+  for (int i = 0; i < 12; ++i) learner.Add(e, 0.1);
+  for (int i = 0; i < 8; ++i) learner.Add(turned, 0.1);
+  EXPECT_NEAR(learner.aspect(), 0.01, 1e-12);
+  EXPECT_NEAR(learner.scale(), 1.02, 1e-12);
+  // A new racket: after the memory has turned over, its shape.
+  RacketPoseEstimate other = e;
+  other.aspect = 0.05;
+  for (int i = 0; i < 20; ++i) learner.Add(other, 0.1);
+  EXPECT_NEAR(learner.aspect(), 0.05, 1e-12);
+  EXPECT_EQ(learner.poses(), 40);
 }
 
 // A small blade: a tight prior at the model's size pulls the fit towards 88 x 73 mm; centred on
