@@ -122,3 +122,4 @@ stroke:                    # online stroke classification (server/stroke/online.
   gate_threshold: 0.5      # without a ball: classify a swing peak when the gate's p(stroke) >= this
   min_interval_s: 0.5      # never two strokes closer than this (a return swing comes sooner)
   ball_contact_distance_m: 0.5  # a ball leaving within this of the racket triggers at once
+  abstain_below: 0.6       # a stroke whose top probability is lower gets no type (STROKE_TYPE_UNSPECIFIED)

@@ -11,6 +11,10 @@
 #include <fstream>
 #include <iostream>
 #include <optional>
+#include <map>
+#include <numbers>
+#include <random>
+#include <set>
 #include <sstream>
 
 #include "app/app_config.h"
@@ -24,6 +28,7 @@
 #include "eval/scoring.h"
 #include "pipeline/pipeline.h"
 #include "sim/simulator.h"
+#include "sim/stroke.h"
 #include "stroke/mlp.h"
 #include "stroke/online.h"
 #include "stroke/window.h"
@@ -60,7 +65,14 @@ int RunDataset(const std::vector<std::string>& args) {
   parser.Option("out", "FILE.csv", "windows to write (replaced atomically)");
   parser.Option("scenario", "NAME|FILE", "a stroke scenario", "strokes");
   parser.Option("seeds", "N|A-B", "the scenario seeds to render", "1");
-  parser.Option("player", "club|pro", "override the scenario's player profile");
+  parser.Option("player", "STYLE[,STYLE..]|all",
+                "override the scenario's player profile: one style, a list (each seed rendered for each), or all of "
+                "them (club, pro, junior, tall, penhold, lefty, looper, compact, veteran)");
+  parser.Flag("truth",
+              "instead of rendering, take the scene's true racket poses at the frame times, with noise "
+              "(--pose-noise-mm, --pose-noise-deg): fast, for many styles");
+  parser.Option("pose-noise-mm", "MM", "with --truth: the position noise's sigma per pose", "1.0");
+  parser.Option("pose-noise-deg", "DEG", "with --truth: the normal's noise sigma per pose", "0.5");
   parser.Option("config", "FILE", "server config whose `racket` section sets the pipeline");
   parser.Option("poses-in", "DIR",
                 "instead of rendering, read each seed's poses from DIR/seed_N.csv (written by --poses-out)");
@@ -82,11 +94,16 @@ int RunDataset(const std::vector<std::string>& args) {
     options = config->pipeline;
   }
   options.stroke.enabled = false;  // the windows come from the racket's track alone
-  const stroke::WindowOptions window;
+  // The 6D window and the contact's quantities (stroke/contact.h), so that every feature set
+  // can be trained from one file.
+  stroke::WindowOptions window;
+  window.features = stroke::WindowFeatures::kPoseContact;
+  const int pose_values = window.samples * stroke::ValuesPerSample(window.features);
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   std::ostringstream out;
   out << "seed,stroke,type,player,kind";
-  for (int i = 0; i < window.size(); ++i) out << ",v" << i;
+  for (int i = 0; i < pose_values; ++i) out << ",v" << i;
+  for (int i = 0; i < stroke::kContactFeatures; ++i) out << ",c" << i;
   out << "\n";
   size_t written = 0, skipped = 0, peaks = 0, peaks_at_contact = 0;
   std::array<size_t, kTypes> per_type{};
@@ -103,22 +120,68 @@ int RunDataset(const std::vector<std::string>& args) {
   Result<sim::SimulatorOptions> loaded = sim::LoadScenario(parser.Get("scenario"));
   if (!loaded.ok()) return parser.BadInput(loaded.status().message());
   if (auto exit = ApplyScenarioOverrides(parser, &*loaded)) return *exit;
-  if (parser.Has("player")) loaded->scene.player = parser.Get("player");
-  for (uint64_t seed = first; seed <= last; ++seed) {
+  std::vector<std::string> players;
+  if (!parser.Has("player")) {
+    players.push_back(loaded->scene.player);
+  } else if (parser.Get("player") == "all") {
+    players = sim::PlayerStyleNames();
+  } else {
+    std::stringstream list(parser.Get("player"));
+    for (std::string name; std::getline(list, name, ',');) {
+      if (!sim::MakePlayerProfile(name).ok()) return parser.BadInput(sim::MakePlayerProfile(name).status().message());
+      players.push_back(name);
+    }
+  }
+  const bool truth = parser.IsSet("truth");
+  double noise_mm = 0.0, noise_deg = 0.0;
+  if (!ParseDouble(parser.Get("pose-noise-mm"), &noise_mm) || noise_mm < 0.0) {
+    return parser.BadInput("--pose-noise-mm: expected a number >= 0, got '" + parser.Get("pose-noise-mm") + "'");
+  }
+  if (!ParseDouble(parser.Get("pose-noise-deg"), &noise_deg) || noise_deg < 0.0) {
+    return parser.BadInput("--pose-noise-deg: expected a number >= 0, got '" + parser.Get("pose-noise-deg") + "'");
+  }
+  if (truth && parser.Has("poses-in")) return parser.BadInput("--truth and --poses-in exclude each other");
+  const uint64_t runs = (last - first + 1) * players.size();
+  for (uint64_t run = 0; run < runs; ++run) {
+    const uint64_t seed = first + run / players.size();
     sim::SimulatorOptions scenario = *loaded;
     scenario.scene.seed = seed;
+    scenario.scene.player = players[run % players.size()];
     Result<std::unique_ptr<sim::Simulator>> simulator = sim::Simulator::Create(scenario);
     if (!simulator.ok()) return parser.BadInput(simulator.status().ToString());
     const sim::Simulator& sim = **simulator;
     if (sim.scene().strokes().empty()) return parser.BadInput("scenario '" + parser.Get("scenario") + "' has no strokes");
     std::vector<stroke::PoseSample> poses;
     if (parser.Has("poses-in")) {
-      Result<std::vector<stroke::PoseSample>> read = ReadPoseCsv(StrCat(parser.Get("poses-in"), "/seed_", seed, ".csv"));
+      Result<std::vector<stroke::PoseSample>> read = ReadPoseCsv(
+          players.size() > 1 ? StrCat(parser.Get("poses-in"), "/", scenario.scene.player, "_seed_", seed, ".csv")
+                             : StrCat(parser.Get("poses-in"), "/seed_", seed, ".csv"));
       if (!read.ok()) return parser.BadInput(read.status().ToString());
       poses = std::move(*read);
     }
+    if (truth) {
+      // The true poses at mid-exposure of cam0's frames, with white noise.
+      std::mt19937_64 rng(seed * 7919 + run);
+      std::normal_distribution<double> noise(0.0, 1.0);
+      const double half_exposure = 0.5 * sim.rig().cameras.front().exposure_s;
+      for (uint64_t k = 0; k < sim.num_frames(); ++k) {
+        const std::optional<double> end = sim.ExposureEnd(0, k);
+        if (!end) continue;
+        const double t = *end - half_exposure;
+        const sim::SceneSample sample = sim.scene().At(t);
+        if (!sample.racket) continue;
+        stroke::PoseSample pose;
+        pose.timestamp_ns = scenario.start_time_ns + SecondsToNanos(t);
+        pose.position = sample.racket->position +
+                        1e-3 * noise_mm * Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+        const Eigen::Vector3d tilt = noise_deg * std::numbers::pi / 180.0 *
+                                     Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+        pose.normal = (sample.racket->normal() + tilt.cross(sample.racket->normal())).normalized();
+        if (poses.empty() || pose.timestamp_ns > poses.back().timestamp_ns) poses.push_back(pose);
+      }
+    }
     std::unique_ptr<Pipeline> pipeline;
-    if (!parser.Has("poses-in")) {
+    if (!parser.Has("poses-in") && !truth) {
       Result<std::unique_ptr<Pipeline>> created = Pipeline::Create(options, sim.rig());
       if (!created.ok()) return parser.BadInput(created.status().ToString());
       pipeline = std::move(*created);
@@ -138,15 +201,16 @@ int RunDataset(const std::vector<std::string>& args) {
         poses.push_back({result->racket->timestamp_ns, result->racket->position, result->racket->normal});
       }
       if (tty && (k % 50 == 49 || k + 1 == frames)) {
-        std::fprintf(stderr, "\rstrokes dataset: seed %llu (%llu of %llu), frame %llu/%llu   ",
-                     static_cast<unsigned long long>(seed), static_cast<unsigned long long>(seed - first + 1),
-                     static_cast<unsigned long long>(last - first + 1), static_cast<unsigned long long>(k + 1),
+        std::fprintf(stderr, "\rstrokes dataset: %s seed %llu (%llu of %llu), frame %llu/%llu   ",
+                     scenario.scene.player.c_str(), static_cast<unsigned long long>(seed), static_cast<unsigned long long>(run + 1),
+                     static_cast<unsigned long long>(runs), static_cast<unsigned long long>(k + 1),
                      static_cast<unsigned long long>(frames));
       }
     }
     if (parser.Has("poses-out")) {
       const std::string csv = FormatPoseCsv(poses);
-      const std::string path = StrCat(parser.Get("poses-out"), "/seed_", seed, ".csv");
+      const std::string path = players.size() > 1 ? StrCat(parser.Get("poses-out"), "/", scenario.scene.player, "_seed_", seed, ".csv")
+                                                  : StrCat(parser.Get("poses-out"), "/seed_", seed, ".csv");
       std::error_code ignored;
       std::filesystem::create_directories(parser.Get("poses-out"), ignored);
       const Status saved = WriteFileAtomically(path, csv);
@@ -199,19 +263,21 @@ int RunDataset(const std::vector<std::string>& args) {
 struct Windows {
   Eigen::MatrixXf x;  // inputs x n
   std::vector<int> labels;  // 0..4
-  std::vector<std::string> names;  // per window: "FILE:LINE (seed S, stroke K)"
+  std::vector<std::string> names;  // per window: "FILE:LINE (STYLE seed S, stroke K)"
+  std::vector<std::string> players;  // per window: the player's style
 };
 
 // Reads the CSVs of `strokes dataset`, keeping the values of `features`: the contact windows
 // labelled by type (0..4), or with `gate` the swing-peak windows labelled 1 at a contact, else 0.
 // Errors name the file and line.
 Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::WindowFeatures features, bool gate) {
-  const stroke::WindowOptions full;  // the file holds the 6D window
+  const stroke::WindowOptions full;  // the file holds the 6D window, and since issue 27 the contact's
   stroke::WindowOptions chosen = full;
   chosen.features = features;
+  const bool wants_contact = features == stroke::WindowFeatures::kPoseContact || features == stroke::WindowFeatures::kContact;
   std::vector<std::vector<float>> rows;
   std::vector<int> labels;
-  std::vector<std::string> names;
+  std::vector<std::string> names, players;
   for (const std::string& path : paths) {
     Result<std::string> text = ReadFileToString(path);
     if (!text.ok()) return text.status();
@@ -219,6 +285,7 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
     std::string line;
     int number = 0;
     size_t lead = 5;  // seed,stroke,type,player,kind; files before the kind column have 4
+    size_t contact_columns = 0;  // c0..c7 after the window, since issue 27
     while (std::getline(in, line)) {
       ++number;
       if (number == 1) {
@@ -229,12 +296,18 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
         } else {
           return Status::Invalid(StrCat(path, ":1: not a strokes dataset (header seed,stroke,type,player,kind,v0..)"));
         }
+        if (line.find(",c0") != std::string::npos) contact_columns = stroke::kContactFeatures;
+        if (wants_contact && contact_columns == 0) {
+          return Status::Invalid(StrCat(path, ":1: no contact columns (c0..c7): written before `strokes dataset` had "
+                                              "them; --features ", stroke::WindowFeaturesName(features), " needs them"));
+        }
         continue;
       }
       if (line.empty()) continue;
       const std::vector<std::string> cells = SplitCsvLine(line);
-      if (cells.size() != lead + static_cast<size_t>(full.size())) {
-        return Status::Invalid(StrCat(path, ":", number, ": ", cells.size(), " columns, expected ", lead + full.size()));
+      if (cells.size() != lead + static_cast<size_t>(full.size()) + contact_columns) {
+        return Status::Invalid(StrCat(path, ":", number, ": ", cells.size(), " columns, expected ",
+                                      lead + full.size() + contact_columns));
       }
       const std::string kind = lead == 5 ? cells[4] : "contact";
       if (kind != "contact" && kind != "peak") {
@@ -258,12 +331,25 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
           return Status::Invalid(StrCat(path, ":", number, ": v", i, " '", c, "' is not a number"));
         }
         const int sample = i / 6, component = i % 6;
-        if (features == stroke::WindowFeatures::kPose) values[static_cast<size_t>(i)] = v;
+        if (features == stroke::WindowFeatures::kPose || features == stroke::WindowFeatures::kPoseContact) values[static_cast<size_t>(i)] = v;
         else if (features == stroke::WindowFeatures::kPosition && component < 3) values[static_cast<size_t>(sample * k + component)] = v;
         else if (features == stroke::WindowFeatures::kOrientation && component >= 3) values[static_cast<size_t>(sample * k + component - 3)] = v;
       }
+      if (wants_contact) {
+        const size_t base = static_cast<size_t>(chosen.size() - stroke::kContactFeatures);
+        for (int i = 0; i < stroke::kContactFeatures; ++i) {
+          char* stop = nullptr;
+          const std::string& c = cells[lead + static_cast<size_t>(full.size() + i)];
+          const float v = std::strtof(c.c_str(), &stop);
+          if (c.empty() || *stop != '\0' || !std::isfinite(v)) {
+            return Status::Invalid(StrCat(path, ":", number, ": c", i, " '", c, "' is not a number"));
+          }
+          values[base + static_cast<size_t>(i)] = v;
+        }
+      }
       rows.push_back(std::move(values));
-      names.push_back(StrCat(path, ":", number, " (seed ", cells[0], ", stroke ", cells[1], ")"));
+      names.push_back(StrCat(path, ":", number, " (", cells[3], " seed ", cells[0], ", stroke ", cells[1], ")"));
+      players.push_back(cells[3]);
       labels.push_back(gate ? (type > 0 ? 1 : 0) : type - 1);
     }
   }
@@ -275,13 +361,15 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
   }
   w.labels = std::move(labels);
   w.names = std::move(names);
+  w.players = std::move(players);
   return w;
 }
 
 // --features; the exit code on a bad value.
 std::optional<int> FeaturesArg(const ArgParser& parser, stroke::WindowFeatures* features) {
   if (stroke::ParseWindowFeatures(parser.Get("features"), features)) return std::nullopt;
-  return parser.BadInput("--features: expected pose | position | orientation, got '" + parser.Get("features") + "'");
+  return parser.BadInput("--features: expected pose | position | orientation | pose+contact | contact, got '" +
+                         parser.Get("features") + "'");
 }
 
 const char* const kGateLabels[2] = {"NO_STROKE", "STROKE"};
@@ -309,6 +397,65 @@ std::vector<std::string> Split(const std::string& text) {
   return out;
 }
 
+// Per style (the dataset's player column): windows, accuracy of the decided ones, abstentions
+// (top probability under `abstain_below`), correct of all, and the confusion with a column for
+// the abstained.
+struct StyleScore {
+  int windows = 0, decided = 0, correct = 0, abstained = 0;
+  Eigen::MatrixXi confusion;  // classes x (classes + 1): the last column abstained
+};
+
+std::map<std::string, StyleScore> ScoreByStyle(const stroke::Mlp& model, const Windows& data, double abstain_below,
+                                               const std::vector<size_t>* only = nullptr) {
+  const int classes = model.shape().classes;
+  std::map<std::string, StyleScore> out;
+  const Eigen::MatrixXf p = model.PredictBatch(data.x);
+  const auto score = [&](size_t j) {
+    StyleScore& s = out[data.players[j]];
+    if (s.confusion.size() == 0) s.confusion = Eigen::MatrixXi::Zero(classes, classes + 1);
+    Eigen::Index best = 0;
+    const float top = p.col(static_cast<Eigen::Index>(j)).maxCoeff(&best);
+    const int truth = data.labels[j];
+    ++s.windows;
+    if (top < abstain_below) {
+      ++s.abstained;
+      ++s.confusion(truth, classes);
+      return;
+    }
+    ++s.decided;
+    ++s.confusion(truth, best);
+    if (best == truth) ++s.correct;
+  };
+  if (only) {
+    for (size_t j : *only) score(j);
+  } else {
+    for (size_t j = 0; j < data.labels.size(); ++j) score(j);
+  }
+  return out;
+}
+
+void PrintStyleRow(const std::string& style, const StyleScore& s) {
+  std::printf("%-10s %7d %9.2f %% %8.2f %% %9.2f %%\n", style.c_str(), s.windows,
+              s.decided > 0 ? 100.0 * s.correct / s.decided : 0.0, 100.0 * s.abstained / std::max(1, s.windows),
+              100.0 * s.correct / std::max(1, s.windows));
+}
+
+void PrintByStyle(const stroke::Mlp& model, const Windows& data, double abstain_below, bool gate) {
+  const std::map<std::string, StyleScore> styles = ScoreByStyle(model, data, abstain_below);
+  std::printf("\nby style (abstaining below p %.2f):\n%-10s %7s %11s %10s %11s\n", abstain_below, "style", "windows",
+              "accuracy", "abstained", "correct");
+  for (const auto& [style, s] : styles) PrintStyleRow(style, s);
+  if (gate || styles.size() < 2) return;
+  for (const auto& [style, s] : styles) {
+    std::printf("\n%s (rows true; columns predicted, then abstained):\n", style.c_str());
+    for (int r = 0; r < s.confusion.rows(); ++r) {
+      std::printf("  %-12s", TypeLabel(r));
+      for (int c = 0; c < s.confusion.cols(); ++c) std::printf(" %5d", s.confusion(r, c));
+      std::printf("\n");
+    }
+  }
+}
+
 int RunTrain(const std::vector<std::string>& args) {
   ArgParser parser("strokes train",
                    "Train the stroke classifier (MLP inputs-128-5, Adam, dropout 0.2, 80/20 split) on windows "
@@ -318,7 +465,8 @@ int RunTrain(const std::vector<std::string>& args) {
   parser.Flag("gate", "train the gate instead of the classifier");
   parser.Option("data", "FILE.csv[,FILE.csv...]", "windows to train on");
   parser.Option("out", "MODEL", "model file to write (replaced atomically)");
-  parser.Option("features", "pose|position|orientation", "the window's values (Table 2)", "pose");
+  parser.Option("features", "pose|position|orientation|pose+contact|contact",
+                "the window's values (Table 2), with or without the contact's quantities (stroke/contact.h)", "pose+contact");
   parser.Option("epochs", "N", "training epochs", "60");
   parser.Option("hidden", "N", "hidden units (default: 128, the gate 32)");
   parser.Option("seed", "N", "split, initialisation, shuffling and dropout seed", "1");
@@ -376,16 +524,27 @@ int RunTest(const std::vector<std::string>& args) {
   parser.Flag("gate", "test a gate (from `strokes train --gate`) on the swing-peak windows");
   parser.Flag("errors", "also list the windows classified wrongly, with the probabilities");
   parser.Option("plot", "FILE.png", "also draw the confusion matrix (the classifier's five types)");
-  parser.Option("features", "pose|position|orientation", "the window's values the model was trained on", "pose");
+  parser.Option("features", "pose|position|orientation|pose+contact|contact",
+                "the window's values the model was trained on (default: from the model's inputs)");
+  parser.Option("abstain-below", "P", "the classifier abstains below this top probability (stroke.abstain_below)", "0.6");
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("data") || !parser.Has("model")) return parser.BadInput("--data and --model are required");
-  stroke::WindowFeatures features;
-  if (auto exit = FeaturesArg(parser, &features)) return *exit;
-  const bool gate = parser.IsSet("gate");
-  Result<Windows> data = ReadWindows(Split(parser.Get("data")), features, gate);
-  if (!data.ok()) return parser.BadInput(data.status().ToString());
   Result<stroke::Mlp> model = stroke::Mlp::Load(parser.Get("model"));
   if (!model.ok()) return parser.BadInput(model.status().ToString());
+  stroke::WindowFeatures features = stroke::WindowFeatures::kPose;
+  if (parser.Has("features")) {
+    if (auto exit = FeaturesArg(parser, &features)) return *exit;
+  } else if (const auto inferred = stroke::WindowOptions{}.FeaturesFor(model->shape().inputs)) {
+    features = *inferred;
+  }
+  double abstain_below = 0.0;
+  if (!ParseDouble(parser.Get("abstain-below"), &abstain_below) || abstain_below < 0.0 || abstain_below > 1.0) {
+    return parser.BadInput("--abstain-below: expected a probability in [0, 1], got '" + parser.Get("abstain-below") + "'");
+  }
+  const bool gate = parser.IsSet("gate");
+  if (gate) abstain_below = 0.0;
+  Result<Windows> data = ReadWindows(Split(parser.Get("data")), features, gate);
+  if (!data.ok()) return parser.BadInput(data.status().ToString());
   const int classes = gate ? 2 : kTypes;
   if (model->shape().inputs != data->x.rows() || model->shape().classes != classes) {
     return parser.BadInput(StrCat(parser.Get("model"), ": model has ", model->shape().ToString(), ", expected ",
@@ -395,6 +554,7 @@ int RunTest(const std::vector<std::string>& args) {
   if (!e.ok()) return parser.BadInput(e.status().ToString());
   std::printf("accuracy %.2f %% on %lld windows\n", 100.0 * e->accuracy, static_cast<long long>(data->x.cols()));
   PrintConfusion(e->confusion);
+  PrintByStyle(*model, *data, abstain_below, gate);
   if (parser.Has("plot") && !gate) {
     StrokeScore score;
     for (int r = 0; r < kTypes; ++r) {
@@ -419,14 +579,84 @@ int RunTest(const std::vector<std::string>& args) {
   return kExitOk;
 }
 
+// Leave one style out: for each style in the data, train on the others' windows and score the
+// held-out one.
+int RunLoso(const std::vector<std::string>& args) {
+  ArgParser parser("strokes loso",
+                   "Leave-one-style-out validation: for each player style in the windows of `strokes dataset`, "
+                   "train the classifier (or with --gate the gate) on the other styles and score the held-out "
+                   "one; prints a table (accuracy of the decided windows, abstentions, correct of all).");
+  parser.Flag("gate", "the gate instead of the classifier");
+  parser.Option("data", "FILE.csv[,FILE.csv...]", "windows of several styles");
+  parser.Option("features", "pose|position|orientation|pose+contact|contact", "the inputs", "pose+contact");
+  parser.Option("epochs", "N", "training epochs", "60");
+  parser.Option("seed", "N", "split, initialisation, shuffling and dropout seed", "1");
+  parser.Option("abstain-below", "P", "the classifier abstains below this top probability", "0.6");
+  if (auto exit = parser.Parse(args)) return *exit;
+  if (!parser.Has("data")) return parser.BadInput("--data is required");
+  stroke::WindowFeatures features;
+  if (auto exit = FeaturesArg(parser, &features)) return *exit;
+  stroke::TrainOptions options;
+  char* end = nullptr;
+  options.epochs = static_cast<int>(std::strtol(parser.Get("epochs").c_str(), &end, 10));
+  if (*end != '\0' || options.epochs < 1) return parser.BadInput("--epochs: expected a positive integer");
+  options.seed = std::strtoull(parser.Get("seed").c_str(), &end, 10);
+  if (*end != '\0') return parser.BadInput("--seed: expected an integer >= 0");
+  double abstain_below = 0.0;
+  if (!ParseDouble(parser.Get("abstain-below"), &abstain_below) || abstain_below < 0.0 || abstain_below > 1.0) {
+    return parser.BadInput("--abstain-below: expected a probability in [0, 1], got '" + parser.Get("abstain-below") + "'");
+  }
+  const bool gate = parser.IsSet("gate");
+  if (gate) abstain_below = 0.0;
+  Result<Windows> data = ReadWindows(Split(parser.Get("data")), features, gate);
+  if (!data.ok()) return parser.BadInput(data.status().ToString());
+  const std::set<std::string> styles(data->players.begin(), data->players.end());
+  if (styles.size() < 2) return parser.BadInput("the data has one style only: nothing to leave out");
+  stroke::MlpShape shape;
+  shape.inputs = static_cast<int>(data->x.rows());
+  if (gate) {
+    shape.hidden = 32;
+    shape.classes = 2;
+  }
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  std::printf("leave one style out (%s, %s, abstaining below p %.2f):\n%-10s %7s %11s %10s %11s\n",
+              gate ? "the gate" : "the classifier", stroke::WindowFeaturesName(features), abstain_below, "held out",
+              "windows", "accuracy", "abstained", "correct");
+  StyleScore total;
+  for (const std::string& style : styles) {
+    std::vector<size_t> train, test;
+    for (size_t j = 0; j < data->players.size(); ++j) (data->players[j] == style ? test : train).push_back(j);
+    Eigen::MatrixXf x(data->x.rows(), static_cast<Eigen::Index>(train.size()));
+    std::vector<int> labels;
+    for (size_t i = 0; i < train.size(); ++i) {
+      x.col(static_cast<Eigen::Index>(i)) = data->x.col(static_cast<Eigen::Index>(train[i]));
+      labels.push_back(data->labels[train[i]]);
+    }
+    Result<stroke::TrainedMlp> trained = stroke::Train(shape, options, x, labels, [&](int epoch, int epochs, double, double) {
+      if (tty) std::fprintf(stderr, "\rstrokes loso: without %s, epoch %d/%d   ", style.c_str(), epoch, epochs);
+    });
+    if (tty) std::fprintf(stderr, "\r%60s\r", "");
+    if (!trained.ok()) return parser.BadInput(StrCat("without ", style, ": ", trained.status().ToString()));
+    const StyleScore s = ScoreByStyle(trained->model, *data, abstain_below, &test).at(style);
+    PrintStyleRow(style, s);
+    total.windows += s.windows;
+    total.decided += s.decided;
+    total.correct += s.correct;
+    total.abstained += s.abstained;
+  }
+  PrintStyleRow("all", total);
+  return kExitOk;
+}
+
 }  // namespace
 
 int RunStrokes(const std::vector<std::string>& args) {
   static const char* kUsage =
-      "usage: ttvision strokes dataset|train|test [options]   (each prints --help)\n"
+      "usage: ttvision strokes dataset|train|test|loso [options]   (each prints --help)\n"
       "  dataset  labelled pose windows from rendered strokes through the racket pipeline\n"
       "  train    train the stroke classifier on them\n"
-      "  test     a model's accuracy and confusion matrix on them\n";
+      "  test     a model's accuracy and confusion matrix on them, per style\n"
+      "  loso     leave-one-style-out validation\n";
   if (args.empty() || args[0] == "--help" || args[0] == "-h") {
     std::cout << kUsage;
     return args.empty() ? kExitBadInput : kExitOk;
@@ -435,7 +665,8 @@ int RunStrokes(const std::vector<std::string>& args) {
   if (args[0] == "dataset") return RunDataset(rest);
   if (args[0] == "train") return RunTrain(rest);
   if (args[0] == "test") return RunTest(rest);
-  std::cerr << "ttvision strokes: unknown subcommand '" << args[0] << "' (dataset | train | test)\n";
+  if (args[0] == "loso") return RunLoso(rest);
+  std::cerr << "ttvision strokes: unknown subcommand '" << args[0] << "' (dataset | train | test | loso)\n";
   return kExitBadInput;
 }
 

@@ -19,6 +19,21 @@ void ToMessage(const stroke::StrokeEvent& event, ttvision::v1::StrokeEvent* mess
                                                                             : ttvision::v1::STROKE_TRIGGER_PEAK_SPEED);
   message->set_stroke_id(event.stroke_id);
   message->set_racket_speed(event.racket_speed_mps);
+  message->clear_contact();
+  if (event.contact) {
+    const stroke::ContactQuantities& q = *event.contact;
+    ttvision::v1::StrokeContact* c = message->mutable_contact();
+    c->set_speed(q.speed_mps);
+    c->set_forward_speed(q.forward_mps);
+    c->set_lateral_speed(q.lateral_mps);
+    c->set_vertical_speed(q.vertical_mps);
+    c->set_direction_azimuth_deg(q.direction_azimuth_deg);
+    c->set_direction_elevation_deg(q.direction_elevation_deg);
+    c->set_face_angle_deg(q.face_angle_deg);
+    c->set_face_azimuth_deg(q.face_azimuth_deg);
+    c->set_face_turn_rate_dps(q.face_turn_rate_dps);
+    c->set_roll_rate_dps(q.roll_rate_dps);
+  }
 }
 
 namespace {

@@ -201,6 +201,7 @@ void ReadStrokeStageOptions(ConfigSection section, const std::string& base_dir, 
   section.Get("min_interval_s", &c.min_interval_s);
   section.Get("ball_min_vx_mps", &c.ball_min_vx_mps);
   section.Get("ball_contact_distance_m", &c.ball_contact_distance_m);
+  section.Get("abstain_below", &c.abstain_below);
   ConfigSection w = section.Section("swing");
   w.Get("speed_span", &c.swing.speed_span);
   w.Get("rest_speed_mps", &c.swing.rest_speed_mps);

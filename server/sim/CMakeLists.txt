@@ -1,7 +1,7 @@
 ttv_add_library(NAME sim
   SRCS ball_world.cc live_simulator.cc racket_look.cc renderer.cc rig_presets.cc scene.cc scene_board.cc simulator.cc
        stroke.cc
-  DEPS ttv_core opencv_core
+  DEPS ttv_core ttv_stroke opencv_core
   PRIVATE_DEPS opencv_imgproc opencv_imgcodecs opencv_videoio opencv_aruco)
 
 ttv_add_test(NAME sim_tests SRCS ball_world_test.cc live_simulator_test.cc renderer_test.cc

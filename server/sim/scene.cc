@@ -235,7 +235,7 @@ void Scene::BuildRally(bool with_ball, bool with_strokes) {
     if (!with_ball) {
       // Shadow strokes: no ball, the contact is the swing's peak speed.
       Stroke stroke = PlanStroke(type, player_, 0.0, Eigen::Vector3d::Zero(), rng);
-      MoveStroke(&stroke, TypicalContactPoint(rng, stroke.left_handed));
+      MoveStroke(&stroke, TypicalContactPoint(rng, stroke.left_handed) + stroke.contact_offset);
       stroke.contact_time_s = previous_end + (stroke.contact_time_s - stroke.start_time_s()) +
                               Uniform(rng, 0.15, 0.5);
       if (stroke.end_time_s() > options_.duration_s) break;

@@ -48,7 +48,7 @@ struct SceneOptions {
   ScenarioType type = ScenarioType::kRally;
   double duration_s = 10.0;
   uint64_t seed = 1;
-  std::string player = "club";                // club | pro
+  std::string player = "club";                // a style of PlayerStyleNames (sim/stroke.h)
   std::vector<StrokeType> stroke_types;       // empty: all five, balanced
   BallWorldOptions physics;
   ContactOptions rubber{0.80, 0.60};          // racket rubber: restitution, friction

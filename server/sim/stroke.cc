@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "stroke/contact.h"
+
 namespace ttv::sim {
 namespace {
 
@@ -78,7 +80,118 @@ Result<PlayerProfile> MakePlayerProfile(const std::string& name) {
     p.ready_jitter_m = 0.12;
     return p;
   }
-  return Status::BadField("player", StrCat("unknown player profile \"", name, "\" (club | pro)"));
+  p.widened = true;
+  if (name == "junior") {  // small, quick and short
+    p.left_handed_fraction = 0.2;
+    p.penhold_fraction = 0.2;
+    p.body_scale_min = 0.75;
+    p.body_scale_max = 0.85;
+    p.speed_min_mps = 2.5;
+    p.speed_max_mps = 5.0;
+    p.backswing_min_m = 0.15;
+    p.backswing_max_m = 0.3;
+    p.follow_min_m = 0.12;
+    p.follow_max_m = 0.3;
+    p.tempo_min = 1.1;
+    p.tempo_max = 1.3;
+    p.direction_jitter_rad = 0.18;
+    p.arc_min_per_m = 0.0;
+    p.arc_max_per_m = 0.4;
+    p.contact_dz_min_m = -0.1;
+    p.contact_dz_max_m = 0.0;
+    return p;
+  }
+  if (name == "tall") {  // long levers, slow tempo
+    p.body_scale_min = 1.15;
+    p.body_scale_max = 1.3;
+    p.speed_min_mps = 4.0;
+    p.speed_max_mps = 8.0;
+    p.backswing_min_m = 0.4;
+    p.backswing_max_m = 0.7;
+    p.follow_min_m = 0.35;
+    p.follow_max_m = 0.6;
+    p.tempo_min = 0.8;
+    p.tempo_max = 0.95;
+    p.contact_dz_min_m = 0.0;
+    p.contact_dz_max_m = 0.15;
+    p.contact_dx_min_m = -0.3;
+    p.contact_dx_max_m = 0.0;
+    return p;
+  }
+  if (name == "penhold") {  // all penhold, wristy
+    p.penhold_fraction = 1.0;
+    p.left_handed_fraction = 0.1;
+    p.backswing_min_m = 0.2;
+    p.backswing_max_m = 0.4;
+    p.arc_min_per_m = 0.2;
+    p.arc_max_per_m = 0.6;
+    p.roll_min_per_m = -0.6;
+    p.roll_max_per_m = 0.6;
+    p.face_turn_min_per_m = 0.4;
+    p.face_turn_max_per_m = 0.8;
+    return p;
+  }
+  if (name == "lefty") {  // left-handed shakehand
+    p.left_handed_fraction = 1.0;
+    p.penhold_fraction = 0.1;
+    p.speed_min_mps = 3.5;
+    p.speed_max_mps = 8.0;
+    p.contact_dx_min_m = -0.15;
+    p.contact_dx_max_m = 0.15;
+    return p;
+  }
+  if (name == "looper") {  // big curved swings with a looping back-swing
+    p.speed_min_mps = 5.0;
+    p.speed_max_mps = 9.0;
+    p.backswing_min_m = 0.35;
+    p.backswing_max_m = 0.6;
+    p.arc_min_per_m = 0.3;
+    p.arc_max_per_m = 0.8;
+    p.loop_min_m = 0.08;
+    p.loop_max_m = 0.2;
+    p.face_turn_min_per_m = 0.5;
+    p.face_turn_max_per_m = 0.9;
+    p.contact_dx_min_m = -0.35;
+    p.contact_dx_max_m = -0.1;
+    return p;
+  }
+  if (name == "compact") {  // short, fast, close to the table
+    p.speed_min_mps = 3.0;
+    p.speed_max_mps = 6.0;
+    p.backswing_min_m = 0.12;
+    p.backswing_max_m = 0.25;
+    p.follow_min_m = 0.1;
+    p.follow_max_m = 0.22;
+    p.tempo_min = 1.2;
+    p.tempo_max = 1.5;
+    p.arc_min_per_m = -0.2;
+    p.arc_max_per_m = 0.2;
+    p.contact_dx_min_m = 0.1;
+    p.contact_dx_max_m = 0.25;
+    return p;
+  }
+  if (name == "veteran") {  // slow, loose technique
+    p.speed_min_mps = 2.0;
+    p.speed_max_mps = 4.5;
+    p.tempo_min = 0.75;
+    p.tempo_max = 0.9;
+    p.direction_jitter_rad = 0.2;
+    p.face_jitter_rad = 0.18;
+    p.tremor_m = 0.003;
+    p.arc_min_per_m = -0.2;
+    p.arc_max_per_m = 0.3;
+    p.contact_dz_min_m = -0.05;
+    p.contact_dz_max_m = 0.1;
+    return p;
+  }
+  std::string known;
+  for (const std::string& style : PlayerStyleNames()) known += (known.empty() ? "" : " | ") + style;
+  return Status::BadField("player", StrCat("unknown player profile \"", name, "\" (", known, ")"));
+}
+
+const std::vector<std::string>& PlayerStyleNames() {
+  static const std::vector<std::string> kNames = {"club", "pro", "junior", "tall", "penhold", "lefty", "looper", "compact", "veteran"};
+  return kNames;
 }
 
 Eigen::Vector3d TypicalContactPoint(std::mt19937_64& rng, bool left_handed) {
@@ -93,6 +206,7 @@ Stroke PlanStroke(StrokeType type,
                   std::mt19937_64& rng) {
   Stroke s;
   s.type = type;
+  s.planned = type;
   s.left_handed = Uniform(rng, 0.0, 1.0) < player.left_handed_fraction;
   s.grip = Uniform(rng, 0.0, 1.0) < player.penhold_fraction ? Grip::kPenhold : Grip::kShakehand;
   s.contact_time_s = contact_time_s;
@@ -144,6 +258,28 @@ Stroke PlanStroke(StrokeType type,
                                          Uniform(rng, -0.5, 0.5));
   s.tremor_phase = {Uniform(rng, 0, 2 * M_PI), Uniform(rng, 0, 2 * M_PI), Uniform(rng, 0, 2 * M_PI)};
   s.tremor_m = player.tremor_m;
+  if (player.widened) {
+    const double body = Uniform(rng, player.body_scale_min, player.body_scale_max);
+    const double tempo = Uniform(rng, player.tempo_min, player.tempo_max);
+    s.backswing_m *= body;
+    s.follow_m *= body;
+    s.ready_position = contact_position + body * (s.ready_position - contact_position);
+    s.backswing_duration_s /= tempo;
+    s.return_duration_s /= tempo;
+    s.arc_per_m = Uniform(rng, player.arc_min_per_m, player.arc_max_per_m);
+    s.face_turn_per_m = Uniform(rng, player.face_turn_min_per_m, player.face_turn_max_per_m);
+    s.roll_per_m = Uniform(rng, player.roll_min_per_m, player.roll_max_per_m);
+    s.loop_m = Uniform(rng, player.loop_min_m, player.loop_max_m);
+    // The loop bulges away from the swing's plane side: down for a rising swing, up else.
+    const Eigen::Vector3d side = s.direction.unitOrthogonal();
+    s.loop_axis = Eigen::Vector3d(0.0, 0.0, s.direction.z() > 0.3 ? -1.0 : 1.0) + 0.5 * side;
+    s.loop_axis = (s.loop_axis - s.loop_axis.dot(s.direction) * s.direction).normalized();
+    s.contact_offset = {Uniform(rng, player.contact_dx_min_m, player.contact_dx_max_m), 0.0,
+                        Uniform(rng, player.contact_dz_min_m, player.contact_dz_max_m)};
+  }
+  // The label by definition, from the motion at the contact.
+  const int defined = stroke::DefinedStrokeType(stroke::ContactOptions{}, s.direction * s.speed_mps);
+  if (defined != 0) s.type = static_cast<StrokeType>(defined);
   return s;
 }
 
@@ -173,11 +309,17 @@ Eigen::Vector3d PathPoint(const Stroke& s, double u) {
 
 Eigen::Quaterniond PathOrientation(const Stroke& s, double u) {
   // The face turns slowly along the path (not for a counter hit, which keeps its angle).
-  const double turn = s.type == StrokeType::kCounterHit ? 0.0 : 0.35 * u;
+  const double turn = s.planned == StrokeType::kCounterHit ? 0.0 : s.face_turn_per_m * u;
   const Eigen::Vector3d axis = s.direction.cross(s.normal);
-  const Eigen::Vector3d normal =
+  Eigen::Vector3d normal =
       axis.norm() > 1e-6 ? Eigen::AngleAxisd(turn, axis.normalized()) * s.normal : s.normal;
-  return FromTipAndNormal(s.tip, normal);
+  Eigen::Vector3d tip = s.tip;
+  if (s.roll_per_m != 0.0) {
+    const Eigen::AngleAxisd roll(s.roll_per_m * u, s.direction);
+    normal = roll * normal;
+    tip = roll * tip;
+  }
+  return FromTipAndNormal(tip, normal);
 }
 
 Eigen::Quaterniond ReadyOrientation(const Stroke& s) {
@@ -211,6 +353,7 @@ Pose PoseAt(const Stroke& s, double t) {
                                  s.backswing_duration_s);
     const Eigen::Vector3d ready = ReadyPosition(s, t);
     pose.position = ready + blend * (PathPoint(s, -s.backswing_m) - ready);
+    if (s.loop_m != 0.0) pose.position += s.loop_m * std::sin(M_PI * blend) * s.loop_axis;
     pose.orientation = ReadyOrientation(s).slerp(blend, PathOrientation(s, -s.backswing_m));
   } else if (t <= swing_end) {
     const double u = Travel(s, t);

@@ -33,10 +33,26 @@ struct PlayerProfile {
   double face_jitter_rad = 0.12;       // spread of the face angle
   double tremor_m = 0.002;             // hand tremor amplitude
   double ready_jitter_m = 0.08;        // spread of the ready position
+  // The widened styles (issue 27); the defaults leave club's and pro's strokes as they were
+  // (no extra random draws unless `widened`).
+  bool widened = false;
+  double body_scale_min = 1.0, body_scale_max = 1.0;  // swing lengths, ready offset, reach
+  double tempo_min = 1.0, tempo_max = 1.0;            // back-swing and return faster by this
+  double arc_min_per_m = 0.25, arc_max_per_m = 0.25;  // path curvature (negative: the other way)
+  double face_turn_min_per_m = 0.35, face_turn_max_per_m = 0.35;  // rad per m of travel
+  double roll_min_per_m = 0.0, roll_max_per_m = 0.0;  // wrist roll about the swing, rad per m
+  double loop_min_m = 0.0, loop_max_m = 0.0;          // the back-swing's loop off the straight way
+  double contact_dz_min_m = 0.0, contact_dz_max_m = 0.0;  // contact height off the typical
+  double contact_dx_min_m = 0.0, contact_dx_max_m = 0.0;  // and nearer (+) or farther from the table
 };
 
-// "club" and "pro" (faster, longer, tighter technique), so a classifier can be tested on a
-// player it was not trained on. Fails on an unknown name.
+// The player styles `MakePlayerProfile` knows, in order: club and pro (the first design's), then
+// the widened ones (junior, tall, penhold, lefty, looper, compact, veteran).
+const std::vector<std::string>& PlayerStyleNames();
+
+// "club" and "pro" (faster, longer, tighter technique), and the widened styles of
+// PlayerStyleNames, so a classifier can be tested on a player it was not trained on. Fails on an
+// unknown name.
 Result<PlayerProfile> MakePlayerProfile(const std::string& name);
 
 // The pose of the racket at an instant: position of the red face's centre, table_from_racket
@@ -51,7 +67,11 @@ struct RacketState {
 
 // One planned stroke, fully determined by its parameters.
 struct Stroke {
+  // The label: CONTRACTS.md's definitions applied to the motion at the contact
+  // (stroke/contact.h, DefinedStrokeType), which is `planned` unless the drawn swing direction
+  // fell into another type's range.
   StrokeType type = StrokeType::kCounterHit;
+  StrokeType planned = StrokeType::kCounterHit;  // the type the swing was drawn for
   bool left_handed = false;
   Grip grip = Grip::kShakehand;
   double contact_time_s = 0.0;
@@ -68,6 +88,11 @@ struct Stroke {
   double return_duration_s = 0.45;     // end of follow-through -> ready
   Eigen::Vector3d tremor_phase = Eigen::Vector3d::Zero();
   double tremor_m = 0.002;
+  double face_turn_per_m = 0.35;  // the face's turn along the path (not for a counter hit)
+  double roll_per_m = 0.0;        // the wrist's roll about the swing direction
+  double loop_m = 0.0;            // the back-swing's bulge off the straight way, along loop_axis
+  Eigen::Vector3d loop_axis = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d contact_offset = Eigen::Vector3d::Zero();  // off the typical contact point (shadow strokes)
 
   double start_time_s() const;  // leaves the ready pose
   double end_time_s() const;    // back at the ready pose

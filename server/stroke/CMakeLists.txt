@@ -1,4 +1,4 @@
-ttv_add_library(NAME stroke SRCS mlp.cc window.cc online.cc DEPS ttv_core)
+ttv_add_library(NAME stroke SRCS contact.cc mlp.cc window.cc online.cc DEPS ttv_core)
 
 ttv_add_test(NAME stroke_tests SRCS mlp_test.cc window_test.cc online_test.cc DEPS ttv_stroke)
 

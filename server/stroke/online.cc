@@ -1,5 +1,7 @@
 #include "stroke/online.h"
 
+#include "stroke/contact.h"
+
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
@@ -224,25 +226,47 @@ Status StrokeClassifierOptions::Check() const {
   TTV_OPTION_GE(min_interval_s, 0.0);
   TTV_OPTION_GE(ball_contact_distance_m, 0.0);
   TTV_OPTION_GE(ball_min_vx_mps, 0.0);
-  if (window.features != WindowFeatures::kPose) return Status::BadField("window.features", "must be pose");
+  TTV_OPTION_GE(abstain_below, 0.0);
+  TTV_OPTION_LE(abstain_below, 1.0);
   return Status::Ok();
 }
 
 StrokeClassifier::StrokeClassifier(const StrokeClassifierOptions& options, Mlp model, Mlp gate)
-    : options_(options), model_(std::move(model)), gate_(std::move(gate)), swings_(options.swing) {}
+    : options_(options), model_(std::move(model)), gate_(std::move(gate)), swings_(options.swing) {
+  model_window_ = gate_window_ = options.window;
+  model_window_.features = *options.window.FeaturesFor(model_.shape().inputs);
+  gate_window_.features = *options.window.FeaturesFor(gate_.shape().inputs);
+}
+
+namespace {
+
+// The inputs a model of `inputs` may have over `window`'s samples, for the error.
+std::string ExpectedInputs(const WindowOptions& window) {
+  WindowOptions o = window;
+  std::string out;
+  for (const WindowFeatures f : {WindowFeatures::kPose, WindowFeatures::kPoseContact, WindowFeatures::kContact}) {
+    o.features = f;
+    out += StrCat(out.empty() ? "" : ", ", o.size(), " (", WindowFeaturesName(f), ")");
+  }
+  return out;
+}
+
+Status CheckModel(const WindowOptions& window, const Mlp& model, int classes, const std::string& what) {
+  if (!window.FeaturesFor(model.shape().inputs) || model.shape().classes != classes) {
+    return Status::Invalid(StrCat(what, " has ", model.shape().ToString(), ", expected ", classes,
+                                  " classes and inputs ", ExpectedInputs(window)));
+  }
+  return Status::Ok();
+}
+
+}  // namespace
 
 Result<std::unique_ptr<StrokeClassifier>> StrokeClassifier::Create(const StrokeClassifierOptions& options,
                                                                    Mlp model,
                                                                    Mlp gate) {
   TTV_RETURN_IF_ERROR(options.Check());
-  const int inputs = options.window.size();
-  if (model.shape().inputs != inputs || model.shape().classes != kNumStrokeTypes) {
-    return Status::Invalid(StrCat("stroke model has ", model.shape().ToString(), ", expected ", inputs, "-*-",
-                                  kNumStrokeTypes));
-  }
-  if (gate.shape().inputs != inputs || gate.shape().classes != 2) {
-    return Status::Invalid(StrCat("stroke gate has ", gate.shape().ToString(), ", expected ", inputs, "-*-2"));
-  }
+  TTV_RETURN_IF_ERROR(CheckModel(options.window, model, kNumStrokeTypes, "stroke model"));
+  TTV_RETURN_IF_ERROR(CheckModel(options.window, gate, 2, "stroke gate"));
   return std::unique_ptr<StrokeClassifier>(new StrokeClassifier(options, std::move(model), std::move(gate)));
 }
 
@@ -250,25 +274,20 @@ Result<std::unique_ptr<StrokeClassifier>> StrokeClassifier::Load(const StrokeCla
                                                                  const std::string& model_path,
                                                                  const std::string& gate_path) {
   TTV_RETURN_IF_ERROR(options.Check());
-  const int inputs = options.window.size();
   Result<Mlp> model = Mlp::Load(model_path);
   if (!model.ok()) return model.status();
-  if (model->shape().inputs != inputs || model->shape().classes != kNumStrokeTypes) {
-    return Status::Invalid(StrCat(model_path, ": model has ", model->shape().ToString(), ", expected ", inputs, "-*-",
-                                  kNumStrokeTypes, " (from `ttvision strokes train`)"));
-  }
+  TTV_RETURN_IF_ERROR(CheckModel(options.window, *model, kNumStrokeTypes,
+                                 StrCat(model_path, ": model (from `ttvision strokes train`)")));
   Result<Mlp> gate = Mlp::Load(gate_path);
   if (!gate.ok()) return gate.status();
-  if (gate->shape().inputs != inputs || gate->shape().classes != 2) {
-    return Status::Invalid(StrCat(gate_path, ": gate has ", gate->shape().ToString(), ", expected ", inputs,
-                                  "-*-2 (from `ttvision strokes train --gate`)"));
-  }
+  TTV_RETURN_IF_ERROR(CheckModel(options.window, *gate, 2,
+                                 StrCat(gate_path, ": gate (from `ttvision strokes train --gate`)")));
   return Create(options, std::move(*model), std::move(*gate));
 }
 
-std::optional<Eigen::VectorXf> StrokeClassifier::WindowAt(int64_t end_ns) const {
+std::optional<Eigen::VectorXf> StrokeClassifier::WindowAt(const WindowOptions& window, int64_t end_ns) const {
   const std::vector<PoseSample> poses(swings_.poses().begin(), swings_.poses().end());
-  return MakeWindow(options_.window, poses, end_ns);
+  return MakeWindow(window, poses, end_ns);
 }
 
 StrokeEvent StrokeClassifier::Classify(uint64_t frame,
@@ -283,8 +302,11 @@ StrokeEvent StrokeClassifier::Classify(uint64_t frame,
   event.timestamp_ns = peak.timestamp_ns;
   event.decided_ns = now_ns;
   Eigen::Index best = 0;
-  p.maxCoeff(&best);
-  event.type = static_cast<int>(best) + 1;
+  const float top = p.maxCoeff(&best);
+  // Unsure: no type rather than a guess (the probabilities say what it might be).
+  event.type = top < options_.abstain_below ? 0 : static_cast<int>(best) + 1;
+  const std::vector<PoseSample> poses(swings_.poses().begin(), swings_.poses().end());
+  event.contact = MeasureContact(ContactOptions{}, poses, peak.timestamp_ns);
   for (int i = 0; i < kNumStrokeTypes; ++i) event.probabilities[static_cast<size_t>(i)] = p[i];
   event.trigger = trigger;
   event.stroke_id = next_id_++;
@@ -320,10 +342,13 @@ std::optional<StrokeEvent> StrokeClassifier::Update(uint64_t frame,
     if (!confirmed) swings_.TakeCurrent();
   }
   if (last_event_ns_ && Seconds(peak->timestamp_ns - *last_event_ns_) < options_.min_interval_s) return std::nullopt;
-  const std::optional<Eigen::VectorXf> window = WindowAt(peak->timestamp_ns);
+  const std::optional<Eigen::VectorXf> window = WindowAt(model_window_, peak->timestamp_ns);
   if (!window) return std::nullopt;
   if (ball_left) return Classify(frame, now_ns, *peak, *window, StrokeTrigger::kBallContact, 1.0);
-  const double p = gate_.Predict(*window)[1];
+  const std::optional<Eigen::VectorXf> gate_window =
+      gate_window_.features == model_window_.features ? window : WindowAt(gate_window_, peak->timestamp_ns);
+  if (!gate_window) return std::nullopt;
+  const double p = gate_.Predict(*gate_window)[1];
   if (p < options_.gate_threshold) return std::nullopt;
   return Classify(frame, now_ns, *peak, *window, StrokeTrigger::kPeakSpeed, p);
 }

@@ -43,6 +43,7 @@
 #include <string>
 
 #include "core/status.h"
+#include "stroke/contact.h"
 #include "stroke/mlp.h"
 #include "stroke/window.h"
 
@@ -127,6 +128,7 @@ struct StrokeEvent {
   uint32_t stroke_id = 0;      // 1, 2, ... per classifier
   double racket_speed_mps = 0.0;
   double gate_probability = 1.0;  // the gate's p(stroke); 1 for a ball contact
+  std::optional<ContactQuantities> contact;  // the racket's motion at the contact (stroke/contact.h)
 };
 
 // The ball as the classifier needs it (from ball/tracker.h's BallTrackState).
@@ -139,19 +141,25 @@ struct BallSample {
 };
 
 struct StrokeClassifierOptions {
-  WindowOptions window;  // must be the one the model was trained on (kPose)
+  // The samples and period the models were trained on; each model's features (pose,
+  // pose+contact or contact) follow from its number of inputs.
+  WindowOptions window;
   SwingOptions swing;
   double gate_threshold = 0.5;
   double min_interval_s = 0.5;  // players need longer between two strokes; a return swing comes sooner
   double ball_min_vx_mps = 1.0;
   double ball_contact_distance_m = 0.5;
+  // Below this top probability the event's type is 0 (STROKE_TYPE_UNSPECIFIED): the classifier
+  // abstains, and the probabilities are kept.
+  double abstain_below = 0.6;
 
   Status Check() const;
 };
 
 class StrokeClassifier {
  public:
-  // `model`: 180-128-5 (the window's size, five types); `gate`: window size - any - 2.
+  // `model`: inputs-any-5 (five types), `gate`: inputs-any-2, each with the inputs of one of the
+  // window's features over its samples (180 pose, 188 pose+contact, 8 contact).
   static Result<std::unique_ptr<StrokeClassifier>> Create(const StrokeClassifierOptions& options,
                                                           Mlp model,
                                                           Mlp gate);
@@ -172,7 +180,7 @@ class StrokeClassifier {
  private:
   StrokeClassifier(const StrokeClassifierOptions& options, Mlp model, Mlp gate);
   // The window of the poses kept, ending at `end_ns`; nullopt if they do not cover it.
-  std::optional<Eigen::VectorXf> WindowAt(int64_t end_ns) const;
+  std::optional<Eigen::VectorXf> WindowAt(const WindowOptions& window, int64_t end_ns) const;
   StrokeEvent Classify(uint64_t frame,
                        int64_t now_ns,
                        const SwingPeak& peak,
@@ -181,6 +189,7 @@ class StrokeClassifier {
                        double gate_probability);
 
   StrokeClassifierOptions options_;
+  WindowOptions model_window_, gate_window_;  // options_.window with each model's features
   Mlp model_;
   Mlp gate_;
   SwingSegmenter swings_;

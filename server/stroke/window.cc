@@ -3,17 +3,52 @@
 #include <algorithm>
 #include <cmath>
 
+#include "stroke/contact.h"
+
 namespace ttv::stroke {
 
 bool ParseWindowFeatures(std::string_view text, WindowFeatures* features) {
-  if (text == "pose") *features = WindowFeatures::kPose;
-  else if (text == "position") *features = WindowFeatures::kPosition;
-  else if (text == "orientation") *features = WindowFeatures::kOrientation;
-  else return false;
-  return true;
+  for (const WindowFeatures f : {WindowFeatures::kPose, WindowFeatures::kPosition, WindowFeatures::kOrientation,
+                                 WindowFeatures::kPoseContact, WindowFeatures::kContact}) {
+    if (text == WindowFeaturesName(f)) {
+      *features = f;
+      return true;
+    }
+  }
+  return false;
 }
 
-int ValuesPerSample(WindowFeatures features) { return features == WindowFeatures::kPose ? 6 : 3; }
+const char* WindowFeaturesName(WindowFeatures features) {
+  switch (features) {
+    case WindowFeatures::kPose: return "pose";
+    case WindowFeatures::kPosition: return "position";
+    case WindowFeatures::kOrientation: return "orientation";
+    case WindowFeatures::kPoseContact: return "pose+contact";
+    case WindowFeatures::kContact: return "contact";
+  }
+  return "pose";
+}
+
+int ValuesPerSample(WindowFeatures features) {
+  switch (features) {
+    case WindowFeatures::kPose:
+    case WindowFeatures::kPoseContact: return 6;
+    case WindowFeatures::kPosition:
+    case WindowFeatures::kOrientation: return 3;
+    case WindowFeatures::kContact: return 0;
+  }
+  return 6;
+}
+
+std::optional<WindowFeatures> WindowOptions::FeaturesFor(int inputs) const {
+  for (const WindowFeatures f : {WindowFeatures::kPose, WindowFeatures::kPoseContact, WindowFeatures::kContact,
+                                 WindowFeatures::kPosition}) {
+    WindowOptions o = *this;
+    o.features = f;
+    if (o.size() == inputs) return f;
+  }
+  return std::nullopt;
+}
 
 Status WindowOptions::Check() const {
   TTV_OPTION_GE(samples, 2);
@@ -58,16 +93,23 @@ std::optional<Eigen::VectorXf> MakeWindow(const WindowOptions& options,
     out.normal = normal.norm() > 1e-9 ? normal.normalized() : (s < 0.5 ? a.normal : b.normal);
   }
   const int k = ValuesPerSample(options.features);
-  Eigen::VectorXf window(n * k);
+  Eigen::VectorXf window(options.size());
+  if (options.features == WindowFeatures::kPoseContact || options.features == WindowFeatures::kContact) {
+    const std::optional<ContactQuantities> contact = MeasureContact(ContactOptions{}, poses, end_ns);
+    if (!contact) return std::nullopt;
+    const std::array<float, kContactFeatures> values = ContactFeatures(*contact);
+    for (int c = 0; c < kContactFeatures; ++c) window[n * k + c] = values[static_cast<size_t>(c)];
+  }
   const Eigen::Vector3d last = resampled.back().position;
   for (int i = 0; i < n; ++i) {
     const PoseSample& p = resampled[static_cast<size_t>(i)];
     const Eigen::Vector3d relative = p.position - last;
     int j = i * k;
-    if (options.features != WindowFeatures::kOrientation) {
+    const WindowFeatures f = options.features;
+    if (f == WindowFeatures::kPose || f == WindowFeatures::kPoseContact || f == WindowFeatures::kPosition) {
       for (int c = 0; c < 3; ++c) window[j++] = static_cast<float>(relative[c]);
     }
-    if (options.features != WindowFeatures::kPosition) {
+    if (f == WindowFeatures::kPose || f == WindowFeatures::kPoseContact || f == WindowFeatures::kOrientation) {
       for (int c = 0; c < 3; ++c) window[j++] = static_cast<float>(p.normal[c]);
     }
   }

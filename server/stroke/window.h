@@ -28,9 +28,14 @@ struct PoseSample {
   Eigen::Vector3d normal = Eigen::Vector3d::UnitX();   // unit, out of the red face
 };
 
-enum class WindowFeatures { kPose, kPosition, kOrientation };
-bool ParseWindowFeatures(std::string_view text, WindowFeatures* features);  // pose | position | orientation
-int ValuesPerSample(WindowFeatures features);                               // 6, 3, 3
+// kPoseContact: the 6D window followed by the contact's quantities (stroke/contact.h,
+// ContactFeatures, measured at the window's end); kContact: those alone (issue 27).
+enum class WindowFeatures { kPose, kPosition, kOrientation, kPoseContact, kContact };
+// pose | position | orientation | pose+contact | contact
+bool ParseWindowFeatures(std::string_view text, WindowFeatures* features);
+const char* WindowFeaturesName(WindowFeatures features);
+int ValuesPerSample(WindowFeatures features);  // 6, 3, 3, 6, 0
+constexpr int kContactFeatures = 8;            // stroke/contact.h
 
 struct WindowOptions {
   int samples = 30;
@@ -38,12 +43,18 @@ struct WindowOptions {
   double max_gap_s = 0.05;  // a sample time between two poses farther apart than this: no window
   WindowFeatures features = WindowFeatures::kPose;
 
-  int size() const { return samples * ValuesPerSample(features); }
+  int size() const {
+    const bool contact = features == WindowFeatures::kPoseContact || features == WindowFeatures::kContact;
+    return samples * ValuesPerSample(features) + (contact ? kContactFeatures : 0);
+  }
+  // The features of a model with `inputs` inputs over this window's samples, if any.
+  std::optional<WindowFeatures> FeaturesFor(int inputs) const;
   Status Check() const;
 };
 
 // The window ending at `end_ns` from `poses` (strictly increasing timestamps). Empty when the
-// poses do not cover [end - (samples - 1) period, end] without a gap over max_gap_s.
+// poses do not cover [end - (samples - 1) period, end] without a gap over max_gap_s, or, with
+// the contact's quantities, when they cannot be measured there.
 std::optional<Eigen::VectorXf> MakeWindow(const WindowOptions& options,
                                           std::span<const PoseSample> poses,
                                           int64_t end_ns);
