@@ -97,6 +97,7 @@ int RunProcess(const std::vector<std::string>& args) {
                 "instead of a dataset: render this scenario in memory, frame by frame (the images "
                 "`ttvision simulate` would write; score with `simulate --truth-only`)");
   AddScenarioOverrides(&parser);
+  AddPlayerOverride(&parser);
   parser.Option("out", "FILE.jsonl", "results to write (replaced atomically)");
   parser.Option("config", "FILE", "server config whose `ball` section sets the pipeline (default: built-in defaults)");
   parser.Option("centre-method", "METHOD",
@@ -183,6 +184,7 @@ int RunProcess(const std::vector<std::string>& args) {
     Result<sim::SimulatorOptions> scenario = sim::LoadScenario(parser.Get("scenario"));
     if (!scenario.ok()) return parser.BadInput(scenario.status().message());
     if (auto exit = ApplyScenarioOverrides(parser, &*scenario)) return *exit;
+    if (auto exit = ApplyPlayerOverride(parser, &*scenario)) return *exit;
     if (const Status in_memory = sim::CheckRenderableInMemory(*scenario); !in_memory.ok()) {
       return parser.BadInput(in_memory.message());
     }

@@ -9,6 +9,7 @@
 #include "app/scenario_args.h"
 #include "core/time.h"
 #include "sim/simulator.h"
+#include "sim/stroke.h"
 
 namespace ttv {
 
@@ -51,6 +52,19 @@ std::optional<int> ApplyScenarioOverrides(const ArgParser& parser, sim::Simulato
   return std::nullopt;
 }
 
+void AddPlayerOverride(ArgParser* parser) {
+  parser->Option("player", "STYLE", "override the stroke scenario's player style (club, pro, junior, tall, penhold, "
+                                    "lefty, looper, compact, veteran)");
+}
+
+std::optional<int> ApplyPlayerOverride(const ArgParser& parser, sim::SimulatorOptions* options) {
+  if (!parser.Has("player")) return std::nullopt;
+  const Result<sim::PlayerProfile> profile = sim::MakePlayerProfile(parser.Get("player"));
+  if (!profile.ok()) return parser.BadInput("--player: " + profile.status().message());
+  options->scene.player = parser.Get("player");
+  return std::nullopt;
+}
+
 int RunSimulate(const std::vector<std::string>& args) {
   ArgParser parser("simulate",
                    "Render a scenario of the simulated rig into a dataset folder: rig.yaml, one "
@@ -61,6 +75,7 @@ int RunSimulate(const std::vector<std::string>& args) {
                 "rally");
   parser.Option("out", "DIR", "dataset folder to write (must not exist or be empty)");
   AddScenarioOverrides(&parser);
+  AddPlayerOverride(&parser);
   parser.Flag("truth-only",
               "write rig.yaml, frames.csv and truth.jsonl only, no images (to score `ttvision process --scenario`)");
   if (auto exit = parser.Parse(args)) return *exit;
@@ -68,6 +83,7 @@ int RunSimulate(const std::vector<std::string>& args) {
   Result<sim::SimulatorOptions> options = sim::LoadScenario(parser.Get("scenario"));
   if (!options.ok()) return parser.BadInput(options.status().message());
   if (auto exit = ApplyScenarioOverrides(parser, &*options)) return *exit;
+  if (auto exit = ApplyPlayerOverride(parser, &*options)) return *exit;
   Result<std::unique_ptr<sim::Simulator>> simulator = sim::Simulator::Create(*options);
   if (!simulator.ok()) return parser.BadInput(simulator.status().ToString());
   const bool tty = ::isatty(STDERR_FILENO) != 0;

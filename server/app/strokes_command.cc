@@ -29,6 +29,7 @@
 #include "pipeline/pipeline.h"
 #include "sim/simulator.h"
 #include "sim/stroke.h"
+#include "stroke/contact.h"
 #include "stroke/mlp.h"
 #include "stroke/online.h"
 #include "stroke/window.h"
@@ -106,6 +107,9 @@ int RunDataset(const std::vector<std::string>& args) {
   for (int i = 0; i < stroke::kContactFeatures; ++i) out << ",c" << i;
   out << "\n";
   size_t written = 0, skipped = 0, peaks = 0, peaks_at_contact = 0;
+  // Per type, the contact's quantities (the README's "what a stroke type is, in numbers").
+  using QuantityLists = std::array<std::vector<double>, 6>;
+  std::array<QuantityLists, kTypes> quantities;
   std::array<size_t, kTypes> per_type{};
   const auto write_row = [&](uint64_t seed, long stroke_index, int type, const std::string& player, const char* kind,
                              const Eigen::VectorXf& w) {
@@ -226,6 +230,15 @@ int RunDataset(const std::vector<std::string>& args) {
         continue;
       }
       const int type = static_cast<int>(strokes[i].type);
+      if (const auto q = stroke::MeasureContact(stroke::ContactOptions{}, poses, contacts_ns[i])) {
+        QuantityLists& lists = quantities[static_cast<size_t>(type - 1)];
+        lists[0].push_back(q->speed_mps);
+        lists[1].push_back(q->direction_azimuth_deg);
+        lists[2].push_back(q->direction_elevation_deg);
+        lists[3].push_back(q->face_angle_deg);
+        lists[4].push_back(q->face_turn_rate_dps);
+        lists[5].push_back(q->roll_rate_dps);
+      }
       write_row(seed, static_cast<long>(i), type, scenario.scene.player, "contact", *w);
       ++written;
       ++per_type[static_cast<size_t>(type - 1)];
@@ -257,6 +270,24 @@ int RunDataset(const std::vector<std::string>& args) {
               parser.Get("out").c_str(), skipped);
   for (int t = 0; t < kTypes; ++t) std::printf(" %s %zu", TypeLabel(t), per_type[static_cast<size_t>(t)]);
   std::printf("\nand %zu swing-peak windows, %zu of them within 3 frames of a contact\n", peaks, peaks_at_contact);
+  std::printf("\nthe contact's quantities per type, 5th-95th percentile (stroke/contact.h):\n%-12s %12s %14s %14s %14s %14s %14s\n",
+              "type", "speed m/s", "azimuth deg", "elevation deg", "face deg", "turn deg/s", "roll deg/s");
+  for (int t = 0; t < kTypes; ++t) {
+    std::printf("%-12s", TypeLabel(t));
+    for (size_t q = 0; q < 6; ++q) {
+      std::vector<double> v = quantities[static_cast<size_t>(t)][q];
+      if (v.empty()) {
+        std::printf(" %14s", "-");
+        continue;
+      }
+      std::sort(v.begin(), v.end());
+      const auto at = [&](double f) { return v[static_cast<size_t>(std::lround(f * static_cast<double>(v.size() - 1)))]; };
+      char cell[32];
+      std::snprintf(cell, sizeof(cell), q == 0 ? "%.1f..%.1f" : "%.0f..%.0f", at(0.05), at(0.95));
+      std::printf(" %*s", q == 0 ? 12 : 14, cell);
+    }
+    std::printf("\n");
+  }
   return kExitOk;
 }
 
@@ -285,7 +316,7 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
     std::string line;
     int number = 0;
     size_t lead = 5;  // seed,stroke,type,player,kind; files before the kind column have 4
-    size_t contact_columns = 0;  // c0..c7 after the window, since issue 27
+    size_t contact_columns = 0;  // c0..c9 after the window, since issue 27
     while (std::getline(in, line)) {
       ++number;
       if (number == 1) {
@@ -298,7 +329,7 @@ Result<Windows> ReadWindows(const std::vector<std::string>& paths, stroke::Windo
         }
         if (line.find(",c0") != std::string::npos) contact_columns = stroke::kContactFeatures;
         if (wants_contact && contact_columns == 0) {
-          return Status::Invalid(StrCat(path, ":1: no contact columns (c0..c7): written before `strokes dataset` had "
+          return Status::Invalid(StrCat(path, ":1: no contact columns (c0..c9): written before `strokes dataset` had "
                                               "them; --features ", stroke::WindowFeaturesName(features), " needs them"));
         }
         continue;

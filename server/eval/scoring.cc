@@ -114,6 +114,7 @@ void ScoreStrokes(const Truth& truth,
     const int truth_type = hits[h].type;
     const int detected_type = detections[d]->stroke_type;
     if (detected_type == truth_type) ++correct;
+    if (detected_type == 0) ++score->abstained;
     if (truth_type >= 1 && truth_type <= StrokeScore::kTypes && detected_type >= 1 &&
         detected_type <= StrokeScore::kTypes) {
       ++score->confusion[static_cast<size_t>(truth_type - 1)]
@@ -530,6 +531,7 @@ std::string FormatReportJson(const EvalReport& report) {
   strokes["missed"] = s.missed;
   strokes["extra"] = s.extra;
   strokes["duplicates"] = s.duplicates;
+  strokes["abstained"] = s.abstained;
   strokes["accuracy"] = OptionalNumber(s.accuracy);
   Json labels = Json::array();
   for (int type = 1; type <= StrokeScore::kTypes; ++type) labels.push_back(StrokeTypeLabel(type));

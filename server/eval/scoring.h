@@ -92,6 +92,8 @@ struct StrokeScore {
   // Of the extra ones, those during a stroke (a run of truth frames with that stroke under way)
   // that already has a matched detection: a second event for one swing.
   size_t duplicates = 0;
+  // Matched detections of type UNSPECIFIED: the classifier abstained (stroke.abstain_below).
+  size_t abstained = 0;
   std::optional<double> accuracy;  // matches with the right type / truth; absent if no truth
   // confusion[truth type - 1][detected type - 1], matched pairs only (a detection of type
   // UNSPECIFIED is matched, counts as wrong and appears in no cell).

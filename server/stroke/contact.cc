@@ -74,9 +74,14 @@ int DefinedStrokeType(const ContactOptions& options, const Eigen::Vector3d& velo
 
 std::array<float, kContactFeatures> ContactFeatures(const ContactQuantities& q) {
   const Eigen::Vector3d d = q.speed_mps > 1e-12 ? Eigen::Vector3d(q.velocity / q.speed_mps) : Eigen::Vector3d::Zero();
+  // The rule's own axes: the elevation in the forward-vertical plane and how far the lateral
+  // part leads the others, so that the definitions' boundaries are thresholds on one input each.
+  const double elevation = std::atan2(d.z(), std::max(1e-6, d.x()));
+  const double lateral_lead = std::abs(d.y()) - std::max(d.x(), std::abs(d.z()));
   return {static_cast<float>(d.x()),        static_cast<float>(d.y()),        static_cast<float>(d.z()),
           static_cast<float>(q.speed_mps),  static_cast<float>(q.normal.x()), static_cast<float>(q.normal.y()),
-          static_cast<float>(q.normal.z()), static_cast<float>(q.face_turn_rate_dps / kDeg)};
+          static_cast<float>(q.normal.z()), static_cast<float>(q.face_turn_rate_dps / kDeg),
+          static_cast<float>(elevation),    static_cast<float>(lateral_lead)};
 }
 
 }  // namespace ttv::stroke

@@ -70,7 +70,8 @@ ContactQuantities ContactFromMotion(const Eigen::Vector3d& velocity,
 int DefinedStrokeType(const ContactOptions& options, const Eigen::Vector3d& velocity);
 
 // The classifier's extra inputs (kContactFeatures of window.h): the swing direction (3), the
-// speed, m/s, the normal (3) and the face turn rate, rad/s.
+// speed, m/s, the normal (3), the face turn rate, rad/s, and the rule's axes: the elevation
+// atan2(d_z, d_x), rad, and the lateral lead |d_y| - max(d_x, |d_z|).
 std::array<float, kContactFeatures> ContactFeatures(const ContactQuantities& q);
 
 }  // namespace ttv::stroke

@@ -159,7 +159,7 @@ struct StrokeClassifierOptions {
 class StrokeClassifier {
  public:
   // `model`: inputs-any-5 (five types), `gate`: inputs-any-2, each with the inputs of one of the
-  // window's features over its samples (180 pose, 188 pose+contact, 8 contact).
+  // window's features over its samples (180 pose, 190 pose+contact, 10 contact).
   static Result<std::unique_ptr<StrokeClassifier>> Create(const StrokeClassifierOptions& options,
                                                           Mlp model,
                                                           Mlp gate);

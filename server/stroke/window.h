@@ -35,7 +35,7 @@ enum class WindowFeatures { kPose, kPosition, kOrientation, kPoseContact, kConta
 bool ParseWindowFeatures(std::string_view text, WindowFeatures* features);
 const char* WindowFeaturesName(WindowFeatures features);
 int ValuesPerSample(WindowFeatures features);  // 6, 3, 3, 6, 0
-constexpr int kContactFeatures = 8;            // stroke/contact.h
+constexpr int kContactFeatures = 10;           // stroke/contact.h
 
 struct WindowOptions {
   int samples = 30;
