@@ -241,7 +241,9 @@ void Scene::BuildRally(bool with_ball, bool with_strokes) {
       if (stroke.end_time_s() > options_.duration_s) break;
       previous_end = stroke.end_time_s();
       t = previous_end;
-      strokes_.push_back(stroke);
+      LabelStroke(&stroke);
+      LabelStroke(&stroke);
+    strokes_.push_back(stroke);
       round.pop_back();
       continue;
     }

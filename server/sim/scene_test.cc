@@ -8,6 +8,8 @@
 #include <map>
 
 #include "sim/rig_presets.h"
+#include "sim/stroke.h"
+#include "stroke/contact.h"
 
 namespace ttv::sim {
 namespace {
@@ -38,12 +40,12 @@ void ExpectMotionMatchesType(const Stroke& stroke) {
     case StrokeType::kTopSpin:
       EXPECT_GT(v.z(), 0.3);
       EXPECT_GT(v.x(), 0.3);
-      EXPECT_LT(n.z(), 0.0);  // closed face
+      if (stroke.planned == stroke.type) EXPECT_LT(n.z(), 0.0);  // closed face
       break;
     case StrokeType::kBackSpin:
       EXPECT_LT(v.z(), -0.2);
       EXPECT_GT(v.x(), 0.3);
-      EXPECT_GT(n.z(), 0.0);  // open face
+      if (stroke.planned == stroke.type) EXPECT_GT(n.z(), 0.0);  // open face
       break;
   }
   EXPECT_GT(n.x(), 0.3) << "the red face looks towards the robot";
@@ -54,7 +56,7 @@ TEST(Scene, StrokesAreBalancedAndMoveAsTheirTypeSays) {
   ASSERT_TRUE(scene.ok()) << scene.status().ToString();
   std::map<StrokeType, int> counts;
   for (const Stroke& stroke : scene->strokes()) {
-    ++counts[stroke.type];
+    ++counts[stroke.planned];
     ExpectMotionMatchesType(stroke);
     // The contact is the swing's peak speed.
     const double contact_speed = stroke.At(stroke.contact_time_s).velocity.norm();
@@ -72,6 +74,44 @@ TEST(Scene, StrokesAreBalancedAndMoveAsTheirTypeSays) {
   }
   EXPECT_LE(hi - lo, 1);
   EXPECT_GE(lo, 5);
+}
+
+// Every player style (issue 27): strokes labelled by CONTRACTS.md's definitions applied to the
+// motion at the contact, most of them the type they were drawn for, and the styles differ in
+// the way they were made to (speed, swing length, grip, hand).
+TEST(Scene, EveryStyleLabelsItsStrokesByTheDefinitions) {
+  std::map<std::string, std::pair<double, double>> speed_range;
+  for (const std::string& style : PlayerStyleNames()) {
+    SceneOptions options = Options(ScenarioType::kStrokes, 30.0, 5);
+    options.player = style;
+    const Result<Scene> scene = Scene::Build(options);
+    ASSERT_TRUE(scene.ok()) << style << ": " << scene.status().ToString();
+    ASSERT_GE(scene->strokes().size(), 12u) << style;
+    int as_planned = 0, penhold = 0, left = 0;
+    double lo = 1e9, hi = 0.0;
+    for (const Stroke& stroke : scene->strokes()) {
+      const RacketState at = stroke.At(stroke.contact_time_s);
+      EXPECT_EQ(static_cast<int>(stroke.type), stroke::DefinedStrokeType(stroke::ContactOptions{}, at.velocity))
+          << style << " at " << stroke.contact_time_s;
+      ExpectMotionMatchesType(stroke);
+      as_planned += stroke.type == stroke.planned ? 1 : 0;
+      penhold += stroke.grip == Grip::kPenhold ? 1 : 0;
+      left += stroke.left_handed ? 1 : 0;
+      lo = std::min(lo, stroke.speed_mps);
+      hi = std::max(hi, stroke.speed_mps);
+      // The swing stays continuous: no jump between two samples 5 ms apart.
+      for (double t = stroke.start_time_s(); t < stroke.end_time_s(); t += 0.005) {
+        EXPECT_LT((stroke.At(t + 0.005).position - stroke.At(t).position).norm(), 0.06) << style;
+      }
+    }
+    EXPECT_GE(as_planned, 0.85 * static_cast<double>(scene->strokes().size())) << style;
+    if (style == "penhold") EXPECT_EQ(penhold, static_cast<int>(scene->strokes().size()));
+    if (style == "lefty") EXPECT_EQ(left, static_cast<int>(scene->strokes().size()));
+    speed_range[style] = {lo, hi};
+  }
+  EXPECT_LT(speed_range["veteran"].second, speed_range["looper"].second);
+  EXPECT_FALSE(MakePlayerProfile("robot").ok());
+  EXPECT_NE(MakePlayerProfile("robot").status().message().find("veteran"), std::string::npos);
 }
 
 TEST(Scene, RallyBallsBounceOnThePlayersHalfAndAreStruckBack) {

@@ -277,10 +277,13 @@ Stroke PlanStroke(StrokeType type,
     s.contact_offset = {Uniform(rng, player.contact_dx_min_m, player.contact_dx_max_m), 0.0,
                         Uniform(rng, player.contact_dz_min_m, player.contact_dz_max_m)};
   }
-  // The label by definition, from the motion at the contact.
-  const int defined = stroke::DefinedStrokeType(stroke::ContactOptions{}, s.direction * s.speed_mps);
-  if (defined != 0) s.type = static_cast<StrokeType>(defined);
+  LabelStroke(&s);
   return s;
+}
+
+void LabelStroke(Stroke* s) {
+  const int defined = stroke::DefinedStrokeType(stroke::ContactOptions{}, s->At(s->contact_time_s).velocity);
+  s->type = defined != 0 ? static_cast<StrokeType>(defined) : s->planned;
 }
 
 namespace {

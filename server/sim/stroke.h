@@ -108,6 +108,11 @@ Stroke PlanStroke(StrokeType type,
                   const Eigen::Vector3d& contact_position,
                   std::mt19937_64& rng);
 
+// Sets `stroke->type` by CONTRACTS.md's definitions applied to its motion at the contact
+// (stroke/contact.h, DefinedStrokeType; `planned` if the motion is no stroke). PlanStroke does
+// it; call it again once the stroke's time and place are final.
+void LabelStroke(Stroke* stroke);
+
 // A racket at rest in the ready pose of `stroke` (gentle idle motion), for the gaps between
 // strokes.
 RacketState ReadyPose(const Stroke& stroke, double t);

@@ -64,7 +64,7 @@ int DefinedStrokeType(const ContactOptions& options, const Eigen::Vector3d& velo
   const double speed = velocity.norm();
   if (speed <= 1e-12) return 0;
   const Eigen::Vector3d d = velocity / speed;
-  if (std::abs(d.y()) >= std::max(d.x(), std::abs(d.z()))) return d.y() > 0.0 ? 2 : 3;
+  if (std::abs(d.y()) >= std::max(std::abs(d.x()), std::abs(d.z()))) return d.y() > 0.0 ? 2 : 3;
   if (d.x() <= 0.0) return 0;
   const double elevation = std::atan2(d.z(), d.x()) * kDeg;
   if (elevation >= options.top_min_elevation_deg) return 4;
@@ -77,7 +77,7 @@ std::array<float, kContactFeatures> ContactFeatures(const ContactQuantities& q) 
   // The rule's own axes: the elevation in the forward-vertical plane and how far the lateral
   // part leads the others, so that the definitions' boundaries are thresholds on one input each.
   const double elevation = std::atan2(d.z(), std::max(1e-6, d.x()));
-  const double lateral_lead = std::abs(d.y()) - std::max(d.x(), std::abs(d.z()));
+  const double lateral_lead = std::abs(d.y()) - std::max(std::abs(d.x()), std::abs(d.z()));
   return {static_cast<float>(d.x()),        static_cast<float>(d.y()),        static_cast<float>(d.z()),
           static_cast<float>(q.speed_mps),  static_cast<float>(q.normal.x()), static_cast<float>(q.normal.y()),
           static_cast<float>(q.normal.z()), static_cast<float>(q.face_turn_rate_dps / kDeg),

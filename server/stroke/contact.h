@@ -9,12 +9,13 @@
 //   decides after the peak, so it has some of the follow-through), the normal renormalised.
 // - Face angle: the normal's elevation, degrees; negative is a closed face (turned down),
 //   positive an open one.
-// - Face turn rate: how fast the normal turns, deg/s (a counter hit "keeps its angle"), and its
-//   part about the swing direction, the wrist's roll rate, deg/s (signed, right-handed about the
-//   direction).
+// - Face turn rate: how fast the normal turns, deg/s (a counter hit "keeps its angle"), and the
+//   wrist's roll rate, deg/s: the part along the swing direction of the least rotation that turns
+//   the normal so (n x dn/dt; a roll at w about d shows as w sin^2 of the angle between n and d,
+//   the rotation about the normal itself being unseen from the normal), signed right-handed.
 //
 // The rule (DefinedStrokeType), from the swing direction d = v / |v| at the contact:
-//   |d_y| >= max(d_x, |d_z|)         -> left spin (d_y > 0) or right spin (d_y < 0)
+//   |d_y| >= max(|d_x|, |d_z|)       -> left spin (d_y > 0) or right spin (d_y < 0)
 //   else d_x <= 0                    -> no stroke (0): the racket moves back
 //   else elevation atan2(d_z, d_x) >= top_min_elevation_deg    -> top spin
 //        elevation <= back_max_elevation_deg                    -> back spin
@@ -71,7 +72,7 @@ int DefinedStrokeType(const ContactOptions& options, const Eigen::Vector3d& velo
 
 // The classifier's extra inputs (kContactFeatures of window.h): the swing direction (3), the
 // speed, m/s, the normal (3), the face turn rate, rad/s, and the rule's axes: the elevation
-// atan2(d_z, d_x), rad, and the lateral lead |d_y| - max(d_x, |d_z|).
+// atan2(d_z, d_x), rad, and the lateral lead |d_y| - max(|d_x|, |d_z|).
 std::array<float, kContactFeatures> ContactFeatures(const ContactQuantities& q);
 
 }  // namespace ttv::stroke

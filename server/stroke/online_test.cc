@@ -156,6 +156,32 @@ TEST(StrokeClassifier, ARacketLostRightAfterTheContactStillGivesItsStroke) {
   EXPECT_LE(events[0].frame, static_cast<uint64_t>((swing.contact_s + 0.02 + 0.06) * 150.0));
 }
 
+// Unsure (the top probability under abstain_below): no type, the probabilities kept. The event
+// carries the racket's motion at the contact; a model on the contact's quantities alone (10
+// inputs) and a gate on the window with them (190) are taken by their sizes.
+TEST(StrokeClassifier, AbstainsWhenUnsureAndCarriesTheContact) {
+  Mlp unsure = Constant(kContactFeatures, 4, 5, 0);
+  unsure.mutable_parameters()->b2.setZero();  // all five at 0.2
+  std::unique_ptr<StrokeClassifier> classifier =
+      StrokeClassifier::Create(StrokeClassifierOptions{}, unsure, Constant(180 + kContactFeatures, 4, 2, 1)).value();
+  const Swing swing;
+  const std::vector<StrokeEvent> events = Events(classifier.get(), swing);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(events[0].type, 0);
+  EXPECT_NEAR(events[0].probabilities[0], 0.2f, 1e-5);
+  ASSERT_TRUE(events[0].contact.has_value());
+  EXPECT_NEAR(events[0].contact->speed_mps, swing.peak_mps, 0.4);
+  EXPECT_NEAR(events[0].contact->direction_azimuth_deg, 0.0, 1.0);
+  EXPECT_NEAR(events[0].contact->direction_elevation_deg, 0.0, 1.0);
+  // Sure: the type.
+  StrokeClassifierOptions lenient;
+  lenient.abstain_below = 0.1;
+  classifier = StrokeClassifier::Create(lenient, unsure, Constant(180, 4, 2, 1)).value();
+  const std::vector<StrokeEvent> decided = Events(classifier.get(), swing);
+  ASSERT_EQ(decided.size(), 1u);
+  EXPECT_GE(decided[0].type, 1);
+}
+
 TEST(StrokeClassifier, RefusesModelsOfTheWrongShape) {
   const Result<std::unique_ptr<StrokeClassifier>> wrong =
       StrokeClassifier::Create(StrokeClassifierOptions{}, Constant(90, 4, 5, 0), Constant(180, 4, 2, 0));

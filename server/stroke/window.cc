@@ -41,8 +41,7 @@ int ValuesPerSample(WindowFeatures features) {
 }
 
 std::optional<WindowFeatures> WindowOptions::FeaturesFor(int inputs) const {
-  for (const WindowFeatures f : {WindowFeatures::kPose, WindowFeatures::kPoseContact, WindowFeatures::kContact,
-                                 WindowFeatures::kPosition}) {
+  for (const WindowFeatures f : {WindowFeatures::kPose, WindowFeatures::kPoseContact, WindowFeatures::kContact}) {
     WindowOptions o = *this;
     o.features = f;
     if (o.size() == inputs) return f;

@@ -47,7 +47,8 @@ struct WindowOptions {
     const bool contact = features == WindowFeatures::kPoseContact || features == WindowFeatures::kContact;
     return samples * ValuesPerSample(features) + (contact ? kContactFeatures : 0);
   }
-  // The features of a model with `inputs` inputs over this window's samples, if any.
+  // The features of a classifier with `inputs` inputs over this window's samples (pose,
+  // pose+contact or contact), if any.
   std::optional<WindowFeatures> FeaturesFor(int inputs) const;
   Status Check() const;
 };
