@@ -50,11 +50,13 @@ TEST_F(Strokes, DatasetTrainTest) {
   const std::string model = (dir_ / "model.bin").string();
   auto run = RunTtvision(dir_, "strokes train --data " + (dir_ / "windows.csv").string() + " --epochs 5 --out " + model);
   ASSERT_EQ(run.exit_code, 0) << run.err;
-  EXPECT_NE(run.out.find("trained 180-128-5"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("trained 10-128-5"), std::string::npos) << run.out;  // the contact's quantities
   EXPECT_NE(run.out.find("confusion"), std::string::npos) << run.out;
   run = RunTtvision(dir_, "strokes test --data " + (dir_ / "windows.csv").string() + " --model " + model);
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("accuracy"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("by style"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("club"), std::string::npos) << run.out;
   // Deterministic: the same command, the same model file, byte for byte.
   const std::string first = Slurp(model);
   ASSERT_EQ(RunTtvision(dir_, "strokes train --data " + (dir_ / "windows.csv").string() + " --epochs 5 --out " + model).exit_code, 0);
@@ -66,6 +68,46 @@ TEST_F(Strokes, DatasetTrainTest) {
   run = RunTtvision(dir_, "strokes test --data " + (dir_ / "windows.csv").string() + " --model " + position);
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("model has 90-128-5, expected 180-*-5"), std::string::npos) << run.err;
+}
+
+// Styles we did not render (issue 27): windows from the true poses of two widened styles, each
+// stroke labelled by the definitions, the contact's quantities per type, leave-one-style-out.
+TEST_F(Strokes, LeaveOneStyleOutOnTruePoses) {
+  const std::string csv = (dir_ / "styles.csv").string();
+  auto run = RunTtvision(dir_, "strokes dataset --truth --player junior,lefty --seeds 1-2 --duration 20 --out " + csv);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("the contact's quantities per type"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("elevation deg"), std::string::npos) << run.out;
+  const std::string rows = Slurp(csv);
+  EXPECT_NE(rows.find(",junior,contact,"), std::string::npos);
+  EXPECT_NE(rows.find(",lefty,contact,"), std::string::npos);
+  EXPECT_NE(rows.find(",c9\n"), std::string::npos) << "the contact's ten quantities";
+  run = RunTtvision(dir_, "strokes loso --data " + csv + " --epochs 20");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("leave one style out"), std::string::npos) << run.out;
+  for (const char* style : {"junior ", "lefty ", "all "}) EXPECT_NE(run.out.find(style), std::string::npos) << run.out;
+  // The held-out style's accuracy, from the rule-aligned quantities: far above chance even here.
+  const size_t junior = run.out.find("\njunior");
+  ASSERT_NE(junior, std::string::npos) << run.out;
+  std::istringstream row(run.out.substr(junior + 1));
+  std::string name;
+  int windows = 0;
+  double accuracy = 0.0;
+  row >> name >> windows >> accuracy;
+  EXPECT_GE(windows, 20) << run.out;
+  EXPECT_GE(accuracy, 80.0) << run.out;
+  // One style only: nothing to leave out, said so.
+  run = RunTtvision(dir_, "strokes loso --data " + (dir_ / "windows.csv").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("one style"), std::string::npos) << run.err;
+  // Old files without the contact's columns are refused for contact features, with the reason.
+  std::ofstream(dir_ / "old.csv") << "seed,stroke,type,player,kind,v0\n";
+  run = RunTtvision(dir_, "strokes train --data " + (dir_ / "old.csv").string() + " --out " + (dir_ / "x.bin").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("no contact columns"), std::string::npos) << run.err;
+  run = RunTtvision(dir_, "strokes dataset --truth --player nobody --seeds 1 --out " + csv);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("unknown player profile"), std::string::npos) << run.err;
 }
 
 TEST_F(Strokes, TheGateTrainsOnTheSwingPeaks) {
@@ -104,6 +146,8 @@ TEST_F(Strokes, ClassifyFindsTheStrokesOfAPoseSequence) {
   EXPECT_NE(jsonl.find("\"stroke\":"), std::string::npos);
   EXPECT_NE(jsonl.find("\"trigger\":\"STROKE_TRIGGER_PEAK_SPEED\""), std::string::npos) << jsonl;
   EXPECT_NE(jsonl.find("\"probabilities\":["), std::string::npos) << jsonl;
+  EXPECT_NE(jsonl.find("\"contact\":{\"speed\":"), std::string::npos) << jsonl;
+  EXPECT_NE(jsonl.find("\"directionElevationDeg\":"), std::string::npos) << jsonl;
   const fs::path truth = dir_ / "truth";
   ASSERT_EQ(RunTtvision(dir_, "simulate --scenario strokes --seed 4 --duration 10 --size 640x512 --truth-only --out " +
                                   truth.string()).exit_code, 0);
@@ -140,7 +184,7 @@ TEST_F(Strokes, ClassifyRefusesBadInput) {
   const auto run = RunTtvision(dir_, "classify --poses " + (dir_ / "poses" / "seed_4.csv").string() +
                               " --gate config/models/strokes_pose.bin --out " + (dir_ / "c.jsonl").string());
   EXPECT_EQ(run.exit_code, 2);
-  EXPECT_NE(run.err.find("expected 180-*-2"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("expected 2 classes and inputs 180 (pose)"), std::string::npos) << run.err;
   EXPECT_FALSE(fs::exists(dir_ / "c.jsonl"));
 }
 

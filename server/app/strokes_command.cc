@@ -497,14 +497,17 @@ int RunTrain(const std::vector<std::string>& args) {
   parser.Option("data", "FILE.csv[,FILE.csv...]", "windows to train on");
   parser.Option("out", "MODEL", "model file to write (replaced atomically)");
   parser.Option("features", "pose|position|orientation|pose+contact|contact",
-                "the window's values (Table 2), with or without the contact's quantities (stroke/contact.h)", "pose+contact");
+                "the window's values (Table 2), with or without the contact's quantities (stroke/contact.h); "
+                "default: contact for the classifier, pose for the gate (as shipped)");
   parser.Option("epochs", "N", "training epochs", "60");
   parser.Option("hidden", "N", "hidden units (default: 128, the gate 32)");
   parser.Option("seed", "N", "split, initialisation, shuffling and dropout seed", "1");
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("data") || !parser.Has("out")) return parser.BadInput("--data and --out are required");
-  stroke::WindowFeatures features;
-  if (auto exit = FeaturesArg(parser, &features)) return *exit;
+  stroke::WindowFeatures features = parser.IsSet("gate") ? stroke::WindowFeatures::kPose : stroke::WindowFeatures::kContact;
+  if (parser.Has("features")) {
+    if (auto exit = FeaturesArg(parser, &features)) return *exit;
+  }
   stroke::TrainOptions options;
   char* end = nullptr;
   options.epochs = static_cast<int>(std::strtol(parser.Get("epochs").c_str(), &end, 10));

@@ -10,6 +10,7 @@
 #include <random>
 #include <vector>
 
+#include "stroke/contact.h"
 #include "stroke/mlp.h"
 #include "stroke/online.h"
 #include "stroke/window.h"
@@ -128,6 +129,30 @@ void BM_ClassifyWindow(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_ClassifyWindow);
+
+// As shipped since issue 27: the gate on the 6D window, the classifier (10-128-5) on the
+// contact's quantities measured from the poses around the peak, and the quantities published
+// with the event (measured once more). The inference target: <= 20 us per decision.
+void BM_ClassifyContact(benchmark::State& state) {
+  const std::vector<PoseSample> poses = SwingPoses();
+  MlpShape shape;
+  shape.inputs = kContactFeatures;
+  const Mlp model = Mlp::Create(shape, 3).value(), gate = Gate();
+  WindowOptions window, contact;
+  contact.features = WindowFeatures::kContact;
+  const int64_t peak = poses[90].timestamp_ns + 1234567;
+  for (auto _ : state) {
+    const std::optional<Eigen::VectorXf> w = MakeWindow(window, poses, peak);
+    const Eigen::VectorXf g = gate.Predict(*w);
+    const std::optional<Eigen::VectorXf> c = MakeWindow(contact, poses, peak);
+    Eigen::VectorXf p = model.Predict(*c);
+    std::optional<ContactQuantities> q = MeasureContact(ContactOptions{}, poses, peak);
+    benchmark::DoNotOptimize(g.data());
+    benchmark::DoNotOptimize(p.data());
+    benchmark::DoNotOptimize(q);
+  }
+}
+BENCHMARK(BM_ClassifyContact);
 
 // The classifier's cost per frame over a whole swing (mostly speed updates; one classification).
 void BM_ClassifierFrame(benchmark::State& state) {

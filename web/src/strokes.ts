@@ -10,7 +10,7 @@ const TIMELINE_S = 120;
 
 export interface StrokeRecord {
   id: number;
-  type: number;            // 1..5 (StrokeType)
+  type: number;            // 1..5 (StrokeType); 0: the classifier abstained
   probabilities: number[]; // 5 values, index = type - 1
   timeMs: number;          // contact instant, ms since the Unix epoch
   speed: number;           // racket speed, m/s
@@ -85,8 +85,15 @@ export class StrokeBoard {
     if (last && last.id !== this.lastShownId) {
       this.lastShownId = last.id;
       const i = last.type - 1;
-      this.label.textContent = STROKE_NAMES[i] ?? "Unknown";
-      this.label.style.color = STROKE_COLOURS[i] ?? "#ddd";
+      if (last.type === 0) {
+        // The classifier abstained (stroke.abstain_below): say so, with the likeliest type.
+        const likely = last.probabilities.indexOf(Math.max(...last.probabilities));
+        this.label.textContent = `Unsure: ${STROKE_NAMES[likely] ?? "?"}?`;
+        this.label.style.color = "#aaa";
+      } else {
+        this.label.textContent = STROKE_NAMES[i] ?? "Unknown";
+        this.label.style.color = STROKE_COLOURS[i] ?? "#ddd";
+      }
       this.label.classList.remove("flash");
       void this.label.offsetWidth;
       this.label.classList.add("flash");
@@ -166,7 +173,7 @@ export class StrokeBoard {
   private downloadCsv(): void {
     const lines = ["stroke_id,time_iso,type,probability,racket_speed_mps"];
     for (const s of this.session()) {
-      lines.push([s.id, new Date(s.timeMs).toISOString(), STROKE_NAMES[s.type - 1] ?? s.type,
+      lines.push([s.id, new Date(s.timeMs).toISOString(), s.type === 0 ? "Unsure" : STROKE_NAMES[s.type - 1] ?? s.type,
         s.probabilities[s.type - 1]?.toFixed(3), s.speed.toFixed(3)].join(","));
     }
     const a = document.createElement("a");
