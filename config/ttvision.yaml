@@ -117,8 +117,8 @@ racket:                    # the racket pipeline (server/pipeline/pipeline_confi
 
 stroke:                    # online stroke classification (server/stroke/online.h)
   enabled: true            # needs the racket pipeline
-  model_path: models/strokes_pose.bin  # the classifier, 180-128-5, relative to this file (models/README.md)
-  gate_path: models/strokes_gate.bin   # stroke or not at a swing's peak, 180-32-2
+  model_path: models/strokes_pose.bin  # the classifier, 10-128-5 on the contact's quantities, relative to this file (models/README.md)
+  gate_path: models/strokes_gate.bin   # stroke or not at a swing's peak, 180-64-2 on the 6D window
   gate_threshold: 0.5      # without a ball: classify a swing peak when the gate's p(stroke) >= this
   min_interval_s: 0.5      # never two strokes closer than this (a return swing comes sooner)
   ball_contact_distance_m: 0.5  # a ball leaving within this of the racket triggers at once
