@@ -622,14 +622,18 @@ int RunLoso(const std::vector<std::string>& args) {
                    "one; prints a table (accuracy of the decided windows, abstentions, correct of all).");
   parser.Flag("gate", "the gate instead of the classifier");
   parser.Option("data", "FILE.csv[,FILE.csv...]", "windows of several styles");
-  parser.Option("features", "pose|position|orientation|pose+contact|contact", "the inputs", "pose+contact");
+  parser.Option("features", "pose|position|orientation|pose+contact|contact",
+                "the inputs (default: contact for the classifier, pose for the gate, as shipped)");
   parser.Option("epochs", "N", "training epochs", "60");
+  parser.Option("hidden", "N", "hidden units (default: 128, the gate 32)");
   parser.Option("seed", "N", "split, initialisation, shuffling and dropout seed", "1");
   parser.Option("abstain-below", "P", "the classifier abstains below this top probability", "0.6");
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("data")) return parser.BadInput("--data is required");
-  stroke::WindowFeatures features;
-  if (auto exit = FeaturesArg(parser, &features)) return *exit;
+  stroke::WindowFeatures features = parser.IsSet("gate") ? stroke::WindowFeatures::kPose : stroke::WindowFeatures::kContact;
+  if (parser.Has("features")) {
+    if (auto exit = FeaturesArg(parser, &features)) return *exit;
+  }
   stroke::TrainOptions options;
   char* end = nullptr;
   options.epochs = static_cast<int>(std::strtol(parser.Get("epochs").c_str(), &end, 10));
@@ -651,6 +655,10 @@ int RunLoso(const std::vector<std::string>& args) {
   if (gate) {
     shape.hidden = 32;
     shape.classes = 2;
+  }
+  if (parser.Has("hidden")) {
+    shape.hidden = static_cast<int>(std::strtol(parser.Get("hidden").c_str(), &end, 10));
+    if (*end != '\0' || shape.hidden < 1) return parser.BadInput("--hidden: expected a positive integer");
   }
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   std::printf("leave one style out (%s, %s, abstaining below p %.2f):\n%-10s %7s %11s %10s %11s\n",
