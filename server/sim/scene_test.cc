@@ -40,12 +40,16 @@ void ExpectMotionMatchesType(const Stroke& stroke) {
     case StrokeType::kTopSpin:
       EXPECT_GT(v.z(), 0.3);
       EXPECT_GT(v.x(), 0.3);
-      if (stroke.planned == stroke.type) EXPECT_LT(n.z(), 0.0);  // closed face
+      if (stroke.planned == stroke.type) {
+        EXPECT_LT(n.z(), 0.0);  // closed face
+      }
       break;
     case StrokeType::kBackSpin:
       EXPECT_LT(v.z(), -0.2);
       EXPECT_GT(v.x(), 0.3);
-      if (stroke.planned == stroke.type) EXPECT_GT(n.z(), 0.0);  // open face
+      if (stroke.planned == stroke.type) {
+        EXPECT_GT(n.z(), 0.0);  // open face
+      }
       break;
   }
   EXPECT_GT(n.x(), 0.3) << "the red face looks towards the robot";
@@ -105,8 +109,12 @@ TEST(Scene, EveryStyleLabelsItsStrokesByTheDefinitions) {
       }
     }
     EXPECT_GE(as_planned, 0.85 * static_cast<double>(scene->strokes().size())) << style;
-    if (style == "penhold") EXPECT_EQ(penhold, static_cast<int>(scene->strokes().size()));
-    if (style == "lefty") EXPECT_EQ(left, static_cast<int>(scene->strokes().size()));
+    if (style == "penhold") {
+      EXPECT_EQ(penhold, static_cast<int>(scene->strokes().size()));
+    }
+    if (style == "lefty") {
+      EXPECT_EQ(left, static_cast<int>(scene->strokes().size()));
+    }
     speed_range[style] = {lo, hi};
   }
   EXPECT_LT(speed_range["veteran"].second, speed_range["looper"].second);
