@@ -3,7 +3,7 @@
 type: rally                # rally | strokes | ball_flights | racket_poses | calibration_board
 duration_s: 20
 seed: 1
-player: club               # club | pro
+player: club               # club | pro | junior | tall | penhold | lefty | looper | compact | veteran
 # strokes: [top_spin, back_spin]   # a subset of counter_hit left_spin right_spin top_spin back_spin
 
 rig:

@@ -3,7 +3,7 @@
 type: strokes
 duration_s: 60
 seed: 2
-player: club
+player: club               # or pro, junior, tall, penhold, lefty, looper, compact, veteran (sim/stroke.h)
 rig:
   preset: corners4
   image_width: 1280
