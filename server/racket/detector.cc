@@ -397,9 +397,9 @@ class RacketDetectorImpl final : public RacketDetector {
     }
     std::sort(components.begin(), components.end());
     // Four of a plausible size, and the largest far larger one.
-    const auto oversize = std::find_if(components.begin(), components.end(), [](const auto& c) { return std::get<0>(c); });
-    if (oversize != components.end() && oversize - components.begin() >= 4) {
-      std::iter_swap(components.begin() + 4, oversize);
+    const auto first_oversize = std::find_if(components.begin(), components.end(), [](const auto& c) { return std::get<0>(c); });
+    if (first_oversize != components.end() && first_oversize - components.begin() >= 4) {
+      std::iter_swap(components.begin() + 4, first_oversize);
     }
     if (components.size() > 5) components.resize(5);
     std::optional<RacketImageDetection> best;
