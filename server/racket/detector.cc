@@ -184,6 +184,20 @@ class RacketDetectorImpl final : public RacketDetector {
 
   std::optional<RacketImageDetection> Detect(const cv::Mat& image,
                                              const std::optional<RacketHint>& hint) override {
+    std::optional<RacketImageDetection> found = DetectOnce(image, hint);
+    // What was learnt can shut the rubber out (a learnt saturation above what the rubber now
+    // shows, a colour confirmed in error): with nothing found for colour_forget_frames frames in
+    // a row, the learning starts again from the prior.
+    if (found) {
+      misses_ = 0;
+    } else if (++misses_ >= o_.colour_forget_frames && o_.colour_forget_frames > 0 && learnt_.confirmed > 0) {
+      SetPrior(prior_hue_deg_);
+      misses_ = 0;
+    }
+    return found;
+  }
+
+  std::optional<RacketImageDetection> DetectOnce(const cv::Mat& image, const std::optional<RacketHint>& hint) {
     if (background_.empty()) {
       background_ = image.clone();
       known_ = cv::Mat(height_, width_, CV_8U, cv::Scalar(0));
@@ -276,6 +290,8 @@ class RacketDetectorImpl final : public RacketDetector {
     c.hue = static_cast<int>(std::lround(std::fmod(std::fmod(hue_deg, 360.0) + 360.0, 360.0))) % 360;
     return c;
   }
+
+  int misses_ = 0;  // frames in a row without a detection
 
   void SetPrior(double hue_deg) {
     prior_hue_deg_ = hue_deg;

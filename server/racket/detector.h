@@ -90,6 +90,9 @@ struct RacketDetectorOptions {
   // rubber's hue is less saturated than the rubber (0: off).
   double colour_saturation_margin = 40.0;
   int colour_saturation_after = 10;
+  // Nothing found for this many frames in a row: the learnt colour and saturation start again
+  // from the prior (what was learnt must not shut the rubber out for good); 0: never.
+  int colour_forget_frames = 150;
   // HSV threshold of the red rubber: hue within this of 0 degrees (wrapping), saturation and
   // value (0..255) at least these.
   double hue_half_width_deg = 20.0;
