@@ -54,6 +54,17 @@ bool ParseSeeds(const std::string& text, uint64_t* first, uint64_t* last) {
   return parse(a, first) && parse(b, last) && *first <= *last;
 }
 
+// "a,b,,c" -> a, b, c.
+std::vector<std::string> Split(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream s(text);
+  std::string item;
+  while (std::getline(s, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
 // One labelled window per stroke of each seed's scenario, from the racket pipeline's poses on
 // the rendered frames (not the truth).
 int RunDataset(const std::vector<std::string>& args) {
@@ -130,9 +141,10 @@ int RunDataset(const std::vector<std::string>& args) {
   } else if (parser.Get("player") == "all") {
     players = sim::PlayerStyleNames();
   } else {
-    std::stringstream list(parser.Get("player"));
-    for (std::string name; std::getline(list, name, ',');) {
-      if (!sim::MakePlayerProfile(name).ok()) return parser.BadInput(sim::MakePlayerProfile(name).status().message());
+    for (const std::string& name : Split(parser.Get("player"))) {
+      if (const Result<sim::PlayerProfile> profile = sim::MakePlayerProfile(name); !profile.ok()) {
+        return parser.BadInput(profile.status().message());
+      }
       players.push_back(name);
     }
   }
@@ -155,11 +167,14 @@ int RunDataset(const std::vector<std::string>& args) {
     if (!simulator.ok()) return parser.BadInput(simulator.status().ToString());
     const sim::Simulator& sim = **simulator;
     if (sim.scene().strokes().empty()) return parser.BadInput("scenario '" + parser.Get("scenario") + "' has no strokes");
+    // DIR/seed_N.csv, or DIR/STYLE_seed_N.csv for several styles.
+    const auto pose_file = [&](const std::string& dir) {
+      return players.size() > 1 ? StrCat(dir, "/", scenario.scene.player, "_seed_", seed, ".csv")
+                                : StrCat(dir, "/seed_", seed, ".csv");
+    };
     std::vector<stroke::PoseSample> poses;
     if (parser.Has("poses-in")) {
-      Result<std::vector<stroke::PoseSample>> read = ReadPoseCsv(
-          players.size() > 1 ? StrCat(parser.Get("poses-in"), "/", scenario.scene.player, "_seed_", seed, ".csv")
-                             : StrCat(parser.Get("poses-in"), "/seed_", seed, ".csv"));
+      Result<std::vector<stroke::PoseSample>> read = ReadPoseCsv(pose_file(parser.Get("poses-in")));
       if (!read.ok()) return parser.BadInput(read.status().ToString());
       poses = std::move(*read);
     }
@@ -213,8 +228,7 @@ int RunDataset(const std::vector<std::string>& args) {
     }
     if (parser.Has("poses-out")) {
       const std::string csv = FormatPoseCsv(poses);
-      const std::string path = players.size() > 1 ? StrCat(parser.Get("poses-out"), "/", scenario.scene.player, "_seed_", seed, ".csv")
-                                                  : StrCat(parser.Get("poses-out"), "/seed_", seed, ".csv");
+      const std::string path = pose_file(parser.Get("poses-out"));
       std::error_code ignored;
       std::filesystem::create_directories(parser.Get("poses-out"), ignored);
       const Status saved = WriteFileAtomically(path, csv);
@@ -418,16 +432,6 @@ void PrintConfusion(const Eigen::MatrixXi& confusion) {
   }
 }
 
-std::vector<std::string> Split(const std::string& text) {
-  std::vector<std::string> out;
-  std::stringstream s(text);
-  std::string item;
-  while (std::getline(s, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
-
 // Per style (the dataset's player column): windows, accuracy of the decided ones, abstentions
 // (top probability under `abstain_below`), correct of all, and the confusion with a column for
 // the abstained.
@@ -487,6 +491,63 @@ void PrintByStyle(const stroke::Mlp& model, const Windows& data, double abstain_
   }
 }
 
+// --epochs, --hidden and --seed, shared by `strokes train` and `strokes loso`.
+void AddTrainingOptions(ArgParser* parser) {
+  parser->Option("epochs", "N", "training epochs", "60");
+  parser->Option("hidden", "N", "hidden units (default: 128, the gate 32)");
+  parser->Option("seed", "N", "split, initialisation, shuffling and dropout seed", "1");
+}
+
+// What `strokes train` and `strokes loso` train: the gate or the classifier, on which features
+// (default: contact for the classifier, pose for the gate, as shipped), how and with how many
+// hidden units.
+struct Training {
+  bool gate = false;
+  stroke::WindowFeatures features = stroke::WindowFeatures::kContact;
+  stroke::TrainOptions options;
+  std::optional<int> hidden;
+
+  // The network for `inputs` inputs: inputs-128-5, the gate inputs-32-2, or --hidden units.
+  stroke::MlpShape Shape(int inputs) const {
+    stroke::MlpShape shape;
+    shape.inputs = inputs;
+    if (gate) {
+      shape.hidden = 32;
+      shape.classes = 2;
+    }
+    if (hidden) shape.hidden = *hidden;
+    return shape;
+  }
+};
+
+// The exit code on a bad value.
+std::optional<int> ParseTraining(const ArgParser& parser, Training* t) {
+  t->gate = parser.IsSet("gate");
+  t->features = t->gate ? stroke::WindowFeatures::kPose : stroke::WindowFeatures::kContact;
+  if (parser.Has("features")) {
+    if (auto exit = FeaturesArg(parser, &t->features)) return exit;
+  }
+  char* end = nullptr;
+  t->options.epochs = static_cast<int>(std::strtol(parser.Get("epochs").c_str(), &end, 10));
+  if (*end != '\0' || t->options.epochs < 1) return parser.BadInput("--epochs: expected a positive integer");
+  t->options.seed = std::strtoull(parser.Get("seed").c_str(), &end, 10);
+  if (*end != '\0') return parser.BadInput("--seed: expected an integer >= 0");
+  if (parser.Has("hidden")) {
+    t->hidden = static_cast<int>(std::strtol(parser.Get("hidden").c_str(), &end, 10));
+    if (*end != '\0' || *t->hidden < 1) return parser.BadInput("--hidden: expected a positive integer");
+  }
+  return std::nullopt;
+}
+
+// --abstain-below (0 for a gate, which does not abstain); the exit code on a bad value.
+std::optional<int> AbstainArg(const ArgParser& parser, bool gate, double* abstain_below) {
+  if (!ParseDouble(parser.Get("abstain-below"), abstain_below) || *abstain_below < 0.0 || *abstain_below > 1.0) {
+    return parser.BadInput("--abstain-below: expected a probability in [0, 1], got '" + parser.Get("abstain-below") + "'");
+  }
+  if (gate) *abstain_below = 0.0;
+  return std::nullopt;
+}
+
 int RunTrain(const std::vector<std::string>& args) {
   ArgParser parser("strokes train",
                    "Train the stroke classifier (MLP inputs-128-5, Adam, dropout 0.2, 80/20 split) on windows "
@@ -499,37 +560,18 @@ int RunTrain(const std::vector<std::string>& args) {
   parser.Option("features", "pose|position|orientation|pose+contact|contact",
                 "the window's values (Table 2), with or without the contact's quantities (stroke/contact.h); "
                 "default: contact for the classifier, pose for the gate (as shipped)");
-  parser.Option("epochs", "N", "training epochs", "60");
-  parser.Option("hidden", "N", "hidden units (default: 128, the gate 32)");
-  parser.Option("seed", "N", "split, initialisation, shuffling and dropout seed", "1");
+  AddTrainingOptions(&parser);
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("data") || !parser.Has("out")) return parser.BadInput("--data and --out are required");
-  stroke::WindowFeatures features = parser.IsSet("gate") ? stroke::WindowFeatures::kPose : stroke::WindowFeatures::kContact;
-  if (parser.Has("features")) {
-    if (auto exit = FeaturesArg(parser, &features)) return *exit;
-  }
-  stroke::TrainOptions options;
-  char* end = nullptr;
-  options.epochs = static_cast<int>(std::strtol(parser.Get("epochs").c_str(), &end, 10));
-  if (*end != '\0' || options.epochs < 1) return parser.BadInput("--epochs: expected a positive integer");
-  options.seed = std::strtoull(parser.Get("seed").c_str(), &end, 10);
-  if (*end != '\0') return parser.BadInput("--seed: expected an integer >= 0");
-  const bool gate = parser.IsSet("gate");
-  Result<Windows> data = ReadWindows(Split(parser.Get("data")), features, gate);
+  Training training;
+  if (auto exit = ParseTraining(parser, &training)) return *exit;
+  const bool gate = training.gate;
+  Result<Windows> data = ReadWindows(Split(parser.Get("data")), training.features, gate);
   if (!data.ok()) return parser.BadInput(data.status().ToString());
-  stroke::MlpShape shape;
-  shape.inputs = static_cast<int>(data->x.rows());
-  if (gate) {
-    shape.hidden = 32;
-    shape.classes = 2;
-  }
-  if (parser.Has("hidden")) {
-    shape.hidden = static_cast<int>(std::strtol(parser.Get("hidden").c_str(), &end, 10));
-    if (*end != '\0' || shape.hidden < 1) return parser.BadInput("--hidden: expected a positive integer");
-  }
+  const stroke::MlpShape shape = training.Shape(static_cast<int>(data->x.rows()));
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   Result<stroke::TrainedMlp> trained =
-      stroke::Train(shape, options, data->x, data->labels, [&](int epoch, int epochs, double loss, double accuracy) {
+      stroke::Train(shape, training.options, data->x, data->labels, [&](int epoch, int epochs, double loss, double accuracy) {
         if (tty) std::fprintf(stderr, "\rstrokes train: epoch %d/%d, loss %.4f, validation %.1f %%   ", epoch, epochs, loss, 100.0 * accuracy);
       });
   if (tty) std::fprintf(stderr, "\n");
@@ -571,12 +613,9 @@ int RunTest(const std::vector<std::string>& args) {
   } else if (const auto inferred = stroke::WindowOptions{}.FeaturesFor(model->shape().inputs)) {
     features = *inferred;
   }
-  double abstain_below = 0.0;
-  if (!ParseDouble(parser.Get("abstain-below"), &abstain_below) || abstain_below < 0.0 || abstain_below > 1.0) {
-    return parser.BadInput("--abstain-below: expected a probability in [0, 1], got '" + parser.Get("abstain-below") + "'");
-  }
   const bool gate = parser.IsSet("gate");
-  if (gate) abstain_below = 0.0;
+  double abstain_below = 0.0;
+  if (auto exit = AbstainArg(parser, gate, &abstain_below)) return *exit;
   Result<Windows> data = ReadWindows(Split(parser.Get("data")), features, gate);
   if (!data.ok()) return parser.BadInput(data.status().ToString());
   const int classes = gate ? 2 : kTypes;
@@ -624,42 +663,21 @@ int RunLoso(const std::vector<std::string>& args) {
   parser.Option("data", "FILE.csv[,FILE.csv...]", "windows of several styles");
   parser.Option("features", "pose|position|orientation|pose+contact|contact",
                 "the inputs (default: contact for the classifier, pose for the gate, as shipped)");
-  parser.Option("epochs", "N", "training epochs", "60");
-  parser.Option("hidden", "N", "hidden units (default: 128, the gate 32)");
-  parser.Option("seed", "N", "split, initialisation, shuffling and dropout seed", "1");
+  AddTrainingOptions(&parser);
   parser.Option("abstain-below", "P", "the classifier abstains below this top probability", "0.6");
   if (auto exit = parser.Parse(args)) return *exit;
   if (!parser.Has("data")) return parser.BadInput("--data is required");
-  stroke::WindowFeatures features = parser.IsSet("gate") ? stroke::WindowFeatures::kPose : stroke::WindowFeatures::kContact;
-  if (parser.Has("features")) {
-    if (auto exit = FeaturesArg(parser, &features)) return *exit;
-  }
-  stroke::TrainOptions options;
-  char* end = nullptr;
-  options.epochs = static_cast<int>(std::strtol(parser.Get("epochs").c_str(), &end, 10));
-  if (*end != '\0' || options.epochs < 1) return parser.BadInput("--epochs: expected a positive integer");
-  options.seed = std::strtoull(parser.Get("seed").c_str(), &end, 10);
-  if (*end != '\0') return parser.BadInput("--seed: expected an integer >= 0");
+  Training training;
+  if (auto exit = ParseTraining(parser, &training)) return *exit;
+  const bool gate = training.gate;
+  const stroke::WindowFeatures features = training.features;
   double abstain_below = 0.0;
-  if (!ParseDouble(parser.Get("abstain-below"), &abstain_below) || abstain_below < 0.0 || abstain_below > 1.0) {
-    return parser.BadInput("--abstain-below: expected a probability in [0, 1], got '" + parser.Get("abstain-below") + "'");
-  }
-  const bool gate = parser.IsSet("gate");
-  if (gate) abstain_below = 0.0;
+  if (auto exit = AbstainArg(parser, gate, &abstain_below)) return *exit;
   Result<Windows> data = ReadWindows(Split(parser.Get("data")), features, gate);
   if (!data.ok()) return parser.BadInput(data.status().ToString());
   const std::set<std::string> styles(data->players.begin(), data->players.end());
   if (styles.size() < 2) return parser.BadInput("the data has one style only: nothing to leave out");
-  stroke::MlpShape shape;
-  shape.inputs = static_cast<int>(data->x.rows());
-  if (gate) {
-    shape.hidden = 32;
-    shape.classes = 2;
-  }
-  if (parser.Has("hidden")) {
-    shape.hidden = static_cast<int>(std::strtol(parser.Get("hidden").c_str(), &end, 10));
-    if (*end != '\0' || shape.hidden < 1) return parser.BadInput("--hidden: expected a positive integer");
-  }
+  const stroke::MlpShape shape = training.Shape(static_cast<int>(data->x.rows()));
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   std::printf("leave one style out (%s, %s, abstaining below p %.2f):\n%-10s %7s %11s %10s %11s\n",
               gate ? "the gate" : "the classifier", stroke::WindowFeaturesName(features), abstain_below, "held out",
@@ -674,7 +692,7 @@ int RunLoso(const std::vector<std::string>& args) {
       x.col(static_cast<Eigen::Index>(i)) = data->x.col(static_cast<Eigen::Index>(train[i]));
       labels.push_back(data->labels[train[i]]);
     }
-    Result<stroke::TrainedMlp> trained = stroke::Train(shape, options, x, labels, [&](int epoch, int epochs, double, double) {
+    Result<stroke::TrainedMlp> trained = stroke::Train(shape, training.options, x, labels, [&](int epoch, int epochs, double, double) {
       if (tty) std::fprintf(stderr, "\rstrokes loso: without %s, epoch %d/%d   ", style.c_str(), epoch, epochs);
     });
     if (tty) std::fprintf(stderr, "\r%60s\r", "");

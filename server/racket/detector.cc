@@ -32,12 +32,11 @@ struct RedTest {
 
 cv::Rect Clip(const cv::Rect& r, int w, int h) { return r & cv::Rect(0, 0, w, h); }
 
-// The largest difference over the three channels of two B, G, R pixels.
-int MaxChannelDiff(const uint8_t* p, const uint8_t* q) {
-  return std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])});
-}
-int MaxChannelDiff(const std::array<int, 3>& p, const std::array<int, 3>& q) {
-  return std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])});
+// The largest difference over the three channels of two B, G, R pixels (uint8_t pointers or
+// std::array<int, 3>).
+template <typename P, typename Q>
+int MaxChannelDiff(const P& p, const Q& q) {
+  return std::max({std::abs(int{p[0]} - int{q[0]}), std::abs(int{p[1]} - int{q[1]}), std::abs(int{p[2]} - int{q[2]})});
 }
 
 // The hue rotation by `deg` degrees about the grey axis, for B, G, R vectors (a rotation of

@@ -615,9 +615,10 @@ void RacketShapeLearner::Add(const RacketPoseEstimate& e, double speed_mps) {
   // The medians, not the means: a fit that took the blade's axes for each other (its aspect
   // near -0.2, the same outline turned by 90 degrees) must not pull the prior towards a round
   // blade, where the next fits would turn the tip more easily.
-  const auto median = [](std::vector<double> v) {
-    auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-    std::nth_element(v.begin(), mid, v.end());
+  const auto median = [this](const std::vector<double>& values) {
+    scratch_.assign(values.begin(), values.end());  // no allocation once the memory is full
+    auto mid = scratch_.begin() + static_cast<std::ptrdiff_t>(scratch_.size() / 2);
+    std::nth_element(scratch_.begin(), mid, scratch_.end());
     return *mid;
   };
   scale_ = median(scales_);

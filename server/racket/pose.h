@@ -190,6 +190,7 @@ class RacketShapeLearner {
   RacketPoseOptions options_;
   int64_t poses_ = 0;
   std::vector<double> scales_, aspects_;  // the last shape_memory poses'
+  std::vector<double> scratch_;           // for the medians
   double scale_ = 1.0, aspect_ = 0.0;
 };
 

@@ -285,14 +285,10 @@ Result<std::unique_ptr<StrokeClassifier>> StrokeClassifier::Load(const StrokeCla
   return Create(options, std::move(*model), std::move(*gate));
 }
 
-std::optional<Eigen::VectorXf> StrokeClassifier::WindowAt(const WindowOptions& window, int64_t end_ns) const {
-  const std::vector<PoseSample> poses(swings_.poses().begin(), swings_.poses().end());
-  return MakeWindow(window, poses, end_ns);
-}
-
 StrokeEvent StrokeClassifier::Classify(uint64_t frame,
                                        int64_t now_ns,
                                        const SwingPeak& peak,
+                                       std::span<const PoseSample> poses,
                                        const Eigen::VectorXf& window,
                                        StrokeTrigger trigger,
                                        double gate_probability) {
@@ -305,7 +301,6 @@ StrokeEvent StrokeClassifier::Classify(uint64_t frame,
   const float top = p.maxCoeff(&best);
   // Unsure: no type rather than a guess (the probabilities say what it might be).
   event.type = top < options_.abstain_below ? 0 : static_cast<int>(best) + 1;
-  const std::vector<PoseSample> poses(swings_.poses().begin(), swings_.poses().end());
   event.contact = MeasureContact(ContactOptions{}, poses, peak.timestamp_ns);
   for (int i = 0; i < kNumStrokeTypes; ++i) event.probabilities[static_cast<size_t>(i)] = p[i];
   event.trigger = trigger;
@@ -342,15 +337,16 @@ std::optional<StrokeEvent> StrokeClassifier::Update(uint64_t frame,
     if (!confirmed) swings_.TakeCurrent();
   }
   if (last_event_ns_ && Seconds(peak->timestamp_ns - *last_event_ns_) < options_.min_interval_s) return std::nullopt;
-  const std::optional<Eigen::VectorXf> window = WindowAt(model_window_, peak->timestamp_ns);
+  const std::vector<PoseSample> poses(swings_.poses().begin(), swings_.poses().end());
+  const std::optional<Eigen::VectorXf> window = MakeWindow(model_window_, poses, peak->timestamp_ns);
   if (!window) return std::nullopt;
-  if (ball_left) return Classify(frame, now_ns, *peak, *window, StrokeTrigger::kBallContact, 1.0);
+  if (ball_left) return Classify(frame, now_ns, *peak, poses, *window, StrokeTrigger::kBallContact, 1.0);
   const std::optional<Eigen::VectorXf> gate_window =
-      gate_window_.features == model_window_.features ? window : WindowAt(gate_window_, peak->timestamp_ns);
+      gate_window_.features == model_window_.features ? window : MakeWindow(gate_window_, poses, peak->timestamp_ns);
   if (!gate_window) return std::nullopt;
   const double p = gate_.Predict(*gate_window)[1];
   if (p < options_.gate_threshold) return std::nullopt;
-  return Classify(frame, now_ns, *peak, *window, StrokeTrigger::kPeakSpeed, p);
+  return Classify(frame, now_ns, *peak, poses, *window, StrokeTrigger::kPeakSpeed, p);
 }
 
 Status StrokeClassifier::SetThresholds(double gate_threshold, double min_interval_s,

@@ -40,6 +40,7 @@
 #include <deque>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 
 #include "core/status.h"
@@ -179,11 +180,10 @@ class StrokeClassifier {
 
  private:
   StrokeClassifier(const StrokeClassifierOptions& options, Mlp model, Mlp gate);
-  // The window of the poses kept, ending at `end_ns`; nullopt if they do not cover it.
-  std::optional<Eigen::VectorXf> WindowAt(const WindowOptions& window, int64_t end_ns) const;
   StrokeEvent Classify(uint64_t frame,
                        int64_t now_ns,
                        const SwingPeak& peak,
+                       std::span<const PoseSample> poses,  // the poses kept, oldest first
                        const Eigen::VectorXf& window,
                        StrokeTrigger trigger,
                        double gate_probability);
