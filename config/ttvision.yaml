@@ -64,7 +64,7 @@ ball:                      # the ball pipeline (server/pipeline/pipeline_config.
     bounce_model: physical # physical | linear (bounce_coefficients: FILE from `ttvision fit-bounce`)
     table_restitution: 0.89
     table_friction: 0.25
-    drag_kd: 3.77e-4       # kg/m
+    drag_kd: 4.5e-4        # kg/m (fitted to real flights: `ttvision fit-flight`)
     magnus_km: 4.86e-6     # kg/rad
     estimate_spin: true
     forecast:

@@ -1,13 +1,17 @@
 // ttvision predict --observations FILE.csv --out FILE.jsonl
+// ttvision predict --flights DIR [--report FILE.json] [--plot FILE.svg]
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
 #include <string>
+#include <unistd.h>
 #include <vector>
 
 #include "app/cli.h"
 #include "app/commands.h"
+#include "ball/flight_scoring.h"
+#include "ball/flight_set.h"
 #include "ball/messages.h"
 #include "ball/tracker.h"
 #include "ball/tracker_config.h"
@@ -61,6 +65,40 @@ bool ParseNumber(const std::string& text, double* value) {
   return !text.empty() && end != text.c_str() && *end == '\0' && std::isfinite(*value);
 }
 
+// --flights DIR: every flight of DIR/index.json scored (ball/flight_scoring.h).
+int ScoreFlightFolder(const ArgParser& parser,
+                      const ball::BallTrackerOptions& options,
+                      double sigma) {
+  const Result<std::vector<ball::RecordedFlight>> flights =
+      ball::ReadFlightSet(parser.Get("flights"));
+  if (!flights.ok()) return parser.BadInput(flights.status().ToString());
+  ball::FlightScoringOptions scoring;
+  scoring.position_sigma_m = sigma;
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  const size_t total = flights->size();
+  std::vector<ball::FlightTrace> traces;
+  const Result<ball::FlightScores> scores =
+      ball::ScoreFlights(options, scoring, *flights, &traces, [&](int done) {
+        if (tty) std::fprintf(stderr, "\rpredict: flight %d/%zu   ", done, total);
+      });
+  if (tty) std::fprintf(stderr, "\r%40s\r", "");
+  if (!scores.ok()) return parser.BadInput(scores.status().ToString());
+  std::cout << ball::FlightScoresText(*scores);
+  if (parser.Has("report")) {
+    const Status written =
+        WriteFileAtomically(parser.Get("report"), ball::FlightScoresJson(*scores) + "\n");
+    if (!written.ok()) return parser.Failure(written.message());
+    std::cout << "wrote " << parser.Get("report") << "\n";
+  }
+  if (parser.Has("plot")) {
+    const Status written =
+        WriteFileAtomically(parser.Get("plot"), ball::FlightPlotSvg(*flights, traces, 6));
+    if (!written.ok()) return parser.Failure(written.message());
+    std::cout << "wrote " << parser.Get("plot") << "\n";
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 int RunPredict(const std::vector<std::string>& args) {
@@ -74,9 +112,16 @@ int RunPredict(const std::vector<std::string>& args) {
       "(measured false). Bad input: a missing or wrong header, or an unreadable file, is an "
       "error (exit 2, nothing written); a row with the wrong number of values, a missing "
       "value, a non-number, NaN or infinity, a negative t, or a t earlier than the previous "
-      "row's is skipped with a warning naming its line (an error with --strict).");
+      "row's is skipped with a warning naming its line (an error with --strict). With --flights "
+      "DIR instead it scores every flight of DIR/index.json (the format of "
+      "shared/data/real-flights): landing and bounce-time errors at 100, 200 and 300 ms "
+      "before each recorded bounce, the 95 % ellipses' coverage, the path error 0.1, 0.2 and "
+      "0.3 s ahead and the spin error against the measured spin by observed flight time.");
   parser.Option("observations", "FILE.csv", "observations, header t,x,y,z");
   parser.Option("out", "FILE.jsonl", "output, one Envelope per line (written atomically)");
+  parser.Option("flights", "DIR", "score the recorded flights of DIR/index.json instead");
+  parser.Option("report", "FILE.json", "with --flights: the scores as JSON");
+  parser.Option("plot", "FILE.svg", "with --flights: a picture of a few flights and predictions");
   parser.Option("config", "FILE",
                 "tracker options YAML (keys of ball/tracker_config.h: bounce_model, "
                 "bounce_coefficients, drag_kd, process_noise_psd, forecast.*, ...)");
@@ -88,8 +133,17 @@ int RunPredict(const std::vector<std::string>& args) {
   parser.Option("position-sigma-m", "METRES", "standard deviation of each coordinate", "0.0015");
   parser.Flag("strict", "reject the whole file at the first bad row");
   if (auto exit = parser.Parse(args)) return *exit;
-  if (!parser.Has("observations")) return parser.BadInput("--observations FILE.csv is required");
-  if (!parser.Has("out")) return parser.BadInput("--out FILE.jsonl is required");
+  const bool folder = parser.Has("flights");
+  if (folder && parser.Has("observations")) {
+    return parser.BadInput("--flights and --observations exclude each other");
+  }
+  if (!folder && !parser.Has("observations")) {
+    return parser.BadInput("--observations FILE.csv (or --flights DIR) is required");
+  }
+  if (!folder && !parser.Has("out")) return parser.BadInput("--out FILE.jsonl is required");
+  if (!folder && (parser.Has("report") || parser.Has("plot"))) {
+    return parser.BadInput("--report and --plot go with --flights DIR");
+  }
 
   ball::BallTrackerOptions options;
   if (parser.Has("config")) {
@@ -121,6 +175,7 @@ int RunPredict(const std::vector<std::string>& args) {
   }
   Result<std::unique_ptr<ball::BallTracker>> tracker = ball::BallTracker::Create(options);
   if (!tracker.ok()) return parser.BadInput(tracker.status().ToString());
+  if (folder) return ScoreFlightFolder(parser, options, sigma);
 
   const std::string& path = parser.Get("observations");
   const Result<std::string> text = ReadFileToString(path);

@@ -91,4 +91,66 @@ BallForecast ForecastFlight(const FlightModel& model,
   return forecast;
 }
 
+void ForecastCovariance(const FlightModel& model,
+                        const ForecastOptions& options,
+                        const BallState& start,
+                        const ForecastUncertainty& uncertainty,
+                        BallForecast* forecast) {
+  if (!forecast->next_bounce && !forecast->hitting_plane) return;
+  ForecastOptions only_events = options;
+  only_events.path_horizon_s = 0.0;
+  // The bounce's (x, y, t) and the crossing's (y, z, t), each relative to the nominal.
+  using Vector3 = Eigen::Vector3d;
+  Eigen::Matrix<double, 3, 9> bounce_jacobian = Eigen::Matrix<double, 3, 9>::Zero();
+  Eigen::Matrix<double, 3, 9> plane_jacobian = Eigen::Matrix<double, 3, 9>::Zero();
+  const double steps[3] = {1e-4, 1e-3, 1.0};  // m, m/s, rad/s
+  for (int k = 0; k < 9; ++k) {
+    BallState moved = start;
+    Eigen::Vector3d& part = k < 3 ? moved.position : k < 6 ? moved.velocity : moved.spin;
+    const double step = steps[k / 3];
+    part[k % 3] += step;
+    const BallForecast other = ForecastFlight(model, only_events, moved, forecast->timestamp_ns);
+    if (forecast->next_bounce && other.next_bounce) {
+      const TimedPosition& a = *forecast->next_bounce;
+      const TimedPosition& b = *other.next_bounce;
+      bounce_jacobian.col(k) =
+          Vector3(b.position.x() - a.position.x(), b.position.y() - a.position.y(),
+                  static_cast<double>(b.timestamp_ns - a.timestamp_ns) * 1e-9) /
+          step;
+    }
+    if (forecast->hitting_plane && other.hitting_plane) {
+      const HitPlaneForecast& a = *forecast->hitting_plane;
+      const HitPlaneForecast& b = *other.hitting_plane;
+      plane_jacobian.col(k) =
+          Vector3(b.position.y() - a.position.y(), b.position.z() - a.position.z(),
+                  static_cast<double>(b.timestamp_ns - a.timestamp_ns) * 1e-9) /
+          step;
+    }
+  }
+  const Eigen::Matrix<double, 9, 9>& p = uncertainty.state_covariance;
+  const double a = uncertainty.model_acceleration_sigma;
+  // The model's error after `t` s: 0.5 a t^2 on each coordinate, and in time that error across
+  // the event's surface over the speed through it (vertical for a bounce, along x for the plane).
+  const auto model_error = [a](double t, double speed_through) {
+    const double sigma = 0.5 * a * t * t;
+    const double speed = std::max(std::abs(speed_through), 0.5);
+    Eigen::Matrix3d m = Eigen::Matrix3d::Identity() * sigma * sigma;
+    m(2, 2) = (sigma / speed) * (sigma / speed);
+    return m;
+  };
+  if (forecast->next_bounce) {
+    const double t = static_cast<double>(forecast->next_bounce->timestamp_ns -
+                                         forecast->timestamp_ns) * 1e-9;
+    const BallState at = Propagate(model, start, std::max(t - 1e-4, 0.0), 0).state;
+    forecast->next_bounce_covariance = bounce_jacobian * p * bounce_jacobian.transpose() +
+                                       model_error(t, at.velocity.z());
+  }
+  if (forecast->hitting_plane) {
+    const double t = static_cast<double>(forecast->hitting_plane->timestamp_ns -
+                                         forecast->timestamp_ns) * 1e-9;
+    forecast->hitting_plane->covariance = plane_jacobian * p * plane_jacobian.transpose() +
+                                          model_error(t, forecast->hitting_plane->velocity.x());
+  }
+}
+
 }  // namespace ttv::ball

@@ -38,6 +38,8 @@ struct HitPlaneForecast {
   int64_t timestamp_ns = 0;                            // crossing instant
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // ball centre at the crossing, m
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  // m/s
+  // Of (position y, position z, instant) at the crossing: m^2, m s, s^2 (ForecastCovariance).
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
 };
 
 // Mirrors ttvision.v1.BallPrediction.
@@ -46,9 +48,23 @@ struct BallForecast {
   int64_t timestamp_ns = 0;  // instant of the state the forecast starts from
   uint32_t track_id = 0;
   std::optional<TimedPosition> next_bounce;  // absent when the ball will not land on the table
+  // Of (position x, position y, instant) of next_bounce: m^2, m s, s^2 (ForecastCovariance).
+  Eigen::Matrix3d next_bounce_covariance = Eigen::Matrix3d::Zero();
+  // From the first few observations of a track (right after a hit): velocity and spin barely
+  // known.
+  bool low_confidence = false;
   std::vector<TimedPosition> path;           // from timestamp_ns + path_step_s on
   std::optional<HitPlaneForecast> hitting_plane;
   BounceModel bounce_model = BounceModel::kPhysical;
+};
+
+// How sure the forecast is: the start state's covariance, and the model's own error.
+struct ForecastUncertainty {
+  // Of (position, velocity, spin) at the start: m, m/s, rad/s.
+  Eigen::Matrix<double, 9, 9> state_covariance = Eigen::Matrix<double, 9, 9>::Zero();
+  // The flight model's error as a random acceleration: sigma(t) = 0.5 a t^2 on each position
+  // coordinate, t ahead of the start, and its timing through the vertical speed (m/s^2).
+  double model_acceleration_sigma = 0.0;
 };
 
 // Forecast from `start` (spin included) at `timestamp_ns`; frame and track_id are left 0.
@@ -56,5 +72,14 @@ BallForecast ForecastFlight(const FlightModel& model,
                             const ForecastOptions& options,
                             const BallState& start,
                             int64_t timestamp_ns);
+
+// Fills the covariances of forecast->next_bounce and forecast->hitting_plane: the start
+// covariance through the Jacobian of the bounce's and the crossing's (position, instant) with
+// respect to the start (forward differences of the flight model), plus the model's error.
+void ForecastCovariance(const FlightModel& model,
+                        const ForecastOptions& options,
+                        const BallState& start,
+                        const ForecastUncertainty& uncertainty,
+                        BallForecast* forecast);
 
 }  // namespace ttv::ball

@@ -59,7 +59,12 @@ void ToMessage(const BallForecast& forecast, ttvision::v1::BallPrediction* messa
     out->set_x(crossing.x);
     SetTimedPoint({crossing.timestamp_ns, crossing.position}, out->mutable_point());
     SetVec3(crossing.velocity, out->mutable_velocity());
+    SetRowMajor(crossing.covariance, out->mutable_covariance());
   }
+  if (forecast.next_bounce) {
+    SetRowMajor(forecast.next_bounce_covariance, message->mutable_next_bounce_covariance());
+  }
+  message->set_low_confidence(forecast.low_confidence);
   message->set_track_id(forecast.track_id);
   message->set_bounce_model(forecast.bounce_model == BounceModel::kLinear
                                 ? ttvision::v1::BOUNCE_MODEL_LINEAR

@@ -1,6 +1,7 @@
 #include "ball/tracker.h"
 
 #include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <cmath>
 
 namespace ttv::ball {
@@ -56,6 +57,10 @@ BallState Fly(const FlightModel& model, const BallState& state, double dt_s) {
 Status BallTrackerOptions::Check() const {
   TTV_RETURN_IF_ERROR(model.Check());
   TTV_RETURN_IF_ERROR(forecast.Check());
+  TTV_RETURN_IF_ERROR(clock.Check().WithPrefix("clock"));
+  TTV_OPTION_GE(timing_sigma_s, 0.0);
+  TTV_OPTION_GE(confident_observations, 0);
+  TTV_OPTION_GE(forecast_model_sigma_mps2, 0.0);
   TTV_OPTION_GE(process_noise_psd, 0.0);
   TTV_OPTION_GE(bounce_velocity_sigma_mps, 0.0);
   TTV_OPTION_GT(gate_chi2, 0.0);
@@ -92,7 +97,7 @@ Status BallTrackerOptions::Check() const {
 }
 
 BallTracker::BallTracker(const BallTrackerOptions& options)
-    : options_(options), model_(options.model) {
+    : options_(options), model_(options.model), clock_(options.clock) {
   const double w0 = options_.adapt_prior_samples;
   const FlightModel& m = options_.model;
   restitution_.Add(m.table.restitution, w0, 1.0);
@@ -190,15 +195,23 @@ void BallTracker::Predict(Filter* filter, int64_t timestamp_ns) const {
   filter->timestamp_ns = timestamp_ns;
 }
 
+Eigen::Matrix3d BallTracker::MeasurementCovariance(const Filter& filter,
+                                                   const BallObservation& observation) const {
+  // The stamps' jitter about the frame clock moves the ball along its velocity.
+  const double jitter = clock_.jitter_s();
+  const Eigen::Vector3d v = filter.x.tail<3>();
+  return observation.covariance + jitter * jitter * v * v.transpose();
+}
+
 double BallTracker::Distance(const Filter& filter, const BallObservation& observation) const {
-  const Eigen::Matrix3d s = filter.p.topLeftCorner<3, 3>() + observation.covariance;
+  const Eigen::Matrix3d s = filter.p.topLeftCorner<3, 3>() + MeasurementCovariance(filter, observation);
   const Eigen::Vector3d y = observation.position_in_table - filter.x.head<3>();
   const Eigen::LDLT<Eigen::Matrix3d> ldlt(s);
   return y.dot(ldlt.solve(y));
 }
 
 void BallTracker::Correct(Filter* filter, const BallObservation& observation) const {
-  const Eigen::Matrix3d& r = observation.covariance;
+  const Eigen::Matrix3d r = MeasurementCovariance(*filter, observation);
   const Eigen::Matrix3d s = filter->p.topLeftCorner<3, 3>() + r;
   const Eigen::Matrix<double, 6, 3> ph = filter->p.leftCols<3>();
   const Eigen::Matrix<double, 6, 3> k =
@@ -211,7 +224,7 @@ void BallTracker::Correct(Filter* filter, const BallObservation& observation) co
   filter->p = 0.5 * (filter->p + filter->p.transpose()).eval();
 }
 
-bool BallTracker::FeedCandidate(const BallObservation& observation) {
+bool BallTracker::FeedCandidate(const BallObservation& observation, const ClockStamp& stamp) {
   Candidate& c = candidate_;
   const int64_t max_gap_ns = static_cast<int64_t>(options_.max_coast_s * kNsPerS);
   if (!c.observations.empty() &&
@@ -223,6 +236,7 @@ bool BallTracker::FeedCandidate(const BallObservation& observation) {
     if (Distance(*c.filter, observation) <= options_.gate_chi2) {
       Correct(&*c.filter, observation);
       c.observations.push_back(observation);
+      c.stamps.push_back(stamp);
       return static_cast<int>(c.observations.size()) >= options_.confirm_observations;
     }
     c = Candidate{};
@@ -248,11 +262,13 @@ bool BallTracker::FeedCandidate(const BallObservation& observation) {
           (r1 + r2) / (dt * dt) + Eigen::Matrix3d::Identity() * 0.05 * 0.05;
       c.filter = filter;
       c.observations.push_back(observation);
+      c.stamps.push_back(stamp);
       return static_cast<int>(c.observations.size()) >= options_.confirm_observations;
     }
   }
   c = Candidate{};
   c.observations.push_back(observation);
+  c.stamps.push_back(stamp);
   return false;
 }
 
@@ -273,6 +289,8 @@ void BallTracker::StartTrack(const BallObservation& observation) {
     track.segment.push_back({static_cast<double>(o.timestamp_ns - track.origin_ns) / kNsPerS,
                              o.position_in_table, SqrtInformation(Symmetric(o.covariance))});
   }
+  track.stamps.assign(candidate_.stamps.begin(), candidate_.stamps.end());
+  track.observations = static_cast<int>(candidate_.observations.size());
   candidate_ = Candidate{};
   track_ = std::move(track);
   FitSpin(&*track_);
@@ -285,6 +303,7 @@ void BallTracker::AfterPredict(Track* track) {
   // The segment before the contact, for the adaptation.
   const double contact_s =
       static_cast<double>(*track->pending_bounce_ns - track->origin_ns) / kNsPerS;
+  RefreshSegmentTimes(track);
   std::vector<TimedObservation> before;
   for (const TimedObservation& o : track->segment) {
     if (o.time_s < contact_s - kContactGuardS) before.push_back(o);
@@ -302,6 +321,8 @@ void BallTracker::AfterPredict(Track* track) {
   }
   // A new contact-free segment; its spin prior is what the bounce model made of the spin.
   track->segment.clear();
+  track->stamps.clear();
+  track->fitted.reset();
   track->segment_fitted = false;
   track->fitted_spin.reset();
   track->spin_prior_mean = track->filter.spin;
@@ -449,25 +470,52 @@ void BallTracker::FitSpin(Track* track) const {
   }
   while (static_cast<int>(track->segment.size()) > options_.spin_window) {
     track->segment.pop_front();
+    track->stamps.pop_front();
   }
-  const std::vector<TimedObservation> observations(track->segment.begin(), track->segment.end());
+  RefreshSegmentTimes(track);
   Filter& filter = track->filter;
+  // Timing error left after the frame clock spreads each observation along the velocity.
+  std::vector<TimedObservation> observations(track->segment.begin(), track->segment.end());
+  const Eigen::Vector3d v = filter.x.tail<3>();
+  const double timing = std::min(options_.timing_sigma_s, clock_.jitter_s());
+  const double st2 = timing * timing;
+  if (st2 > 0.0) {
+    for (TimedObservation& o : observations) {
+      const Eigen::Matrix3d l = o.sqrt_information.inverse();
+      o.sqrt_information = SqrtInformation(Symmetric(l * l.transpose() + st2 * v * v.transpose()));
+    }
+  }
+  const ClockStamp& newest = track->stamps.back();
+  const int64_t reference_ns = clock_.Regular(newest.index, newest.ns);
+  const double reference_s = static_cast<double>(reference_ns - track->origin_ns) / kNsPerS;
   BallState initial;
   initial.position = filter.x.head<3>();
   initial.velocity = filter.x.tail<3>();
   initial.spin = filter.spin;
+  if (track->fitted) {
+    initial = Fly(model_, track->fitted->fit.state,
+                  static_cast<double>(reference_ns - track->fitted->reference_ns) / kNsPerS);
+  }
   const std::optional<FlightFit> fit =
-      FitFlight(model_.aero, observations,
-                static_cast<double>(filter.timestamp_ns - track->origin_ns) / kNsPerS, initial,
-                track->spin_prior_mean, track->spin_prior_covariance,
+      FitFlight(model_.aero, observations, reference_s, initial, track->spin_prior_mean,
+                track->spin_prior_covariance,
                 track->segment_fitted ? options_.spin_iterations : 3);
-  if (!fit || !fit->state.spin.allFinite()) return;
+  if (!fit || !fit->state.spin.allFinite() || !fit->state.velocity.allFinite()) return;
   track->segment_fitted = true;
+  track->fitted = Track::Fitted{filter.timestamp_ns, reference_ns, *fit};
   filter.spin = fit->state.spin;
   track->fitted_spin = fit->state.spin;
   track->spin_covariance = fit->covariance.bottomRightCorner<3, 3>();
   track->spin_valid = SpinConfidenceSigma(track->spin_covariance, initial.velocity) <
                       options_.spin_valid_sigma_rad_s;
+}
+
+void BallTracker::RefreshSegmentTimes(Track* track) const {
+  for (size_t i = 0; i < track->segment.size() && i < track->stamps.size(); ++i) {
+    const ClockStamp& stamp = track->stamps[i];
+    track->segment[i].time_s =
+        static_cast<double>(clock_.Regular(stamp.index, stamp.ns) - track->origin_ns) / kNsPerS;
+  }
 }
 
 bool BallTracker::InPlay(const Filter& filter) const {
@@ -501,6 +549,7 @@ BallTrackState BallTracker::TakeState() {
 }
 
 std::optional<BallTrackState> BallTracker::Update(const BallObservation& observation) {
+  const ClockStamp stamp{clock_.Add(observation.timestamp_ns), observation.timestamp_ns};
   const int64_t max_coast_ns = static_cast<int64_t>(options_.max_coast_s * kNsPerS);
   if (track_ && observation.timestamp_ns - track_->last_measured_ns > max_coast_ns) {
     track_.reset();
@@ -524,6 +573,8 @@ std::optional<BallTrackState> BallTracker::Update(const BallObservation& observa
         track_->segment.push_back(
             {static_cast<double>(observation.timestamp_ns - track_->origin_ns) / kNsPerS,
              observation.position_in_table, SqrtInformation(Symmetric(observation.covariance))});
+        track_->stamps.push_back(stamp);
+        ++track_->observations;
         FitSpin(&*track_);
         if (track_->bounce) {
           int past = 0;
@@ -539,7 +590,7 @@ std::optional<BallTrackState> BallTracker::Update(const BallObservation& observa
       track_->measured = false;
     }
   }
-  if (!FeedCandidate(observation)) return std::nullopt;
+  if (!FeedCandidate(observation, stamp)) return std::nullopt;
   StartTrack(observation);
   return TakeState();
 }
@@ -582,9 +633,23 @@ std::optional<BallForecast> BallTracker::Forecast() const {
   start.position = filter.x.head<3>();
   start.velocity = filter.x.tail<3>();
   start.spin = filter.spin;
+  ForecastUncertainty uncertainty;
+  uncertainty.model_acceleration_sigma = options_.forecast_model_sigma_mps2;
+  const std::optional<Track::Fitted>& fitted = track_->fitted;
+  if (options_.forecast_from_fit && fitted && fitted->filter_ns == filter.timestamp_ns) {
+    // The fit's state at the filter's instant (the two differ by the stamp's jitter).
+    start = Fly(model_, fitted->fit.state,
+                static_cast<double>(filter.timestamp_ns - fitted->reference_ns) / kNsPerS);
+    uncertainty.state_covariance = fitted->fit.covariance;
+  } else {
+    uncertainty.state_covariance.topLeftCorner<6, 6>() = filter.p;
+    uncertainty.state_covariance.bottomRightCorner<3, 3>() = track_->spin_covariance;
+  }
   BallForecast forecast = ForecastFlight(model_, options_.forecast, start, filter.timestamp_ns);
+  ForecastCovariance(model_, options_.forecast, start, uncertainty, &forecast);
   forecast.frame = track_->frame;
   forecast.track_id = track_->id;
+  forecast.low_confidence = track_->observations < options_.confident_observations;
   return forecast;
 }
 

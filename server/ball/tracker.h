@@ -58,6 +58,7 @@
 #include "ball/flight_fit.h"
 #include "ball/flight_model.h"
 #include "ball/forecast.h"
+#include "ball/frame_clock.h"
 #include "core/status.h"
 
 namespace ttv::ball {
@@ -78,12 +79,31 @@ struct BallTrackerOptions {
   double max_abs_y_m = 3.0;
 
   bool estimate_spin = true;
-  double spin_prior_sigma_rad_s = 40.0;   // per component, for a new track
+  // Real balls spin 50-500 rad/s (shared/data/real-flights: median 200); a tighter prior holds
+  // the fit's spin near zero until the curvature overrules it and lands topspin balls long.
+  double spin_prior_sigma_rad_s = 200.0;  // per component, for a new track
   double bounce_spin_sigma_rad_s = 30.0;  // added to the spin prior at a modelled bounce
   double spin_valid_sigma_rad_s = 20.0;   // spin_valid below this (perpendicular components)
-  int spin_window = 45;                   // newest observations of the segment in the fit
+  int spin_window = 30;                   // newest observations of the segment in the fit
   int spin_min_observations = 8;          // no fit on fewer
   int spin_iterations = 1;                // Gauss-Newton steps per update (3 for the first)
+
+  // The observations' timestamps are regularised on the frame clock (ball/frame_clock.h) for
+  // the segment's fit, and what timing error is left spreads each observation along the
+  // ball's velocity: covariance + s^2 v v^T in the fit with s the smaller of timing_sigma_s
+  // and the stamps' jitter about the clock; the filter (which runs on the raw stamps) adds the
+  // jitter itself.
+  FrameClockOptions clock;
+  double timing_sigma_s = 0.0004;
+  // The forecast starts from the segment's fit (the flight model through its newest
+  // spin_window observations) rather than from the filter, once the fit exists.
+  bool forecast_from_fit = true;
+  // Forecasts from fewer observations of the track than this are flagged low-confidence
+  // (right after a hit the velocity and the spin are barely known).
+  int confident_observations = 5;
+  // The flight model's own error, as a random acceleration, in the forecast's covariances
+  // (ForecastUncertainty): calibrated so that 95 % ellipses hold 95 % of real landings.
+  double forecast_model_sigma_mps2 = 1.0;
 
   // Online adaptation (see the header comment).
   bool adapt_bounce = true;              // restitution (and friction) or linear coefficients
@@ -181,8 +201,13 @@ class BallTracker {
     Eigen::Vector3d spin = Eigen::Vector3d::Zero();
     std::optional<int64_t> bounce_ns;  // a bounce in the last prediction
   };
+  struct ClockStamp {
+    int64_t index = 0;
+    int64_t ns = 0;
+  };
   struct Candidate {
     std::vector<BallObservation> observations;  // consistent so far; a filter from two on
+    std::vector<ClockStamp> stamps;
     std::optional<Filter> filter;
   };
   struct Track {
@@ -200,7 +225,16 @@ class BallTracker {
     // origin_ns.
     int64_t origin_ns = 0;
     std::deque<TimedObservation> segment;
+    std::deque<ClockStamp> stamps;  // the segment's frame indices and raw stamps
     bool segment_fitted = false;
+    int observations = 0;  // accepted in this track
+    // The newest fit of the segment: the state at its newest observation's regularised instant.
+    struct Fitted {
+      int64_t filter_ns = 0;     // the filter instant it belongs to
+      int64_t reference_ns = 0;  // the state's instant
+      FlightFit fit;
+    };
+    std::optional<Fitted> fitted;
     Eigen::Vector3d spin_prior_mean = Eigen::Vector3d::Zero();
     Eigen::Matrix3d spin_prior_covariance = Eigen::Matrix3d::Identity();
     // The latest spin fit's posterior (the incoming spin prior of a bounce's fit).
@@ -241,9 +275,14 @@ class BallTracker {
   void Predict(Filter* filter, int64_t timestamp_ns) const;
   // Squared Mahalanobis distance of `observation` from the (predicted) filter.
   double Distance(const Filter& filter, const BallObservation& observation) const;
+  // The observation's covariance and the stamps' jitter (frame clock) along the velocity.
+  Eigen::Matrix3d MeasurementCovariance(const Filter& filter,
+                                        const BallObservation& observation) const;
   void Correct(Filter* filter, const BallObservation& observation) const;
   // Feeds the candidate; returns true when it is confirmed.
-  bool FeedCandidate(const BallObservation& observation);
+  bool FeedCandidate(const BallObservation& observation, const ClockStamp& stamp);
+  // The segment's times from the frame clock.
+  void RefreshSegmentTimes(Track* track) const;
   void StartTrack(const BallObservation& observation);
   void AfterPredict(Track* track);
   void FitSpin(Track* track) const;
@@ -269,6 +308,7 @@ class BallTracker {
   Regression<1> linear_y_;
   std::optional<Track> track_;
   Candidate candidate_;
+  FrameClock clock_;
   uint32_t next_id_ = 1;
 };
 

@@ -52,6 +52,16 @@ void ReadBallTrackerOptions(ConfigSection section,
   section.Get("spin_window", &options->spin_window);
   section.Get("spin_min_observations", &options->spin_min_observations);
   section.Get("spin_iterations", &options->spin_iterations);
+  section.Get("timing_sigma_s", &options->timing_sigma_s);
+  section.Get("forecast_from_fit", &options->forecast_from_fit);
+  section.Get("confident_observations", &options->confident_observations);
+  section.Get("forecast_model_sigma_mps2", &options->forecast_model_sigma_mps2);
+  ConfigSection clock = section.Section("clock");
+  clock.Get("enabled", &options->clock.enabled);
+  clock.Get("window", &options->clock.window);
+  clock.Get("min_samples", &options->clock.min_samples);
+  clock.Get("max_jitter_fraction", &options->clock.max_jitter_fraction);
+  clock.Get("max_gap_s", &options->clock.max_gap_s);
   for (const auto& [key, value] : std::initializer_list<std::pair<const char*, bool*>>{
            {"adapt_bounce", &options->adapt_bounce},
            {"adapt_friction", &options->adapt_friction},
@@ -90,7 +100,8 @@ void ReadBallTrackerOptions(ConfigSection section,
   if (forecast_checked.ok() && !checked.ok()) {
     std::string field = checked.field();
     for (const auto& [from, to] : std::initializer_list<std::pair<const char*, const char*>>{
-             {"table.restitution", "table_restitution"}, {"table.friction", "table_friction"}}) {
+             {"table.restitution", "table_restitution"},
+             {"table.friction", "table_friction"}}) {
       if (field.rfind(from, 0) == 0) field = to + field.substr(std::string(from).size());
     }
     section.Check(Status::BadField(field, checked.message()));

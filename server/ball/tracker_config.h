@@ -10,7 +10,9 @@
 //   process_noise_psd, bounce_velocity_sigma_mps, gate_chi2, confirm_observations,
 //   max_init_speed_mps, max_coast_s, min_z_m, max_abs_x_m, max_abs_y_m,
 //   estimate_spin, spin_prior_sigma_rad_s, bounce_spin_sigma_rad_s, spin_valid_sigma_rad_s,
-//   spin_window, spin_min_observations, spin_iterations,
+//   spin_window, spin_min_observations, spin_iterations, timing_sigma_s, forecast_from_fit,
+//   confident_observations, forecast_model_sigma_mps2,
+//   clock: {enabled, window, min_samples, max_jitter_fraction, max_gap_s}
 //   adapt_bounce, adapt_friction, adapt_drag, adapt_forgetting, adapt_prior_samples,
 //   adapt_after_observations, adapt_min_side_observations, adapt_window_s, adapt_max_rms_m,
 //   adapt_friction_margin, adapt_drag_min_observations, adapt_restitution_min,

@@ -38,7 +38,7 @@ struct BallState {
 struct AeroOptions {
   double gravity = kGravity;       // m/s^2
   double mass = kBallMass;         // kg
-  double drag_kd = 3.77e-4;        // kg/m
+  double drag_kd = 4.5e-4;         // kg/m (fitted to real flights: README)
   double magnus_km = 4.86e-6;      // kg/rad
   double spin_decay_per_s = 0.05;  // fraction of spin lost per second to air torque
 
