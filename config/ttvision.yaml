@@ -18,6 +18,7 @@ server:
   max_ws_message_bytes: 4096  # a larger inbound WebSocket message closes that client (1009)
   client_queue_bytes: 1048576  # per client and stream topic; older ball/prediction/racket/preview messages are dropped
   preview_rate_hz: 5       # JPEG camera previews (topic preview), per camera
+  max_sync_spread_s: 0.001 # status: clocks in sync while frame sets spread at most this
   preview_width: 320
   preview_quality: 70
   status_interval_s: 1     # /status every this
@@ -64,8 +65,8 @@ ball:                      # the ball pipeline (server/pipeline/pipeline_config.
     bounce_model: physical # physical | linear (bounce_coefficients: FILE from `ttvision fit-bounce`)
     table_restitution: 0.89
     table_friction: 0.25
-    drag_kd: 4.5e-4        # kg/m (fitted to real flights: `ttvision fit-flight`)
-    magnus_km: 4.86e-6     # kg/rad
+    drag_kd: 4.8e-4        # kg/m (fitted to real flights: `ttvision fit-flight`)
+    magnus_km: 8.0e-6      # kg/rad (fitted to real flights)
     estimate_spin: true
     forecast:
       path_horizon_s: 1.0  # predicted path length (every path_step_s = 0.01 s)

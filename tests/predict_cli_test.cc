@@ -170,4 +170,91 @@ TEST_F(PredictCli, FitBounceBadInput) {
   EXPECT_EQ(Ttvision("fit-bounce --help").exit_code, 0);
 }
 
+// A folder of recorded flights (the shared/data/real-flights format): `n` served balls under
+// gravity and drag, each with one bounce (restitution 0.9), sampled every 7 ms.
+fs::path WriteFlightFolder(const fs::path& dir, int n) {
+  fs::create_directories(dir);
+  std::ostringstream index;
+  index.precision(10);
+  index << "{\"trajectories\": [";
+  for (int k = 0; k < n; ++k) {
+    double p[3] = {1.2, 0.04 * k, 0.3}, v[3] = {-5.5 - 0.3 * k, -0.2, 0.4};
+    std::ostringstream csv;
+    csv.precision(10);
+    csv << "t,x,y,z\n";
+    double bounce_t = -1.0, bounce_x = 0.0, bounce_y = 0.0;
+    const double h = 0.0001, c = 4.8e-4 / 2.7e-3;
+    for (int step = 0; step * h < 0.6; ++step) {
+      const double t = step * h;
+      if (step % 70 == 0) csv << 1.0 + t << "," << p[0] << "," << p[1] << "," << p[2] << "\n";
+      const double speed = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+      for (int a = 0; a < 3; ++a) v[a] += h * (-c * speed * v[a] - (a == 2 ? 9.81 : 0.0));
+      for (int a = 0; a < 3; ++a) p[a] += h * v[a];
+      if (p[2] < 0.02 && v[2] < 0.0 && bounce_t < 0.0) {
+        bounce_t = 1.0 + t, bounce_x = p[0], bounce_y = p[1];
+        v[2] = -0.9 * v[2];
+      }
+    }
+    std::ofstream(dir / ("flight" + std::to_string(k) + ".csv")) << csv.str();
+    index << (k ? ", " : "") << "{\"name\": \"flight" << k
+          << "\", \"spin\": [0, 0, 0], \"bounces\": [{\"t\": " << bounce_t
+          << ", \"position\": [" << bounce_x << ", " << bounce_y << ", 0.02]}]}";
+  }
+  index << "]}";
+  std::ofstream(dir / "index.json") << index.str();
+  return dir;
+}
+
+TEST_F(PredictCli, FlightsFolderIsScoredWithAReportAndAPlot) {
+  const fs::path flights = WriteFlightFolder(dir_ / "flights", 4);
+  const RunResult run = Ttvision("predict --flights " + flights.string() + " --report " +
+                                 (dir_ / "r.json").string() + " --plot " +
+                                 (dir_ / "p.svg").string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("4 flights, 4 recorded bounces"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("100 ms before the bounce: 4 of 4 predicted"), std::string::npos)
+      << run.out;
+  const std::string report = Slurp(dir_ / "r.json");
+  EXPECT_NE(report.find("\"horizons\""), std::string::npos);
+  EXPECT_NE(report.find("\"landing_median_m\""), std::string::npos);
+  EXPECT_EQ(Slurp(dir_ / "p.svg").rfind("<svg", 0), 0u);
+}
+
+TEST_F(PredictCli, FlightsFolderBadInputIsAnError) {
+  fs::create_directories(dir_ / "empty");
+  RunResult run = Ttvision("predict --flights " + (dir_ / "empty").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("index.json"), std::string::npos) << run.err;
+  EXPECT_EQ(Lines(run.err), 1u) << run.err;
+  run = Ttvision("predict --flights " + (dir_ / "empty").string() + " --observations x.csv");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("exclude each other"), std::string::npos) << run.err;
+  run = Predict(Write("good.csv", "t,x,y,z\n" + Flight(10)), "--report r.json");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("go with --flights"), std::string::npos) << run.err;
+  run = Ttvision("fit-flight --flights " + (dir_ / "empty").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("index.json"), std::string::npos) << run.err;
+  run = Ttvision("fit-flight --flights " + (dir_ / "empty").string() + " --drag-kd 1,x");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--drag-kd"), std::string::npos) << run.err;
+}
+
+TEST_F(PredictCli, FitFlightWritesOptionsThatPredictReads) {
+  const fs::path flights = WriteFlightFolder(dir_ / "flights", 4);
+  const fs::path fitted = dir_ / "fitted.yaml";
+  RunResult run = Ttvision("fit-flight --flights " + flights.string() +
+                           " --folds 2 --drag-kd 3.8e-4,4.8e-4 --magnus-km 8e-6 "
+                           "--spin-sigma 200 --model-sigma 0.25,1 --out " + fitted.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("cross-validated:"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("fold 2:"), std::string::npos) << run.out;
+  const std::string yaml = Slurp(fitted);
+  // The flights fly with 4.8e-4: the fit finds it.
+  EXPECT_NE(yaml.find("drag_kd: 0.00048"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("forecast_model_sigma_mps2:"), std::string::npos) << yaml;
+  run = Ttvision("predict --flights " + flights.string() + " --config " + fitted.string());
+  EXPECT_EQ(run.exit_code, 0) << run.err;
+}
+
 }  // namespace

@@ -22,6 +22,7 @@ Status ServerOptions::Check() const {
   TTV_OPTION_GE(client_queue_bytes, 64 * 1024);
   TTV_OPTION_GT(preview_rate_hz, 0.0);
   TTV_OPTION_LE(preview_rate_hz, 60.0);
+  TTV_OPTION_GT(max_sync_spread_s, 0.0);
   TTV_OPTION_GE(preview_width, 32);
   TTV_OPTION_GE(preview_quality, 1);
   TTV_OPTION_LE(preview_quality, 100);
@@ -65,6 +66,7 @@ Result<AppConfig> LoadAppConfigFromText(const std::string& text, const std::stri
   server.Get("max_ws_message_bytes", &config.server.max_ws_message_bytes);
   server.Get("client_queue_bytes", &config.server.client_queue_bytes);
   server.Get("preview_rate_hz", &config.server.preview_rate_hz);
+  server.Get("max_sync_spread_s", &config.server.max_sync_spread_s);
   server.Get("preview_width", &config.server.preview_width);
   server.Get("preview_quality", &config.server.preview_quality);
   server.Get("status_interval_s", &config.server.status_interval_s);
@@ -179,6 +181,7 @@ std::string FormatAppConfig(const AppConfig& config) {
   out << YAML::Key << "max_ws_message_bytes" << YAML::Value << config.server.max_ws_message_bytes;
   out << YAML::Key << "client_queue_bytes" << YAML::Value << config.server.client_queue_bytes;
   out << YAML::Key << "preview_rate_hz" << YAML::Value << config.server.preview_rate_hz;
+  out << YAML::Key << "max_sync_spread_s" << YAML::Value << config.server.max_sync_spread_s;
   out << YAML::Key << "preview_width" << YAML::Value << config.server.preview_width;
   out << YAML::Key << "preview_quality" << YAML::Value << config.server.preview_quality;
   out << YAML::Key << "status_interval_s" << YAML::Value << config.server.status_interval_s;

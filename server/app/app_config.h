@@ -28,6 +28,8 @@ struct ServerOptions {
   int max_ws_message_bytes = 4096;    // inbound WebSocket messages; larger closes that client
   int client_queue_bytes = 1 << 20;   // per client and topic; older stream messages are dropped
   double preview_rate_hz = 5.0;       // JPEG camera previews (topic preview)
+  // Status reports the cameras' clocks in sync while frame sets spread at most this, s.
+  double max_sync_spread_s = 0.001;
   int preview_width = 320;            // pixels
   int preview_quality = 70;           // JPEG quality, 1..100
   double status_interval_s = 1.0;     // /status every this

@@ -123,6 +123,7 @@ const std::vector<Command>& Commands() {
       {"eval", "score results against a dataset's truth.jsonl; prints JSON", RunEval},
       {"predict", "ball tracking and prediction from 3D observations (CSV t,x,y,z)", RunPredict},
       {"fit-bounce", "fit the linear bounce coefficients to observed bounces", RunFitBounce},
+      {"fit-flight", "fit the flight model to recorded flights by cross-validation", RunFitFlight},
       {"strokes", "stroke classifier: labelled windows from rendered strokes, training, test", RunStrokes},
       {"classify", "stroke classification from a racket pose sequence (CSV t,x,y,z,nx,ny,nz)", RunClassify},
       {"version", "print the version and the schema version", RunVersion},

@@ -14,6 +14,7 @@ int RunEval(const std::vector<std::string>& args);
 int RunSimulate(const std::vector<std::string>& args);
 int RunPredict(const std::vector<std::string>& args);
 int RunFitBounce(const std::vector<std::string>& args);
+int RunFitFlight(const std::vector<std::string>& args);
 int RunProcess(const std::vector<std::string>& args);
 int RunRecording(const std::vector<std::string>& args);
 int RunStrokes(const std::vector<std::string>& args);

@@ -124,6 +124,7 @@ Result<std::unique_ptr<ServerApp>> ServerApp::Start(const AppConfig& config) {
   if (!source.ok()) return source.status().WithPrefix("source");
   LivePipelineOptions live_options;
   live_options.preview_rate_hz = config.server.preview_rate_hz;
+  live_options.max_sync_spread_s = config.server.max_sync_spread_s;
   live_options.preview_width = config.server.preview_width;
   live_options.preview_quality = config.server.preview_quality;
   Result<std::optional<Rig>> in_use = CalibrationService::LoadInUse(config.calibration);

@@ -69,6 +69,14 @@ struct StatusPublisher::Impl {
       c->set_exposure_s(h.exposure_s);
       c->set_gain_db(h.gain_db);
     }
+    for (int i = 0; i < s.cameras_size() && i < static_cast<int>(stats.sync.size()); ++i) {
+      ttvision::v1::CameraStatus* c = s.mutable_cameras(i);
+      c->set_sync_offset_p50_s(stats.sync[static_cast<size_t>(i)].offset.p50_s);
+      c->set_sync_offset_p99_s(stats.sync[static_cast<size_t>(i)].offset.p99_s);
+      c->set_timestamp_jitter_s(stats.sync[static_cast<size_t>(i)].jitter_s);
+    }
+    s.set_sync_spread_p99_s(stats.sync_spread.p99_s);
+    s.set_clocks_in_sync(stats.clocks_in_sync);
     // What the stages learnt per rig camera, by camera name (the health list is in rig order).
     const Rig rig = live->source().rig();
     auto camera_status = [&](size_t i) -> ttvision::v1::CameraStatus* {

@@ -7,7 +7,7 @@ ttv_add_library(NAME ball
   PRIVATE_DEPS ttv_proto opencv_imgproc nlohmann_json::nlohmann_json)
 
 ttv_add_test(NAME ball_tests
-  SRCS bounce_fit_test.cc flight_model_test.cc tracker_test.cc
+  SRCS bounce_fit_test.cc flight_model_test.cc tracker_test.cc frame_clock_test.cc flight_scoring_test.cc
        detector_test.cc fusion_test.cc monocular_test.cc motion_detector_test.cc
   DEPS ttv_ball ttv_proto opencv_imgproc)
 

@@ -468,14 +468,18 @@ void BallTracker::FitSpin(Track* track) const {
       static_cast<int>(track->segment.size()) < options_.spin_min_observations) {
     return;
   }
-  while (static_cast<int>(track->segment.size()) > options_.spin_window) {
+  // The segment keeps what the drag's adaptation needs; the spin fit takes its newest part.
+  const int keep = std::max(options_.spin_window, options_.adapt_drag_min_observations + 15);
+  while (static_cast<int>(track->segment.size()) > keep) {
     track->segment.pop_front();
     track->stamps.pop_front();
   }
   RefreshSegmentTimes(track);
   Filter& filter = track->filter;
   // Timing error left after the frame clock spreads each observation along the velocity.
-  std::vector<TimedObservation> observations(track->segment.begin(), track->segment.end());
+  const size_t fitted = std::min(track->segment.size(), static_cast<size_t>(options_.spin_window));
+  std::vector<TimedObservation> observations(track->segment.end() - static_cast<std::ptrdiff_t>(fitted),
+                                             track->segment.end());
   const Eigen::Vector3d v = filter.x.tail<3>();
   const double timing = std::min(options_.timing_sigma_s, clock_.jitter_s());
   const double st2 = timing * timing;

@@ -22,7 +22,8 @@
 //   bounce model's outgoing spin). The spin along the velocity is unobservable (w x v ignores
 //   it): the prior holds it near its mean. The filter and the forecast use the posterior mean;
 //   `spin_valid` is set when the components perpendicular to the velocity have a posterior
-//   standard deviation below spin_valid_sigma_rad_s.
+//   standard deviation below spin_valid_sigma_rad_s. The segment itself keeps up to
+//   max(spin_window, adapt_drag_min_observations + 15) observations for the drag's sample.
 // - Adaptation (one rig, one table): the tracker learns the bounce, and a scale of the drag,
 //   from what it observes, and its filter and forecast use the learnt values (model()). After a
 //   modelled bounce, once adapt_after_observations observations lie past the contact, the raw
@@ -83,9 +84,9 @@ struct BallTrackerOptions {
   // the fit's spin near zero until the curvature overrules it and lands topspin balls long.
   double spin_prior_sigma_rad_s = 200.0;  // per component, for a new track
   double bounce_spin_sigma_rad_s = 30.0;  // added to the spin prior at a modelled bounce
-  double spin_valid_sigma_rad_s = 20.0;   // spin_valid below this (perpendicular components)
+  double spin_valid_sigma_rad_s = 40.0;   // spin_valid below this (perpendicular components)
   int spin_window = 30;                   // newest observations of the segment in the fit
-  int spin_min_observations = 8;          // no fit on fewer
+  int spin_min_observations = 4;          // no fit on fewer
   int spin_iterations = 1;                // Gauss-Newton steps per update (3 for the first)
 
   // The observations' timestamps are regularised on the frame clock (ball/frame_clock.h) for
@@ -103,7 +104,7 @@ struct BallTrackerOptions {
   int confident_observations = 5;
   // The flight model's own error, as a random acceleration, in the forecast's covariances
   // (ForecastUncertainty): calibrated so that 95 % ellipses hold 95 % of real landings.
-  double forecast_model_sigma_mps2 = 1.0;
+  double forecast_model_sigma_mps2 = 0.25;
 
   // Online adaptation (see the header comment).
   bool adapt_bounce = true;              // restitution (and friction) or linear coefficients

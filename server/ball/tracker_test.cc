@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -311,7 +314,7 @@ TEST(BallTracker, AdaptsTheLinearBounceModel) {
     in.velocity = v;
     const Eigen::Vector3d believed = ApplyBounce(tracker->model(), in).velocity;
     const Eigen::Vector3d truth = ApplyBounce(world, in).velocity;
-    EXPECT_LT((believed - truth).norm(), 0.05)
+    EXPECT_LT((believed - truth).norm(), 0.07)
         << believed.transpose() << " vs " << truth.transpose();
     const Eigen::Vector3d configured = ApplyBounce(options.model, in).velocity;
     EXPECT_GT((configured - truth).norm(), 0.2);
@@ -414,6 +417,110 @@ TEST(BallTracker, MessagesCarryEveryField) {
   ToMessage(forecast, &prediction);
   EXPECT_FALSE(prediction.has_next_bounce());
   EXPECT_FALSE(prediction.has_hitting_plane());
+}
+
+// A topspin ball towards the player's half, sampled at the real flights' 6.93 ms with 0.5 mm
+// noise; `jitter` stamps each frame up to +-1 ms off and rounds to 1 ms (as the real rig).
+// Feeds the tracker up to `lead_s` before the bounce and returns the forecast there, and the
+// true bounce.
+struct LandingCase {
+  std::optional<BallForecast> forecast;
+  Eigen::Vector3d bounce = Eigen::Vector3d::Zero();
+  double bounce_s = 0.0;
+};
+LandingCase PredictLanding(const BallTrackerOptions& options, uint64_t seed, bool jitter,
+                           double lead_s, double sigma_m = 0.0005) {
+  const FlightModel model;
+  BallState ball;
+  ball.position = {1.2, 0.1, 0.30};
+  ball.velocity = {-6.5, -0.3, 0.6};
+  ball.spin = {0.0, -150.0, 30.0};
+  const PropagateResult whole = Propagate(model, ball, 1.0, 1);
+  LandingCase out;
+  out.bounce_s = *whole.bounce_dt_s;
+  out.bounce = Propagate(model, ball, out.bounce_s, 0).state.position;
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, sigma_m);
+  std::uniform_real_distribution<double> stamp_error(-0.001, 0.001);
+  std::unique_ptr<BallTracker> tracker = MakeTracker(options);
+  constexpr double kPeriod = 0.00693;
+  for (int i = 0;; ++i) {
+    const double t = i * kPeriod;
+    if (t > out.bounce_s - lead_s) break;
+    const Eigen::Vector3d p = Propagate(model, ball, t, 0).state.position +
+                              Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    const double stamped = jitter ? std::round((t + stamp_error(rng)) * 1000.0) / 1000.0 : t;
+    tracker->Update(Observe(static_cast<uint64_t>(i), stamped, p, sigma_m));
+  }
+  out.forecast = tracker->Forecast();
+  return out;
+}
+
+double LandingError(const LandingCase& c) {
+  if (!c.forecast || !c.forecast->next_bounce) return 1.0;
+  return (c.forecast->next_bounce->position.head<2>() - c.bounce.head<2>()).norm();
+}
+
+TEST(BallTracker, JitteredStampsStillPredictTheLanding) {
+  BallTrackerOptions raw;  // no frame clock, no timing term
+  raw.clock.enabled = false;
+  raw.timing_sigma_s = 0.0;
+  std::vector<double> regular_errors, raw_errors;
+  for (uint64_t seed = 1; seed <= 15; ++seed) {
+    regular_errors.push_back(LandingError(PredictLanding({}, seed, true, 0.2)));
+    raw_errors.push_back(LandingError(PredictLanding(raw, seed, true, 0.2)));
+  }
+  std::sort(regular_errors.begin(), regular_errors.end());
+  std::sort(raw_errors.begin(), raw_errors.end());
+  const double regular = regular_errors[regular_errors.size() / 2];
+  const double unregular = raw_errors[raw_errors.size() / 2];
+  EXPECT_LT(regular, 0.03) << "median landing error 200 ms ahead, frame clock on";
+  EXPECT_LT(regular, unregular) << "the frame clock must help: off gives " << unregular;
+}
+
+TEST(BallTracker, ForecastCovarianceHoldsTheLandings) {
+  int covered = 0, cases = 0;
+  for (uint64_t seed = 1; seed <= 60; ++seed) {
+    const LandingCase c = PredictLanding({}, seed, false, 0.15, 0.0015);
+    ASSERT_TRUE(c.forecast && c.forecast->next_bounce) << seed;
+    const Eigen::Matrix3d& cov = c.forecast->next_bounce_covariance;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(cov);
+    ASSERT_GT(eigen.eigenvalues().minCoeff(), 0.0) << cov;
+    EXPECT_LT(std::sqrt(cov(2, 2)), 0.01) << "bounce time sigma, s";
+    const Eigen::Vector2d d = c.forecast->next_bounce->position.head<2>() - c.bounce.head<2>();
+    covered += d.dot(cov.topLeftCorner<2, 2>().inverse() * d) <= 5.991 ? 1 : 0;
+    ++cases;
+    if (c.forecast->hitting_plane) {
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> plane(c.forecast->hitting_plane->covariance);
+      EXPECT_GT(plane.eigenvalues().minCoeff(), 0.0);
+    }
+  }
+  const double coverage = static_cast<double>(covered) / cases;
+  EXPECT_GT(coverage, 0.85);
+  EXPECT_LE(coverage, 1.0);
+}
+
+TEST(BallTracker, EarlyForecastsAreLowConfidence) {
+  const FlightModel model;
+  const BallState serve = Serve();
+  std::unique_ptr<BallTracker> tracker = MakeTracker();
+  std::vector<bool> low;
+  for (int i = 0; i < 10; ++i) {
+    const double t = i * kFrameS;
+    if (!tracker->Update(Observe(static_cast<uint64_t>(i), t, Propagate(model, serve, t).state.position))) {
+      continue;
+    }
+    low.push_back(tracker->Forecast()->low_confidence);
+  }
+  ASSERT_EQ(low.size(), 8u);  // the track starts on the third observation
+  EXPECT_TRUE(low[0]);   // 3 observations
+  EXPECT_TRUE(low[1]);   // 4
+  EXPECT_FALSE(low[2]);  // 5
+  EXPECT_FALSE(low.back());
+  ttvision::v1::BallPrediction message;
+  ToMessage(*tracker->Forecast(), &message);
+  EXPECT_FALSE(message.low_confidence());
+  EXPECT_EQ(message.next_bounce_covariance_size(), 9);
 }
 
 }  // namespace

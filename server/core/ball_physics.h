@@ -4,13 +4,15 @@
 // the simulator (sim/ball_world.h, the ground-truth world) and the tracker (ball/tracker.h).
 //
 // Flight model: a = -g z - (k_d / m) |v| v + (k_m / m) (w x v).
-//   k_d = rho C_d A / 2 with rho = 1.20 kg/m^3, C_d = 0.50, A = pi r^2 (r = 0.020 m)
-//       = 3.77e-4 kg/m;
-//   k_m = rho C_m A r / 2 with C_m = 0.32 (per rad/s of spin) = 4.86e-6 kg/rad.
-// C_d ~ 0.5 and C_m ~ 0.3 are the values of the table-tennis trajectory literature (e.g. Nakashima
-// et al., "Modeling of rebound phenomenon of a rigid ball with friction and elastic effects",
-// 2010; Zhang et al., "Real-time spin estimation of ping-pong ball using its natural brand",
-// 2015). m = 2.7 g (ITTF).
+//   k_d = rho C_d A / 2 with rho = 1.20 kg/m^3, A = pi r^2 (r = 0.020 m);
+//   k_m = rho C_m A r / 2 (C_m per rad/s of spin).
+// The literature's C_d ~ 0.5 and C_m ~ 0.32 (k_d = 3.77e-4 kg/m, k_m = 4.86e-6 kg/rad; e.g.
+// Nakashima et al., "Modeling of rebound phenomenon of a rigid ball with friction and elastic
+// effects", 2010; Zhang et al., "Real-time spin estimation of ping-pong ball using its natural
+// brand", 2015) fit real balls worse than C_d = 0.64, C_m = 0.53 (k_d = 4.8e-4, k_m = 8.0e-6),
+// fitted to 232 real flights with measured spin by `ttvision fit-flight` (5-fold
+// cross-validation, README "Prediction on real flights"); the simulator's balls fly by the same
+// values. m = 2.7 g (ITTF).
 #pragma once
 
 #include <Eigen/Core>
@@ -38,8 +40,8 @@ struct BallState {
 struct AeroOptions {
   double gravity = kGravity;       // m/s^2
   double mass = kBallMass;         // kg
-  double drag_kd = 4.5e-4;         // kg/m (fitted to real flights: README)
-  double magnus_km = 4.86e-6;      // kg/rad
+  double drag_kd = 4.8e-4;         // kg/m (fitted to real flights, `ttvision fit-flight`)
+  double magnus_km = 8.0e-6;       // kg/rad (fitted to real flights, `ttvision fit-flight`)
   double spin_decay_per_s = 0.05;  // fraction of spin lost per second to air torque
 
   Status Check() const;

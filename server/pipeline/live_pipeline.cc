@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "ball/frame_clock.h"
 #include "core/thread_priority.h"
 #include "core/time.h"
 #include "pipeline/messages.h"
@@ -22,6 +23,7 @@ Status LivePipelineOptions::Check() const {
   TTV_OPTION_GE(preview_quality, 1);
   TTV_OPTION_LE(preview_quality, 100);
   TTV_OPTION_GE(latency_window, 16);
+  TTV_OPTION_GT(max_sync_spread_s, 0.0);
   return Status::Ok();
 }
 
@@ -134,6 +136,10 @@ struct LivePipeline::Impl {
   int64_t start_ns = NowMonotonicNs();
   uint64_t read = 0, processed = 0, dropped = 0, failed = 0;
   SampleRing latency{2048}, capture_latency{2048}, processing{2048};
+  // Clock sync, per rig camera (stats_mutex).
+  std::vector<ball::FrameClock> clocks;
+  std::vector<SampleRing> sync_offsets;
+  SampleRing sync_spread{2048};
   std::deque<int64_t> recent;  // monotonic instants of processed sets, last second
 
   PipelineOptions pipeline_options_copy() const {
@@ -273,6 +279,7 @@ struct LivePipeline::Impl {
         if (c.rubber && c.camera < rubber.size()) rubber[c.camera] = c.rubber;
       }
       if (result->racket_shape) racket_shape = result->racket_shape;
+      AddSync(set.timestamps_ns);
       ++processed;
       latency.Add(NanosToSeconds(publish_ns - newest_ns));
       capture_latency.Add(capture_s);
@@ -280,6 +287,34 @@ struct LivePipeline::Impl {
       recent.push_back(end_mono);
       while (!recent.empty() && recent.front() < end_mono - kNanosPerSecond) recent.pop_front();
     }
+  }
+
+  // Under stats_mutex.
+  void AddSync(const std::vector<int64_t>& timestamps_ns) {
+    const size_t n = timestamps_ns.size();
+    if (clocks.size() != n) {
+      clocks.assign(n, ball::FrameClock());
+      sync_offsets.assign(n, SampleRing(static_cast<size_t>(options.latency_window)));
+    }
+    int valid = 0;
+    int64_t lo = 0, hi = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const int64_t t = timestamps_ns[i];
+      if (t < 0) continue;
+      clocks[i].Add(t);
+      lo = valid ? std::min(lo, t) : t;
+      hi = valid ? std::max(hi, t) : t;
+      ++valid;
+    }
+    if (valid < 2) return;
+    double sum = 0.0;  // of the stamps after the oldest, ns
+    for (int64_t t : timestamps_ns) sum += t >= 0 ? static_cast<double>(t - lo) : 0.0;
+    const double mean_after_lo = sum / valid;
+    for (size_t i = 0; i < n; ++i) {
+      if (timestamps_ns[i] < 0) continue;
+      sync_offsets[i].Add(std::abs(static_cast<double>(timestamps_ns[i] - lo) - mean_after_lo) * 1e-9);
+    }
+    sync_spread.Add(NanosToSeconds(hi - lo));
   }
 
   void AppendPreviews(const SourceFrameSet& set, const Rig& rig, std::vector<int64_t>* last_ns,
@@ -390,6 +425,14 @@ LiveStats LivePipeline::stats() const {
   s.learnt = impl_->learnt;
   s.rubber = impl_->rubber;
   s.racket_shape = impl_->racket_shape;
+  for (size_t i = 0; i < impl_->clocks.size(); ++i) {
+    CameraSync sync;
+    sync.offset = impl_->sync_offsets[i].Figures();
+    sync.jitter_s = impl_->clocks[i].jitter_s();
+    s.sync.push_back(sync);
+  }
+  s.sync_spread = impl_->sync_spread.Figures();
+  s.clocks_in_sync = s.sync_spread.p99_s <= impl_->options.max_sync_spread_s;
   return s;
 }
 

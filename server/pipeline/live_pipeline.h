@@ -57,6 +57,9 @@ struct LivePipelineOptions {
   // The capture and processing threads' nice level: ahead of the network threads (lowering it
   // needs root or CAP_SYS_NICE; where not permitted it stays as it is).
   int nice = -5;
+  // The cameras' clocks count as in sync while the 99th percentile of the spread of a frame
+  // set's end-of-exposure times (newest - oldest) stays at or below this, s.
+  double max_sync_spread_s = 0.001;
 
   Status Check() const;
 };
@@ -65,6 +68,15 @@ struct LivePipelineOptions {
 struct LatencyFigures {
   double p50_s = 0.0;
   double p99_s = 0.0;
+};
+
+// One camera's clock against the others' (LiveStats::sync).
+struct CameraSync {
+  // |its end of exposure - the frame set's mean over the cameras|, over the latest sets, s.
+  LatencyFigures offset;
+  // RMS of its stamps about a regular frame clock (ball/frame_clock.h), s: jitter of the
+  // camera's (or the host's) timestamping.
+  double jitter_s = 0.0;
 };
 
 struct LiveStats {
@@ -84,6 +96,11 @@ struct LiveStats {
   // Per rig camera: what the racket detector learnt of the rubber's colour (racket cameras).
   std::vector<std::optional<racket::LearntRubberColour>> rubber;
   std::optional<racket::LearntRacketShape> racket_shape;  // racket rigs
+  // Clock-sync health: per rig camera, and the spread (newest - oldest end of exposure) of the
+  // latest frame sets with two or more images; in_sync against max_sync_spread_s.
+  std::vector<CameraSync> sync;
+  LatencyFigures sync_spread;
+  bool clocks_in_sync = true;
 };
 
 // The source's rig with the camera models (intrinsics, distortion, cam_from_table) of the
