@@ -96,6 +96,15 @@ int ScoreFlightFolder(const ArgParser& parser,
     if (!written.ok()) return parser.Failure(written.message());
     std::cout << "wrote " << parser.Get("plot") << "\n";
   }
+  if (parser.Has("error-plot")) {
+    const Status written = WriteFileAtomically(
+        parser.Get("error-plot"),
+        ball::FlightErrorPlotSvg(*scores, StrCat("Landing errors: ", scores->flights,
+                                                 " recorded flights, ", scores->bounces,
+                                                 " bounces")));
+    if (!written.ok()) return parser.Failure(written.message());
+    std::cout << "wrote " << parser.Get("error-plot") << "\n";
+  }
   return kExitOk;
 }
 
@@ -122,6 +131,8 @@ int RunPredict(const std::vector<std::string>& args) {
   parser.Option("flights", "DIR", "score the recorded flights of DIR/index.json instead");
   parser.Option("report", "FILE.json", "with --flights: the scores as JSON");
   parser.Option("plot", "FILE.svg", "with --flights: a picture of a few flights and predictions");
+  parser.Option("error-plot", "FILE.svg",
+                "with --flights: the landing errors' distributions per horizon (no positions)");
   parser.Option("config", "FILE",
                 "tracker options YAML (keys of ball/tracker_config.h: bounce_model, "
                 "bounce_coefficients, drag_kd, process_noise_psd, forecast.*, ...)");
@@ -141,8 +152,8 @@ int RunPredict(const std::vector<std::string>& args) {
     return parser.BadInput("--observations FILE.csv (or --flights DIR) is required");
   }
   if (!folder && !parser.Has("out")) return parser.BadInput("--out FILE.jsonl is required");
-  if (!folder && (parser.Has("report") || parser.Has("plot"))) {
-    return parser.BadInput("--report and --plot go with --flights DIR");
+  if (!folder && (parser.Has("report") || parser.Has("plot") || parser.Has("error-plot"))) {
+    return parser.BadInput("--report, --plot and --error-plot go with --flights DIR");
   }
 
   ball::BallTrackerOptions options;

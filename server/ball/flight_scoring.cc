@@ -79,6 +79,14 @@ Status FlightScoringOptions::Check() const {
 
 double MedianOf(std::vector<double> values) { return Quantile(std::move(values), 0.5); }
 
+std::vector<double> LandingSeenFor(const HorizonScore& horizon, double seen_s) {
+  std::vector<double> out;
+  for (size_t i = 0; i < horizon.landing_m.size() && i < horizon.observed_s.size(); ++i) {
+    if (horizon.observed_s[i] >= seen_s) out.push_back(horizon.landing_m[i]);
+  }
+  return out;
+}
+
 void MergeScores(const FlightScores& other, FlightScores* scores) {
   if (scores->horizons.empty()) {
     *scores = other;
@@ -96,6 +104,7 @@ void MergeScores(const FlightScores& other, FlightScores* scores) {
     a.covered += b.covered;
     a.landing_m.insert(a.landing_m.end(), b.landing_m.begin(), b.landing_m.end());
     a.time_s.insert(a.time_s.end(), b.time_s.begin(), b.time_s.end());
+    a.observed_s.insert(a.observed_s.end(), b.observed_s.begin(), b.observed_s.end());
   }
   for (size_t i = 0; i < scores->paths.size() && i < other.paths.size(); ++i) {
     std::vector<double>& e = scores->paths[i].error_m;
@@ -204,6 +213,7 @@ Result<FlightScores> ScoreFlights(const BallTrackerOptions& tracker_options,
         horizon.landing_m.push_back(d.norm());
         horizon.time_s.push_back(
             std::abs(static_cast<double>(forecast.next_bounce->timestamp_ns) * 1e-9 - bounce.t));
+        horizon.observed_s.push_back(flight.t[j] - std::max(previous, flight.t.front()));
         const Eigen::Matrix2d c = forecast.next_bounce_covariance.topLeftCorner<2, 2>();
         const Eigen::Matrix2d ci = c.inverse();
         if (c.determinant() > 0.0 && d.dot(ci * d) <= kChi2Two95) ++horizon.covered;
@@ -241,7 +251,9 @@ std::string FlightScoresJson(const FlightScores& scores) {
         << ", \"bounce_time_median_s\": " << Number(MedianOf(h.time_s))
         << ", \"bounce_time_p90_s\": " << Number(Quantile(h.time_s, 0.9))
         << ", \"coverage_95\": "
-        << Number(predicted ? static_cast<double>(h.covered) / predicted : NAN) << "}";
+        << Number(predicted ? static_cast<double>(h.covered) / predicted : NAN)
+        << ", \"seen_0_1_s\": {\"predicted\": " << LandingSeenFor(h, 0.1).size()
+        << ", \"landing_median_m\": " << Number(MedianOf(LandingSeenFor(h, 0.1))) << "}}";
   }
   out << "], \"paths\": [";
   for (size_t i = 0; i < scores.paths.size(); ++i) {
@@ -278,7 +290,9 @@ std::string FlightScoresText(const FlightScores& scores) {
         << Number(MedianOf(h.landing_m) * 1000, "%.1f") << " mm (p90 "
         << Number(Quantile(h.landing_m, 0.9) * 1000, "%.1f") << "), bounce time median "
         << Number(MedianOf(h.time_s) * 1000, "%.1f") << " ms; 95 % ellipse holds "
-        << Number(n ? 100.0 * h.covered / static_cast<double>(n) : NAN, "%.1f") << " %\n";
+        << Number(n ? 100.0 * h.covered / static_cast<double>(n) : NAN, "%.1f")
+        << " %; seen for 0.1 s or more: " << LandingSeenFor(h, 0.1).size() << ", landing median "
+        << Number(MedianOf(LandingSeenFor(h, 0.1)) * 1000, "%.1f") << " mm\n";
   }
   for (const PathScore& p : scores.paths) {
     out << "  path +" << Number(p.lead_s, "%.1f") << " s: median "
@@ -394,6 +408,71 @@ std::string FlightPlotSvg(const std::vector<RecordedFlight>& flights,
           }
         }
       }
+    }
+  }
+  svg << "</svg>\n";
+  return svg.str();
+}
+
+std::string FlightErrorPlotSvg(const FlightScores& scores, const std::string& title) {
+  const int width = 640, height = 400, left = 60, right = 20, top = 40, bottom = 50;
+  const double max_mm = 100.0;
+  const int plot_w = width - left - right, plot_h = height - top - bottom;
+  const auto px = [&](double mm) { return left + std::min(mm, max_mm) / max_mm * plot_w; };
+  const auto py = [&](double fraction) { return top + (1.0 - fraction) * plot_h; };
+  std::ostringstream svg;
+  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << height
+      << "\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" "
+         "fill=\"white\"/>\n";
+  svg << "<text x=\"" << left << "\" y=\"22\" font-size=\"14\">" << title << "</text>\n";
+  for (int k = 0; k <= 10; ++k) {
+    const double mm = k * 10.0, f = k / 10.0;
+    svg << "<line x1=\"" << px(mm) << "\" y1=\"" << top << "\" x2=\"" << px(mm) << "\" y2=\""
+        << top + plot_h << "\" stroke=\"#eee\"/>\n<line x1=\"" << left << "\" y1=\"" << py(f)
+        << "\" x2=\"" << left + plot_w << "\" y2=\"" << py(f) << "\" stroke=\"#eee\"/>\n";
+    svg << "<text x=\"" << px(mm) << "\" y=\"" << top + plot_h + 16
+        << "\" text-anchor=\"middle\">" << static_cast<int>(mm) << "</text>\n";
+    svg << "<text x=\"" << left - 6 << "\" y=\"" << py(f) + 4 << "\" text-anchor=\"end\">"
+        << Number(f, "%.1f") << "</text>\n";
+  }
+  svg << "<rect x=\"" << left << "\" y=\"" << top << "\" width=\"" << plot_w << "\" height=\""
+      << plot_h << "\" fill=\"none\" stroke=\"#888\"/>\n";
+  svg << "<text x=\"" << left + plot_w / 2 << "\" y=\"" << height - 12
+      << "\" text-anchor=\"middle\">landing error, mm (xy distance of the predicted bounce from the "
+         "recorded one)</text>\n";
+  svg << "<text transform=\"rotate(-90)\" x=\"" << -(top + plot_h / 2) << "\" y=\"16\" "
+         "text-anchor=\"middle\">fraction of predictions</text>\n";
+  const char* colours[] = {"#d62728", "#2ca02c", "#1f77b4", "#9467bd", "#8c564b"};
+  int legend = 0;
+  for (size_t i = 0; i < scores.horizons.size(); ++i) {
+    const HorizonScore& h = scores.horizons[i];
+    const char* colour = colours[i % 5];
+    for (int seen = 0; seen < 2; ++seen) {
+      std::vector<double> errors = seen ? LandingSeenFor(h, 0.1) : h.landing_m;
+      if (errors.empty()) continue;
+      std::sort(errors.begin(), errors.end());
+      svg << "<polyline fill=\"none\" stroke=\"" << colour << "\" stroke-width=\"2\""
+          << (seen ? " stroke-dasharray=\"5,3\"" : "") << " points=\"" << px(0) << "," << py(0);
+      for (size_t k = 0; k < errors.size(); ++k) {
+        const double mm = errors[k] * 1000.0;
+        svg << " " << Number(px(mm), "%.1f") << "," << Number(py(static_cast<double>(k) / errors.size()), "%.1f")
+            << " " << Number(px(mm), "%.1f") << ","
+            << Number(py(static_cast<double>(k + 1) / errors.size()), "%.1f");
+      }
+      svg << "\"/>\n";
+      const int y = top + 18 + 16 * legend++;
+      const size_t n = h.landing_m.size();
+      svg << "<line x1=\"" << left + plot_w - 330 << "\" y1=\"" << y - 4 << "\" x2=\""
+          << left + plot_w - 305 << "\" y2=\"" << y - 4 << "\" stroke=\"" << colour
+          << "\" stroke-width=\"2\"" << (seen ? " stroke-dasharray=\"5,3\"" : "") << "/>\n";
+      svg << "<text x=\"" << left + plot_w - 300 << "\" y=\"" << y << "\">"
+          << Number(h.horizon_s * 1000, "%.0f") << " ms before"
+          << (seen ? ", seen >= 0.1 s" : "") << ": median "
+          << Number(MedianOf(errors) * 1000, "%.1f") << " mm (" << errors.size() << ")";
+      if (!seen && n) {
+        svg << ", 95 % ellipse " << Number(100.0 * h.covered / static_cast<double>(n), "%.0f") << " %";
+      }
+      svg << "</text>\n";
     }
   }
   svg << "</svg>\n";

@@ -44,7 +44,13 @@ struct HorizonScore {
   int covered = 0;         // landings inside the prediction's 95 % ellipse
   std::vector<double> landing_m;  // per predicted bounce
   std::vector<double> time_s;     // |predicted - recorded| instant
+  // How long the ball had been seen when each prediction was issued: since the flight's first
+  // sample, or since the previous bounce (s).
+  std::vector<double> observed_s;
 };
+
+// The landing errors of the predictions issued after at least `seen_s` of observation.
+std::vector<double> LandingSeenFor(const HorizonScore& horizon, double seen_s);
 
 struct PathScore {
   double lead_s = 0.0;
@@ -103,5 +109,10 @@ std::string FlightScoresText(const FlightScores& scores);
 std::string FlightPlotSvg(const std::vector<RecordedFlight>& flights,
                           const std::vector<FlightTrace>& traces,
                           int max_flights);
+
+// An SVG picture of the scores alone (no recorded positions): per horizon the cumulative
+// distribution of the landing errors (0-100 mm), all predictions and those seen for 0.1 s or
+// more, with the medians and the 95 % ellipses' coverage in the legend.
+std::string FlightErrorPlotSvg(const FlightScores& scores, const std::string& title);
 
 }  // namespace ttv::ball

@@ -91,6 +91,12 @@ TEST(FlightScoring, SimulatedFlightsArePredicted) {
   EXPECT_EQ(svg.rfind("<svg", 0), 0u);
   EXPECT_NE(svg.find("<ellipse"), std::string::npos);
   EXPECT_NE(svg.find("f0 top"), std::string::npos);
+  const std::string errors = FlightErrorPlotSvg(*scores, "t");
+  EXPECT_EQ(errors.rfind("<svg", 0), 0u);
+  EXPECT_NE(errors.find("100 ms before: median"), std::string::npos);
+  ASSERT_EQ(scores->horizons[0].observed_s.size(), scores->horizons[0].landing_m.size());
+  EXPECT_GT(scores->horizons[0].observed_s[0], 0.1);
+  EXPECT_EQ(LandingSeenFor(scores->horizons[0], 0.0).size(), scores->horizons[0].landing_m.size());
 
   // Folds add up.
   FlightScores merged;

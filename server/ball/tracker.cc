@@ -76,6 +76,7 @@ Status BallTrackerOptions::Check() const {
   TTV_OPTION_GE(spin_min_observations, 3);
   TTV_OPTION_GE(spin_iterations, 1);
   TTV_OPTION_GT(adapt_forgetting, 0.0);
+  TTV_OPTION_GT(adapt_spin_sigma_min_rad_s, 0.0);
   TTV_OPTION_LE(adapt_forgetting, 1.0);
   TTV_OPTION_GT(adapt_prior_samples, 0.0);
   TTV_OPTION_GE(adapt_after_observations, 3);
@@ -101,6 +102,8 @@ BallTracker::BallTracker(const BallTrackerOptions& options)
   const double w0 = options_.adapt_prior_samples;
   const FlightModel& m = options_.model;
   restitution_.Add(m.table.restitution, w0, 1.0);
+  spin_variance_.Add(options_.spin_prior_sigma_rad_s * options_.spin_prior_sigma_rad_s, w0, 1.0);
+  adaptation_.spin_prior_sigma_rad_s = options_.spin_prior_sigma_rad_s;
   friction_.Add(m.table.friction, w0, 1.0);
   drag_scale_.Add(1.0, w0, 1.0);
   // Prior information of the linear model: w0 samples at typical regressors, for each
@@ -282,7 +285,7 @@ void BallTracker::StartTrack(const BallObservation& observation) {
   track.reprojection_rms_px = observation.reprojection_rms_px;
   track.measured = true;
   track.origin_ns = candidate_.observations.front().timestamp_ns;
-  const double sigma = options_.spin_prior_sigma_rad_s;
+  const double sigma = adaptation_.spin_prior_sigma_rad_s;
   track.spin_prior_covariance = Eigen::Matrix3d::Identity() * sigma * sigma;
   track.spin_covariance = track.spin_prior_covariance;
   for (const BallObservation& o : candidate_.observations) {
@@ -310,7 +313,8 @@ void BallTracker::AfterPredict(Track* track) {
   }
   Track::Bounce bounce;
   bounce.time_s = contact_s;
-  const double prior_sigma = options_.spin_prior_sigma_rad_s;
+  const double prior_sigma = adaptation_.spin_prior_sigma_rad_s;
+  SampleSpin(*track);
   bounce.spin_in_mean = track->fitted_spin.value_or(Eigen::Vector3d::Zero());
   bounce.spin_in_covariance =
       track->fitted_spin ? track->spin_covariance
@@ -522,6 +526,29 @@ void BallTracker::RefreshSegmentTimes(Track* track) const {
   }
 }
 
+void BallTracker::SampleSpin(const Track& track) {
+  if (!options_.adapt_spin_prior || !track.fitted_spin || !track.spin_valid) return;
+  // The spin across the velocity (what the curvature shows) and its posterior variance: an
+  // estimate of the session's spin variance per component (E[w^2] = mean^2 + variance).
+  const Eigen::Vector3d v = track.filter.x.tail<3>();
+  const double speed = v.norm();
+  if (!(speed > 1.0)) return;
+  const Eigen::Matrix3d across = Eigen::Matrix3d::Identity() - v * v.transpose() / (speed * speed);
+  const Eigen::Vector3d w = across * *track.fitted_spin;
+  const double variance =
+      0.5 * (w.squaredNorm() + (across * track.spin_covariance * across).trace());
+  spin_variance_.Add(variance, 1.0, options_.adapt_forgetting);
+  ++adaptation_.spin_samples;
+  const double lo = options_.adapt_spin_sigma_min_rad_s, hi = options_.spin_prior_sigma_rad_s;
+  adaptation_.spin_prior_sigma_rad_s =
+      std::clamp(std::sqrt(spin_variance_.sum / spin_variance_.weight), std::min(lo, hi), hi);
+}
+
+void BallTracker::EndTrack() {
+  if (track_) SampleSpin(*track_);
+  track_.reset();
+}
+
 bool BallTracker::InPlay(const Filter& filter) const {
   const Eigen::Vector3d p = filter.x.head<3>();
   return filter.x.allFinite() && p.z() >= options_.min_z_m &&
@@ -556,13 +583,13 @@ std::optional<BallTrackState> BallTracker::Update(const BallObservation& observa
   const ClockStamp stamp{clock_.Add(observation.timestamp_ns), observation.timestamp_ns};
   const int64_t max_coast_ns = static_cast<int64_t>(options_.max_coast_s * kNsPerS);
   if (track_ && observation.timestamp_ns - track_->last_measured_ns > max_coast_ns) {
-    track_.reset();
+    EndTrack();
   }
   if (track_) {
     Filter predicted = track_->filter;
     Predict(&predicted, observation.timestamp_ns);
     if (!InPlay(predicted)) {
-      track_.reset();
+      EndTrack();
     } else {
       const bool accepted = Distance(predicted, observation) <= options_.gate_chi2;
       track_->filter = predicted;
@@ -603,7 +630,7 @@ std::optional<BallTrackState> BallTracker::Coast(uint64_t frame, int64_t timesta
   if (!track_) return std::nullopt;
   const int64_t max_coast_ns = static_cast<int64_t>(options_.max_coast_s * kNsPerS);
   if (timestamp_ns - track_->last_measured_ns > max_coast_ns) {
-    track_.reset();
+    EndTrack();
     return std::nullopt;
   }
   if (timestamp_ns > track_->filter.timestamp_ns) {
@@ -611,7 +638,7 @@ std::optional<BallTrackState> BallTracker::Coast(uint64_t frame, int64_t timesta
     AfterPredict(&*track_);
   }
   if (!InPlay(track_->filter)) {
-    track_.reset();
+    EndTrack();
     return std::nullopt;
   }
   track_->frame = frame;

@@ -41,7 +41,12 @@
 //   forgetting (adapt_forgetting per new sample; weights min(1, (sigma_ref / sigma)^2) from the
 //   fits' covariances) whose prior is the configured value with the weight of
 //   adapt_prior_samples samples, clamped to its adapt_*_min/max range. The estimates persist
-//   across tracks; they are deterministic (no randomness, fixed iteration counts).
+//   across tracks; they are deterministic (no randomness, fixed iteration counts). The spin
+//   prior's width for new tracks likewise (adapt_spin_prior): real balls spin 50-500 rad/s
+//   (spin_prior_sigma_rad_s, the most it takes), a session's balls often far less; each
+//   segment whose spin was valid adds its squared spin across the velocity plus its posterior
+//   variance, and the prior is the root of the weighted mean (at least
+//   adapt_spin_sigma_min_rad_s).
 // - `measured` (CONTRACTS.md): true for the state returned by an accepted observation, false
 //   for coasted or predicted states.
 //
@@ -110,6 +115,8 @@ struct BallTrackerOptions {
   bool adapt_bounce = true;              // restitution (and friction) or linear coefficients
   bool adapt_friction = true;            // kPhysical: also the friction
   bool adapt_drag = true;                // the drag scale
+  bool adapt_spin_prior = true;          // the spin prior's width from the session's spins
+  double adapt_spin_sigma_min_rad_s = 30.0;  // ... down to this (up to spin_prior_sigma_rad_s)
   double adapt_forgetting = 0.9;         // weight of the past per new sample, (0, 1]
   double adapt_prior_samples = 0.25;     // the configured values weigh this many samples
   int adapt_after_observations = 12;     // past the contact before the bounce's fit
@@ -146,6 +153,8 @@ struct BallAdaptation {
   int friction_samples = 0;  // of those, sliding ones used for the friction (kPhysical)
   int drag_samples = 0;      // segments used for the drag scale
   double drag_scale = 1.0;   // drag_kd in use over the configured one
+  int spin_samples = 0;      // segments whose spin set the spin prior
+  double spin_prior_sigma_rad_s = 0.0;  // in use for new tracks
 };
 
 // Maps 1:1 onto ttvision.v1.BallState (ball/messages.h).
@@ -287,6 +296,9 @@ class BallTracker {
   void StartTrack(const BallObservation& observation);
   void AfterPredict(Track* track);
   void FitSpin(Track* track) const;
+  // The spin prior's adaptation: a segment's fitted spin (at a bounce or the track's end).
+  void SampleSpin(const Track& track);
+  void EndTrack();
   // Adaptation: a bounce's fit once enough observations follow it, a segment's drag sample.
   void FitBounce(Track* track);
   void FitDrag(const std::vector<TimedObservation>& segment, const Track& track);
@@ -304,7 +316,7 @@ class BallTracker {
   BallTrackerOptions options_;
   FlightModel model_;  // options_.model with the adapted values
   BallAdaptation adaptation_;
-  Estimate restitution_, friction_, drag_scale_;
+  Estimate restitution_, friction_, drag_scale_, spin_variance_;
   Regression<2> linear_x_, linear_z_;
   Regression<1> linear_y_;
   std::optional<Track> track_;

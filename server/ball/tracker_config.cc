@@ -65,7 +65,8 @@ void ReadBallTrackerOptions(ConfigSection section,
   for (const auto& [key, value] : std::initializer_list<std::pair<const char*, bool*>>{
            {"adapt_bounce", &options->adapt_bounce},
            {"adapt_friction", &options->adapt_friction},
-           {"adapt_drag", &options->adapt_drag}}) {
+           {"adapt_drag", &options->adapt_drag},
+           {"adapt_spin_prior", &options->adapt_spin_prior}}) {
     section.Get(key, value);
   }
   section.Get("adapt_after_observations", &options->adapt_after_observations);
@@ -73,6 +74,7 @@ void ReadBallTrackerOptions(ConfigSection section,
   section.Get("adapt_drag_min_observations", &options->adapt_drag_min_observations);
   for (const auto& [key, value] : std::initializer_list<std::pair<const char*, double*>>{
            {"adapt_forgetting", &options->adapt_forgetting},
+           {"adapt_spin_sigma_min_rad_s", &options->adapt_spin_sigma_min_rad_s},
            {"adapt_prior_samples", &options->adapt_prior_samples},
            {"adapt_window_s", &options->adapt_window_s},
            {"adapt_max_rms_m", &options->adapt_max_rms_m},

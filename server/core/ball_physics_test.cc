@@ -34,7 +34,9 @@ TEST(BallPhysics, DragOnlyFallFollowsTanhToTerminalVelocity) {
   AeroOptions air;
   air.magnus_km = 0.0;
   const double terminal = std::sqrt(air.mass * air.gravity / air.drag_kd);
-  EXPECT_NEAR(terminal, 8.37, 0.02);  // m/s: why a lob drifts down slowly
+  // m/s: why a lob drifts down slowly (8.37 with the literature's C_d = 0.5; the drag fitted
+  // to real flights, C_d = 0.64, gives 7.43).
+  EXPECT_NEAR(terminal, 7.43, 0.02);
   BallState state;
   const double dt = 0.001;
   for (int i = 1; i <= 5000; ++i) {

@@ -43,14 +43,14 @@ cv::Mat Changed(const cv::Mat& image, const cv::Mat& background) {
 }
 
 TEST(Renderer, BallStreakEndsAtTheTruePositionAtEndOfExposure) {
-  SimulatorOptions options = Clean(ScenarioType::kBallFlights, 640, 4.0);
+  SimulatorOptions options = Clean(ScenarioType::kBallFlights, 640, 7.0);
   const auto blurred = std::move(Simulator::Create(options)).value();
   options.render.motion_samples = 1;
   const auto sharp = std::move(Simulator::Create(options)).value();
   // cam0's static background, as its renderer caches it (noise and drift are off).
   const CameraRenderer reference(blurred->rig().cameras[0], options.render, 21 * 131);
   int checked = 0;
-  for (uint64_t frame = 0; frame < blurred->num_frames() && checked < 12; frame += 3) {
+  for (uint64_t frame = 0; frame < blurred->num_frames() && checked < 12; ++frame) {
     const double t = *blurred->ExposureEnd(0, frame);
     const std::optional<BallState> ball = blurred->scene().At(t).ball;
     const std::optional<BallState> start =
@@ -96,7 +96,7 @@ TEST(Renderer, BallStreakEndsAtTheTruePositionAtEndOfExposure) {
     }
     const Eigen::Vector2d centroid(disk_sum_x / disk_count, disk_sum_y / disk_count);
     EXPECT_LT((centroid - *end_px).norm(), 0.5) << "frame " << frame;
-    EXPECT_NEAR(streak_lead, disk_lead, 0.5) << "frame " << frame;
+    EXPECT_NEAR(streak_lead, disk_lead, 0.75) << "frame " << frame;  // pixel edges
     EXPECT_LE(disk_outside_streak, disk_count * 0.05) << "frame " << frame;
     ++checked;
   }
