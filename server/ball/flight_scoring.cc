@@ -302,8 +302,9 @@ std::string FlightScoresText(const FlightScores& scores) {
   }
   for (const SpinBin& s : scores.spin) {
     if (s.magnitude_error.empty()) continue;
-    out << "  spin after " << Number(s.from_s, "%.2f") << "-" << Number(s.to_s, "%.2f")
-        << " s of flight: magnitude error median "
+    out << "  spin after " << Number(s.from_s, "%.2f")
+        << (std::isfinite(s.to_s) ? "-" + Number(s.to_s, "%.2f") : std::string(" s or more"))
+        << (std::isfinite(s.to_s) ? " s" : "") << " of flight: magnitude error median "
         << Number(MedianOf(s.magnitude_error) * 100, "%.0f") << " %, direction "
         << Number(MedianOf(s.direction_deg), "%.0f") << " deg (perpendicular to the velocity: "
         << Number(MedianOf(s.perpendicular_magnitude_error) * 100, "%.0f") << " %, "
@@ -415,7 +416,7 @@ std::string FlightPlotSvg(const std::vector<RecordedFlight>& flights,
 }
 
 std::string FlightErrorPlotSvg(const FlightScores& scores, const std::string& title) {
-  const int width = 640, height = 400, left = 60, right = 20, top = 40, bottom = 50;
+  const int width = 1040, height = 400, left = 60, right = 420, top = 40, bottom = 50;
   const double max_mm = 100.0;
   const int plot_w = width - left - right, plot_h = height - top - bottom;
   const auto px = [&](double mm) { return left + std::min(mm, max_mm) / max_mm * plot_w; };
@@ -462,10 +463,10 @@ std::string FlightErrorPlotSvg(const FlightScores& scores, const std::string& ti
       svg << "\"/>\n";
       const int y = top + 18 + 16 * legend++;
       const size_t n = h.landing_m.size();
-      svg << "<line x1=\"" << left + plot_w - 330 << "\" y1=\"" << y - 4 << "\" x2=\""
-          << left + plot_w - 305 << "\" y2=\"" << y - 4 << "\" stroke=\"" << colour
+      svg << "<line x1=\"" << left + plot_w + 10 << "\" y1=\"" << y - 4 << "\" x2=\""
+          << left + plot_w + 35 << "\" y2=\"" << y - 4 << "\" stroke=\"" << colour
           << "\" stroke-width=\"2\"" << (seen ? " stroke-dasharray=\"5,3\"" : "") << "/>\n";
-      svg << "<text x=\"" << left + plot_w - 300 << "\" y=\"" << y << "\">"
+      svg << "<text x=\"" << left + plot_w + 40 << "\" y=\"" << y << "\">"
           << Number(h.horizon_s * 1000, "%.0f") << " ms before"
           << (seen ? ", seen >= 0.1 s" : "") << ": median "
           << Number(MedianOf(errors) * 1000, "%.1f") << " mm (" << errors.size() << ")";
