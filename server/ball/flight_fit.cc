@@ -114,6 +114,7 @@ std::optional<FlightFit> FitFlight(const AeroOptions& aero,
   double sum = 0.0;
   for (size_t i = 0; i < observations.size(); ++i) {
     sum += (observations[i].position - base[i]).squaredNorm();
+    fit.chi2 += (observations[i].sqrt_information * (observations[i].position - base[i])).squaredNorm();
   }
   fit.rms_m = std::sqrt(sum / static_cast<double>(observations.size()));
   fit.observations = static_cast<int>(observations.size());

@@ -35,6 +35,7 @@ struct FlightFit {
   BallState state;                         // at the reference instant
   Eigen::Matrix<double, 9, 9> covariance;  // of (position, velocity, spin)
   double rms_m = 0.0;                      // RMS of the unwhitened position residuals
+  double chi2 = 0.0;                       // sum of the whitened squared residuals
   int observations = 0;
 };
 

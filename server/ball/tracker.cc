@@ -103,6 +103,7 @@ BallTracker::BallTracker(const BallTrackerOptions& options)
   const FlightModel& m = options_.model;
   restitution_.Add(m.table.restitution, w0, 1.0);
   spin_variance_.Add(options_.spin_prior_sigma_rad_s * options_.spin_prior_sigma_rad_s, w0, 1.0);
+  noise_variance_.Add(1.0, w0, 1.0);
   adaptation_.spin_prior_sigma_rad_s = options_.spin_prior_sigma_rad_s;
   friction_.Add(m.table.friction, w0, 1.0);
   drag_scale_.Add(1.0, w0, 1.0);
@@ -203,7 +204,8 @@ Eigen::Matrix3d BallTracker::MeasurementCovariance(const Filter& filter,
   // The stamps' jitter about the frame clock moves the ball along its velocity.
   const double jitter = clock_.jitter_s();
   const Eigen::Vector3d v = filter.x.tail<3>();
-  return observation.covariance + jitter * jitter * v * v.transpose();
+  const double scale = adaptation_.noise_scale;
+  return observation.covariance * (scale * scale) + jitter * jitter * v * v.transpose();
 }
 
 double BallTracker::Distance(const Filter& filter, const BallObservation& observation) const {
@@ -467,7 +469,7 @@ void BallTracker::FitBounce(Track* track) {
   UpdateModel();
 }
 
-void BallTracker::FitSpin(Track* track) const {
+void BallTracker::FitSpin(Track* track) {
   if (!options_.estimate_spin ||
       static_cast<int>(track->segment.size()) < options_.spin_min_observations) {
     return;
@@ -487,10 +489,12 @@ void BallTracker::FitSpin(Track* track) const {
   const Eigen::Vector3d v = filter.x.tail<3>();
   const double timing = std::min(options_.timing_sigma_s, clock_.jitter_s());
   const double st2 = timing * timing;
-  if (st2 > 0.0) {
+  const double noise2 = adaptation_.noise_scale * adaptation_.noise_scale;
+  if (st2 > 0.0 || noise2 != 1.0) {
     for (TimedObservation& o : observations) {
       const Eigen::Matrix3d l = o.sqrt_information.inverse();
-      o.sqrt_information = SqrtInformation(Symmetric(l * l.transpose() + st2 * v * v.transpose()));
+      o.sqrt_information =
+          SqrtInformation(Symmetric(l * l.transpose() * noise2 + st2 * v * v.transpose()));
     }
   }
   const ClockStamp& newest = track->stamps.back();
@@ -511,6 +515,15 @@ void BallTracker::FitSpin(Track* track) const {
   if (!fit || !fit->state.spin.allFinite() || !fit->state.velocity.allFinite()) return;
   track->segment_fitted = true;
   track->fitted = Track::Fitted{filter.timestamp_ns, reference_ns, *fit};
+  // The noise the residuals show, from fits with a few degrees of freedom to spare (position,
+  // velocity and the spin across the velocity: 8 unknowns).
+  const int dof = 3 * fit->observations - 8;
+  if (options_.adapt_noise && fit->observations >= 10 && dof > 0) {
+    const double ratio = fit->chi2 / dof * noise2;  // in units of the stated covariances
+    noise_variance_.Add(std::clamp(ratio, 1.0, 100.0), 1.0, options_.adapt_forgetting);
+    adaptation_.noise_scale =
+        std::sqrt(std::clamp(noise_variance_.sum / noise_variance_.weight, 1.0, 100.0));
+  }
   filter.spin = fit->state.spin;
   track->fitted_spin = fit->state.spin;
   track->spin_covariance = fit->covariance.bottomRightCorner<3, 3>();

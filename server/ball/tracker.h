@@ -116,6 +116,10 @@ struct BallTrackerOptions {
   bool adapt_friction = true;            // kPhysical: also the friction
   bool adapt_drag = true;                // the drag scale
   bool adapt_spin_prior = true;          // the spin prior's width from the session's spins
+  // The observations' noise: when the segment fits' whitened residuals say the stated
+  // covariances are too small (another rig, a noisier detector), they are scaled up by the
+  // root of the weighted mean chi^2 per degree of freedom (at least 1, at most 10).
+  bool adapt_noise = true;
   double adapt_spin_sigma_min_rad_s = 30.0;  // ... down to this (up to spin_prior_sigma_rad_s)
   double adapt_forgetting = 0.9;         // weight of the past per new sample, (0, 1]
   double adapt_prior_samples = 0.25;     // the configured values weigh this many samples
@@ -154,6 +158,7 @@ struct BallAdaptation {
   int drag_samples = 0;      // segments used for the drag scale
   double drag_scale = 1.0;   // drag_kd in use over the configured one
   int spin_samples = 0;      // segments whose spin set the spin prior
+  double noise_scale = 1.0;  // the observations' standard deviations in use over the stated
   double spin_prior_sigma_rad_s = 0.0;  // in use for new tracks
 };
 
@@ -295,7 +300,7 @@ class BallTracker {
   void RefreshSegmentTimes(Track* track) const;
   void StartTrack(const BallObservation& observation);
   void AfterPredict(Track* track);
-  void FitSpin(Track* track) const;
+  void FitSpin(Track* track);
   // The spin prior's adaptation: a segment's fitted spin (at a bounce or the track's end).
   void SampleSpin(const Track& track);
   void EndTrack();
@@ -316,7 +321,7 @@ class BallTracker {
   BallTrackerOptions options_;
   FlightModel model_;  // options_.model with the adapted values
   BallAdaptation adaptation_;
-  Estimate restitution_, friction_, drag_scale_, spin_variance_;
+  Estimate restitution_, friction_, drag_scale_, spin_variance_, noise_variance_;
   Regression<2> linear_x_, linear_z_;
   Regression<1> linear_y_;
   std::optional<Track> track_;

@@ -66,7 +66,8 @@ void ReadBallTrackerOptions(ConfigSection section,
            {"adapt_bounce", &options->adapt_bounce},
            {"adapt_friction", &options->adapt_friction},
            {"adapt_drag", &options->adapt_drag},
-           {"adapt_spin_prior", &options->adapt_spin_prior}}) {
+           {"adapt_spin_prior", &options->adapt_spin_prior},
+           {"adapt_noise", &options->adapt_noise}}) {
     section.Get(key, value);
   }
   section.Get("adapt_after_observations", &options->adapt_after_observations);

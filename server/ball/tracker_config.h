@@ -14,6 +14,7 @@
 //   confident_observations, forecast_model_sigma_mps2,
 //   clock: {enabled, window, min_samples, max_jitter_fraction, max_gap_s}
 //   adapt_bounce, adapt_friction, adapt_drag, adapt_spin_prior, adapt_spin_sigma_min_rad_s,
+//   adapt_noise,
 //   adapt_forgetting, adapt_prior_samples,
 //   adapt_after_observations, adapt_min_side_observations, adapt_window_s, adapt_max_rms_m,
 //   adapt_friction_margin, adapt_drag_min_observations, adapt_restitution_min,

@@ -187,6 +187,7 @@ class RacketDetectorImpl final : public RacketDetector {
     // What was learnt can shut the rubber out (a learnt saturation above what the rubber now
     // shows, a colour confirmed in error): with nothing found for colour_forget_frames frames in
     // a row, the learning starts again from the prior.
+    learnt_seen_ago_ = found && !found->dark && found->colour == learnt_.colour ? 0 : learnt_seen_ago_ + 1;
     if (found) {
       misses_ = 0;
     } else if (++misses_ >= o_.colour_forget_frames && o_.colour_forget_frames > 0 && learnt_.confirmed > 0) {
@@ -229,7 +230,14 @@ class RacketDetectorImpl final : public RacketDetector {
                            /*dark=*/true);
       if (found) found->roi = true;
     }
-    if (!found && hint && o_.learn_colour) found = SearchFullFrame(image, learnt, /*others=*/true, /*learnt_too=*/false);
+    // While tracked, another colour only once an established learnt one (confirmed
+    // kEstablishedConfirmations times) has been away for colour_other_after_frames: a red rubber
+    // turned away for a moment is no reason to take a blue shirt for the racket.
+    const bool established = learnt_.confirmed_colour >= kEstablishedConfirmations;
+    if (!found && hint && o_.learn_colour &&
+        (!established || learnt_seen_ago_ >= o_.colour_other_after_frames)) {
+      found = SearchFullFrame(image, learnt, /*others=*/true, /*learnt_too=*/false);
+    }
     UpdateBackground(image, found, hint.has_value());
     return found;
   }
@@ -291,6 +299,8 @@ class RacketDetectorImpl final : public RacketDetector {
   }
 
   int misses_ = 0;  // frames in a row without a detection
+  int learnt_seen_ago_ = 1 << 20;  // frames since a detection of the learnt colour
+  static constexpr int kEstablishedConfirmations = 50;
 
   void SetPrior(double hue_deg) {
     prior_hue_deg_ = hue_deg;

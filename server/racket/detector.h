@@ -93,6 +93,10 @@ struct RacketDetectorOptions {
   // Nothing found for this many frames in a row: the learnt colour and saturation start again
   // from the prior (what was learnt must not shut the rubber out for good); 0: never.
   int colour_forget_frames = 150;
+  // While the racket is tracked and its learnt colour established (50 confirmations), the other
+  // allowed colours are tried only after that colour was not detected for this many frames in
+  // a row (a rubber turned away for a moment keeps its colour); otherwise at once.
+  int colour_other_after_frames = 10;
   // HSV threshold of the red rubber: hue within this of 0 degrees (wrapping), saturation and
   // value (0..255) at least these.
   double hue_half_width_deg = 20.0;

@@ -82,6 +82,7 @@ Status RacketDetectorOptions::Check() const {
   TTV_OPTION_GE(colour_saturation_margin, 0.0);
   TTV_OPTION_GE(colour_saturation_after, 1);
   TTV_OPTION_GE(colour_forget_frames, 0);
+  TTV_OPTION_GE(colour_other_after_frames, 0);
   TTV_OPTION_LE(colour_learn_max_deg, 60.0);
   TTV_OPTION_GE(dark_value_max, 0);
   TTV_OPTION_LE(dark_value_max, 255);

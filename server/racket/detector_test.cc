@@ -124,6 +124,7 @@ TEST(RacketDetector, ColouredRubbersByPriorOrLearnt) {
 TEST(RacketDetector, LearntSaturationKeepsAShirtOfTheRubbersHueOut) {
   RacketDetectorOptions options;
   ASSERT_TRUE(ParseRubberColour("blue", &options.rubber_hue_deg));
+  options.colour_other_after_frames = 0;  // the pink rubber below at once
   auto detector = std::move(RacketDetector::Create(options, PixelFormat::kBgr8, 640, 512, 700.0)).value();
   const cv::Mat empty = Background(640, 512);
   for (int i = 0; i < 40; ++i) detector->Detect(empty, std::nullopt);
@@ -152,6 +153,36 @@ TEST(RacketDetector, LearntSaturationKeepsAShirtOfTheRubbersHueOut) {
   EXPECT_EQ(RubberColourName(detector->learnt_colour().colour), "pink");
   EXPECT_EQ(detector->learnt_colour().saturation, 0.0);
   EXPECT_TRUE(detector->Detect(pink, std::nullopt).has_value());
+}
+
+// A tracked red rubber turned away for a moment: a blue thing is not taken for it until red
+// has been away for colour_other_after_frames.
+TEST(RacketDetector, AnotherColourOnlyOnceTheLearntOneIsAway) {
+  RacketDetectorOptions options;
+  auto detector = std::move(RacketDetector::Create(options, PixelFormat::kBgr8, 640, 512, 700.0)).value();
+  const cv::Mat empty = Background(640, 512);
+  for (int i = 0; i < 40; ++i) detector->Detect(empty, std::nullopt);
+  cv::Mat red = empty.clone();
+  DrawRubber(&red, {300.f, 200.f}, {40.f, 30.f}, 25.f, {40, 40, 200});
+  const std::optional<RacketImageDetection> r = detector->Detect(red, std::nullopt);
+  ASSERT_TRUE(r.has_value());
+  for (int i = 0; i < 50; ++i) detector->Confirm(*r);  // established
+  int first_found = -1;
+  for (int i = 0; i < 2 * options.colour_other_after_frames && first_found < 0; ++i) {
+    cv::Mat blue = empty.clone();  // moving, so never background
+    DrawRubber(&blue, {150.f + 8.f * i, 250.f}, {40.f, 30.f}, 25.f, {190, 90, 30});
+    RacketHint tracked;  // the red racket's predicted place
+    tracked.centre_px = {300.0, 200.0};
+    tracked.radius_px = 40.0;
+    if (detector->Detect(blue, tracked)) first_found = i;
+  }
+  EXPECT_EQ(first_found, options.colour_other_after_frames);
+  // Untracked, another colour at once.
+  cv::Mat green = empty.clone();
+  DrawRubber(&green, {500.f, 400.f}, {40.f, 30.f}, 25.f, {60, 170, 40});
+  const std::optional<RacketImageDetection> untracked = detector->Detect(green, std::nullopt);
+  EXPECT_TRUE(untracked.has_value());
+  EXPECT_EQ(RubberColourName(detector->learnt_colour().colour), "red");  // not confirmed
 }
 
 // A dark rubber over a dark background that was learnt at another exposure: the background is
