@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <iostream>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -195,15 +196,36 @@ int RunFitFlight(const std::vector<std::string>& args) {
   if (!configured.ok()) return parser.BadInput(configured.status().ToString());
   if (tty) std::fprintf(stderr, "\r%70s\r", "");
 
-  // The model error for 95 % coverage of `g` on the flights where inside(fold) holds.
-  const auto best_model_sigma = [&](size_t g, int fold, bool inside) -> Result<double> {
-    double best = lists[3].front(), best_gap = std::numeric_limits<double>::infinity();
-    for (double sigma : lists[3]) {
+  // Grid point `g` with model error `sigma`, each pair scored once (folds often agree).
+  std::map<std::pair<size_t, double>, std::vector<ball::FlightScores>> with_sigma;
+  const auto scored_with = [&](size_t g, double sigma) -> Result<const std::vector<ball::FlightScores>*> {
+    auto it = with_sigma.find({g, sigma});
+    if (it == with_sigma.end()) {
       Result<std::vector<ball::FlightScores>> s =
           score_each(options_for(grid[g], sigma), StrCat("model error ", sigma));
       if (!s.ok()) return s.status();
-      const double gap = std::abs(Coverage(Merge(*s, fold_of, fold, inside)) - 0.95);
+      it = with_sigma.emplace(std::pair{g, sigma}, std::move(*s)).first;
+    }
+    return &it->second;
+  };
+  // The model error for 95 % coverage of `g` on the flights outside `fold` (-1: all).
+  const auto best_model_sigma = [&](size_t g, int fold) -> Result<double> {
+    double best = lists[3].front(), best_gap = std::numeric_limits<double>::infinity();
+    for (double sigma : lists[3]) {
+      const Result<const std::vector<ball::FlightScores>*> s = scored_with(g, sigma);
+      if (!s.ok()) return s.status();
+      const double gap = std::abs(Coverage(Merge(**s, fold_of, fold, false)) - 0.95);
       if (gap < best_gap) best_gap = gap, best = sigma;
+    }
+    return best;
+  };
+  // The grid point best on the flights outside `fold` (-1: all).
+  const auto best_point = [&](int fold) {
+    size_t best = 0;
+    double best_objective = std::numeric_limits<double>::infinity();
+    for (size_t g = 0; g < grid.size(); ++g) {
+      const double objective = Objective(Merge(scored[g], fold_of, fold, false));
+      if (objective < best_objective) best_objective = objective, best = g;
     }
     return best;
   };
@@ -212,18 +234,12 @@ int RunFitFlight(const std::vector<std::string>& args) {
             << "per horizon; 95 % ellipse coverage)\n";
   ball::FlightScores pooled, pooled_configured;
   for (int fold = 0; fold < folds; ++fold) {
-    size_t best = 0;
-    double best_objective = std::numeric_limits<double>::infinity();
-    for (size_t g = 0; g < grid.size(); ++g) {
-      const double objective = Objective(Merge(scored[g], fold_of, fold, false));
-      if (objective < best_objective) best_objective = objective, best = g;
-    }
-    const Result<double> sigma = best_model_sigma(best, fold, false);
+    const size_t best = best_point(fold);
+    const Result<double> sigma = best_model_sigma(best, fold);
     if (!sigma.ok()) return parser.BadInput(sigma.status().ToString());
-    Result<std::vector<ball::FlightScores>> held =
-        score_each(options_for(grid[best], *sigma), "held-out fold");
+    const Result<const std::vector<ball::FlightScores>*> held = scored_with(best, *sigma);
     if (!held.ok()) return parser.BadInput(held.status().ToString());
-    const ball::FlightScores out = Merge(*held, fold_of, fold, true);
+    const ball::FlightScores out = Merge(**held, fold_of, fold, true);
     ball::MergeScores(out, &pooled);
     ball::MergeScores(Merge(*configured, fold_of, fold, true), &pooled_configured);
     std::cout << "fold " << fold + 1 << ": drag_kd " << grid[best].drag_kd << ", magnus_km "
@@ -234,15 +250,8 @@ int RunFitFlight(const std::vector<std::string>& args) {
   std::cout << "cross-validated:" << Line(pooled) << "\n";
   std::cout << "configured model on the same folds:" << Line(pooled_configured) << "\n";
 
-  size_t best = 0;
-  double best_objective = std::numeric_limits<double>::infinity();
-  for (size_t g = 0; g < grid.size(); ++g) {
-    ball::FlightScores all;
-    for (const ball::FlightScores& s : scored[g]) ball::MergeScores(s, &all);
-    const double objective = Objective(all);
-    if (objective < best_objective) best_objective = objective, best = g;
-  }
-  const Result<double> sigma = best_model_sigma(best, -1, false);
+  const size_t best = best_point(-1);
+  const Result<double> sigma = best_model_sigma(best, -1);
   if (!sigma.ok()) return parser.BadInput(sigma.status().ToString());
   if (tty) std::fprintf(stderr, "\r%70s\r", "");
   std::ostringstream yaml;
