@@ -63,8 +63,8 @@ ball:                      # the ball pipeline (server/pipeline/pipeline_config.
     max_reprojection_px: 2.5  # a camera farther than this from the fused ball is dropped
   tracker:
     bounce_model: physical # physical | linear (bounce_coefficients: FILE from `ttvision fit-bounce`)
-    table_restitution: 0.89
-    table_friction: 0.25
+    table_restitution: 1.0 # fitted to real bounces: `ttvision fit-bounce --flights`
+    table_friction: 0.175
     drag_kd: 4.8e-4        # kg/m (fitted to real flights: `ttvision fit-flight`)
     magnus_km: 8.0e-6      # kg/rad (fitted to real flights)
     estimate_spin: true

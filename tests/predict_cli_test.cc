@@ -257,4 +257,36 @@ TEST_F(PredictCli, FitFlightWritesOptionsThatPredictReads) {
   EXPECT_EQ(run.exit_code, 0) << run.err;
 }
 
+TEST_F(PredictCli, FitBounceComparesModelsOnRecordedFlights) {
+  // The flights bounce with restitution 0.9 and no friction.
+  const fs::path flights = WriteFlightFolder(dir_ / "flights", 6);
+  const fs::path fitted = dir_ / "bounce.yaml";
+  RunResult run = Ttvision("fit-bounce --flights " + flights.string() + " --folds 2 --out " +
+                           fitted.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("6 bounces, 2-fold cross-validation"), std::string::npos) << run.out;
+  for (const char* model : {"physical, configured", "physical, restitution and friction fitted",
+                            "linear, configured (seed Table 2)", "linear, least squares"}) {
+    EXPECT_NE(run.out.find(model), std::string::npos) << model << "\n" << run.out;
+  }
+  EXPECT_NE(run.out.find("restitution 0.90"), std::string::npos) << run.out;
+  const std::string yaml = Slurp(fitted);
+  EXPECT_NE(yaml.find("bounce_model: "), std::string::npos) << yaml;
+  run = Ttvision("predict --flights " + flights.string() + " --config " + fitted.string());
+  EXPECT_EQ(run.exit_code, 0) << run.err;
+  // Bad input names the problem.
+  run = Ttvision("fit-bounce --flights " + flights.string() + " --folds 1");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--folds"), std::string::npos) << run.err;
+  run = Ttvision("fit-bounce --flights " + flights.string() + " --folds 7");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("fold 7 has no bounces"), std::string::npos) << run.err;
+  run = Ttvision("fit-bounce " + flights.string() + " --flights " + flights.string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("not both"), std::string::npos) << run.err;
+  run = Ttvision("fit-bounce");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--flights DIR is required"), std::string::npos) << run.err;
+}
+
 }  // namespace

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <map>
 
@@ -86,6 +87,7 @@ Status BounceFindOptions::Check() const {
   TTV_OPTION_GT(near_table_m, 0.0);
   TTV_OPTION_GT(position_sigma_m, 0.0);
   TTV_OPTION_GT(spin_prior_sigma_rad_s, 0.0);
+  TTV_OPTION_GE(contact_guard_s, 0.0);
   return Status::Ok();
 }
 
@@ -154,6 +156,7 @@ std::vector<BouncePair> FindBounces(const FlightModel& model,
     std::vector<TimedObservation> side;
     for (const TimedObservation& o : run) {
       if (o.time_s == exclude_time) continue;
+      if (std::abs(o.time_s - tb) < options.contact_guard_s) continue;
       if (before ? (o.time_s > lo && o.time_s < hi) : (o.time_s > lo && o.time_s < hi)) {
         side.push_back(o);
       }
@@ -186,7 +189,7 @@ std::vector<BouncePair> FindBounces(const FlightModel& model,
     }
     const BallState at_out = Fly(model.aero, *out, t - post.front().time_s);
     if (!(at_in.velocity.z() < 0.0) || !(at_out.velocity.z() > 0.0)) return;
-    pairs.push_back({t, at_in.position, at_in.velocity, at_out.velocity});
+    pairs.push_back({t, at_in.position, at_in.velocity, at_out.velocity, at_in.spin});
   };
   for (const std::vector<TimedObservation>& run : runs) {
     if (run.empty()) continue;
@@ -260,6 +263,187 @@ std::string FormatBounceYaml(const LinearBounceFit& fit, const std::string& sour
   out += "rms_mps:\n";
   out += "  x: " + number(fit.rms_mps.x()) + "\n  y: " + number(fit.rms_mps.y()) +
          "\n  z: " + number(fit.rms_mps.z()) + "\n";
+  return out;
+}
+
+namespace {
+
+// Three significant decimals: coefficients as a person reads them.
+std::string Short(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.3f", value);
+  return text;
+}
+
+double Quantile(std::vector<double> values, double q) {
+  if (values.empty()) return kNaN;
+  std::sort(values.begin(), values.end());
+  const size_t index = std::min(values.size() - 1, static_cast<size_t>(q * values.size()));
+  return values[index];
+}
+
+double MeanError(const FlightModel& model, const std::vector<const BouncePair*>& pairs) {
+  double sum = 0.0;
+  for (const BouncePair* pair : pairs) sum += (PredictBounce(model, *pair) - pair->velocity_out).norm();
+  return sum / static_cast<double>(pairs.size());
+}
+
+// Restitution and friction of the physical model minimising the mean error: a grid, then a
+// finer one around its best.
+FlightModel FitPhysical(const FlightModel& configured, const std::vector<const BouncePair*>& pairs) {
+  FlightModel best = configured;
+  best.bounce_model = BounceModel::kPhysical;
+  double best_error = MeanError(best, pairs);
+  const auto search = [&](double e_lo, double e_hi, double mu_lo, double mu_hi, double step) {
+    const FlightModel centre = best;
+    for (double e = e_lo; e <= e_hi + 1e-9; e += step) {
+      for (double mu = mu_lo; mu <= mu_hi + 1e-9; mu += step) {
+        FlightModel candidate = centre;
+        candidate.table.restitution = e;
+        candidate.table.friction = mu;
+        const double error = MeanError(candidate, pairs);
+        if (error < best_error) {
+          best_error = error;
+          best = candidate;
+        }
+      }
+    }
+  };
+  search(0.6, 1.0, 0.02, 0.6, 0.02);
+  const double e = best.table.restitution, mu = best.table.friction;
+  search(std::max(0.5, e - 0.02), std::min(1.0, e + 0.02), std::max(0.005, mu - 0.02), mu + 0.02,
+         0.005);
+  return best;
+}
+
+Result<FlightModel> FitLinear(const FlightModel& configured, const std::vector<const BouncePair*>& pairs) {
+  std::vector<BouncePair> copy;
+  copy.reserve(pairs.size());
+  for (const BouncePair* pair : pairs) copy.push_back(*pair);
+  const Result<LinearBounceFit> fit = FitLinearBounce(copy);
+  if (!fit.ok()) return fit.status();
+  FlightModel model = configured;
+  model.bounce_model = BounceModel::kLinear;
+  model.linear = fit->coefficients;
+  return model;
+}
+
+}  // namespace
+
+Eigen::Vector3d PredictBounce(const FlightModel& model, const BouncePair& pair) {
+  BallState ball;
+  ball.position = pair.position;
+  ball.velocity = pair.velocity_in;
+  ball.spin = pair.spin_in;
+  return ApplyBounce(model, ball).velocity;
+}
+
+Result<BounceModelComparison> CompareBounceModels(const FlightModel& configured,
+                                                  const std::vector<BouncePair>& pairs,
+                                                  const std::vector<int>& fold_of,
+                                                  int folds) {
+  if (fold_of.size() != pairs.size()) return Status::Invalid("one fold per bounce expected");
+  if (folds < 2) return Status::Invalid(StrCat("need at least 2 folds, got ", folds));
+  FlightModel physical = configured, linear = configured;
+  physical.bounce_model = BounceModel::kPhysical;
+  linear.bounce_model = BounceModel::kLinear;
+  // Candidate i: a fixed model or a fit to the given pairs.
+  using Fit = std::function<Result<FlightModel>(const std::vector<const BouncePair*>&)>;
+  struct Candidate {
+    std::string name;
+    Fit fit;
+  };
+  const std::vector<Candidate> candidates = {
+      {"physical, configured", [&](const auto&) -> Result<FlightModel> { return physical; }},
+      {"physical, restitution and friction fitted",
+       [&](const auto& train) -> Result<FlightModel> { return FitPhysical(physical, train); }},
+      {"linear, configured (seed Table 2)",
+       [&](const auto&) -> Result<FlightModel> { return linear; }},
+      {"linear, least squares", [&](const auto& train) { return FitLinear(linear, train); }},
+  };
+  std::vector<std::vector<double>> errors(candidates.size());
+  for (int fold = 0; fold < folds; ++fold) {
+    std::vector<const BouncePair*> train, test;
+    for (size_t i = 0; i < pairs.size(); ++i) {
+      if (fold_of[i] < 0 || fold_of[i] >= folds) return Status::Invalid("fold out of range");
+      (fold_of[i] == fold ? test : train).push_back(&pairs[i]);
+    }
+    if (test.empty()) return Status::Invalid(StrCat("fold ", fold + 1, " has no bounces"));
+    if (train.size() < 3) {
+      return Status::Invalid(StrCat("fold ", fold + 1, " leaves ", train.size(),
+                                    " bounces to fit, fewer than 3"));
+    }
+    for (size_t c = 0; c < candidates.size(); ++c) {
+      const Result<FlightModel> model = candidates[c].fit(train);
+      if (!model.ok()) return Status::Invalid(StrCat(candidates[c].name, ": ", model.status().message()));
+      for (const BouncePair* pair : test) {
+        errors[c].push_back((PredictBounce(*model, *pair) - pair->velocity_out).norm());
+      }
+    }
+  }
+  BounceModelComparison out;
+  out.bounces = pairs.size();
+  out.folds = folds;
+  std::vector<const BouncePair*> all;
+  for (const BouncePair& pair : pairs) all.push_back(&pair);
+  for (size_t c = 0; c < candidates.size(); ++c) {
+    const Result<FlightModel> model = candidates[c].fit(all);
+    if (!model.ok()) return Status::Invalid(StrCat(candidates[c].name, ": ", model.status().message()));
+    BounceModelScore score;
+    score.name = candidates[c].name;
+    score.model = *model;
+    score.fitted = c == 1 || c == 3;
+    score.median_mps = Quantile(errors[c], 0.5);
+    score.p90_mps = Quantile(errors[c], 0.9);
+    out.models.push_back(score);
+  }
+  for (size_t c = 1; c < out.models.size(); ++c) {
+    if (out.models[c].median_mps < out.models[out.best].median_mps) out.best = c;
+  }
+  return out;
+}
+
+std::string FormatBounceComparison(const BounceModelComparison& comparison) {
+  std::string out = StrCat(comparison.bounces, " bounces, ", comparison.folds,
+                           "-fold cross-validation: |v_out - predicted| on held-out bounces\n");
+  char line[256];
+  for (size_t c = 0; c < comparison.models.size(); ++c) {
+    const BounceModelScore& score = comparison.models[c];
+    const FlightModel& m = score.model;
+    std::string coefficients =
+        m.bounce_model == BounceModel::kPhysical
+            ? StrCat("restitution ", Short(m.table.restitution), ", friction ", Short(m.table.friction))
+            : StrCat("kx ", Short(m.linear.kx), ", ky ", Short(m.linear.ky), ", kz ",
+                     Short(m.linear.kz), ", bx ", Short(m.linear.bx), ", bz ", Short(m.linear.bz));
+    std::snprintf(line, sizeof line, "  %s %-42s median %.3f m/s, p90 %.3f m/s  (%s%s)\n",
+                  c == comparison.best ? "*" : " ", score.name.c_str(), score.median_mps,
+                  score.p90_mps, coefficients.c_str(), score.fitted ? ", on all bounces" : "");
+    out += line;
+  }
+  out += comparison.best == 0 ? "nothing beats the configured physical model: it stays\n"
+                              : StrCat("best: ", comparison.models[comparison.best].name, "\n");
+  return out;
+}
+
+std::string FormatBounceModelYaml(const BounceModelComparison& comparison,
+                                  const std::string& source) {
+  const BounceModelScore& best = comparison.models[comparison.best];
+  const FlightModel& m = best.model;
+  std::string out = "# Bounce model chosen by ttvision fit-bounce --flights " + source + "\n";
+  out += StrCat("# ", comparison.bounces, " bounces, ", comparison.folds,
+                "-fold cross-validation; held-out |v_out - predicted| medians:\n");
+  for (const BounceModelScore& score : comparison.models) {
+    out += StrCat("#   ", score.name, ": ", Short(score.median_mps), " m/s\n");
+  }
+  out += StrCat("bounce_model: ", BounceModelName(m.bounce_model), "\n");
+  if (m.bounce_model == BounceModel::kPhysical) {
+    out += StrCat("table_restitution: ", Short(m.table.restitution), "\n");
+    out += StrCat("table_friction: ", Short(m.table.friction), "\n");
+  } else {
+    out += StrCat("linear: {kx: ", Short(m.linear.kx), ", ky: ", Short(m.linear.ky),
+                  ", kz: ", Short(m.linear.kz), ", bx: ", Short(m.linear.bx),
+                  ", bz: ", Short(m.linear.bz), "}\n");
+  }
   return out;
 }
 

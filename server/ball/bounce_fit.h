@@ -25,6 +25,7 @@ struct BouncePair {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();      // ball centre at the contact, m
   Eigen::Vector3d velocity_in = Eigen::Vector3d::Zero();   // just before, m/s
   Eigen::Vector3d velocity_out = Eigen::Vector3d::Zero();  // just after, m/s
+  Eigen::Vector3d spin_in = Eigen::Vector3d::Zero();       // the incoming fit's, rad/s
 };
 
 struct LinearBounceFit {
@@ -51,6 +52,9 @@ struct BounceFindOptions {
   double near_table_m = 0.03;        // a minimum of z at most this above the radius is a bounce
   double position_sigma_m = 0.0015;  // position noise assumed by the fits, m
   double spin_prior_sigma_rad_s = 150.0;
+  // Positions closer than this to a known contact are used by neither side (the ball is in
+  // contact or the stamp is off): 0 for exact simulated positions, a few ms for real ones.
+  double contact_guard_s = 0.0;
 
   Status Check() const;
 };
@@ -64,6 +68,41 @@ std::vector<BouncePair> FindBounces(const FlightModel& model,
                                     std::vector<TrajectoryPoint> points,
                                     const std::vector<double>* known_bounce_times_s,
                                     const std::vector<double>& boundaries_s = {});
+
+// Bounce models compared by k-fold cross-validation on observed bounces: each held-out pair's
+// outgoing velocity is predicted from its incoming velocity (and, for the physical model, the
+// incoming fit's spin: real bounces trade spin for speed), and the error is |v_out - predicted|.
+// The candidates: the configured physical model; the physical model with restitution and
+// friction fitted (a grid minimising the mean error); the seed's Table 2 linear model as
+// configured; the linear model fitted by least squares (FitLinearBounce). Fitted models are
+// fitted on the other folds for their scores, and on all pairs for the coefficients reported.
+struct BounceModelScore {
+  std::string name;
+  FlightModel model;  // the configured model with this candidate's bounce
+  bool fitted = false;
+  double median_mps = 0.0;  // of the held-out errors
+  double p90_mps = 0.0;
+};
+
+struct BounceModelComparison {
+  std::vector<BounceModelScore> models;  // the configured physical model first
+  size_t best = 0;                       // the lowest median; 0 when nothing beats it
+  size_t bounces = 0;
+  int folds = 0;
+};
+
+// `fold_of[i]` in [0, folds) is the fold of pairs[i] (keep one flight's bounces in one fold).
+// An error with fewer than 3 pairs per training set or a fold without pairs.
+Result<BounceModelComparison> CompareBounceModels(const FlightModel& configured,
+                                                  const std::vector<BouncePair>& pairs,
+                                                  const std::vector<int>& fold_of,
+                                                  int folds);
+// Predicted outgoing velocity of `pair` under `model` (ApplyBounce at the contact).
+Eigen::Vector3d PredictBounce(const FlightModel& model, const BouncePair& pair);
+std::string FormatBounceComparison(const BounceModelComparison& comparison);
+// Tracker options (what predict --config and ball.tracker read) for the best model.
+std::string FormatBounceModelYaml(const BounceModelComparison& comparison,
+                                  const std::string& source);
 
 // A table like the seed's Table 2: coefficients, standard errors, bounces and residual RMS.
 std::string FormatBounceTable(const LinearBounceFit& fit);

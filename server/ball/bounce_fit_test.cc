@@ -93,5 +93,94 @@ TEST(BounceFit, FindsBouncesInTrajectoriesAndRecoversTheModel) {
   }
 }
 
+// Bounces of a world whose table has `world`'s bounce, incoming velocities and spins like a
+// rally's, the outgoing velocities with `noise_mps` per component.
+std::vector<BouncePair> WorldBounces(const FlightModel& world, int n, double noise_mps) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::normal_distribution<double> noise(0.0, noise_mps);
+  std::vector<BouncePair> pairs;
+  for (int i = 0; i < n; ++i) {
+    BouncePair pair;
+    pair.position = {0.5 * u(rng), 0.5 * u(rng), kBallRadius};
+    pair.velocity_in = {6.0 * u(rng), 1.0 * u(rng), -1.5 - 2.0 * std::abs(u(rng))};
+    pair.spin_in = {100.0 * u(rng), 200.0 * u(rng), 50.0 * u(rng)};
+    pair.velocity_out = PredictBounce(world, pair);
+    for (int a = 0; a < 3; ++a) pair.velocity_out[a] += noise(rng);
+    pairs.push_back(pair);
+  }
+  return pairs;
+}
+
+std::vector<int> Folds(size_t n, int folds) {
+  std::vector<int> out;
+  for (size_t i = 0; i < n; ++i) out.push_back(static_cast<int>(i % folds));
+  return out;
+}
+
+TEST(BounceModels, CrossValidationFindsAPhysicalTableAndItsCoefficients) {
+  FlightModel world;
+  world.table = {0.80, 0.30};
+  const std::vector<BouncePair> pairs = WorldBounces(world, 60, 0.02);
+  const Result<BounceModelComparison> comparison =
+      CompareBounceModels(FlightModel{}, pairs, Folds(pairs.size(), 5), 5);
+  ASSERT_TRUE(comparison.ok()) << comparison.status().ToString();
+  ASSERT_EQ(comparison->models.size(), 4u);
+  EXPECT_EQ(comparison->bounces, 60u);
+  EXPECT_EQ(comparison->best, 1u) << FormatBounceComparison(*comparison);
+  const BounceModelScore& fitted = comparison->models[1];
+  EXPECT_NEAR(fitted.model.table.restitution, 0.80, 0.01);
+  EXPECT_NEAR(fitted.model.table.friction, 0.30, 0.02);
+  // The held-out error of the right model is the noise's (sqrt(3) * 0.02 * ~0.9 median).
+  EXPECT_LT(fitted.median_mps, 0.05);
+  EXPECT_GT(comparison->models[0].median_mps, 3.0 * fitted.median_mps);
+  const std::string yaml = FormatBounceModelYaml(*comparison, "test");
+  EXPECT_NE(yaml.find("bounce_model: physical"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("table_restitution: 0.80"), std::string::npos) << yaml;
+}
+
+TEST(BounceModels, CrossValidationPrefersTheLinearModelForALinearTable) {
+  FlightModel world;
+  world.bounce_model = BounceModel::kLinear;
+  world.linear = kKnown;
+  const std::vector<BouncePair> pairs = WorldBounces(world, 60, 0.02);
+  const Result<BounceModelComparison> comparison =
+      CompareBounceModels(FlightModel{}, pairs, Folds(pairs.size(), 5), 5);
+  ASSERT_TRUE(comparison.ok()) << comparison.status().ToString();
+  EXPECT_EQ(comparison->best, 3u) << FormatBounceComparison(*comparison);
+  EXPECT_NEAR(comparison->models[3].model.linear.kz, kKnown.kz, 0.02);
+  EXPECT_NE(FormatBounceModelYaml(*comparison, "test").find("bounce_model: linear"),
+            std::string::npos);
+}
+
+TEST(BounceModels, NothingBetterKeepsTheConfiguredModel) {
+  const FlightModel configured;
+  const std::vector<BouncePair> pairs = WorldBounces(configured, 40, 0.0);
+  const Result<BounceModelComparison> comparison =
+      CompareBounceModels(configured, pairs, Folds(pairs.size(), 4), 4);
+  ASSERT_TRUE(comparison.ok()) << comparison.status().ToString();
+  EXPECT_EQ(comparison->best, 0u) << FormatBounceComparison(*comparison);
+  EXPECT_NE(FormatBounceComparison(*comparison).find("nothing beats the configured"),
+            std::string::npos);
+}
+
+TEST(BounceModels, BadFoldsAreErrors) {
+  const std::vector<BouncePair> pairs = WorldBounces(FlightModel{}, 6, 0.01);
+  EXPECT_FALSE(CompareBounceModels(FlightModel{}, pairs, Folds(pairs.size(), 2), 1).ok());
+  EXPECT_FALSE(CompareBounceModels(FlightModel{}, pairs, Folds(5, 2), 2).ok());
+  // Fold 3 of 3 is empty.
+  const Result<BounceModelComparison> empty =
+      CompareBounceModels(FlightModel{}, pairs, Folds(pairs.size(), 2), 3);
+  ASSERT_FALSE(empty.ok());
+  EXPECT_NE(empty.status().message().find("fold 3 has no bounces"), std::string::npos)
+      << empty.status().ToString();
+  // Three pairs in three folds: each fold trains on two.
+  const std::vector<BouncePair> three(pairs.begin(), pairs.begin() + 3);
+  const Result<BounceModelComparison> few = CompareBounceModels(FlightModel{}, three, Folds(3, 3), 3);
+  ASSERT_FALSE(few.ok());
+  EXPECT_NE(few.status().message().find("fewer than 3"), std::string::npos)
+      << few.status().ToString();
+}
+
 }  // namespace
 }  // namespace ttv::ball

@@ -28,7 +28,12 @@ namespace ttv::ball {
 struct FlightModel {
   AeroOptions aero;
   BounceModel bounce_model = BounceModel::kPhysical;
-  ContactOptions table;        // kPhysical
+  // kPhysical. Fitted to 178 real bounces (shared/data/real-flights) by `ttvision fit-bounce
+  // --flights`: restitution 1.0 and friction 0.175 predict the outgoing velocity better than the
+  // textbook ball's 0.89 / 0.25 of core/ball_physics.h (held-out median error 0.46 against
+  // 0.54 m/s). The simulator keeps the textbook ball; the tracker learns each session's table
+  // from its bounces (adapt_bounce).
+  ContactOptions table{1.0, 0.175};
   LinearBounceOptions linear;  // kLinear
   double max_step_s = 0.01;    // RK4 steps are at most this long
 

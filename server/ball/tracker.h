@@ -130,7 +130,7 @@ struct BallTrackerOptions {
   double adapt_friction_margin = 1.3;    // sliding test (header comment)
   int adapt_drag_min_observations = 30;  // shorter segments give no drag sample
   double adapt_restitution_min = 0.6;
-  double adapt_restitution_max = 0.98;
+  double adapt_restitution_max = 1.0;
   double adapt_friction_min = 0.05;
   double adapt_friction_max = 0.6;
   double adapt_drag_scale_min = 0.7;
