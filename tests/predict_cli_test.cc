@@ -218,6 +218,11 @@ TEST_F(PredictCli, FlightsFolderIsScoredWithAReportAndAPlot) {
   EXPECT_NE(report.find("\"horizons\""), std::string::npos);
   EXPECT_NE(report.find("\"landing_median_m\""), std::string::npos);
   EXPECT_EQ(Slurp(dir_ / "p.svg").rfind("<svg", 0), 0u);
+  // As one session: the same flights and bounces, one tracker.
+  const RunResult session = Ttvision("predict --flights " + flights.string() + " --session");
+  ASSERT_EQ(session.exit_code, 0) << session.err;
+  EXPECT_NE(session.out.find("100 ms before the bounce: 4 of 4 predicted"), std::string::npos)
+      << session.out;
 }
 
 TEST_F(PredictCli, FlightsFolderBadInputIsAnError) {

@@ -74,6 +74,7 @@ int ScoreFlightFolder(const ArgParser& parser,
   if (!flights.ok()) return parser.BadInput(flights.status().ToString());
   ball::FlightScoringOptions scoring;
   scoring.position_sigma_m = sigma;
+  scoring.session = parser.IsSet("session");
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   const size_t total = flights->size();
   std::vector<ball::FlightTrace> traces;
@@ -129,6 +130,9 @@ int RunPredict(const std::vector<std::string>& args) {
   parser.Option("observations", "FILE.csv", "observations, header t,x,y,z");
   parser.Option("out", "FILE.jsonl", "output, one Envelope per line (written atomically)");
   parser.Option("flights", "DIR", "score the recorded flights of DIR/index.json instead");
+  parser.Flag("session",
+              "with --flights: one tracker for all flights in order, as a live session (what it "
+              "learns carries over); otherwise a fresh tracker per flight");
   parser.Option("report", "FILE.json", "with --flights: the scores as JSON");
   parser.Option("plot", "FILE.svg", "with --flights: a picture of a few flights and predictions");
   parser.Option("error-plot", "FILE.svg",
@@ -152,8 +156,9 @@ int RunPredict(const std::vector<std::string>& args) {
     return parser.BadInput("--observations FILE.csv (or --flights DIR) is required");
   }
   if (!folder && !parser.Has("out")) return parser.BadInput("--out FILE.jsonl is required");
-  if (!folder && (parser.Has("report") || parser.Has("plot") || parser.Has("error-plot"))) {
-    return parser.BadInput("--report, --plot and --error-plot go with --flights DIR");
+  if (!folder && (parser.Has("report") || parser.Has("plot") || parser.Has("error-plot") ||
+                  parser.IsSet("session"))) {
+    return parser.BadInput("--report, --plot, --error-plot and --session go with --flights DIR");
   }
 
   ball::BallTrackerOptions options;

@@ -142,17 +142,28 @@ Result<FlightScores> ScoreFlights(const BallTrackerOptions& tracker_options,
   }
   const double variance = options.position_sigma_m * options.position_sigma_m;
   int done = 0;
+  std::unique_ptr<BallTracker> tracker_of_session;
+  double offset_s = 0.0;  // the session's clock minus the flight's
+  double session_end_s = -std::numeric_limits<double>::infinity();
+  uint64_t frame = 0;
   for (const RecordedFlight& flight : flights) {
-    Result<std::unique_ptr<BallTracker>> created = BallTracker::Create(tracker_options);
-    if (!created.ok()) return created.status();
-    BallTracker& tracker = **created;
+    if (!options.session || !tracker_of_session) {
+      Result<std::unique_ptr<BallTracker>> created = BallTracker::Create(tracker_options);
+      if (!created.ok()) return created.status();
+      tracker_of_session = std::move(*created);
+    }
+    BallTracker& tracker = *tracker_of_session;
+    if (options.session && !flight.t.empty()) {
+      offset_s = std::max(0.0, session_end_s + 1.0 - flight.t.front());
+      session_end_s = flight.t.back() + offset_s;
+    }
     std::vector<std::optional<BallForecast>> forecasts(flight.t.size());
     const double first_bounce =
         flight.bounces.empty() ? std::numeric_limits<double>::infinity() : flight.bounces[0].t;
     for (size_t i = 0; i < flight.t.size(); ++i) {
       BallObservation observation;
-      observation.frame = i;
-      observation.timestamp_ns = static_cast<int64_t>(std::llround(flight.t[i] * 1e9));
+      observation.frame = frame++;
+      observation.timestamp_ns = static_cast<int64_t>(std::llround((flight.t[i] + offset_s) * 1e9));
       observation.position_in_table = flight.position[i];
       observation.covariance = Eigen::Matrix3d::Identity() * variance;
       std::optional<BallTrackState> state = tracker.Update(observation);
@@ -212,7 +223,8 @@ Result<FlightScores> ScoreFlights(const BallTrackerOptions& tracker_options,
         const Eigen::Vector2d d = forecast.next_bounce->position.head<2>() - bounce.position.head<2>();
         horizon.landing_m.push_back(d.norm());
         horizon.time_s.push_back(
-            std::abs(static_cast<double>(forecast.next_bounce->timestamp_ns) * 1e-9 - bounce.t));
+            std::abs(static_cast<double>(forecast.next_bounce->timestamp_ns) * 1e-9 - offset_s -
+                     bounce.t));
         horizon.observed_s.push_back(flight.t[j] - std::max(previous, flight.t.front()));
         const Eigen::Matrix2d c = forecast.next_bounce_covariance.topLeftCorner<2, 2>();
         const Eigen::Matrix2d ci = c.inverse();

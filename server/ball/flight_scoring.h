@@ -31,6 +31,10 @@ struct FlightScoringOptions {
   double sample_tolerance_s = 0.005;
   double position_sigma_m = 0.0015;  // each coordinate of each row, as `predict`
   std::vector<double> spin_bins_s = {0.0, 0.05, 0.1, 0.2, 0.3};  // lower edges of flight time
+  // One tracker for all the flights, in their order, a second apart, as a live session sees
+  // one rig's balls: what it learns (noise, drag, table, spin prior) carries to the next
+  // flights. Otherwise each flight starts a fresh tracker, as `predict --observations` does.
+  bool session = false;
 
   Status Check() const;
 };
