@@ -37,6 +37,18 @@ endif()
 if(TSAN_ENABLED)
   list(APPEND TTV_SANITIZER_FLAGS -fsanitize=thread)
 endif()
+if(FUZZ_ENABLED)
+  # libFuzzer's coverage on every ttvision target, with ASan and UBSan (all of -fsanitize=undefined
+  # but vptr, which needs RTTI everywhere); the harness executables add -fsanitize=fuzzer.
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FUZZ_ENABLED needs clang (CC=clang-16 CXX=clang++-16; scripts/fuzz.sh)")
+  endif()
+  if(TSAN_ENABLED)
+    message(FATAL_ERROR "FUZZ_ENABLED cannot be combined with TSAN_ENABLED")
+  endif()
+  list(APPEND TTV_SANITIZER_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize=vptr
+       -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+endif()
 if(TTV_SANITIZER_FLAGS)
   add_compile_options(${TTV_SANITIZER_FLAGS})
   add_link_options(${TTV_SANITIZER_FLAGS})

@@ -12,7 +12,7 @@ namespace ttv {
 
 Status ServerOptions::Check() const {
   if (host.empty()) return Status::BadField("host", "must not be empty");
-  TTV_OPTION_GE(port, 1);
+  TTV_OPTION_GE(port, 0);  // 0: a free one (ServerApp::port() says which)
   TTV_OPTION_LE(port, 65535);
   if (recordings_dir.empty()) return Status::BadField("recordings_dir", "must not be empty");
   TTV_OPTION_GE(threads, 1);

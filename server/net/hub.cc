@@ -1,6 +1,7 @@
 #include "net/hub.h"
 
 #include <algorithm>
+#include <nlohmann/json.hpp>
 
 #include "ttvision/v1/envelope.pb.h"
 
@@ -34,6 +35,35 @@ TopicMask DefaultTopics() {
     if (t != Topic::kPreview && t != Topic::kObservations) mask |= Bit(t);
   }
   return mask;
+}
+
+bool ParseSubscription(std::string_view message, bool is_text, TopicMask* mask, std::string* error) {
+  *error = "expected a JSON text message {\"topics\": [\"ball\", ...]}";
+  if (!is_text) {
+    *error = "binary messages are not accepted; " + *error;
+    return false;
+  }
+  const nlohmann::json parsed = nlohmann::json::parse(message, nullptr, false);
+  if (!parsed.is_object() || parsed.size() != 1 || !parsed.contains("topics")) return false;
+  const nlohmann::json& topics = parsed["topics"];
+  std::string list;
+  bool ok = topics.is_string();
+  if (ok) list = topics.get<std::string>();
+  if (topics.is_array()) {
+    ok = true;
+    for (const auto& t : topics) {
+      if (!t.is_string()) {
+        ok = false;
+      } else {
+        list += (list.empty() ? "" : ",") + t.get<std::string>();
+      }
+    }
+  }
+  if (!ok) {
+    *error = "\"topics\" must be a string or a list of strings";
+    return false;
+  }
+  return ParseTopics(list, mask, error);
 }
 
 bool ParseTopics(std::string_view list, TopicMask* mask, std::string* error) {

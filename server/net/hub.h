@@ -42,6 +42,9 @@ constexpr TopicMask Bit(Topic t) { return TopicMask{1} << static_cast<int>(t); }
 TopicMask DefaultTopics();
 // "ball,racket" -> mask (server_info always included); an error names the unknown topic.
 bool ParseTopics(std::string_view list, TopicMask* mask, std::string* error);
+// The one message a WebSocket client may send: the text {"topics": "ball,racket"} or
+// {"topics": ["ball", ...]}. False with the reason (sent in the close frame) otherwise.
+bool ParseSubscription(std::string_view message, bool is_text, TopicMask* mask, std::string* error);
 
 // One connected client, as the hub sees it.
 class ClientSink {

@@ -1,5 +1,3 @@
-#include <nlohmann/json.hpp>
-
 #include "net/sessions.h"
 
 namespace ttv::net {
@@ -72,32 +70,12 @@ void WebSocketSession::OnRead(beast::error_code ec, size_t) {
   if (ec) return Leave();
   const std::string text = beast::buffers_to_string(buffer_.data());
   buffer_.consume(buffer_.size());
-  // The one message a client may send: {"topics": "ball,racket"} or {"topics": ["ball", ...]}.
-  std::string error = "expected a JSON text message {\"topics\": [\"ball\", ...]}";
-  if (ws_.got_text()) {
-    const nlohmann::json message = nlohmann::json::parse(text, nullptr, false);
-    if (message.is_object() && message.size() == 1 && message.contains("topics")) {
-      const nlohmann::json& topics = message["topics"];
-      std::string list;
-      bool ok = topics.is_string();
-      if (ok) list = topics.get<std::string>();
-      if (topics.is_array()) {
-        ok = true;
-        for (const auto& t : topics) {
-          if (!t.is_string()) ok = false;
-          else list += (list.empty() ? "" : ",") + t.get<std::string>();
-        }
-      }
-      TopicMask mask = 0;
-      if (ok && ParseTopics(list, &mask, &error)) {
-        topics_ = mask;
-        context_->hub->TopicsChanged();
-        return DoRead();
-      }
-      if (!ok) error = "\"topics\" must be a string or a list of strings";
-    }
-  } else {
-    error = "binary messages are not accepted; " + error;
+  std::string error;
+  TopicMask mask = 0;
+  if (ParseSubscription(text, ws_.got_text(), &mask, &error)) {
+    topics_ = mask;
+    context_->hub->TopicsChanged();
+    return DoRead();
   }
   TTV_LOG(INFO) << "websocket client closed: " << error;
   CloseWith(websocket::close_code::policy_error, error);

@@ -1,0 +1,3 @@
+# expect: bad_enum.yaml:3: source.type: unknown value "webcam" (sim | dataset | aravis | video | images | replay)
+source:
+  type: webcam

@@ -1,0 +1,3 @@
+# expect: bad_missing_path.yaml:2: source.path: is required for type dataset
+source:
+  type: dataset
