@@ -82,6 +82,12 @@ add_test(NAME serve_rest_fuzz_e2e
   COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/rest_fuzz_test.py
           --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
 set_tests_properties(serve_rest_fuzz_e2e PROPERTIES LABELS e2e TIMEOUT 300)
+# Network faults (a WebSocket storm and flood, slowloris, oversized and malformed requests) while a
+# robot streams: the stream goes on, /healthz answers, status network.* says what happened.
+add_test(NAME serve_faults_e2e
+  COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/fault_test.py
+          --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
+set_tests_properties(serve_faults_e2e PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)
 if(ARAVIS_ENABLED)
   # `ttvision serve` on four of Aravis' virtual GigE Vision cameras; one is killed and restarted.
   add_test(NAME serve_aravis_e2e

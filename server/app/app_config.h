@@ -27,6 +27,10 @@ struct ServerOptions {
   int max_body_bytes = 64 * 1024;     // REST request bodies; larger: 413
   int max_ws_message_bytes = 4096;    // inbound WebSocket messages; larger closes that client
   int client_queue_bytes = 1 << 20;   // per client and topic; older stream messages are dropped
+  // Open connections at most: beyond it the longest-waiting idle or slow HTTP connection is
+  // closed to make room (or the new one, when all are busy); status network.* counts them.
+  int max_connections = 256;
+  double read_timeout_s = 30.0;       // a request must arrive whole within this
   double preview_rate_hz = 5.0;       // JPEG camera previews (topic preview)
   // Status reports the cameras' clocks in sync while frame sets spread at most this, s.
   double max_sync_spread_s = 0.001;

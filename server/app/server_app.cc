@@ -2,6 +2,7 @@
 // router with its worker pool, calibration, recordings, configuration and the status publisher.
 #include "app/server_app.h"
 
+#include <atomic>
 #include <cstdlib>
 #include <filesystem>
 
@@ -67,6 +68,7 @@ struct ServerApp::Impl {
   std::unique_ptr<ConfigService> config;
   std::unique_ptr<StatusPublisher> status;
   std::unique_ptr<net::Server> server;
+  std::atomic<const net::Server*> listening{nullptr};  // `server` once it serves (status thread)
   bool stopped = false;
 
   void AddRoutes() {
@@ -149,6 +151,11 @@ Result<std::unique_ptr<ServerApp>> ServerApp::Start(const AppConfig& config) {
   sources.calibration_id = [p] { return p->calibration->calibration_id(); };
   sources.recording = [p](double* rate) { return p->recordings->running(rate); };
   sources.on_status = [p](std::shared_ptr<const ttvision::v1::Envelope> e) { p->recordings->Tick(std::move(e)); };
+  sources.network = [p](net::NetCounters* counters) {
+    const net::Server* server = p->listening.load();
+    if (server != nullptr) *counters = server->counters();
+    return server != nullptr;
+  };
   impl->status = std::make_unique<StatusPublisher>(impl->live.get(), &impl->hub, std::move(sources),
                                                    config.server.status_interval_s, impl->start_ns);
   impl->AddRoutes();
@@ -161,6 +168,8 @@ Result<std::unique_ptr<ServerApp>> ServerApp::Start(const AppConfig& config) {
   net_options.max_body_bytes = static_cast<size_t>(config.server.max_body_bytes);
   net_options.max_ws_message_bytes = static_cast<size_t>(config.server.max_ws_message_bytes);
   net_options.client_queue_bytes = static_cast<size_t>(config.server.client_queue_bytes);
+  net_options.max_connections = config.server.max_connections;
+  net_options.read_timeout_s = config.server.read_timeout_s;
   Result<std::unique_ptr<net::Server>> server =
       net::Server::Start(net_options, &impl->router, &impl->hub, impl->auth.get());
   if (!server.ok()) {
@@ -169,6 +178,7 @@ Result<std::unique_ptr<ServerApp>> ServerApp::Start(const AppConfig& config) {
     return server.status();
   }
   impl->server = std::move(server).value();
+  impl->listening = impl->server.get();
   return std::unique_ptr<ServerApp>(new ServerApp(std::move(impl)));
 }
 

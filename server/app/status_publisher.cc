@@ -9,6 +9,7 @@
 #include "core/thread_priority.h"
 #include "core/time.h"
 #include "net/hub.h"
+#include "net/server.h"
 #include "pipeline/live_pipeline.h"
 #include "ttvision/v1/envelope.pb.h"
 
@@ -124,6 +125,18 @@ struct StatusPublisher::Impl {
     s.set_frame_sets_dropped(stats.frame_sets_dropped);
     s.set_clients(hub_stats.clients);
     s.set_messages_dropped(hub_stats.messages_dropped);
+    net::NetCounters counters;
+    if (sources.network && sources.network(&counters)) {
+      ttvision::v1::NetworkStatus* n = s.mutable_network();
+      n->set_connections(counters.connections);
+      n->set_open_connections(counters.open_connections);
+      n->set_refused(counters.refused);
+      n->set_evicted(counters.evicted);
+      n->set_http_requests(counters.http_requests);
+      n->set_http_rejected(counters.http_rejected);
+      n->set_read_timeouts(counters.read_timeouts);
+      n->set_websocket_closed(counters.websocket_closed);
+    }
     s.set_capture_latency_p50_s(stats.capture_latency.p50_s);
     s.set_capture_latency_p99_s(stats.capture_latency.p99_s);
     s.set_processing_p50_s(stats.processing.p50_s);

@@ -20,6 +20,7 @@ namespace ttv {
 class LivePipeline;
 namespace net {
 class Hub;
+struct NetCounters;
 }
 
 struct StatusSources {
@@ -28,6 +29,8 @@ struct StatusSources {
   std::function<std::string()> calibration_id;
   // Whether a recording runs, and its write rate.
   std::function<bool(double* write_rate_bps)> recording;
+  // The network side's counters; false while the server is not listening yet.
+  std::function<bool(net::NetCounters* counters)> network;
   // Each status envelope after it is published (the running recording stores it).
   std::function<void(std::shared_ptr<const ttvision::v1::Envelope>)> on_status;
 };

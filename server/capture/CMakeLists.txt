@@ -14,4 +14,4 @@ endif()
 ttv_add_test(NAME capture_sync_tests SRCS clock_mapper_test.cc frame_set_assembler_test.cc
   DEPS ttv_capture opencv_core)
 
-ttv_add_test(NAME replay_source_tests SRCS replay_source_test.cc DEPS ttv_capture opencv_core)
+ttv_add_test(NAME replay_source_tests SRCS replay_source_test.cc dataset_test.cc DEPS ttv_capture opencv_core opencv_imgcodecs)

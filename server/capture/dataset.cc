@@ -1,7 +1,9 @@
 #include "capture/dataset.h"
 
 #include <charconv>
+#include <cctype>
 #include <filesystem>
+#include <optional>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -19,11 +21,39 @@ bool ParseInt(std::string_view text, T* value) {
   return error == std::errc() && end == text.data() + text.size();
 }
 
-// "cam0/%06d.png" with frame 12 -> "cam0/000012.png".
-std::string FormatSource(const std::string& pattern, uint64_t frame) {
-  std::vector<char> buffer(pattern.size() + 32);
-  const int n = std::snprintf(buffer.data(), buffer.size(), pattern.c_str(), static_cast<int>(frame));
-  return n > 0 ? std::string(buffer.data(), static_cast<size_t>(n)) : pattern;
+// "cam0/%06d.png" with frame 12 -> "cam0/000012.png". A source comes from rig.yaml, outside
+// input, so it is never a printf format: its one conversion may be %d with an optional zero
+// flag and a width up to 20 (%d, %6d, %06d), and %% stands for a percent sign. nullopt for
+// anything else (found by tests/fuzz: dataset; snprintf read past its buffer).
+std::optional<std::string> FormatSource(const std::string& pattern, uint64_t frame) {
+  std::string out;
+  bool converted = false;
+  for (size_t i = 0; i < pattern.size(); ++i) {
+    if (pattern[i] != '%') {
+      out += pattern[i];
+      continue;
+    }
+    if (i + 1 < pattern.size() && pattern[i + 1] == '%') {
+      out += '%';
+      ++i;
+      continue;
+    }
+    size_t j = i + 1;
+    const bool zero = j < pattern.size() && pattern[j] == '0';
+    if (zero) ++j;
+    size_t width = 0;
+    while (j < pattern.size() && std::isdigit(static_cast<unsigned char>(pattern[j])) && width <= 20) {
+      width = width * 10 + static_cast<size_t>(pattern[j] - '0');
+      ++j;
+    }
+    if (converted || width > 20 || j >= pattern.size() || pattern[j] != 'd') return std::nullopt;
+    const std::string digits = std::to_string(frame);
+    if (digits.size() < width) out.append(width - digits.size(), zero ? '0' : ' ');
+    out += digits;
+    converted = true;
+    i = j;
+  }
+  return out;
 }
 
 bool IsVideo(const std::string& source) {
@@ -56,6 +86,10 @@ Result<Dataset> Dataset::FromRig(const std::string& dir, Rig rig, bool require_f
   for (size_t i = 0; i < d.rig_.cameras.size(); ++i) {
     RigCamera& c = d.rig_.cameras[i];
     if (c.source.empty()) c.source = c.model.name + "/%06d.png";
+    if (!IsVideo(c.source) && !FormatSource(c.source, 0)) {
+      return Status::Invalid(StrCat(dir, "/rig.yaml: camera ", c.model.name, ": source \"", c.source,
+                                    "\" is not an image pattern (one %d, %6d or %06d; %% for a percent sign)"));
+    }
   }
   const std::string csv_path = (std::filesystem::path(dir) / "frames.csv").string();
   if (!require_frames_csv && !std::filesystem::exists(csv_path)) {
@@ -67,7 +101,11 @@ Result<Dataset> Dataset::FromRig(const std::string& dir, Rig rig, bool require_f
         if (!capture.isOpened()) return Status::NotFound(StrCat(dir, "/", c.source, ": cannot open the video"));
         n = static_cast<int64_t>(capture.get(cv::CAP_PROP_FRAME_COUNT));
       } else {
-        while (std::filesystem::exists(std::filesystem::path(dir) / FormatSource(c.source, static_cast<uint64_t>(n)))) ++n;
+        for (;;) {
+          const std::optional<std::string> file = FormatSource(c.source, static_cast<uint64_t>(n));
+          if (!file || !std::filesystem::exists(std::filesystem::path(dir) / *file)) break;
+          ++n;
+        }
       }
       if (n == 0) return Status::NotFound(StrCat(dir, ": camera ", c.model.name, " has no frames at ", c.source));
       count = count < 0 ? n : std::min(count, n);
@@ -173,7 +211,9 @@ Status Dataset::Load(size_t index, std::vector<cv::Mat>* images) {
         image = cv::Mat();
         continue;
       }
-      const std::string path = (std::filesystem::path(dir_) / FormatSource(c.source, f.frame)).string();
+      const std::optional<std::string> file = FormatSource(c.source, f.frame);
+      if (!file) return Status::Invalid(StrCat(c.source, ": not an image pattern (one %d, %6d or %06d; %% for a percent sign)"));
+      const std::string path = (std::filesystem::path(dir_) / *file).string();
       image = cv::imread(path, c.pixel_format == PixelFormat::kBgr8 ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE);
       if (image.empty()) return Status::NotFound(StrCat(path, ": missing or not an image"));
     }

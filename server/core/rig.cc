@@ -1,6 +1,9 @@
 #include "core/rig.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -8,13 +11,120 @@
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <set>
+#include <yaml-cpp/yaml.h>
 
 #include "core/file_util.h"
 
 namespace ttv {
 namespace {
 
-// Reading context: "rig.yaml: cameras[1] (cam1)" and so on.
+// A YAML node with the queries the reader needs, in the terms of OpenCV's FileStorage (rig.yaml
+// and OpenCV's stereo_calib output are FileStorage YAML). yaml-cpp parses them: OpenCV 4.6's own
+// parser loops forever on some malformed files, and throws or allocates without bound on others
+// (tests/fuzz: rig_yaml, dataset, stereo_calib).
+class Node {
+ public:
+  Node() = default;
+  explicit Node(const YAML::Node& node) : node_(node), valid_(node.IsDefined()) {}
+
+  bool empty() const { return !valid_; }
+  bool isNone() const { return valid_ && node_.IsNull(); }
+  bool isMap() const { return valid_ && node_.IsMap(); }
+  bool isSeq() const { return valid_ && node_.IsSequence(); }
+  bool isInt() const {
+    long long value = 0;
+    return Plain() && ParseInteger(node_.Scalar(), &value);
+  }
+  bool isReal() const {
+    double value = 0.0;
+    return Plain() && ParseReal(node_.Scalar(), &value);
+  }
+  bool isString() const { return valid_ && node_.IsScalar() && !isInt() && !isReal(); }
+  size_t size() const { return isSeq() ? node_.size() : 0; }
+
+  // The child `key` of a map, or an empty node.
+  Node operator[](const char* key) const {
+    if (!isMap()) return Node();
+    const YAML::Node& map = node_;
+    return Node(map[key]);
+  }
+  Node at(size_t i) const {
+    if (!isSeq() || i >= node_.size()) return Node();
+    const YAML::Node& seq = node_;
+    return Node(seq[i]);
+  }
+  double real() const {
+    double value = 0.0;
+    return isScalar() && ParseReal(node_.Scalar(), &value) ? value : 0.0;
+  }
+  int integer() const {
+    long long value = 0;
+    if (!isScalar() || !ParseInteger(node_.Scalar(), &value)) return 0;
+    return static_cast<int>(std::clamp<long long>(value, std::numeric_limits<int>::min(),
+                                                  std::numeric_limits<int>::max()));
+  }
+  std::string string() const { return isScalar() ? node_.Scalar() : std::string(); }
+
+ private:
+  bool isScalar() const { return valid_ && node_.IsScalar(); }
+  // A plain (unquoted) scalar: quoted ones are strings even when they look like numbers.
+  bool Plain() const { return isScalar() && node_.Tag() != "!"; }
+  static bool ParseInteger(const std::string& text, long long* value) {
+    if (text.empty()) return false;
+    errno = 0;
+    char* end = nullptr;
+    *value = std::strtoll(text.c_str(), &end, 10);
+    return errno == 0 && end != text.c_str() && *end == '\0';
+  }
+  static bool ParseReal(const std::string& text, double* value) {
+    std::string lower;
+    for (char c : text) lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (lower == ".nan") return *value = std::numeric_limits<double>::quiet_NaN(), true;
+    if (lower == ".inf" || lower == "+.inf") return *value = std::numeric_limits<double>::infinity(), true;
+    if (lower == "-.inf") return *value = -std::numeric_limits<double>::infinity(), true;
+    if (text.empty() || std::isspace(static_cast<unsigned char>(text[0]))) return false;
+    char* end = nullptr;
+    *value = std::strtod(text.c_str(), &end);
+    return end != text.c_str() && *end == '\0';
+  }
+
+  YAML::Node node_;
+  bool valid_ = false;
+};
+
+// The root of a FileStorage YAML text (its "%YAML:1.0" header line is not a YAML 1.2 directive).
+Result<Node> ParseFileStorageYaml(const std::string& text, const std::string& name) {
+  std::string body = text;
+  if (body.rfind("%YAML:", 0) == 0) {
+    const size_t eol = body.find('\n');
+    body.erase(0, eol == std::string::npos ? body.size() : eol);
+  }
+  try {
+    return Node(YAML::Load(body));
+  } catch (const YAML::Exception& e) {
+    return Status::Invalid(StrCat(name, ": YAML parse error at line ", e.mark.line + 1, ": ", e.msg));
+  }
+}
+
+// Reads an !!opencv-matrix node ({rows, cols, dt, data}) into `mat` (CV_64F): at most
+// `max_elements` elements, and data of exactly rows x cols numbers.
+bool ReadMatNode(const Node& node, size_t max_elements, cv::Mat* mat) {
+  if (!node.isMap()) return false;
+  const Node rows = node["rows"], cols = node["cols"], data = node["data"];
+  if (!rows.isInt() || !cols.isInt() || !data.isSeq()) return false;
+  const int r = rows.integer(), c = cols.integer();
+  if (r < 1 || c < 1 || static_cast<size_t>(r) * static_cast<size_t>(c) > max_elements) return false;
+  if (data.size() != static_cast<size_t>(r) * static_cast<size_t>(c)) return false;
+  cv::Mat out(r, c, CV_64F);
+  for (size_t i = 0; i < data.size(); ++i) {
+    const Node value = data.at(i);
+    if (!value.isInt() && !value.isReal()) return false;
+    out.at<double>(static_cast<int>(i) / c, static_cast<int>(i) % c) = value.real();
+  }
+  *mat = out;
+  return true;
+}
+
 class Reader {
  public:
   explicit Reader(std::string context) : context_(std::move(context)) {}
@@ -23,49 +133,46 @@ class Reader {
     return Status::Invalid(StrCat(context_, ": ", key, ": ", reason));
   }
 
-  Status Number(const cv::FileNode& parent, const char* key, double* value,
+  Status Number(const Node& parent, const char* key, double* value,
                 bool required = true) const {
-    const cv::FileNode node = parent[key];
+    const Node node = parent[key];
     if (node.empty() || node.isNone()) {
       return required ? Error(key, "missing") : Status::Ok();
     }
     if (!node.isInt() && !node.isReal()) return Error(key, "expected a number");
-    *value = static_cast<double>(node);
+    *value = node.real();
     if (!std::isfinite(*value)) return Error(key, "not a finite number");
     return Status::Ok();
   }
 
-  Status Integer(const cv::FileNode& parent, const char* key, int* value) const {
-    const cv::FileNode node = parent[key];
+  Status Integer(const Node& parent, const char* key, int* value) const {
+    const Node node = parent[key];
     if (node.empty() || node.isNone()) return Error(key, "missing");
     if (!node.isInt()) return Error(key, "expected an integer");
-    *value = static_cast<int>(node);
+    *value = node.integer();
     return Status::Ok();
   }
 
-  Status String(const cv::FileNode& parent, const char* key, std::string* value,
+  Status String(const Node& parent, const char* key, std::string* value,
                 bool required = true) const {
-    const cv::FileNode node = parent[key];
+    const Node node = parent[key];
     if (node.empty() || node.isNone()) {
       return required ? Error(key, "missing") : Status::Ok();
     }
     if (!node.isString()) return Error(key, "expected a string");
-    *value = static_cast<std::string>(node);
+    *value = node.string();
     return Status::Ok();
   }
 
   // Reads an !!opencv-matrix with rows x cols elements (any of the layouts listed).
-  Status Matrix(const cv::FileNode& parent, const char* key, int rows, int cols, cv::Mat* out,
+  Status Matrix(const Node& parent, const char* key, int rows, int cols, cv::Mat* out,
                 bool allow_transposed = false) const {
-    const cv::FileNode node = parent[key];
+    const Node node = parent[key];
     if (node.empty() || node.isNone()) return Error(key, "missing");
     cv::Mat mat;
-    try {
-      node >> mat;
-    } catch (const cv::Exception& e) {
-      return Error(key, "expected an !!opencv-matrix");
+    if (!ReadMatNode(node, 64, &mat)) {
+      return Error(key, "expected an !!opencv-matrix (rows, cols and as many data values)");
     }
-    if (mat.empty()) return Error(key, "expected an !!opencv-matrix");
     const bool matches = (mat.rows == rows && mat.cols == cols) ||
                          (allow_transposed && mat.rows == cols && mat.cols == rows);
     if (!matches) {
@@ -90,17 +197,15 @@ cv::Mat ToMat(const Eigen::MatrixXd& m) {
 }
 
 // Reads OpenCV distortion coefficients (4, 5, 8, 12 or 14 of them) into `all`.
-Status ReadDistortionVector(const Reader& reader, const cv::FileNode& parent, const char* key,
+Status ReadDistortionVector(const Reader& reader, const Node& parent, const char* key,
                             std::vector<double>* all) {
-  const cv::FileNode node = parent[key];
+  const Node node = parent[key];
   if (node.empty() || node.isNone()) return reader.Error(key, "missing");
   cv::Mat mat;
-  try {
-    node >> mat;
-  } catch (const cv::Exception&) {
-    return reader.Error(key, "expected an !!opencv-matrix");
+  if (!ReadMatNode(node, 64, &mat)) {
+    return reader.Error(key, "expected an !!opencv-matrix (rows, cols and as many data values)");
   }
-  if (mat.empty() || (mat.rows != 1 && mat.cols != 1)) {
+  if (mat.rows != 1 && mat.cols != 1) {
     return reader.Error(key, "expected a 1xN matrix of distortion coefficients");
   }
   mat = mat.reshape(1, 1);
@@ -118,7 +223,7 @@ Status ReadDistortionVector(const Reader& reader, const cv::FileNode& parent, co
 }
 
 // Strict form for rig.yaml: coefficients past k3 must be zero.
-Status ReadDistortion(const Reader& reader, const cv::FileNode& parent, const char* key,
+Status ReadDistortion(const Reader& reader, const Node& parent, const char* key,
                       std::array<double, 5>* distortion) {
   std::vector<double> all;
   TTV_RETURN_IF_ERROR(ReadDistortionVector(reader, parent, key, &all));
@@ -216,7 +321,7 @@ Status CheckRotation(const Eigen::Matrix3d& r, std::string_view what) {
   return Status::Ok();
 }
 
-Status ReadCamera(const Reader& reader, const cv::FileNode& node, RigCamera* camera) {
+Status ReadCamera(const Reader& reader, const Node& node, RigCamera* camera) {
   CameraModel& model = camera->model;
   TTV_RETURN_IF_ERROR(reader.Integer(node, "image_width", &model.image_width));
   TTV_RETURN_IF_ERROR(reader.Integer(node, "image_height", &model.image_height));
@@ -341,26 +446,20 @@ Status Rig::Check() const {
   return Status::Ok();
 }
 
-Result<Rig> ParseRig(const std::string& yaml_text, const std::string& name) {
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(yaml_text, cv::FileStorage::READ | cv::FileStorage::MEMORY |
-                                cv::FileStorage::FORMAT_YAML)) {
-      return Status::Invalid(StrCat(name, ": not an OpenCV FileStorage YAML file"));
-    }
-  } catch (const cv::Exception& e) {
-    return Status::Invalid(StrCat(name, ": YAML parse error: ", e.msg));
-  }
-  const cv::FileNode root = fs.root();
+static Result<Rig> ParseRigUnguarded(const std::string& yaml_text, const std::string& name) {
+  Result<Node> parsed = ParseFileStorageYaml(yaml_text, name);
+  if (!parsed.ok()) return parsed.status();
+  const Node& root = *parsed;
+  if (!root.isMap()) return Status::Invalid(StrCat(name, ": expected a map at the top level"));
   Rig rig;
   const Reader top(name);
   TTV_RETURN_IF_ERROR(top.Number(root, "frame_rate", &rig.frame_rate));
-  const cv::FileNode cameras = root["cameras"];
+  const Node cameras = root["cameras"];
   if (cameras.empty() || !cameras.isSeq()) {
     return top.Error("cameras", "missing or not a list");
   }
   for (int i = 0; i < static_cast<int>(cameras.size()); ++i) {
-    const cv::FileNode node = cameras[i];
+    const Node node = cameras.at(static_cast<size_t>(i));
     RigCamera camera;
     const Reader named(StrCat(name, ": cameras[", i, "]"));
     if (!node.isMap()) return named.Error("camera", "expected a map");
@@ -372,6 +471,15 @@ Result<Rig> ParseRig(const std::string& yaml_text, const std::string& name) {
   const Status check = rig.Check();
   if (!check.ok()) return check.WithPrefix(name);
   return rig;
+}
+
+Result<Rig> ParseRig(const std::string& yaml_text, const std::string& name) {
+  // A backstop: whatever the parser or a conversion throws is an error of the file.
+  try {
+    return ParseRigUnguarded(yaml_text, name);
+  } catch (const std::exception& e) {
+    return Status::Invalid(StrCat(name, ": malformed: ", e.what()));
+  }
 }
 
 Result<Rig> ReadRig(const std::string& path) {
@@ -407,25 +515,38 @@ Status StereoCalibImportOptions::Check() const {
   return CheckRotation(rotation_cam1_from_table, "rotation_cam1_from_table");
 }
 
+static Result<Rig> ImportStereoCalibUnguarded(const std::string& intrinsics_path,
+                                              const std::string& extrinsics_path,
+                                              const StereoCalibImportOptions& options);
+
 Result<Rig> ImportStereoCalib(const std::string& intrinsics_path,
                               const std::string& extrinsics_path,
                               const StereoCalibImportOptions& options) {
+  try {
+    return ImportStereoCalibUnguarded(intrinsics_path, extrinsics_path, options);
+  } catch (const std::exception& e) {
+    return Status::Invalid(StrCat(intrinsics_path, ", ", extrinsics_path, ": malformed: ", e.what()));
+  }
+}
+
+static Result<Rig> ImportStereoCalibUnguarded(const std::string& intrinsics_path,
+                                              const std::string& extrinsics_path,
+                                              const StereoCalibImportOptions& options) {
   TTV_RETURN_IF_ERROR(options.Check());
-  auto open = [](const std::string& path, cv::FileStorage* fs) -> Status {
+  auto open = [](const std::string& path) -> Result<Node> {
     Result<std::string> text = ReadFileToString(path);
     if (!text.ok()) return text.status();
-    try {
-      if (!fs->open(*text, cv::FileStorage::READ | cv::FileStorage::MEMORY)) {
-        return Status::Invalid(StrCat(path, ": not an OpenCV FileStorage file"));
-      }
-    } catch (const cv::Exception& e) {
-      return Status::Invalid(StrCat(path, ": parse error: ", e.msg));
+    if (text->rfind("<?xml", 0) == 0) {
+      return Status::Invalid(StrCat(path, ": an XML FileStorage file: save it as YAML (.yml)"));
     }
-    return Status::Ok();
+    Result<Node> root = ParseFileStorageYaml(*text, path);
+    if (root.ok() && !root->isMap()) return Status::Invalid(StrCat(path, ": expected a map at the top level"));
+    return root;
   };
-  cv::FileStorage intrinsics, extrinsics;
-  TTV_RETURN_IF_ERROR(open(intrinsics_path, &intrinsics));
-  TTV_RETURN_IF_ERROR(open(extrinsics_path, &extrinsics));
+  Result<Node> intrinsics = open(intrinsics_path);
+  if (!intrinsics.ok()) return intrinsics.status();
+  Result<Node> extrinsics = open(extrinsics_path);
+  if (!extrinsics.ok()) return extrinsics.status();
   const Reader in(intrinsics_path);
   const Reader ex(extrinsics_path);
 
@@ -440,10 +561,10 @@ Result<Rig> ImportStereoCalib(const std::string& intrinsics_path,
     model.image_width = options.image_width;
     model.image_height = options.image_height;
     cv::Mat k;
-    TTV_RETURN_IF_ERROR(in.Matrix(intrinsics.root(), k_keys[i], 3, 3, &k));
+    TTV_RETURN_IF_ERROR(in.Matrix(*intrinsics, k_keys[i], 3, 3, &k));
     TTV_RETURN_IF_ERROR(ReadIntrinsics(in, k, &model, k_keys[i]));
     std::vector<double> all;
-    TTV_RETURN_IF_ERROR(ReadDistortionVector(in, intrinsics.root(), d_keys[i], &all));
+    TTV_RETURN_IF_ERROR(ReadDistortionVector(in, *intrinsics, d_keys[i], &all));
     std::copy_n(all.begin(), 5, model.distortion.begin());
     // The sample calibrates with CALIB_RATIONAL_MODEL: approximate it by the five-coefficient
     // model over the image, and refuse when the approximation is not good enough.
@@ -461,8 +582,8 @@ Result<Rig> ImportStereoCalib(const std::string& intrinsics_path,
     }
   }
   cv::Mat r_mat, t_mat;
-  TTV_RETURN_IF_ERROR(ex.Matrix(extrinsics.root(), "R", 3, 3, &r_mat));
-  TTV_RETURN_IF_ERROR(ex.Matrix(extrinsics.root(), "T", 3, 1, &t_mat, /*allow_transposed=*/true));
+  TTV_RETURN_IF_ERROR(ex.Matrix(*extrinsics, "R", 3, 3, &r_mat));
+  TTV_RETURN_IF_ERROR(ex.Matrix(*extrinsics, "T", 3, 1, &t_mat, /*allow_transposed=*/true));
   Eigen::Matrix3d cam2_from_cam1;
   Eigen::Vector3d t_cam2_from_cam1;
   cv::cv2eigen(r_mat, cam2_from_cam1);

@@ -6,7 +6,10 @@
 namespace ttv::net {
 namespace {
 
-constexpr auto kReadTimeout = std::chrono::seconds(30);
+int64_t SteadyNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 std::string_view MimeType(const std::filesystem::path& path) {
   const std::string ext = path.extension().string();
@@ -62,7 +65,24 @@ bool ParseRange(std::string_view range, uint64_t size, uint64_t* first, uint64_t
 }  // namespace
 
 HttpSession::HttpSession(tcp::socket&& socket, const ServerContext* context)
-    : stream_(std::move(socket)), context_(context) {}
+    : stream_(std::move(socket)), context_(context) {
+  ++context_->counters.open_connections;
+  context_->http_sessions.Add(this);
+}
+
+HttpSession::~HttpSession() {
+  context_->http_sessions.Remove(this);
+  --context_->counters.open_connections;
+}
+
+bool HttpSession::Evict() {
+  std::shared_ptr<HttpSession> self = weak_from_this().lock();
+  if (!self || evicted_.exchange(true)) return false;  // ending already
+  ++context_->counters.evicted;
+  // On the session's executor: its pending read completes with operation_aborted and it ends.
+  asio::post(stream_.get_executor(), [self = std::move(self)] { self->stream_.cancel(); });
+  return true;
+}
 
 void HttpSession::Run() {
   asio::dispatch(stream_.get_executor(),
@@ -73,18 +93,25 @@ void HttpSession::DoRead() {
   parser_.emplace();
   parser_->body_limit(context_->options.max_body_bytes);
   parser_->header_limit(16 * 1024);
-  stream_.expires_after(kReadTimeout);
+  stream_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(context_->options.read_timeout_s)));
+  waiting_since_ns_ = SteadyNowNs();
   http::async_read(stream_, buffer_, *parser_,
                    beast::bind_front_handler(&HttpSession::OnRead, shared_from_this()));
 }
 
 void HttpSession::OnRead(beast::error_code ec, size_t) {
+  waiting_since_ns_ = 0;
+  if (evicted_) ec = asio::error::operation_aborted;
+  AtomicNetCounters& counters = context_->counters;
+  if (ec == beast::error::timeout) ++counters.read_timeouts;
   if (ec == http::error::end_of_stream || ec == beast::error::timeout ||
       ec == asio::error::connection_reset || ec == asio::error::operation_aborted) {
     beast::error_code ignored;
     stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
     return;
   }
+  if (ec) ++counters.http_rejected;
   if (ec == http::error::body_limit) {
     return SendError(413, "payload_too_large",
                      StrCat("the request body is larger than ", context_->options.max_body_bytes,
@@ -95,6 +122,7 @@ void HttpSession::OnRead(beast::error_code ec, size_t) {
     return SendError(431, "headers_too_large", "the request headers are larger than 16 KiB", false);
   }
   if (ec) return SendError(400, "bad_request", "malformed HTTP request: " + ec.message(), false);
+  ++counters.http_requests;
   Handle(parser_->release());
 }
 

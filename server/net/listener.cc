@@ -15,11 +15,34 @@ Status NetOptions::Check() const {
   TTV_OPTION_GE(max_body_bytes, size_t{1024});
   TTV_OPTION_GE(max_ws_message_bytes, size_t{256});
   TTV_OPTION_GE(client_queue_bytes, size_t{4096});
+  TTV_OPTION_GE(max_connections, 4);
+  TTV_OPTION_GT(read_timeout_s, 0.0);
   return Status::Ok();
 }
 
+void HttpSessionRegistry::Add(HttpSession* session) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  sessions_.insert(session);
+}
+
+void HttpSessionRegistry::Remove(HttpSession* session) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  sessions_.erase(session);
+}
+
+bool HttpSessionRegistry::EvictLongestWaiting() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  HttpSession* oldest = nullptr;
+  for (HttpSession* session : sessions_) {
+    const int64_t since = session->waiting_since_ns();
+    if (since != 0 && (oldest == nullptr || since < oldest->waiting_since_ns())) oldest = session;
+  }
+  // Under the lock: the session's destructor (which removes it) cannot finish meanwhile.
+  return oldest != nullptr && oldest->Evict();
+}
+
 Listener::Listener(asio::io_context& ioc, const ServerContext* context)
-    : ioc_(ioc), acceptor_(asio::make_strand(ioc)), context_(context) {}
+    : ioc_(ioc), acceptor_(asio::make_strand(ioc)), backoff_(acceptor_.get_executor()), context_(context) {}
 
 beast::error_code Listener::Open(const tcp::endpoint& endpoint) {
   beast::error_code ec;
@@ -49,8 +72,27 @@ void Listener::DoAccept() {
 
 void Listener::OnAccept(beast::error_code ec, tcp::socket socket) {
   if (ec == asio::error::operation_aborted || !acceptor_.is_open()) return;
+  AtomicNetCounters& counters = context_->counters;
   if (ec) {
-    TTV_LOG(WARNING) << "accept: " << ec.message();
+    // Out of file descriptors (or another transient failure): try again shortly rather than in
+    // a busy loop; the pending connections wait in the backlog.
+    ++counters.refused;
+    static std::atomic<int64_t> last_logged_s{0};
+    const int64_t now_s = std::chrono::duration_cast<std::chrono::seconds>(
+                              std::chrono::steady_clock::now().time_since_epoch()).count();
+    if (now_s - last_logged_s.exchange(now_s) >= 10) {
+      TTV_LOG(WARNING) << "accept: " << ec.message() << " (counted in status: network.refused)";
+    }
+    backoff_.expires_after(std::chrono::milliseconds(50));
+    backoff_.async_wait([self = shared_from_this()](beast::error_code) { self->DoAccept(); });
+    return;
+  }
+  ++counters.connections;
+  if (counters.open_connections.load() >= context_->options.max_connections &&
+      !context_->http_sessions.EvictLongestWaiting()) {
+    ++counters.refused;
+    beast::error_code ignored;
+    socket.close(ignored);
   } else {
     std::make_shared<HttpSession>(std::move(socket), context_)->Run();
   }
@@ -119,6 +161,20 @@ Result<std::unique_ptr<Server>> Server::Start(const NetOptions& options, const R
 }
 
 uint16_t Server::port() const { return impl_->listener->port(); }
+
+NetCounters Server::counters() const {
+  const AtomicNetCounters& c = impl_->context.counters;
+  NetCounters out;
+  out.connections = c.connections.load();
+  out.open_connections = static_cast<uint32_t>(std::max<int64_t>(0, c.open_connections.load()));
+  out.refused = c.refused.load();
+  out.evicted = c.evicted.load();
+  out.http_requests = c.http_requests.load();
+  out.http_rejected = c.http_rejected.load();
+  out.read_timeouts = c.read_timeouts.load();
+  out.websocket_closed = c.websocket_closed.load();
+  return out;
+}
 
 void Server::Stop() {
   if (impl_->stopped) return;

@@ -22,8 +22,27 @@ struct NetOptions {
   size_t max_body_bytes = 64 * 1024;
   size_t max_ws_message_bytes = 4096;
   size_t client_queue_bytes = 1 << 20;  // per client and stream topic
+  // Open connections (HTTP and WebSocket) at most. A connection beyond it closes the HTTP
+  // connection that has waited longest for its request (a slow or idle client), or is closed at
+  // once when every connection is busy or a WebSocket.
+  int max_connections = 256;
+  // A request (headers and body) must arrive within this, else the connection is closed.
+  double read_timeout_s = 30.0;
 
   Status Check() const;
+};
+
+// What the network side has handled since the start (PipelineStatus.network).
+struct NetCounters {
+  uint64_t connections = 0;       // accepted TCP connections
+  uint32_t open_connections = 0;  // now, HTTP and WebSocket
+  uint64_t refused = 0;           // closed at once: the limit reached with every connection busy,
+                                  // or the accept failed (e.g. out of file descriptors)
+  uint64_t evicted = 0;           // idle or slow HTTP connections closed to make room
+  uint64_t http_requests = 0;
+  uint64_t http_rejected = 0;     // malformed, headers or body too large: 4xx before any handler
+  uint64_t read_timeouts = 0;     // a request not complete within read_timeout_s
+  uint64_t websocket_closed = 0;  // clients closed for a bad, binary or oversized message
 };
 
 class Server {
@@ -33,6 +52,7 @@ class Server {
                                                Hub* hub, Authenticator* auth);
   ~Server();
   uint16_t port() const;
+  NetCounters counters() const;
   // Closes every WebSocket (1001 going away), stops accepting, joins the threads.
   void Stop();
 

@@ -7,7 +7,9 @@
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <unordered_set>
 
+#include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
@@ -23,12 +25,36 @@ namespace http = beast::http;
 namespace websocket = beast::websocket;
 using tcp = asio::ip::tcp;
 
+class HttpSession;
+
+// The counters of NetCounters, shared by the sessions (any thread).
+struct AtomicNetCounters {
+  std::atomic<uint64_t> connections{0}, refused{0}, evicted{0}, http_requests{0},
+      http_rejected{0}, read_timeouts{0}, websocket_closed{0};
+  std::atomic<int64_t> open_connections{0};
+};
+
+// The live HTTP sessions, for the connection limit (Listener::OnAccept).
+class HttpSessionRegistry {
+ public:
+  void Add(HttpSession* session);
+  void Remove(HttpSession* session);
+  // Closes the session that has waited longest for its request; false when none waits.
+  bool EvictLongestWaiting();
+
+ private:
+  std::mutex mutex_;
+  std::unordered_set<HttpSession*> sessions_;
+};
+
 struct ServerContext {
   NetOptions options;
   const Router* router = nullptr;
   Hub* hub = nullptr;
   Authenticator* auth = nullptr;
   std::string web_root_canonical;  // empty: no static files
+  mutable AtomicNetCounters counters;
+  mutable HttpSessionRegistry http_sessions;
 };
 
 class Listener : public std::enable_shared_from_this<Listener> {
@@ -45,6 +71,7 @@ class Listener : public std::enable_shared_from_this<Listener> {
 
   asio::io_context& ioc_;
   tcp::acceptor acceptor_;
+  asio::steady_timer backoff_;  // after a failed accept (out of descriptors: no busy loop)
   const ServerContext* context_;
   uint16_t port_ = 0;
 };
@@ -52,7 +79,12 @@ class Listener : public std::enable_shared_from_this<Listener> {
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
   HttpSession(tcp::socket&& socket, const ServerContext* context);
+  ~HttpSession();
   void Run();
+  // Since when it has waited for a request (steady clock, ns); 0 while handling one.
+  int64_t waiting_since_ns() const { return evicted_.load() ? 0 : waiting_since_ns_.load(); }
+  // Closes the connection (from any thread): the limit needs its room. False if it is ending.
+  bool Evict();
 
  private:
   void DoRead();
@@ -68,6 +100,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   beast::flat_buffer buffer_;
   const ServerContext* context_;
   std::optional<http::request_parser<http::string_body>> parser_;
+  std::atomic<int64_t> waiting_since_ns_{0};
+  std::atomic<bool> evicted_{false};
 };
 
 class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, public ClientSink {

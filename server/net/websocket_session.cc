@@ -21,9 +21,11 @@ size_t EncodeSeq(uint64_t seq, std::array<unsigned char, 11>* out) {
 }  // namespace
 
 WebSocketSession::WebSocketSession(tcp::socket&& socket, const ServerContext* context, TopicMask topics)
-    : ws_(std::move(socket)), context_(context), topics_(topics) {}
+    : ws_(std::move(socket)), context_(context), topics_(topics) {
+  ++context_->counters.open_connections;
+}
 
-WebSocketSession::~WebSocketSession() = default;
+WebSocketSession::~WebSocketSession() { --context_->counters.open_connections; }
 
 void WebSocketSession::Run(http::request<http::string_body> request) {
   beast::get_lowest_layer(ws_).expires_never();
@@ -64,6 +66,7 @@ void WebSocketSession::DoRead() {
 
 void WebSocketSession::OnRead(beast::error_code ec, size_t) {
   if (ec == websocket::error::message_too_big) {
+    ++context_->counters.websocket_closed;
     return CloseWith(websocket::close_code::too_big,
                      StrCat("messages are limited to ", context_->options.max_ws_message_bytes, " bytes"));
   }
@@ -78,6 +81,7 @@ void WebSocketSession::OnRead(beast::error_code ec, size_t) {
     return DoRead();
   }
   TTV_LOG(INFO) << "websocket client closed: " << error;
+  ++context_->counters.websocket_closed;
   CloseWith(websocket::close_code::policy_error, error);
 }
 
