@@ -33,7 +33,7 @@ run() {
   [ -x /usr/lib/llvm-16/bin/llvm-symbolizer ] && export ASAN_SYMBOLIZER_PATH=/usr/lib/llvm-16/bin/llvm-symbolizer
   ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1} \
   UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1} \
-    "$build_dir/tests/fuzz/fuzz_$name" -max_total_time="$seconds" -timeout=25 -rss_limit_mb=4096 \
+    "$build_dir/tests/fuzz/fuzz_$name" -max_total_time="$seconds" -timeout=90 -rss_limit_mb=4096 \
       -print_final_stats=1 -artifact_prefix="$build_dir/findings/$name-" "${dict[@]}" "$@" \
       "$build_dir/corpus/$name" "tests/fuzz/corpus/$name"
 }

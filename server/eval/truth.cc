@@ -234,7 +234,7 @@ Status ParseFrame(std::string_view text, const Where& where, const Rig& rig, Tru
   json object;
   try {
     object = json::parse(text);
-  } catch (const json::parse_error& error) {
+  } catch (const json::exception& error) {  // parse_error, or out_of_range for a number too large
     std::string message = error.what();
     if (const size_t end = message.find("] "); end != std::string::npos) {
       message = message.substr(end + 2);

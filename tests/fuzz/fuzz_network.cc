@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 
@@ -16,6 +17,7 @@
 #include "app/recording_service.h"
 #include "app/server_app.h"
 #include "core/file_util.h"
+#include "core/logging.h"
 #include "net/hub.h"
 #include "net/router.h"
 #include "fuzz_target.h"
@@ -41,10 +43,15 @@ ServerApp& TheServer() {
         "calibration: {file: ", scratch, "/calibration/rig.yaml}\n");
     Result<AppConfig> config = LoadAppConfigFromText(yaml, "fuzz.yaml", scratch);
     TTV_FUZZ_CHECK(config.ok());
+    SetLogLevel(LogLevel::kOff);
     Result<std::unique_ptr<ServerApp>> app = ServerApp::Start(*config);
     if (!app.ok()) std::fprintf(stderr, "fuzz: server: %s\n", app.status().ToString().c_str());
     TTV_FUZZ_CHECK(app.ok());
-    return app->release();
+    ServerApp* started = app->release();
+    // Stopped before static destructors run (OpenCV's among them), which the pipeline's and a
+    // calibration session's threads would otherwise still use.
+    fuzz::AtTeardown([started] { started->Stop(); });
+    return started;
   }();
   return *server;
 }
@@ -107,7 +114,9 @@ TTV_FUZZ_TARGET(http_server) {
     at += last_id.size();
   }
   std::string response;
-  const bool closed = Exchange(server.port(), request, &response, std::chrono::seconds(20));
+  // 60 s: the network thread runs at nice 4 behind the pipeline, and a sanitizer build on a busy
+  // two-core machine is slow; a server that neither answers nor closes in a minute hangs.
+  const bool closed = Exchange(server.port(), request, &response, std::chrono::seconds(60));
   const size_t id_at = response.find("\"id\":");
   if (id_at != std::string::npos) {
     const size_t open = response.find('"', id_at + 5);
@@ -126,7 +135,7 @@ TTV_FUZZ_TARGET(http_server) {
   if (++count % 32 == 0) {
     std::string health;
     TTV_FUZZ_CHECK(Exchange(server.port(), "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n", &health,
-                            std::chrono::seconds(20)));
+                            std::chrono::seconds(60)));
     TTV_FUZZ_CHECK(StatusOf(health) == 200);
   }
   return 0;

@@ -67,6 +67,22 @@ std::string WriteScratch(const std::string& name, std::string_view bytes) {
   return path;
 }
 
+namespace {
+std::vector<std::function<void()>>& Teardowns() {
+  static auto* teardowns = new std::vector<std::function<void()>>();  // never destroyed
+  return *teardowns;
+}
+}  // namespace
+
+void AtTeardown(std::function<void()> fn) { Teardowns().push_back(std::move(fn)); }
+
+void RunTeardowns() {
+  static bool done = false;
+  if (done) return;
+  done = true;
+  for (auto it = Teardowns().rbegin(); it != Teardowns().rend(); ++it) (*it)();
+}
+
 void CheckFailed(const char* condition, const char* file, int line) {
   std::fprintf(stderr, "\nfuzz property violated: %s (%s:%d)\n", condition, file, line);
   std::fflush(stderr);
@@ -106,6 +122,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
     return found->second;
   }();
+  static uint64_t inputs = 0;
+  if (inputs++ % 256 == 0) std::atexit([] { ttv::fuzz::RunTeardowns(); });
   return target(data, size);
 }
 #endif

@@ -17,6 +17,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -44,6 +45,13 @@ const std::string& ScratchDir();
 std::string WriteScratch(const std::string& name, std::string_view bytes);
 
 [[noreturn]] void CheckFailed(const char* condition, const char* file, int line);
+
+// Work to do before the process exits (a server to stop before static destructors run under its
+// threads). fuzz_replay runs it after the last input; a fuzz_NAME executable from an atexit
+// handler registered again every 256 inputs, so that it runs before the destructors of whatever
+// static objects the inputs made.
+void AtTeardown(std::function<void()> fn);
+void RunTeardowns();
 
 // Sends the process's stdout and stderr to /dev/null while alive (a command run in-process
 // prints for every input).

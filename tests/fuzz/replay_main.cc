@@ -53,6 +53,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", file.string().c_str());
     target->second(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
   }
+  ttv::fuzz::RunTeardowns();
   std::printf("%s: %zu inputs replayed\n", argv[1], files.size());
   return 0;
 }
