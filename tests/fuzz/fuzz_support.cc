@@ -76,11 +76,12 @@ std::vector<std::function<void()>>& Teardowns() {
 
 void AtTeardown(std::function<void()> fn) { Teardowns().push_back(std::move(fn)); }
 
-void RunTeardowns() {
+bool RunTeardowns() {
   static bool done = false;
-  if (done) return;
+  if (done || Teardowns().empty()) return false;
   done = true;
   for (auto it = Teardowns().rbegin(); it != Teardowns().rend(); ++it) (*it)();
+  return true;
 }
 
 void CheckFailed(const char* condition, const char* file, int line) {
@@ -123,7 +124,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     return found->second;
   }();
   static uint64_t inputs = 0;
-  if (inputs++ % 256 == 0) std::atexit([] { ttv::fuzz::RunTeardowns(); });
+  if (inputs++ % 256 == 0) {
+    std::atexit([] {
+      // Not through the static destructors: see replay_main.cc.
+      if (ttv::fuzz::RunTeardowns()) std::_Exit(0);
+    });
+  }
   return target(data, size);
 }
 #endif

@@ -51,7 +51,8 @@ std::string WriteScratch(const std::string& name, std::string_view bytes);
 // handler registered again every 256 inputs, so that it runs before the destructors of whatever
 // static objects the inputs made.
 void AtTeardown(std::function<void()> fn);
-void RunTeardowns();
+// True when there was something to tear down.
+bool RunTeardowns();
 
 // Sends the process's stdout and stderr to /dev/null while alive (a command run in-process
 // prints for every input).

@@ -3,6 +3,7 @@
 // or a broken TTV_FUZZ_CHECK aborts with the file's name printed first. `fuzz_replay --list`
 // names the harnesses. ctest runs it over tests/fuzz/corpus/NAME (tests/fuzz/CMakeLists.txt).
 #include <algorithm>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -53,7 +54,12 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", file.string().c_str());
     target->second(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
   }
-  ttv::fuzz::RunTeardowns();
+  const bool torn_down = ttv::fuzz::RunTeardowns();
   std::printf("%s: %zu inputs replayed\n", argv[1], files.size());
+  std::fflush(stdout);
+  // A harness that started a server leaves without running static destructors: some of the
+  // server's threads outlive ServerApp::Stop() and would use OpenCV's statics while they are
+  // destroyed (tests/fuzz/README.md, "Not resolved").
+  if (torn_down) std::_Exit(0);
   return 0;
 }
