@@ -352,14 +352,15 @@ Result<BounceModelComparison> CompareBounceModels(const FlightModel& configured,
   struct Candidate {
     std::string name;
     Fit fit;
+    bool fitted;  // to the pairs (else a fixed model)
   };
   const std::vector<Candidate> candidates = {
-      {"physical, configured", [&](const auto&) -> Result<FlightModel> { return physical; }},
+      {"physical, configured", [&](const auto&) -> Result<FlightModel> { return physical; }, false},
       {"physical, restitution and friction fitted",
-       [&](const auto& train) -> Result<FlightModel> { return FitPhysical(physical, train); }},
+       [&](const auto& train) -> Result<FlightModel> { return FitPhysical(physical, train); }, true},
       {"linear, configured (seed Table 2)",
-       [&](const auto&) -> Result<FlightModel> { return linear; }},
-      {"linear, least squares", [&](const auto& train) { return FitLinear(linear, train); }},
+       [&](const auto&) -> Result<FlightModel> { return linear; }, false},
+      {"linear, least squares", [&](const auto& train) { return FitLinear(linear, train); }, true},
   };
   std::vector<std::vector<double>> errors(candidates.size());
   for (int fold = 0; fold < folds; ++fold) {
@@ -392,7 +393,7 @@ Result<BounceModelComparison> CompareBounceModels(const FlightModel& configured,
     BounceModelScore score;
     score.name = candidates[c].name;
     score.model = *model;
-    score.fitted = c == 1 || c == 3;
+    score.fitted = candidates[c].fitted;
     score.median_mps = Quantile(errors[c], 0.5);
     score.p90_mps = Quantile(errors[c], 0.9);
     out.models.push_back(score);

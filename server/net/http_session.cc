@@ -1,15 +1,12 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/time.h"
 #include "net/sessions.h"
 
 namespace ttv::net {
 namespace {
 
-int64_t SteadyNowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 
 std::string_view MimeType(const std::filesystem::path& path) {
   const std::string ext = path.extension().string();
@@ -95,7 +92,7 @@ void HttpSession::DoRead() {
   parser_->header_limit(16 * 1024);
   stream_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
       std::chrono::duration<double>(context_->options.read_timeout_s)));
-  waiting_since_ns_ = SteadyNowNs();
+  waiting_since_ns_ = NowMonotonicNs();
   http::async_read(stream_, buffer_, *parser_,
                    beast::bind_front_handler(&HttpSession::OnRead, shared_from_this()));
 }

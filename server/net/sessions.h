@@ -81,7 +81,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   HttpSession(tcp::socket&& socket, const ServerContext* context);
   ~HttpSession();
   void Run();
-  // Since when it has waited for a request (steady clock, ns); 0 while handling one.
+  // Since when it has waited for a request (NowMonotonicNs); 0 while handling one.
   int64_t waiting_since_ns() const { return evicted_.load() ? 0 : waiting_since_ns_.load(); }
   // Closes the connection (from any thread): the limit needs its room. False if it is ending.
   bool Evict();

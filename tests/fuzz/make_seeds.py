@@ -12,8 +12,8 @@ import glob
 import json
 import os
 import shutil
-import socket
 import subprocess
+import sys
 import tempfile
 import time
 import urllib.request
@@ -21,6 +21,8 @@ import urllib.request
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 CUT = b"\n--8<--\n"
+sys.path.insert(0, os.path.join(ROOT, "tests", "serve"))
+from server_process import free_port  # noqa: E402
 
 
 def put(name, seed, data):
@@ -39,12 +41,6 @@ def read(path, limit=None):
 def head_lines(path, n):
     with open(path, "rb") as f:
         return b"".join(f.readline() for _ in range(n))
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def record_mcap(binary, work):
