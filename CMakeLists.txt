@@ -18,7 +18,7 @@ option(TSAN_ENABLED "Build with ThreadSanitizer" OFF)
 option(WERROR_ENABLED "Treat compiler warnings as errors" OFF)
 option(WEB_ENABLED "Build the dashboard (web/, needs npm and web/node_modules)" ON)
 option(FUZZ_ENABLED "Build the libFuzzer harnesses fuzz_NAME (clang; tests/fuzz/README.md)" OFF)
-option(LONG_TESTS_ENABLED "Register the long tests (the dashboard's 5-minute memory test), label long" OFF)
+option(LONG_TESTS_ENABLED "Register the long tests (the dashboard's 5-minute memory test, the hour-long soak), label long" OFF)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(Toolchain)

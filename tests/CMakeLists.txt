@@ -88,6 +88,28 @@ add_test(NAME serve_faults_e2e
   COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/fault_test.py
           --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
 set_tests_properties(serve_faults_e2e PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)
+# The host's realtime clock stepped by +2 s and -2 s (libfaketime, realtime only): the stream goes
+# on, timestamps follow the clock, no track spans the step back, status hostClock counts them.
+add_test(NAME serve_clock_step_e2e
+  COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/clock_step_test.py
+          --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
+set_tests_properties(serve_clock_step_e2e PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)
+# The soak (tests/serve/soak_test.py): the default rig with 20 readers, recordings, calibration
+# sessions and camera outages. Two minutes at short intervals here (RSS not checked); the hour,
+# label long, with LONG_TESTS_ENABLED.
+add_test(NAME serve_soak_short_e2e
+  COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/soak_test.py
+          --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python
+          --out ${PROJECT_BINARY_DIR}/test-artifacts/soak-short --minutes 2 --record-every-s 20
+          --calibrate-every-s 30 --outage-every-s 30 --outage-s 5 --rss-tolerance 0)
+set_tests_properties(serve_soak_short_e2e PROPERTIES LABELS e2e TIMEOUT 900 RUN_SERIAL TRUE)
+if(LONG_TESTS_ENABLED)
+  add_test(NAME serve_soak
+    COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/soak_test.py
+            --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python
+            --out ${PROJECT_BINARY_DIR}/test-artifacts/soak --minutes 60)
+  set_tests_properties(serve_soak PROPERTIES LABELS long TIMEOUT 4500 RUN_SERIAL TRUE)
+endif()
 if(ARAVIS_ENABLED)
   # `ttvision serve` on four of Aravis' virtual GigE Vision cameras; one is killed and restarted.
   add_test(NAME serve_aravis_e2e

@@ -9,7 +9,14 @@
 //   fake_gige_camera --write-rig rig.yaml [--scenario ...] [--size ...] [--fps ...]
 //       [--pixel-format ...]
 //
-// Prints "ready ..." on stdout once it serves, then runs until SIGINT or SIGTERM. Aravis' fake
+// Prints "ready ..." on stdout once it serves, then runs until SIGINT or SIGTERM. Faults for
+// the fault-injection tests come as lines on stdin, each answered "ok LINE" on stdout:
+//   loss R        Aravis' own packet loss: each GVSP packet is dropped with probability R
+//                 (frames then arrive with missing packets, or not at all)
+//   size WxH      the camera streams WxH images from now on (the wrong size for its rig.yaml)
+//   restore       no loss, the configured size
+// A client that configures the camera's region again (a reconnect) also ends a `size` fault.
+// Aravis' fake
 // camera produces a frame about every frame period (its thread wakes on multiples of the period of
 // the host's realtime clock, give or take a few milliseconds) and sends it a few milliseconds
 // later (the "readout"). A frame produced at host realtime T ends its exposure at T (--truth FILE
@@ -37,6 +44,7 @@
 #include <netinet/in.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -48,7 +56,9 @@
 #include <mutex>
 #include <opencv2/imgproc.hpp>
 #include <set>
+#include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/rig.h"
@@ -433,6 +443,38 @@ int Main(int argc, char** argv) {
   std::cout << "ready " << args.address << " " << args.serial << " " << args.camera << " "
             << args.width << "x" << args.height << " " << args.pixel_format << " " << args.fps
             << " Hz" << std::endl;
+
+  // Faults from stdin (the header). The thread ends at EOF; it is left running at exit.
+  std::thread([gv, fake, width = args.width, height = args.height] {
+    std::string line;
+    while (std::getline(std::cin, line)) {
+      std::istringstream in(line);
+      std::string command;
+      in >> command;
+      bool known = true;
+      if (command == "loss") {
+        double ratio = 0.0;
+        in >> ratio;
+        g_object_set(gv, "gvsp-lost-ratio", std::clamp(ratio, 0.0, 1.0), nullptr);
+      } else if (command == "size") {
+        unsigned w = 0, h = 0;
+        char x = 0;
+        in >> w >> x >> h;
+        known = w > 0 && h > 0 && x == 'x';
+        if (known) {
+          arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_WIDTH, w);
+          arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_HEIGHT, h);
+        }
+      } else if (command == "restore") {
+        g_object_set(gv, "gvsp-lost-ratio", 0.0, nullptr);
+        arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_WIDTH, width);
+        arv_fake_camera_write_register(fake, ARV_FAKE_CAMERA_REGISTER_HEIGHT, height);
+      } else {
+        known = false;
+      }
+      std::cout << (known ? "ok " : "unknown ") << line << std::endl;
+    }
+  }).detach();
 
   int signal = 0;
   sigwait(&signals, &signal);

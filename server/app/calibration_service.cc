@@ -16,6 +16,7 @@
 #include "core/file_util.h"
 #include "core/logging.h"
 #include "core/time.h"
+#include "core/worker_pool.h"
 #include "net/auth.h"
 #include "pipeline/live_pipeline.h"
 #include "ttvision/v1/envelope.pb.h"
@@ -156,7 +157,8 @@ struct CalibrationService::Impl {
   std::function<void()> on_activity;
   std::map<std::string, ttvision::v1::CaptureResult> captures;  // the latest per session
   std::condition_variable capture_done;
-  int capturing = 0;       // capture threads running (Stop waits for them)
+  int capturing = 0;       // capture tasks queued or running (Stop waits for them)
+  WorkerPool helpers{2, "calib-capture"};  // captures and time-limit failures; joined by Stop
   std::map<std::string, calib::SessionStep> shown_step;  // the sim scene shown per session
   // Last: destroyed first, so that no session worker calls back into the members above.
   std::map<std::string, std::shared_ptr<calib::CalibrationSession>> sessions;
@@ -280,7 +282,9 @@ struct CalibrationService::Impl {
       captures[id] = pending;
       ++capturing;
     }
-    std::thread([this, session, id, capture_id = pending.capture_id()] {
+    // On `helpers` (joined by Stop); the counter falls only after the task let go of the
+    // session, so that nothing of it outlives Stop().
+    helpers.Post([this, session, id, capture_id = pending.capture_id()]() mutable {
       Result<std::vector<std::string>> cameras = session->Capture(2.0);
       ttvision::v1::CaptureResult result;
       result.set_capture_id(capture_id);
@@ -296,10 +300,11 @@ struct CalibrationService::Impl {
         captures[id] = result;
       }
       PublishProgress(session->progress());
+      session.reset();
       std::lock_guard<std::mutex> lock(mutex);
       --capturing;
       capture_done.notify_all();
-    }).detach();
+    });
     json out = ProgressJson(session->progress(), &pending);
     out["capture_id"] = pending.capture_id();
     return HttpResponse::Json(202, out.dump());
@@ -363,12 +368,13 @@ HttpResponse CalibrationService::Impl::Start(const HttpRequest& request) {
         std::lock_guard<std::mutex> lock(mutex);
         ++capturing;
       }
-      std::thread([this, s, limit] {
+      helpers.Post([this, s, limit]() mutable {
         s->Fail(StrCat("not done within its time limit of ", limit, " s (time_limit_s): ", s->progress().message));
+        s.reset();  // before the counter falls: nothing of the session outlives Stop()
         std::lock_guard<std::mutex> lock(mutex);
         --capturing;
         capture_done.notify_all();
-      }).detach();
+      });
       return;
     }
     s->Offer(set);
@@ -505,6 +511,7 @@ void CalibrationService::Stop() {
     std::unique_lock<std::mutex> lock(impl_->mutex);
     impl_->capture_done.wait(lock, [&] { return impl_->capturing == 0; });
   }
+  impl_->helpers.Stop();
   sessions.clear();  // joins the workers
 }
 

@@ -286,6 +286,20 @@ struct ConfigService::Impl {
     }
     return HttpResponse::Json(202, json{{"scenario", body.scenario()}, {"seed", seed}, {"state", "switching"}}.dump());
   }
+
+  HttpResponse SimulateOutage(const HttpRequest& request) {
+    ttvision::v1::OutageRequest body;
+    const Status parsed = ParseRequestBody(request, &body);
+    if (!parsed.ok()) return BodyError(parsed);
+    if (body.camera().empty()) return Invalid("camera: a rig camera's name is required");
+    const Status status = live->source().SimulateOutage(body.camera(), body.seconds());
+    if (!status.ok()) {
+      return status.code() == StatusCode::kFailedPrecondition || status.code() == StatusCode::kNotFound
+                 ? ErrorFrom(status)
+                 : Invalid(status.ToString());
+    }
+    return HttpResponse::Json(202, json{{"camera", body.camera()}, {"seconds", body.seconds()}, {"state", "dark"}}.dump());
+  }
 };
 
 ConfigService::ConfigService(const AppConfig& config, LivePipeline* live, std::function<std::string()> calibration_id)
@@ -308,6 +322,7 @@ void ConfigService::AddRoutes(net::Router* router) {
   router->Add("GET", "/api/rig", [impl](const HttpRequest&) { return impl->GetRig(); });
   // Reads the scenario file: off the network thread (the scene itself builds in the background).
   router->AddSlow("POST", "/api/sim/scenario", [impl](const HttpRequest& r) { return impl->SwitchScenario(r); });
+  router->Add("POST", "/api/sim/outage", [impl](const HttpRequest& r) { return impl->SimulateOutage(r); });
 }
 
 }  // namespace ttv

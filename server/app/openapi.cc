@@ -62,6 +62,18 @@ std::string OpenApiDocument(const std::string& version) {
       {{"type", "object"},
        {"required", {"scenario"}},
        {"properties", {{"scenario", {{"type", "string"}}}, {"seed", {{"type", "integer"}, {"minimum", 0}}}}}});
+  paths["/api/sim/outage"]["post"] = Operation(
+      "A fault drill: a camera of the simulated rig delivers no frames for `seconds` (it shows "
+      "DISCONNECTED in status), then streams again (simulated rig only)",
+      {{"202", JsonResponse("dark")},
+       {"404", ErrorResponse("no such camera")},
+       {"409", ErrorResponse("the source is not the simulated rig")}},
+      true,
+      {{"type", "object"},
+       {"required", {"camera", "seconds"}},
+       {"properties",
+        {{"camera", {{"type", "string"}}},
+         {"seconds", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 600}}}}}});
   paths["/api/session"]["get"] = Operation(
       "Whether this client is signed in (token or session cookie) and whether reads are open; never needs the token",
       {{"200", JsonResponse("{authenticated, open_reads}")}}, false);

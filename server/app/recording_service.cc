@@ -15,6 +15,7 @@
 #include "core/file_util.h"
 #include "core/logging.h"
 #include "core/time.h"
+#include "core/worker_pool.h"
 #include "net/auth.h"
 #include "pipeline/live_pipeline.h"
 #include "record/recorder.h"
@@ -93,7 +94,8 @@ struct RecordingService::Impl {
   std::map<std::string, std::shared_ptr<RecorderSink>> stopping;  // being closed
   std::map<std::string, RecorderStats> finished;         // this run's, final
   std::map<std::string, std::pair<fs::file_time_type, RecorderStats>> on_disk;  // read from files
-  int finishers = 0;  // threads closing a file (detached; Stop waits for them)
+  int finishers = 0;  // files being closed on `finisher` (Stop waits for them)
+  WorkerPool finisher{1, "rec-finish"};
 
   std::string PathOf(const std::string& id) const { return (fs::path(options.dir) / (id + ".mcap")).string(); }
 
@@ -113,9 +115,10 @@ struct RecordingService::Impl {
     const std::string id = sink->recorder().id();
     stopping[id] = sink;
     ++finishers;
-    std::thread([this, sink, id, why] {
+    finisher.Post([this, sink, id, why]() mutable {
       const Status status = sink->recorder().Stop();
       const RecorderStats stats = sink->recorder().stats();
+      sink.reset();  // before the counter falls: nothing of the recorder outlives Stop()
       PublishState(stats);
       if (!status.ok()) TTV_LOG(ERROR) << "recording " << id << ": " << status.ToString();
       TTV_LOG(INFO) << "recording " << id << " " << why << ": " << stats.bytes << " bytes, " << stats.messages
@@ -125,7 +128,7 @@ struct RecordingService::Impl {
       stopping.erase(id);
       --finishers;
       finished_changed.notify_all();
-    }).detach();
+    });
   }
 
   HttpResponse Start(const HttpRequest& request) {
@@ -292,6 +295,8 @@ void RecordingService::Stop() {
   std::unique_lock<std::mutex> lock(impl_->mutex);
   if (impl_->running) impl_->BeginStopLocked("finalised");
   impl_->finished_changed.wait(lock, [&] { return impl_->finishers == 0; });
+  lock.unlock();
+  impl_->finisher.Stop();
 }
 
 }  // namespace ttv

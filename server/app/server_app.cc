@@ -54,6 +54,7 @@ struct ServerApp::Impl {
   std::string token;
   bool token_generated = false;
   int64_t start_ns = NowRealtimeNs();
+  int64_t start_mono_ns = NowMonotonicNs();
 
   net::Hub hub;
   std::unique_ptr<net::Authenticator> auth;
@@ -78,7 +79,7 @@ struct ServerApp::Impl {
     config->AddRoutes(&router);
     status->AddRoutes(&router);
     router.Add("GET", "/healthz", [this](const HttpRequest&) {
-      return HttpResponse::Json(200, json{{"status", "ok"}, {"uptime_s", NanosToSeconds(NowRealtimeNs() - start_ns)}}.dump());
+      return HttpResponse::Json(200, json{{"status", "ok"}, {"uptime_s", NanosToSeconds(NowMonotonicNs() - start_mono_ns)}}.dump());
     });
     router.Add("GET", "/api/openapi.json", [](const HttpRequest&) {
       return HttpResponse::Json(200, OpenApiDocument(TTV_VERSION));

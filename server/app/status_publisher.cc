@@ -41,6 +41,7 @@ struct StatusPublisher::Impl {
   StatusSources sources;
   double interval_s = 1.0;
   int64_t start_ns = 0;
+  int64_t start_mono_ns = NowMonotonicNs();
 
   std::thread thread;
   std::mutex mutex;
@@ -54,7 +55,7 @@ struct StatusPublisher::Impl {
     const LiveStats stats = live->stats();
     const net::HubStats hub_stats = hub->stats();
     s.set_timestamp_ns(static_cast<uint64_t>(NowRealtimeNs()));
-    s.set_uptime_s(NanosToSeconds(NowRealtimeNs() - start_ns));
+    s.set_uptime_s(NanosToSeconds(NowMonotonicNs() - start_mono_ns));
     s.set_source(std::string(SourceTypeName(live->source().type())));
     for (const CameraHealth& h : live->source().Health()) {
       ttvision::v1::CameraStatus* c = s.add_cameras();
@@ -63,6 +64,7 @@ struct StatusPublisher::Impl {
       c->set_fps(h.fps);
       c->set_frames(h.frames);
       c->set_frames_dropped(h.frames_dropped);
+      c->set_frames_incomplete(h.frames_incomplete);
       c->set_latency_p50_s(stats.capture_latency.p50_s + stats.processing.p50_s);
       c->set_latency_p99_s(stats.capture_latency.p99_s + stats.processing.p99_s);
       c->set_last_timestamp_ns(h.last_timestamp_ns < 0 ? 0 : static_cast<uint64_t>(h.last_timestamp_ns));
@@ -125,6 +127,11 @@ struct StatusPublisher::Impl {
     s.set_frame_sets_dropped(stats.frame_sets_dropped);
     s.set_clients(hub_stats.clients);
     s.set_messages_dropped(hub_stats.messages_dropped);
+    const ClockSteps steps = HostClockSteps();
+    ttvision::v1::HostClockStatus* clock = s.mutable_host_clock();
+    clock->set_steps(steps.count);
+    clock->set_last_step_s(NanosToSeconds(steps.last_step_ns));
+    clock->set_last_step_time_ns(static_cast<uint64_t>(std::max<int64_t>(0, steps.last_step_at_ns)));
     net::NetCounters counters;
     if (sources.network && sources.network(&counters)) {
       ttvision::v1::NetworkStatus* n = s.mutable_network();

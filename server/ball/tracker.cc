@@ -557,6 +557,12 @@ void BallTracker::SampleSpin(const Track& track) {
       std::clamp(std::sqrt(spin_variance_.sum / spin_variance_.weight), std::min(lo, hi), hi);
 }
 
+void BallTracker::Restart() {
+  EndTrack();
+  candidate_ = Candidate();
+  clock_ = FrameClock(options_.clock);
+}
+
 void BallTracker::EndTrack() {
   if (track_) SampleSpin(*track_);
   track_.reset();

@@ -198,6 +198,9 @@ class BallTracker {
   std::optional<BallForecast> Forecast() const;
 
   bool has_track() const { return track_.has_value(); }
+  // Ends the track and forgets the candidate and the frame clock: the next observation starts
+  // afresh (time went back). What the session learnt (restitution, drag, spin prior) stays.
+  void Restart();
   // New forecast options (hitting plane, path horizon) for the next forecasts; the track stays.
   void SetForecastOptions(const ForecastOptions& forecast) { options_.forecast = forecast; }
   const BallTrackerOptions& options() const { return options_; }

@@ -940,6 +940,7 @@ cv::Mat* CameraWorker::PoolImage(int rows, int cols, int type) {
 
 bool CameraWorker::HandleBuffer(ArvBuffer* buffer, std::string* error) {
   uint64_t dropped = 0;
+  uint64_t incomplete = 0;  // of dropped: arrived but unusable
   const uint64_t id = arv_buffer_get_frame_id(buffer);
   if (last_frame_id_) {
     const uint64_t step = FrameIdStep(*last_frame_id_, id);
@@ -957,8 +958,10 @@ bool CameraWorker::HandleBuffer(ArvBuffer* buffer, std::string* error) {
   cv::Mat frame;
   int64_t timestamp = -1;
   if (status == ARV_BUFFER_STATUS_SUCCESS && image) {
+    // Arrivals, the camera clock's map and the frame-set assembly run on the monotonic clock;
+    // the sets become host timestamps when Read hands them over (core/time.h).
     const int64_t system = static_cast<int64_t>(arv_buffer_get_system_timestamp(buffer));
-    const int64_t arrival = system > 0 ? system : NowRealtimeNs();
+    const int64_t arrival = system > 0 ? MonotonicFromHostNs(system) : NowMonotonicNs();
     int64_t stamp = static_cast<int64_t>(arv_buffer_get_timestamp(buffer));
     if (stamp == 0) stamp = arrival;  // no camera clock: the arrival stands for it
     timestamp = clock_.Map(stamp, arrival, SecondsToNanos(exposure_s_));
@@ -982,6 +985,7 @@ bool CameraWorker::HandleBuffer(ArvBuffer* buffer, std::string* error) {
         size < stride * static_cast<size_t>(height - 1) +
                    static_cast<size_t>(width) * bytes_per_pixel) {
       ++dropped;
+      ++incomplete;
     } else {
       const bool color = rig_camera_.pixel_format == PixelFormat::kBgr8;
       cv::Mat* pooled = PoolImage(height, width, color ? CV_8UC3 : CV_8UC1);
@@ -993,6 +997,8 @@ bool CameraWorker::HandleBuffer(ArvBuffer* buffer, std::string* error) {
     }
   } else {
     ++dropped;
+    // Missing packets, a payload larger than the buffer, a timeout: the frame came, unusable.
+    if (status != ARV_BUFFER_STATUS_ABORTED && status != ARV_BUFFER_STATUS_CLEARED) ++incomplete;
     TTV_LOG(DEBUG) << "aravis: camera " << options_.name << ": frame " << id << " dropped (status "
                    << static_cast<int>(status) << ", payload type " << static_cast<int>(payload)
                    << ")";
@@ -1001,9 +1007,10 @@ bool CameraWorker::HandleBuffer(ArvBuffer* buffer, std::string* error) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     health_.frames_dropped += dropped;
+    health_.frames_incomplete += incomplete;
     if (!frame.empty()) {
       ++health_.frames;
-      health_.last_timestamp_ns = timestamp;
+      health_.last_timestamp_ns = HostFromMonotonicNs(timestamp);
       health_.state = CameraState::kStreaming;
       health_.message.clear();
       last_frame_mono_ns_ = now;
@@ -1225,7 +1232,7 @@ void AravisSource::PollLocked(int64_t now_ns) {
 void AravisSource::OnFrame(size_t rig_index, int64_t timestamp_ns, cv::Mat image) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    const int64_t now = NowRealtimeNs();
+    const int64_t now = NowMonotonicNs();
     AssemblerFrame frame;
     frame.timestamp_ns = timestamp_ns;
     frame.arrival_ns = now;
@@ -1243,7 +1250,7 @@ void AravisSource::OnLost(size_t rig_index) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     assembler_->Forget(static_cast<int>(rig_index));
-    PollLocked(NowRealtimeNs());
+    PollLocked(NowMonotonicNs());
   }
   ready_cv_.notify_all();
 }
@@ -1253,20 +1260,24 @@ FrameSource::Next AravisSource::Read(int64_t timeout_ns, SourceFrameSet* out) {
   const int64_t deadline = NowMonotonicNs() + timeout_ns;
   for (;;) {
     if (stopped_) return Next::kEnd;
-    PollLocked(NowRealtimeNs());
+    PollLocked(NowMonotonicNs());
     if (!ready_.empty()) {
       Ready& ready = ready_.front();
       out->frame = sequence_++;
       out->images = std::move(ready.set.images);
+      const int64_t offset_ns = HostOffsetNs();
       out->timestamps_ns = std::move(ready.set.timestamps_ns);
-      out->received_ns = ready.complete_ns;
+      for (int64_t& t : out->timestamps_ns) {
+        if (t >= 0) t += offset_ns;
+      }
+      out->received_ns = ready.complete_ns + offset_ns;
       ready_.pop_front();
       return Next::kFrameSet;
     }
     int64_t wait = deadline - NowMonotonicNs();
     if (wait <= 0) return Next::kTimeout;
     if (const std::optional<int64_t> due = assembler_->Deadline()) {
-      wait = std::min(wait, std::max<int64_t>(0, *due - NowRealtimeNs()) + 1);
+      wait = std::min(wait, std::max<int64_t>(0, *due - NowMonotonicNs()) + 1);
     }
     ready_cv_.wait_for(lock, std::chrono::nanoseconds(wait));
   }

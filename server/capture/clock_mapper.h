@@ -1,10 +1,12 @@
-// Maps a live camera's own timestamps onto the host's realtime clock and moves them to the end
-// of exposure (CONTRACTS.md "Time").
+// Maps a live camera's own timestamps onto a host clock and moves them to the end of exposure
+// (CONTRACTS.md "Time"). The Aravis source maps onto the host's monotonic clock, so that a step
+// of the realtime clock does not restart the estimate; its sets become timestamps on the
+// realtime clock when they are handed over (core/time.h).
 //
 // A camera stamps each frame on its own clock (GenICam: usually the start of exposure); the host
-// notes when the frame arrived (Aravis' system timestamp: host realtime when the frame's first
-// packet came in). Arrival is always later than the end of exposure, by the readout and the
-// transfer plus a positive jitter, so
+// notes when the frame arrived (Aravis' system timestamp, when the frame's first packet came in,
+// moved onto the monotonic clock). Arrival is always later than the end of exposure, by the
+// readout and the transfer plus a positive jitter, so
 //     offset = min over recent frames of (arrival - (camera_stamp + exposure))
 // tracks the clocks' offset plus the shortest latency, and a frame's end of exposure on the host
 // clock is camera_stamp + exposure + offset. The result is late by that shortest latency (for
@@ -15,7 +17,7 @@
 // offset closely. The clocks drift apart by tens of ppm, which a plain minimum would lag by drift
 // x window; so the drift is the least-squares slope of per-second minima over a long window
 // (30 s, once 5 s are in), and the estimate is the lowest line of that slope under the short
-// window's minima. A jump of either clock (a camera that rebooted, a host clock stepped)
+// window's minima. A jump of either clock (a camera that rebooted)
 // restarts the estimate.
 //
 // Pure and single-threaded: one mapper per camera, called from that camera's thread.

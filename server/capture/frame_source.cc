@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <map>
 #include <mutex>
 #include <thread>
 
@@ -90,6 +91,12 @@ Status FrameSource::ShowCalibrationScene(const CalibrationSceneRequest&) {
                 StrCat("the ", SourceTypeName(type()), " source has no calibration scenes (only the simulated rig)"));
 }
 
+Status FrameSource::SimulateOutage(const std::string&, double) {
+  return Status(StatusCode::kFailedPrecondition,
+                StrCat("outage drills exist only for the simulated rig; the source is ",
+                       SourceTypeName(type())));
+}
+
 Status FrameSource::SwitchScenario(const std::string&, int64_t) {
   return Status(StatusCode::kFailedPrecondition,
                 StrCat("scenarios exist only for the simulated rig; the source is ",
@@ -97,11 +104,6 @@ Status FrameSource::SwitchScenario(const std::string&, int64_t) {
 }
 
 namespace {
-
-void SleepUntilRealtime(int64_t t_ns) {
-  const int64_t wait_ns = t_ns - NowRealtimeNs();
-  if (wait_ns > 0) std::this_thread::sleep_for(std::chrono::nanoseconds(wait_ns));
-}
 
 // Per-camera counters shared by the file and simulator sources.
 class HealthBook {
@@ -121,11 +123,18 @@ class HealthBook {
     recent_.resize(health_.size());
   }
 
-  void Count(const std::vector<int64_t>& timestamps_ns, uint64_t skipped) {
+  // `dark`: per camera, in a simulated outage (no frame, none dropped: the camera is away).
+  void Count(const std::vector<int64_t>& timestamps_ns, uint64_t skipped,
+             const std::vector<std::string>& dark = {}) {
     const int64_t now = NowMonotonicNs();
     std::lock_guard<std::mutex> lock(mutex_);
     for (size_t i = 0; i < health_.size() && i < timestamps_ns.size(); ++i) {
       CameraHealth& h = health_[i];
+      if (i < dark.size() && !dark[i].empty()) {
+        h.state = CameraState::kDisconnected;
+        h.message = dark[i];
+        continue;
+      }
       h.frames_dropped += skipped;
       if (timestamps_ns[i] < 0) {
         ++h.frames_dropped;
@@ -133,6 +142,7 @@ class HealthBook {
       }
       ++h.frames;
       h.state = CameraState::kStreaming;
+      h.message.clear();
       h.last_timestamp_ns = timestamps_ns[i];
       std::vector<int64_t>& r = recent_[i];
       r.push_back(now);
@@ -177,25 +187,32 @@ class SimSource final : public FrameSource {
 
   Next Read(int64_t timeout_ns, SourceFrameSet* out) override {
     if (stopped_) return Next::kEnd;
-    const int64_t deadline_ns = NowRealtimeNs() + timeout_ns;
+    // The schedule runs on the monotonic clock (core/time.h); the set's times become
+    // timestamps when it is handed over.
+    const int64_t deadline_ns = NowMonotonicNs() + timeout_ns;
     // Rendered just in time, as late as the recent renders allow: a real camera's exposure and
     // readout cost the host nothing, so rendering must not share the cores with the pipeline's
     // processing of the set just handed over (its messages waited up to a render's duration).
     const int64_t lead_ns = render_ns_ + render_ns_ / 2 + kRenderSlackNs;
-    SleepUntilRealtime(std::min(live_->NextReadyNs() - lead_ns, deadline_ns));
-    const uint64_t skipped = live_->CatchUp(NowRealtimeNs());
+    SleepUntilMonotonicNs(std::min(live_->NextReadyNs() - lead_ns, deadline_ns));
+    const uint64_t skipped = live_->CatchUp(NowMonotonicNs());
     const int64_t render_start_ns = NowMonotonicNs();
     sim::FrameSet set = live_->Next();
     const int64_t took_ns = NowMonotonicNs() - render_start_ns;
     render_ns_ = std::max(took_ns, render_ns_ - render_ns_ / 32);  // a maximum that decays
     const int64_t ready_ns = *std::max_element(set.timestamps_ns.begin(), set.timestamps_ns.end());
-    SleepUntilRealtime(std::min(ready_ns, deadline_ns));
+    SleepUntilMonotonicNs(std::min(ready_ns, deadline_ns));
+    const int64_t offset_ns = HostOffsetNs();
+    for (int64_t& t : set.timestamps_ns) {
+      if (t >= 0) t += offset_ns;
+    }
     const Rig now_rig = live_->rig();
     if (now_rig.cameras.size() != rig_cameras_) {
       rig_cameras_ = now_rig.cameras.size();
       health_.Reset(now_rig);
     }
-    health_.Count(set.timestamps_ns, skipped);
+    const std::vector<std::string> dark = TakeOutages(now_rig, &set);
+    health_.Count(set.timestamps_ns, skipped, dark);
     out->frame = frame_++;
     out->images = std::move(set.images);
     out->timestamps_ns = std::move(set.timestamps_ns);
@@ -246,9 +263,46 @@ class SimSource final : public FrameSource {
     return live_->SwitchScenario(o);
   }
 
+  Status SimulateOutage(const std::string& camera, double seconds) override {
+    const Rig rig = live_->rig();
+    if (std::none_of(rig.cameras.begin(), rig.cameras.end(),
+                     [&](const RigCamera& c) { return c.model.name == camera; })) {
+      return Status::NotFound(StrCat("the simulated rig has no camera ", camera));
+    }
+    if (!(seconds > 0.0 && seconds <= kMaxOutageS)) {
+      return Status::BadField("seconds", StrCat("must be > 0 and <= ", kMaxOutageS, ", got ", seconds));
+    }
+    std::lock_guard<std::mutex> lock(outage_mutex_);
+    outages_[camera] = NowMonotonicNs() + SecondsToNanos(seconds);
+    return Status::Ok();
+  }
+
   void Stop() override { stopped_ = true; }
 
  private:
+  static constexpr double kMaxOutageS = 600.0;
+  // Removes the images of cameras in an outage from `set`; per rig camera, why (empty: none).
+  std::vector<std::string> TakeOutages(const Rig& rig, sim::FrameSet* set) {
+    std::vector<std::string> dark;
+    std::lock_guard<std::mutex> lock(outage_mutex_);
+    if (outages_.empty()) return dark;
+    const int64_t now = NowMonotonicNs();
+    dark.resize(rig.cameras.size());
+    for (size_t i = 0; i < rig.cameras.size() && i < set->timestamps_ns.size(); ++i) {
+      const auto it = outages_.find(rig.cameras[i].model.name);
+      if (it == outages_.end()) continue;
+      if (now >= it->second) {
+        outages_.erase(it);
+        continue;
+      }
+      set->timestamps_ns[i] = -1;
+      if (i < set->images.size()) set->images[i] = cv::Mat();
+      dark[i] = StrCat("simulated outage (POST /api/sim/outage): no frames for another ",
+                       (it->second - now) / 1'000'000, " ms");
+    }
+    return dark;
+  }
+
   SimSource(const SourceOptions& options, std::unique_ptr<sim::LiveSimulator> live)
       : options_(options), live_(std::move(live)), health_(live_->rig()) {
     rig_cameras_ = live_->rig().cameras.size();
@@ -277,6 +331,8 @@ class SimSource final : public FrameSource {
   static constexpr int64_t kRenderSlackNs = 1'000'000;
   int64_t render_ns_ = 0;
   std::atomic<bool> stopped_{false};
+  std::mutex outage_mutex_;
+  std::map<std::string, int64_t> outages_;  // camera -> end of its outage, monotonic
 };
 
 // A dataset folder (datasets, videos and image folders alike: frames.csv is optional for the
@@ -317,8 +373,14 @@ class DatasetSource final : public FrameSource {
       if (t >= 0) t += shift;
     }
     if (options_.realtime) {
+      // Paced on the monotonic clock (the shift maps the recording onto it), stamped on the
+      // host clock when handed over (core/time.h).
       const int64_t ready_ns = *std::max_element(out->timestamps_ns.begin(), out->timestamps_ns.end());
-      SleepUntilRealtime(std::min(ready_ns, NowRealtimeNs() + timeout_ns));
+      SleepUntilMonotonicNs(std::min(ready_ns, NowMonotonicNs() + timeout_ns));
+      const int64_t offset_ns = HostOffsetNs();
+      for (int64_t& t : out->timestamps_ns) {
+        if (t >= 0) t += offset_ns;
+      }
     }
     health_.Count(out->timestamps_ns, 0);
     out->frame = frame_++;
@@ -342,7 +404,7 @@ class DatasetSource final : public FrameSource {
     }
     const double fps = dataset_.rig().frame_rate > 0 ? dataset_.rig().frame_rate : 150.0;
     span_ns_ = std::max<int64_t>(last - first, 0) + SecondsToNanos(1.0 / fps);
-    host_shift_ns_ = NowRealtimeNs() + SecondsToNanos(0.05) - first;
+    host_shift_ns_ = NowMonotonicNs() + SecondsToNanos(0.05) - first;  // onto the monotonic clock
   }
 
   SourceOptions options_;

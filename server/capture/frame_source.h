@@ -76,6 +76,7 @@ struct CameraHealth {
   double fps = 0.0;                // over the last second
   uint64_t frames = 0;             // received since start
   uint64_t frames_dropped = 0;     // lost by the camera or the transport
+  uint64_t frames_incomplete = 0;  // of those: arrived but unusable (missing packets, cut short)
   int64_t last_timestamp_ns = -1;  // end of exposure of the newest frame
   std::string message;             // detail for stalled, disconnected, error
   double exposure_s = 0.0;
@@ -142,6 +143,9 @@ class FrameSource {
   // The simulated rig only: show the calibration board scene of a session's step (typed
   // options, no scenario file), the same way.
   virtual Status ShowCalibrationScene(const CalibrationSceneRequest& request);
+  // A fault drill (the simulated rig only; others: kFailedPrecondition): camera `camera` delivers
+  // no frames for `seconds` from now, shows DISCONNECTED after the usual delay, then streams again.
+  virtual Status SimulateOutage(const std::string& camera, double seconds);
   // Stops capture threads; Read returns kEnd afterwards. Called by the destructor too.
   virtual void Stop() {}
 };

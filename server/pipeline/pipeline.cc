@@ -149,6 +149,15 @@ class PipelineImpl final : public Pipeline {
                                       " does not match the rig"));
       }
     }
+    std::optional<ball::BallTrackState> ended_ball;
+    std::optional<racket::RacketTrackState> ended_racket;
+    const int64_t newest_ns = *std::max_element(input.timestamps_ns.begin(), input.timestamps_ns.end());
+    if (newest_ns >= 0) {
+      if (newest_ns < newest_ns_ - kTimeBackwardsNs) {
+        RestartTimeline(newest_ns_ - newest_ns, &ended_ball, &ended_racket);
+      }
+      newest_ns_ = newest_ns;
+    }
     PipelineResult result;
     result.frame = input.frame;
     // Per camera: the track's prediction at its own instant is the hint.
@@ -261,10 +270,37 @@ class PipelineImpl final : public Pipeline {
     if (result.ball && result.ball->track_id != 0) result.forecast = tracker_->Forecast();
     if (strokes_) ClassifyStroke(input.frame, &result);
     NoteEndedTracks(&result);
+    if (ended_ball) result.ball_ended = ended_ball;
+    if (ended_racket) result.racket_ended = ended_racket;
     return result;
   }
 
  private:
+  // Time went back (the host's realtime clock was stepped back: core/time.h): the tracks, the
+  // swing under way and the bounce finders' histories end here, and what follows starts afresh.
+  // What was learnt (backgrounds, appearance, the table's restitution) is kept. A step ahead
+  // needs nothing: it looks like a pause, after which tracks end by their own gap limits.
+  void RestartTimeline(int64_t back_ns,
+                       std::optional<ball::BallTrackState>* ball,
+                       std::optional<racket::RacketTrackState>* racket) {
+    TTV_LOG(WARNING) << "frame timestamps went back by " << NanosToSeconds(back_ns)
+                     << " s (the host clock was stepped?): the tracks restart";
+    *ball = last_ball_;
+    *racket = last_racket_;
+    last_ball_.reset();
+    last_racket_.reset();
+    tracker_->Restart();
+    racket_tracker_->Reset();
+    if (strokes_) strokes_->Restart();
+    for (size_t i = 0; i < monocular_.size(); ++i) {
+      if (monocular_[i]) {
+        monocular_[i] = std::make_unique<ball::MonocularBounceFinder>(
+            rig_.cameras[i].model, options_.monocular, options_.tracker.model.aero, rig_.frame_rate);
+      }
+    }
+    for (auto& seen : seen_) seen.clear();
+  }
+
   // A track whose id is not this frame's any more has ended: its last state is repeated once,
   // marked ended, so that a client knows that no more messages of it will come.
   void NoteEndedTracks(PipelineResult* result) {
@@ -492,6 +528,10 @@ class PipelineImpl final : public Pipeline {
   std::vector<std::deque<std::pair<uint64_t, int64_t>>> seen_;
   std::unique_ptr<ball::BallTracker> tracker_;
   std::vector<std::pair<double, double>> racket_distances_;  // per camera: near_m, far_m
+  // Time may go back this far between frame sets (cameras' stamps jitter) before the pipeline
+  // takes it for a step of the host clock.
+  static constexpr int64_t kTimeBackwardsNs = 50'000'000;
+  int64_t newest_ns_ = -1;                                     // of the previous frame set
   std::optional<ball::BallTrackState> last_ball_;             // of a live track (id != 0)
   std::optional<racket::RacketTrackState> last_racket_;
   std::vector<std::unique_ptr<racket::RacketDetector>> racket_detectors_;

@@ -15,7 +15,7 @@ Result<std::unique_ptr<LiveSimulator>> LiveSimulator::Create(const SimulatorOpti
   }
   std::unique_ptr<LiveSimulator> live(new LiveSimulator());
   live->current_ = std::move(simulator).value();
-  live->epoch_ns_ = NowRealtimeNs();
+  live->epoch_ns_ = NowMonotonicNs();
   LiveSimulator* p = live.get();
   live->builder_ = std::thread([p] { p->BuildLoop(); });
   return live;
@@ -67,7 +67,7 @@ FrameSet LiveSimulator::Next() {
     if (pending_) {
       current_ = std::move(pending_);
       frame_ = 0;
-      epoch_ns_ = NowRealtimeNs();
+      epoch_ns_ = NowMonotonicNs();
     }
     if (frame_ >= current_->num_frames()) {  // loop the scenario
       frame_ = 0;
@@ -88,7 +88,7 @@ FrameSet LiveSimulator::Next() {
 
 int64_t LiveSimulator::NextReadyNs() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  if (pending_) return NowRealtimeNs();
+  if (pending_) return NowMonotonicNs();
   uint64_t frame = frame_;
   int64_t epoch_ns = epoch_ns_;
   if (frame >= current_->num_frames()) {
@@ -101,7 +101,7 @@ int64_t LiveSimulator::NextReadyNs() const {
       newest = std::max(newest, epoch_ns + SecondsToNanos(*t));
     }
   }
-  return newest >= 0 ? newest : NowRealtimeNs();
+  return newest >= 0 ? newest : NowMonotonicNs();
 }
 
 uint64_t LiveSimulator::CatchUp(int64_t now_ns) {

@@ -1,5 +1,5 @@
 // The simulated rig as a live source: frame sets on demand, in order, looping the scenario, at
-// the host's realtime clock; the scenario can be switched while it runs (the new one is built
+// the host's monotonic clock; the scenario can be switched while it runs (the new one is built
 // off the caller's path and takes over at the next frame set).
 #pragma once
 
@@ -19,10 +19,12 @@ class LiveSimulator {
   static Result<std::unique_ptr<LiveSimulator>> Create(const SimulatorOptions& options);
   ~LiveSimulator();
 
-  // The next frame set; timestamps are on the host's realtime clock (scene time mapped onto
-  // the instant the live source started, plus the loops played so far).
+  // The next frame set; its times are instants of the host's monotonic clock (scene time mapped
+  // onto the instant the live source started, plus the loops played so far): the source turns
+  // them into timestamps when it hands the set over (core/time.h), so a step of the realtime
+  // clock never stalls or skips the schedule.
   FrameSet Next();
-  // The newest end of exposure (host realtime) of the set Next() would render now; now when a
+  // The newest end of exposure (host monotonic) of the set Next() would render now; now when a
   // switched scenario is waiting to play.
   int64_t NextReadyNs() const;
   // Skips the frame sets whose end of exposure is already more than one period before now_ns
@@ -58,7 +60,7 @@ class LiveSimulator {
   std::thread builder_;
   uint64_t frame_ = 0;        // within the current scenario
   uint64_t published_ = 0;    // frame sets handed out since start
-  int64_t epoch_ns_ = 0;      // realtime instant of scene time 0 of the current loop
+  int64_t epoch_ns_ = 0;      // monotonic instant of scene time 0 of the current loop
 };
 
 }  // namespace ttv::sim

@@ -30,13 +30,13 @@ TEST(LiveSimulator, StreamsInOrderLoopsAndSwitchesScenarioWhileRunning) {
   Result<std::unique_ptr<LiveSimulator>> live =
       LiveSimulator::Create(Small(ScenarioType::kBallFlights, 0.1));
   ASSERT_TRUE(live.ok()) << live.status().ToString();
-  const int64_t now = NowRealtimeNs();
+  const int64_t now = NowMonotonicNs();
   int64_t previous = 0;
   for (int i = 0; i < 30; ++i) {  // longer than the scenario: it loops
     const FrameSet set = (*live)->Next();
     ASSERT_EQ(set.images.size(), 4u);
     EXPECT_GT(set.timestamps_ns[0], previous);  // cam0's clock only moves forward
-    EXPECT_LT(std::abs(set.timestamps_ns[0] - now), 5 * kNanosPerSecond);  // host clock
+    EXPECT_LT(std::abs(set.timestamps_ns[0] - now), 5 * kNanosPerSecond);  // host monotonic clock
     previous = set.timestamps_ns[0];
   }
   EXPECT_FALSE((*live)->SwitchScenario(Small(ScenarioType::kRally, -1.0)).ok());

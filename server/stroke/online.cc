@@ -349,6 +349,12 @@ std::optional<StrokeEvent> StrokeClassifier::Update(uint64_t frame,
   return Classify(frame, now_ns, *peak, poses, *window, StrokeTrigger::kPeakSpeed, p);
 }
 
+void StrokeClassifier::Restart() {
+  swings_ = SwingSegmenter(options_.swing);
+  last_event_ns_.reset();
+  last_ball_track_.reset();
+}
+
 Status StrokeClassifier::SetThresholds(double gate_threshold, double min_interval_s,
                                        double ball_contact_distance_m) {
   StrokeClassifierOptions o = options_;

@@ -177,6 +177,8 @@ class StrokeClassifier {
   // New thresholds (gate, minimum interval, ball contact distance) from the next frame on; the
   // pose history and the swing under way are kept. The window and swing options stay.
   Status SetThresholds(double gate_threshold, double min_interval_s, double ball_contact_distance_m);
+  // Forgets the pose history, the swing under way and the last event (time went back).
+  void Restart();
 
  private:
   StrokeClassifier(const StrokeClassifierOptions& options, Mlp model, Mlp gate);

@@ -41,7 +41,7 @@ class AravisServeTest(unittest.TestCase):
     def start_camera(self, name, address):
         p = subprocess.Popen([ARGS.fake_camera, "--address", address, "--serial", "TTV-" + name, "--camera", name,
                               "--size", SIZE, "--fps", str(FPS), "--pixel-format", self.FORMAT],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         line = p.stdout.readline()
         self.assertIn("ready", line, p.stderr.read() if p.poll() is not None else line)
         return p
@@ -57,6 +57,13 @@ class AravisServeTest(unittest.TestCase):
                   "  recordings_dir: @DIR@/recordings\nsource:\n  type: aravis\n  rig: %s\n  cameras:\n%s\n%s"
                   % (rig, lines, self.EXTRA_CONFIG))
         self.server = ServerProcess(ARGS.binary, config)
+
+    def fault(self, name, line):
+        """A fault for camera `name` (fake_gige_camera's stdin commands); waits for its ack."""
+        p = self.cameras[name]
+        p.stdin.write(line + "\n")
+        p.stdin.flush()
+        self.assertEqual(p.stdout.readline().strip(), "ok " + line)
 
     def tearDown(self):
         code = self.server.stop()
@@ -131,6 +138,55 @@ class AravisServeTest(unittest.TestCase):
         self.cameras["cam1"] = self.start_camera("cam1", "127.0.0.22")
         body, took = self.wait_for(lambda b: self.states(b)["cam1"] == "CAMERA_STATE_STREAMING", 20, "cam1 reconnected")
         print("cam1 reconnected after %.1f s" % took, file=sys.stderr)
+
+
+    def test_damaged_and_wrong_sized_frames_are_counted_and_survived(self):
+        """Aravis' own packet loss on cam2 (frames arrive with missing packets), then cam3
+        streaming images of the wrong size: status says which camera and what, the others stream
+        on, the pipeline keeps processing, and both cameras recover when the fault ends."""
+        if self.FORMAT != "BayerRG8":
+            self.skipTest("the Bayer rig's test")
+        self.wait_for(lambda b: set(self.states(b).values()) == {"CAMERA_STATE_STREAMING"}, 20,
+                      "four cameras streaming")
+        cams = lambda b: {c["name"]: c for c in b["cameras"]}
+        start = cams(self.status())
+        # Packet loss. A frame whose packets were lost (the server asks for no resends of a
+        # frame it has moved past) comes incomplete and is dropped, counted as such.
+        self.fault("cam2", "loss 0.02")
+        body, took = self.wait_for(
+            lambda b: int(cams(b)["cam2"].get("framesIncomplete", 0)) > int(start["cam2"].get("framesIncomplete", 0)) + 5,
+            15, "cam2's damaged frames counted")
+        before = int(body["frameSetsProcessed"])
+        time.sleep(1.0)
+        body = self.status()
+        c = cams(body)
+        print("loss 2 %% on cam2 for %.1f s: cam2 %s incomplete of %s dropped, state %s; cam0 %s incomplete"
+              % (took + 1, c["cam2"].get("framesIncomplete"), c["cam2"].get("framesDropped"), c["cam2"]["state"],
+                 c["cam0"].get("framesIncomplete", 0)), file=sys.stderr)
+        self.assertGreater(int(body["frameSetsProcessed"]), before + FPS // 2)
+        self.assertEqual(int(c["cam0"].get("framesIncomplete", 0)), int(start["cam0"].get("framesIncomplete", 0)))
+        self.assertEqual(self.states(body)["cam0"], "CAMERA_STATE_STREAMING")
+        self.fault("cam2", "restore")
+        settled = int(cams(self.status())["cam2"].get("framesIncomplete", 0))
+        body, _ = self.wait_for(lambda b: cams(b)["cam2"]["fps"] > 0.8 * FPS, 10, "cam2 back at its rate")
+        time.sleep(1.0)
+        self.assertLessEqual(int(cams(self.status())["cam2"].get("framesIncomplete", 0)), settled + 2)
+
+        # The wrong size: cam3 goes to ERROR naming the sizes; the server's reconnect sets the
+        # camera's region again, which ends the fault, and cam3 streams again.
+        self.fault("cam3", "size 256x256")
+        body, took = self.wait_for(lambda b: self.states(b)["cam3"] == "CAMERA_STATE_ERROR", 10, "cam3 in error")
+        message = cams(body)["cam3"]["message"]
+        print("cam3 at 256x256: %s after %.1f s: %r" % (self.states(body)["cam3"], took, message), file=sys.stderr)
+        self.assertIn("256x256", message)
+        self.assertIn("320x256", message)
+        before = int(body["frameSetsProcessed"])
+        time.sleep(1.0)
+        body = self.status()
+        self.assertGreater(int(body["frameSetsProcessed"]), before + FPS // 2)
+        self.assertEqual(self.states(body)["cam0"], "CAMERA_STATE_STREAMING")
+        body, took = self.wait_for(lambda b: self.states(b)["cam3"] == "CAMERA_STATE_STREAMING", 20, "cam3 recovered")
+        print("cam3 streaming again after %.1f s" % took, file=sys.stderr)
 
 
 class AravisMono8ServeTest(AravisServeTest):
