@@ -18,6 +18,7 @@ with 0 and no crash in its stderr.
 import argparse
 import json
 import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -38,6 +39,14 @@ GAP_LIMIT_S = 1.0
 def get_json(url, timeout=10):
     with urllib.request.urlopen(url, timeout=timeout) as r:
         return json.load(r)
+
+
+def rest(base, method, path, body=None):
+    request = urllib.request.Request(base + path, data=None if body is None else json.dumps(body).encode(), method=method)
+    request.add_header("Authorization", "Bearer test-token")
+    request.add_header("Content-Type", "application/json")
+    with urllib.request.urlopen(request, timeout=60) as r:
+        return r.status, json.load(r)
 
 
 def set_offset(path, seconds):
@@ -85,6 +94,9 @@ def main():
                     health_failures.append(str(error))
                 time.sleep(0.25)
 
+        # A recording across both steps: it must keep every frame set processed meanwhile.
+        _, started = rest(server.base, "POST", "/api/recordings", {})
+        processed_at_start = int(get_json(server.base + "/api/status")["frameSetsProcessed"])
         phase(PHASE_S)
         t_ahead = time.monotonic()
         set_offset(offset_file, STEP_S)
@@ -94,6 +106,19 @@ def main():
         set_offset(offset_file, 0)
         phase(PHASE_S)
         status_back = get_json(server.base + "/api/status")
+        processed_at_stop = int(status_back["frameSetsProcessed"])
+        rest(server.base, "POST", "/api/recordings/%s/stop" % started["id"])
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            listing = get_json(server.base + "/api/recordings")
+            entry = next((r for r in listing["recordings"] if r["id"] == started["id"]), {})
+            if entry.get("state") not in ("RECORDING_STATE_RECORDING", "RECORDING_STATE_STOPPING"):
+                break
+            time.sleep(0.3)
+        path = os.path.join(server.dir, "recordings", started["id"] + ".mcap")
+        read = subprocess.run(["node", os.path.join(HERE, "..", "mcap", "read_mcap.mjs"), path],
+                              capture_output=True, text=True, timeout=300)
+        recorded = json.loads(read.stdout) if read.returncode == 0 else None
         robot.stop()
     finally:
         code = server.stop()
@@ -144,6 +169,10 @@ def main():
         "measured_balls_after_each_step": tracked_after,
         "track_stamps_going_back": went_back[:10],
         "health_failures": health_failures[:5],
+        "recording": {"state": entry.get("state"), "read_by_mcap_core": recorded is not None,
+                      "error": read.stderr.strip()[-300:],
+                      "frame_sets": (recorded or {}).get("topics", {}).get("/frame_sets", {}).get("count", 0),
+                      "frame_sets_processed_meanwhile": processed_at_stop - processed_at_start},
         "exit_code": code,
     }
     print(json.dumps(figures, indent=1))
@@ -167,6 +196,10 @@ def main():
         check(abs(back - before) < 0.2, "timestamps did not come back by 2 s: %.3f -> %.3f" % (before, back))
     check(not went_back, "tracks whose timestamps went back: %s" % went_back[:5])
     check(all(n > 20 for n in tracked_after), "balls not tracked again after a step: %s" % tracked_after)
+    r = figures["recording"]
+    check(r["state"] == "RECORDING_STATE_STOPPED" and r["read_by_mcap_core"], "the recording across the steps: %s" % r)
+    # Started a little after the first count and stopped a little after the last: about equal.
+    check(r["frame_sets"] >= 0.95 * r["frame_sets_processed_meanwhile"], "the recording lost frame sets: %s" % r)
     check(code == 0, "exit code %s" % code)
     crashes = crash_lines(server)
     check(not crashes, "crash lines in stderr: %s" % crashes[:5])
