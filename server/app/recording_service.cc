@@ -95,6 +95,7 @@ struct RecordingService::Impl {
   std::map<std::string, RecorderStats> finished;         // this run's, final
   std::map<std::string, std::pair<fs::file_time_type, RecorderStats>> on_disk;  // read from files
   int finishers = 0;  // files being closed on `finisher` (Stop waits for them)
+  bool stopped = false;  // Stop() was called: no recording starts any more
   WorkerPool finisher{1, "rec-finish"};
 
   std::string PathOf(const std::string& id) const { return (fs::path(options.dir) / (id + ".mcap")).string(); }
@@ -140,6 +141,7 @@ struct RecordingService::Impl {
       if (rig.Find(name) == nullptr) return HttpResponse::Error(400, "invalid_argument", "cameras: no camera " + name);
     }
     std::lock_guard<std::mutex> lock(mutex);
+    if (stopped) return HttpResponse::Error(503, "unavailable", "the server is shutting down");
     if (running) {
       return HttpResponse::Error(409, "recording_running",
                                  "recording " + running->recorder().id() + " is running: stop it first");
@@ -293,6 +295,7 @@ bool RecordingService::running(double* write_rate_bps) const {
 
 void RecordingService::Stop() {
   std::unique_lock<std::mutex> lock(impl_->mutex);
+  impl_->stopped = true;
   if (impl_->running) impl_->BeginStopLocked("finalised");
   impl_->finished_changed.wait(lock, [&] { return impl_->finishers == 0; });
   lock.unlock();

@@ -45,6 +45,7 @@ constexpr int64_t kErrorRetryNs = 5000 * kMs;   // a camera that rejected a sett
 constexpr int64_t kProbeTimeoutNs = 200 * kMs;  // GVCP discovery answer
 constexpr int64_t kControlWaitNs = 3000 * kMs;  // SetControl waits this long for the camera
 constexpr size_t kImagePool = 8;                // per camera, recycled once the reader let go
+constexpr int64_t kMaxArrivalAgeNs = 500 * 1'000'000;  // a frame's first packet, at most this long ago
 constexpr size_t kMaxReadySets = 4;             // frame sets waiting for Read; older are dropped
 
 // Aravis' device list and its interface objects are process-wide and not thread-safe: device
@@ -961,7 +962,11 @@ bool CameraWorker::HandleBuffer(ArvBuffer* buffer, std::string* error) {
     // Arrivals, the camera clock's map and the frame-set assembly run on the monotonic clock;
     // the sets become host timestamps when Read hands them over (core/time.h).
     const int64_t system = static_cast<int64_t>(arv_buffer_get_system_timestamp(buffer));
-    const int64_t arrival = system > 0 ? MonotonicFromHostNs(system) : NowMonotonicNs();
+    // (A step of the realtime clock between the first packet and now would move a converted
+    // arrival by the step: one that is not shortly before now is replaced by now.)
+    const int64_t now_mono = NowMonotonicNs();
+    int64_t arrival = system > 0 ? MonotonicFromHostNs(system) : now_mono;
+    if (arrival > now_mono || arrival < now_mono - kMaxArrivalAgeNs) arrival = now_mono;
     int64_t stamp = static_cast<int64_t>(arv_buffer_get_timestamp(buffer));
     if (stamp == 0) stamp = arrival;  // no camera clock: the arrival stands for it
     timestamp = clock_.Map(stamp, arrival, SecondsToNanos(exposure_s_));
@@ -977,6 +982,9 @@ bool CameraWorker::HandleBuffer(ArvBuffer* buffer, std::string* error) {
     const size_t stride =
         static_cast<size_t>(width) * bytes_per_pixel + static_cast<size_t>(std::max(0, x_padding));
     if (width != rig_camera_.model.image_width || height != rig_camera_.model.image_height) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++health_.frames_dropped;
+      ++health_.frames_incomplete;
       *error = StrCat("delivers ", width, "x", height, " images, rig.yaml calibrates it at ",
                       rig_camera_.model.image_width, "x", rig_camera_.model.image_height);
       return false;

@@ -83,7 +83,9 @@ class ReplaySource final : public FrameSource {
     if (stopped_ || failed_) return Next::kEnd;
     if (!next_ && !Prepare()) return Next::kEnd;
     if (options_.realtime) {
-      const int64_t now = NowRealtimeNs();
+      // Paced on the monotonic clock (the shift maps the recording onto it), stamped on the
+      // host clock when handed over (core/time.h).
+      const int64_t now = NowMonotonicNs();
       if (handed_ == 0 || now - next_->received_ns > kMaxLagNs) {
         // The first set, or a reader far behind: pace from now on.
         const int64_t delta = now - next_->received_ns;
@@ -100,6 +102,7 @@ class ReplaySource final : public FrameSource {
     }
     *out = std::move(*next_);
     next_.reset();
+    if (options_.realtime) Shift(*out, HostOffsetNs());
     ++handed_;
     Count(*out);
     return Next::kFrameSet;

@@ -1,6 +1,5 @@
 #include "core/time.h"
 
-#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <ctime>
@@ -16,10 +15,34 @@ int64_t ClockNs(clockid_t clock) {
   return static_cast<int64_t>(ts.tv_sec) * kNanosPerSecond + ts.tv_nsec;
 }
 
+constexpr int64_t kOffsetChangeNs = 1'000'000;  // 1 ms
+
+// The offset read between two monotonic reads close together (a thread descheduled between the
+// reads would see a false step), under one lock, so that reads are compared in order.
+int64_t ReadOffsetNs(int64_t* monotonic_ns) {
+  int64_t best_gap = -1, offset = 0, mono = 0;
+  for (int attempt = 0; attempt < 4; ++attempt) {
+    const int64_t m1 = ClockNs(CLOCK_MONOTONIC);
+    const int64_t real = ClockNs(CLOCK_REALTIME);
+    const int64_t m2 = ClockNs(CLOCK_MONOTONIC);
+    if (best_gap < 0 || m2 - m1 < best_gap) {
+      best_gap = m2 - m1;
+      mono = m1 + (m2 - m1) / 2;
+      offset = real - mono;
+    }
+    if (best_gap < 100'000) break;  // 0.1 ms
+  }
+  *monotonic_ns = mono;
+  return offset;
+}
+
 struct StepBook {
-  std::atomic<int64_t> offset_ns{0};
-  std::atomic<bool> known{false};
-  std::mutex mutex;  // guards steps
+  StepBook() {
+    int64_t mono = 0;
+    offset_ns = ReadOffsetNs(&mono);
+  }
+  std::mutex mutex;
+  int64_t offset_ns = 0;  // the last read
   ClockSteps steps;
 };
 
@@ -34,19 +57,22 @@ int64_t NowRealtimeNs() { return ClockNs(CLOCK_REALTIME); }
 int64_t NowMonotonicNs() { return ClockNs(CLOCK_MONOTONIC); }
 
 int64_t HostOffsetNs() {
-  const int64_t mono = ClockNs(CLOCK_MONOTONIC);
-  const int64_t offset = ClockNs(CLOCK_REALTIME) - mono;
   StepBook& book = Book();
-  const int64_t last = book.offset_ns.exchange(offset, std::memory_order_relaxed);
-  if (!book.known.exchange(true, std::memory_order_relaxed)) return offset;
-  const int64_t step = offset - last;
-  if (std::llabs(step) > kClockStepNs) {
-    std::lock_guard<std::mutex> lock(book.mutex);
-    ++book.steps.count;
-    book.steps.last_step_ns = step;
-    book.steps.last_step_at_ns = mono + offset;
+  std::lock_guard<std::mutex> lock(book.mutex);
+  int64_t mono = 0;
+  const int64_t offset = ReadOffsetNs(&mono);
+  const int64_t change = offset - book.offset_ns;
+  // The two clocks run at one rate (NTP slews both), so the offset is held until it moved by
+  // more than the reads' noise: intervals between timestamps stay exact.
+  if (std::llabs(change) > kOffsetChangeNs) {
+    book.offset_ns = offset;
+    if (std::llabs(change) > kClockStepNs) {
+      ++book.steps.count;
+      book.steps.last_step_ns = change;
+      book.steps.last_step_at_ns = mono + offset;
+    }
   }
-  return offset;
+  return book.offset_ns;
 }
 
 void SleepUntilMonotonicNs(int64_t monotonic_ns) {

@@ -281,8 +281,10 @@ struct LivePipeline::Impl {
       if (result->racket_shape) racket_shape = result->racket_shape;
       AddSync(set.timestamps_ns);
       ++processed;
-      latency.Add(NanosToSeconds(publish_ns - newest_ns));
-      capture_latency.Add(capture_s);
+      if (newest_ns >= 0) {  // (a set with every camera dark has no instant)
+        latency.Add(NanosToSeconds(publish_ns - newest_ns));
+        capture_latency.Add(capture_s);
+      }
       processing.Add(NanosToSeconds(end_mono - start_mono));
       recent.push_back(end_mono);
       while (!recent.empty() && recent.front() < end_mono - kNanosPerSecond) recent.pop_front();
@@ -323,7 +325,8 @@ struct LivePipeline::Impl {
     for (size_t i = 0; i < set.images.size(); ++i) {
       const cv::Mat& image = set.images[i];
       const int64_t t = set.timestamps_ns[i];
-      if (image.empty() || t < 0 || t - (*last_ns)[i] < period_ns) continue;
+      // (t before the last: the host clock was stepped back; a preview goes out at once.)
+      if (image.empty() || t < 0 || (t >= (*last_ns)[i] && t - (*last_ns)[i] < period_ns)) continue;
       (*last_ns)[i] = t;
       std::string jpeg;
       int w = 0, h = 0;

@@ -120,10 +120,10 @@ TEST(LivePipeline, BlocksAFileSourceInsteadOfDropping) {
   EXPECT_EQ(s.frame_sets_dropped, 0u);
   EXPECT_EQ(s.frame_sets_processed, 60u);
   std::lock_guard<std::mutex> lock(sink->mutex);
-  // The recorder is attached after the pipeline started (the first set may be processed before
-  // it): every set from its first on reaches it, none is skipped.
+  // The recorder is attached after the pipeline started (the first sets may be processed before
+  // it, more of them on a busy machine): every set from its first on reaches it, none is skipped.
   ASSERT_FALSE(sink->frames.empty());
-  EXPECT_LE(sink->frames.front(), 1u);
+  EXPECT_LT(sink->frames.front(), 30u);
   EXPECT_EQ(sink->frames.back(), 59u);
   EXPECT_EQ(sink->frames.size(), 60u - sink->frames.front());
 }

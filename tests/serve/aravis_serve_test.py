@@ -11,6 +11,7 @@ reconnects when the camera returns.
 import argparse
 import asyncio
 import os
+import select
 import subprocess
 import sys
 import tempfile
@@ -63,6 +64,8 @@ class AravisServeTest(unittest.TestCase):
         p = self.cameras[name]
         p.stdin.write(line + "\n")
         p.stdin.flush()
+        ready, _, _ = select.select([p.stdout], [], [], 10.0)
+        self.assertTrue(ready, "fake camera %s did not answer %r in 10 s" % (name, line))
         self.assertEqual(p.stdout.readline().strip(), "ok " + line)
 
     def tearDown(self):

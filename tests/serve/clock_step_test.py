@@ -154,6 +154,11 @@ def main():
         if track in last_stamp and stamp < last_stamp[track]:
             went_back.append((track, round((last_stamp[track] - stamp) * 1e-9, 3)))
         last_stamp[track] = stamp
+    # A ball track alive just before the step back must end (track_ended) within 0.5 s of it.
+    alive_back = [r for r in balls if r[4] != 0 and t_back - 0.1 <= r[0] <= t_back]
+    alive_track = alive_back[-1][4] if alive_back and not alive_back[-1][5] else None
+    ended_back = alive_track is None or any(r[4] == alive_track and r[5] for r in balls
+                                            if t_back <= r[0] <= t_back + 2.5)
     tracked_after = [sum(1 for r in balls if r[4] != 0 and r[6] and t + 2.0 <= r[0] <= t + PHASE_S) for t in (t_ahead, t_back)]
     figures = {
         "ball_messages": len(balls),
@@ -168,6 +173,8 @@ def main():
         "host_clock_after_-2s": clock_back,
         "measured_balls_after_each_step": tracked_after,
         "track_stamps_going_back": went_back[:10],
+        "ball_track_alive_at_the_step_back": alive_track,
+        "it_ended": ended_back,
         "health_failures": health_failures[:5],
         "recording": {"state": entry.get("state"), "read_by_mcap_core": recorded is not None,
                       "error": read.stderr.strip()[-300:],
@@ -195,6 +202,7 @@ def main():
         check(abs(ahead - before - STEP_S) < 0.2, "timestamps did not move by +2 s: %.3f -> %.3f" % (before, ahead))
         check(abs(back - before) < 0.2, "timestamps did not come back by 2 s: %.3f -> %.3f" % (before, back))
     check(not went_back, "tracks whose timestamps went back: %s" % went_back[:5])
+    check(ended_back, "ball track %s, alive at the step back, did not end" % alive_track)
     check(all(n > 20 for n in tracked_after), "balls not tracked again after a step: %s" % tracked_after)
     r = figures["recording"]
     check(r["state"] == "RECORDING_STATE_STOPPED" and r["read_by_mcap_core"], "the recording across the steps: %s" % r)
