@@ -1,5 +1,6 @@
 #include "app/status_publisher.h"
 
+#include <malloc.h>
 #include <condition_variable>
 #include <mutex>
 #include <thread>
@@ -42,6 +43,7 @@ struct StatusPublisher::Impl {
   double interval_s = 1.0;
   int64_t start_ns = 0;
   int64_t start_mono_ns = NowMonotonicNs();
+  int64_t last_trim_ns = NowMonotonicNs();
 
   std::thread thread;
   std::mutex mutex;
@@ -204,6 +206,19 @@ struct StatusPublisher::Impl {
     if (sources.on_status) sources.on_status(e);
   }
 
+  // Hands the heap's free pages back to the system every 30 s. Recordings, calibration sessions
+  // and scene switches allocate in bursts on threads of their own, and glibc keeps what they
+  // freed in per-thread arenas: without this the RSS of a long-running server creeps up by the
+  // size of those bursts although nothing leaks (the soak, tests/serve/soak_test.py).
+  void TrimHeap() {
+#if defined(__GLIBC__)
+    const int64_t now = NowMonotonicNs();
+    if (now - last_trim_ns < 30 * kNanosPerSecond) return;
+    last_trim_ns = now;
+    malloc_trim(0);
+#endif
+  }
+
   void Loop() {
     SetCurrentThreadName("status");
     using Clock = std::chrono::steady_clock;
@@ -217,6 +232,7 @@ struct StatusPublisher::Impl {
       woken = false;
       lock.unlock();
       PublishOnce();
+      TrimHeap();
       next = Clock::now() + interval;
       lock.lock();
     }
