@@ -29,6 +29,10 @@ run() {
   mkdir -p "$build_dir/corpus/$name" "$build_dir/findings"
   local dict=()
   [ -f "tests/fuzz/dict/$name.dict" ] && dict=(-dict="tests/fuzz/dict/$name.dict")
+  # http_server's server renders and processes on threads of its own while an input runs, and
+  # libFuzzer's per-input leak check takes their allocations in flight for leaks (a renderer's
+  # local vector); its memory over time is the soak's to check (tests/serve/soak_test.py).
+  [ "$name" = http_server ] && dict+=(-detect_leaks=0)
   echo "== fuzz_$name for ${seconds} s"
   [ -x /usr/lib/llvm-16/bin/llvm-symbolizer ] && export ASAN_SYMBOLIZER_PATH=/usr/lib/llvm-16/bin/llvm-symbolizer
   ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1} \

@@ -100,8 +100,14 @@ struct CalibrationSession::Impl {
       bool solve = false;
       {
         std::unique_lock<std::mutex> lock(mutex);
-        wake.wait(lock, [&] { return stopping || pending || solve_requested; });
-        if (stopping) return;
+        // An applied or cancelled session has no more work: its thread ends (and with it the
+        // thread's own memory, OpenCV's per-thread buffers among it), so that a long-running
+        // server does not keep a thread per past session.
+        const auto ended = [&] {
+          return progress.state == SessionState::kApplied || progress.state == SessionState::kCancelled;
+        };
+        wake.wait(lock, [&] { return stopping || pending || solve_requested || ended(); });
+        if (stopping || ended()) return;
         if (solve_requested) {
           solve_requested = false;
           solve = true;
@@ -553,6 +559,7 @@ Status CalibrationSession::MarkApplied() {
   }
   impl_->progress.state = SessionState::kApplied;
   impl_->progress.message = "applied: the pipeline runs on this calibration";
+  impl_->wake.notify_all();
   return Status::Ok();
 }
 
@@ -563,6 +570,7 @@ void CalibrationSession::Cancel() {
     impl_->progress.state = SessionState::kCancelled;
     impl_->progress.message = "cancelled";
     impl_->pending.reset();
+    impl_->wake.notify_all();
   }
   impl_->Publish(true);
 }

@@ -123,6 +123,18 @@ TTV_FUZZ_TARGET(http_server) {
     const size_t close = open == std::string::npos ? open : response.find('"', open + 1);
     if (close != std::string::npos && close - open <= 65) last_id = response.substr(open + 1, close - open - 1);
   }
+  if (!closed) {
+    // Which part hangs: the whole network thread (then /healthz does not answer either) or
+    // this request's route (a slow route waits for a REST worker).
+    std::string health;
+    const auto t0 = std::chrono::steady_clock::now();
+    const bool answered = Exchange(server.port(), "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n", &health,
+                                   std::chrono::seconds(30));
+    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::fprintf(stderr, "stalled request: %.80s\nits response so far: %zu bytes\n/healthz after it: %s in %.1f s (%.40s)\n",
+                 request.c_str(), response.size(), answered ? "answered" : "no answer", took,
+                 health.c_str());
+  }
   TTV_FUZZ_CHECK(closed);
   static const bool verbose = std::getenv("TTV_FUZZ_VERBOSE") != nullptr;
   if (verbose) std::fprintf(stderr, "  -> %s\n", response.substr(0, response.find('\r')).c_str());
