@@ -1275,9 +1275,7 @@ FrameSource::Next AravisSource::Read(int64_t timeout_ns, SourceFrameSet* out) {
       out->images = std::move(ready.set.images);
       const int64_t offset_ns = HostOffsetNs();
       out->timestamps_ns = std::move(ready.set.timestamps_ns);
-      for (int64_t& t : out->timestamps_ns) {
-        if (t >= 0) t += offset_ns;
-      }
+      ShiftTimestamps(&out->timestamps_ns, offset_ns);
       out->received_ns = ready.complete_ns + offset_ns;
       ready_.pop_front();
       return Next::kFrameSet;

@@ -203,9 +203,7 @@ class SimSource final : public FrameSource {
     const int64_t ready_ns = *std::max_element(set.timestamps_ns.begin(), set.timestamps_ns.end());
     SleepUntilMonotonicNs(std::min(ready_ns, deadline_ns));
     const int64_t offset_ns = HostOffsetNs();
-    for (int64_t& t : set.timestamps_ns) {
-      if (t >= 0) t += offset_ns;
-    }
+    ShiftTimestamps(&set.timestamps_ns, offset_ns);
     const Rig now_rig = live_->rig();
     if (now_rig.cameras.size() != rig_cameras_) {
       rig_cameras_ = now_rig.cameras.size();
@@ -369,18 +367,14 @@ class DatasetSource final : public FrameSource {
     }
     const int64_t shift = loop_shift_ns_ + (options_.realtime ? host_shift_ns_ : 0);
     out->timestamps_ns = f.timestamps_ns;
-    for (int64_t& t : out->timestamps_ns) {
-      if (t >= 0) t += shift;
-    }
+    ShiftTimestamps(&out->timestamps_ns, shift);
     if (options_.realtime) {
       // Paced on the monotonic clock (the shift maps the recording onto it), stamped on the
       // host clock when handed over (core/time.h).
       const int64_t ready_ns = *std::max_element(out->timestamps_ns.begin(), out->timestamps_ns.end());
       SleepUntilMonotonicNs(std::min(ready_ns, NowMonotonicNs() + timeout_ns));
       const int64_t offset_ns = HostOffsetNs();
-      for (int64_t& t : out->timestamps_ns) {
-        if (t >= 0) t += offset_ns;
-      }
+      ShiftTimestamps(&out->timestamps_ns, offset_ns);
     }
     health_.Count(out->timestamps_ns, 0);
     out->frame = frame_++;

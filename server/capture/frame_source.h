@@ -90,6 +90,13 @@ struct SourceFrameSet {
   int64_t received_ns = 0;             // host realtime when the set was complete
 };
 
+// Adds `shift_ns` to every timestamp that is not -1 (onto another clock, a loop, the host).
+inline void ShiftTimestamps(std::vector<int64_t>* timestamps_ns, int64_t shift_ns) {
+  for (int64_t& t : *timestamps_ns) {
+    if (t >= 0) t += shift_ns;
+  }
+}
+
 // Camera settings that may change while streaming (PATCH /api/config).
 struct CameraControl {
   std::optional<double> exposure_s;

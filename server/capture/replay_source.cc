@@ -126,9 +126,7 @@ class ReplaySource final : public FrameSource {
   }
 
   static void Shift(SourceFrameSet& set, int64_t shift) {
-    for (int64_t& t : set.timestamps_ns) {
-      if (t >= 0) t += shift;
-    }
+    ShiftTimestamps(&set.timestamps_ns, shift);
     set.received_ns += shift;
   }
 
