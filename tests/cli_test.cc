@@ -103,6 +103,42 @@ TEST_F(Cli, RigShowAndCameraInfo) {
   EXPECT_NE(run.err.find("no camera named \"middle\""), std::string::npos) << run.err;
 }
 
+TEST_F(Cli, KalibrImportAndExport) {
+  const fs::path rig = dir_ / "rig.yaml";
+  RunResult run = Ttvision("rig import-kalibr tests/fixtures/kalibr/camchain-stereo.yaml --names left,right --out " +
+                           rig.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("2 cameras"), std::string::npos) << run.out;
+  run = Ttvision("rig show " + rig.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("left"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("874.78"), std::string::npos) << run.out;
+  const fs::path chain = dir_ / "camchain.yaml";
+  run = Ttvision("rig export-kalibr " + rig.string() + " --out " + chain.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const YAML::Node a = YAML::LoadFile("tests/fixtures/kalibr/camchain-stereo.yaml");
+  const YAML::Node b = YAML::LoadFile(chain.string());
+  EXPECT_EQ(b["cam1"]["rostopic"].as<std::string>(), "/right/image_raw");
+  for (int row = 0; row < 3; ++row) {
+    for (int col = 0; col < 4; ++col) {
+      EXPECT_EQ(a["cam1"]["T_cn_cnm1"][row][col].as<double>(), b["cam1"]["T_cn_cnm1"][row][col].as<double>());
+    }
+  }
+  // Standard output when there is no --out; the refused cases name the problem.
+  run = Ttvision("rig export-kalibr " + rig.string());
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_EQ(run.out.rfind("cam0:\n", 0), 0u) << run.out;
+  run = Ttvision("rig import-kalibr tests/fixtures/kalibr/camchain-imucam-equidistant.yaml --out " +
+                 (dir_ / "fisheye.yaml").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("\"equidistant\" is not supported"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(dir_ / "fisheye.yaml"));
+  run = Ttvision("rig import-kalibr tests/fixtures/kalibr/camchain-stereo.yaml --names a --out " +
+                 (dir_ / "x.yaml").string());
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("2 cameras, but 1 names"), std::string::npos) << run.err;
+}
+
 TEST_F(Cli, ImportStereoCalibNeverLeavesAHalfWrittenFile) {
   const fs::path out = dir_ / "rig.yaml";
   const RunResult run = Ttvision("rig import-stereo-calib --intrinsics " + (dir_ / "none.yml").string() +

@@ -79,14 +79,7 @@ Result<AppConfig> LoadAppConfigFromText(const std::string& text, const std::stri
   server.Check(config.server.Check());
 
   ConfigSection source = root.Section("source");
-  source.GetEnum("type",
-                 {{"sim", SourceType::kSim},
-                  {"dataset", SourceType::kDataset},
-                  {"aravis", SourceType::kAravis},
-                  {"video", SourceType::kVideo},
-                  {"images", SourceType::kImages},
-                  {"replay", SourceType::kReplay}},
-                 &config.source.type);
+  source.GetEnum("type", kSourceTypes, &config.source.type);
   source.Get("scenario", &config.source.scenario);
   source.Get("rig", &config.source.rig);
   source.Get("path", &config.source.path);

@@ -128,9 +128,18 @@ void PrintTable(const json& report, const Rig& rig) {
                   p["cameras"][0].get<std::string>().c_str(), p["cameras"][1].get<std::string>().c_str(),
                   p["views"].get<int>(), p["stereo_rms_px"].get<double>(), p["epipolar_px"].get<double>());
     }
-    std::printf("bundle: RMS %.3f px, %d iterations, table %s\n", report["bundle"]["rms_px"].get<double>(),
-                report["bundle"]["iterations"].get<int>(),
-                report["bundle"]["table_registered"].get<bool>() ? "registered" : "kept from the rig");
+    const json& b = report["bundle"];
+    std::printf("bundle: RMS %.3f px, %d iterations (%s) in %.2f s, table %s\n", b["rms_px"].get<double>(),
+                b["iterations"].get<int>(), b.value("termination", "").c_str(), b.value("solve_s", 0.0),
+                b["table_registered"].get<bool>() ? "registered" : "kept from the rig");
+    for (const json& c : b["cameras"]) {
+      if (!c.contains("std_dev")) continue;
+      const json& s = c["std_dev"];
+      std::printf("  %-8s 1-sigma: fx %.3f fy %.3f cx %.3f cy %.3f px, rotation %.4f deg\n",
+                  c["camera"].get<std::string>().c_str(), s["intrinsics"][0].get<double>(),
+                  s["intrinsics"][1].get<double>(), s["intrinsics"][2].get<double>(),
+                  s["intrinsics"][3].get<double>(), s["rotation_deg"].get<double>());
+    }
   }
   (void)rig;
 }

@@ -1,10 +1,11 @@
-// ttvision rig show | import-stereo-calib | camera-info
+// ttvision rig show | import-stereo-calib | import-kalibr | export-kalibr | camera-info
 #include <cstdio>
 #include <iostream>
 
 #include "app/cli.h"
 #include "app/commands.h"
 #include "core/file_util.h"
+#include "core/kalibr.h"
 #include "core/rig.h"
 
 namespace ttv {
@@ -85,6 +86,68 @@ int ImportStereoCalibCommand(const std::vector<std::string>& args) {
   return kExitOk;
 }
 
+std::vector<std::string> SplitNames(const std::string& text) {
+  std::vector<std::string> names;
+  size_t start = 0;
+  for (size_t comma = text.find(','); ; comma = text.find(',', start)) {
+    names.push_back(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return names;
+}
+
+int ImportKalibrCommand(const std::vector<std::string>& args) {
+  ArgParser parser("rig import-kalibr",
+                   "Convert a Kalibr camchain.yaml (kalibr_calibrate_cameras with pinhole-radtan "
+                   "models; the cameras of a camchain-imucam.yaml too) into a ttvision rig.yaml. The "
+                   "table frame is put at cam0 until the table is registered.");
+  parser.Positional("CAMCHAIN", "camchain.yaml");
+  parser.Option("names", "A,B,...", "the cameras' names in the file's order (default: cam0, cam1, ...)");
+  parser.Option("frame-rate", "FPS", "the rig's frame rate", "150");
+  parser.Option("out", "FILE", "rig.yaml to write");
+  if (auto exit = parser.Parse(args)) return *exit;
+  KalibrImportOptions options;
+  if (!ParsePositive(parser.Get("frame-rate"), &options.frame_rate)) {
+    return parser.BadInput("--frame-rate: expected a positive number");
+  }
+  if (parser.Has("names")) options.names = SplitNames(parser.Get("names"));
+  if (!parser.Has("out")) return parser.BadInput("--out FILE is required");
+  const Result<Rig> rig = ReadKalibrCamchain(parser.Get("CAMCHAIN"), options);
+  if (!rig.ok()) return parser.BadInput(rig.status().message());
+  const Status written = WriteRig(*rig, parser.Get("out"));
+  if (!written.ok()) return parser.Failure(written.message());
+  std::cout << "wrote " << parser.Get("out") << " (" << rig->cameras.size() << " cameras)\n";
+  return kExitOk;
+}
+
+int ExportKalibrCommand(const std::vector<std::string>& args) {
+  ArgParser parser("rig export-kalibr",
+                   "Write a rig's cameras as a Kalibr camchain.yaml (pinhole, radtan; each camera's "
+                   "T_cn_cnm1 from the one before it). A camera with k3 gets k1 k2 p1 p2 refitted "
+                   "without it, refused when that is off by more than --max-refit-px.");
+  parser.Positional("RIG", "rig.yaml");
+  parser.Option("rostopic", "FORMAT", "each camera's rostopic, %s standing for its name", "/%s/image_raw");
+  parser.Option("max-refit-px", "PX", "largest pixel error allowed when k3 is dropped", "0.1");
+  parser.Option("out", "FILE", "file to write (default: standard output)");
+  if (auto exit = parser.Parse(args)) return *exit;
+  const Result<Rig> rig = ReadRig(parser.Get("RIG"));
+  if (!rig.ok()) return parser.BadInput(rig.status().message());
+  KalibrExportOptions options;
+  options.rostopic = parser.Get("rostopic");
+  if (!ParsePositive(parser.Get("max-refit-px"), &options.max_refit_error_px)) {
+    return parser.BadInput("--max-refit-px: expected a positive number");
+  }
+  const Result<std::string> text = FormatKalibrCamchain(*rig, options);
+  if (!text.ok()) return parser.BadInput(text.status().message());
+  if (!parser.Has("out")) {
+    std::cout << *text;
+    return kExitOk;
+  }
+  const Status written = WriteFileAtomically(parser.Get("out"), *text);
+  return written.ok() ? kExitOk : parser.Failure(written.message());
+}
+
 int CameraInfo(const std::vector<std::string>& args) {
   ArgParser parser("rig camera-info",
                    "Write one camera of a rig as a ROS camera_info YAML (plumb_bob).");
@@ -117,6 +180,8 @@ int RunRig(const std::vector<std::string>& args) {
       "actions:\n"
       "  show RIG                 print a rig file's cameras\n"
       "  import-stereo-calib      convert OpenCV stereo_calib output into rig.yaml\n"
+      "  import-kalibr CAMCHAIN   convert a Kalibr camchain.yaml into rig.yaml\n"
+      "  export-kalibr RIG        write a rig as a Kalibr camchain.yaml\n"
       "  camera-info RIG          export a camera as ROS camera_info YAML\n";
   if (args.empty()) {
     std::cerr << kUsage;
@@ -129,6 +194,8 @@ int RunRig(const std::vector<std::string>& args) {
   }
   if (args[0] == "show") return Show(rest);
   if (args[0] == "import-stereo-calib") return ImportStereoCalibCommand(rest);
+  if (args[0] == "import-kalibr") return ImportKalibrCommand(rest);
+  if (args[0] == "export-kalibr") return ExportKalibrCommand(rest);
   if (args[0] == "camera-info") return CameraInfo(rest);
   std::cerr << "ttvision rig: unknown action \"" << args[0] << "\" (see ttvision rig --help)\n";
   return kExitBadInput;

@@ -1,15 +1,16 @@
-// The joint bundle adjustment of calibration.h: cameras (pose and intrinsics) and board poses by
-// Levenberg-Marquardt on the reprojection error, with a Huber loss, exact derivatives by forward
-// automatic differentiation, and a sparse Cholesky solve of the damped normal equations.
+// The joint bundle adjustment of calibration.h as a ceres::Problem (COLMAP's bundle adjustment is
+// the model): a reprojection functor with automatic derivatives, quaternion manifolds on the
+// rotations, a Huber loss, the gauge fixed with SetParameterBlockConstant, and ceres::Covariance
+// for the standard deviations of what was solved.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <numeric>
 #include <set>
 
-#include <Eigen/Cholesky>
-#include <Eigen/SparseCholesky>
-#include <unsupported/Eigen/AutoDiff>
+#include <ceres/ceres.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 
@@ -19,21 +20,10 @@
 namespace ttv::calib {
 namespace {
 
-// Parameters of one observation: camera pose increment (6), intrinsics (9), board pose
-// increment (6).
-constexpr int kCamPose = 0, kIntr = 6, kBoardPose = 15, kObsParams = 21;
-using Jet = Eigen::AutoDiffScalar<Eigen::Matrix<double, kObsParams, 1>>;
-
 Eigen::Matrix3d Skew(const Eigen::Vector3d& w) {
   Eigen::Matrix3d s;
   s << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
   return s;
-}
-
-Eigen::Matrix3d ExpSo3(const Eigen::Vector3d& w) {
-  const double theta = w.norm();
-  if (theta < 1e-12) return Eigen::Matrix3d::Identity() + Skew(w);
-  return Eigen::AngleAxisd(theta, w / theta).toRotationMatrix();
 }
 
 struct Pose {
@@ -46,12 +36,22 @@ struct Pose {
     return m;
   }
   static Pose From(const Eigen::Isometry3d& m) { return {m.linear(), m.translation()}; }
-  // Right-multiplied rotation increment, additive translation.
-  void Update(const double* d) {
-    r = r * ExpSo3(Eigen::Vector3d(d[0], d[1], d[2]));
-    t += Eigen::Vector3d(d[3], d[4], d[5]);
-    // Keep r orthonormal against rounding over many steps.
-    r = Eigen::Quaterniond(r).normalized().toRotationMatrix();
+};
+
+// A pose as Ceres' parameter blocks: a unit quaternion (Eigen's x y z w order, on
+// ceres::EigenQuaternionManifold) and a translation.
+struct PoseBlocks {
+  std::array<double, 4> q{0, 0, 0, 1};
+  std::array<double, 3> t{0, 0, 0};
+  static PoseBlocks From(const Pose& pose) {
+    PoseBlocks b;
+    const Eigen::Quaterniond q(pose.r);
+    b.q = {q.x(), q.y(), q.z(), q.w()};
+    b.t = {pose.t.x(), pose.t.y(), pose.t.z()};
+    return b;
+  }
+  Pose ToPose() const {
+    return {Eigen::Quaterniond(q[3], q[0], q[1], q[2]).normalized().toRotationMatrix(), Eigen::Vector3d(t[0], t[1], t[2])};
   }
 };
 
@@ -81,6 +81,35 @@ Eigen::Matrix<T, 2, 1> ProjectWith(const Eigen::Matrix<T, 9, 1>& k, const Eigen:
   const T yd = y * radial + k[6] * (r2 + T(2.0) * y * y) + T(2.0) * k[7] * x * y;
   return {k[0] * xd + k[2], k[1] * yd + k[3]};
 }
+
+// The reprojection error of one board corner in one camera: board -> reference frame (the table,
+// or the reference camera) -> camera -> pixel. Parameter blocks: cam_from_ref (q, t),
+// ref_from_board (q, t), the camera's intrinsics (fx fy cx cy k1 k2 p1 p2 k3).
+struct ReprojectionError {
+  Eigen::Vector3d in_board;
+  Eigen::Vector2d pixel;
+
+  template <typename T>
+  bool operator()(const T* cam_q, const T* cam_t, const T* board_q, const T* board_t, const T* k,
+                  T* residual) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> q_cam(cam_q), q_board(board_q);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> t_cam(cam_t), t_board(board_t);
+    const Eigen::Matrix<T, 3, 1> in_cam = q_cam * (q_board * in_board.cast<T>() + t_board) + t_cam;
+    if (in_cam.z() <= T(1e-6)) {  // behind the camera: a fixed penalty, as in Residual()
+      residual[0] = residual[1] = T(1e3);
+      return true;
+    }
+    const Eigen::Matrix<T, 2, 1> px = ProjectWith<T>(Eigen::Map<const Eigen::Matrix<T, 9, 1>>(k), in_cam);
+    residual[0] = px.x() - T(pixel.x());
+    residual[1] = px.y() - T(pixel.y());
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const Eigen::Vector3d& in_board, const Eigen::Vector2d& pixel) {
+    return new ceres::AutoDiffCostFunction<ReprojectionError, 2, 4, 3, 4, 3, 9>(
+        new ReprojectionError{in_board, pixel});
+  }
+};
 
 struct Observation {
   int camera = 0;
@@ -154,9 +183,11 @@ class Bundle {
 
  private:
   Status Initialise();
-  void Index();
-  double Iterate(double* lambda, bool* improved);
-  double Cost(std::vector<double>* residual_norms) const;
+  // Builds the problem over the inlier observations from the current states, solves it and
+  // takes the solution back into the states.
+  std::unique_ptr<ceres::Problem> Run(ceres::Solver::Summary* summary);
+  // One standard deviation of each solved camera's parameters (Report() fills them in).
+  void Uncertainty(ceres::Problem* problem, const ceres::Solver::Summary& summary);
   Eigen::Matrix<double, 2, 1> Residual(const Observation& o) const;
   BundleResult Report() const;
 
@@ -173,11 +204,19 @@ class Bundle {
   bool table_gauge_ = false;
   int ref_camera_ = -1;
   std::string message_;
-  // Parameter indices: per camera 15 (pose 6, intrinsics 9), per pose 6; -1 when held.
-  std::vector<std::array<int, 15>> cam_index_;
-  std::vector<std::array<int, 6>> pose_index_;
-  int parameters_ = 0;
+  // Ceres' parameter blocks of the last Run() (the problem points into them).
+  std::vector<PoseBlocks> cam_blocks_, pose_blocks_;
+  std::vector<std::array<double, 9>> k_blocks_;
+  std::vector<bool> cam_solved_;
+  std::vector<CameraUncertainty> uncertainty_;
+  std::string termination_;
+  std::string solver_message_;
+  bool covariance_ok_ = false;
   int iterations_ = 0;
+  double solve_s_ = 0.0;
+  std::unique_ptr<ceres::HuberLoss> loss_;
+  ceres::EigenQuaternionManifold quaternion_;
+  ceres::SubsetManifold without_k3_{9, {8}};
 };
 
 Status Bundle::Initialise() {
@@ -295,30 +334,6 @@ Status Bundle::Initialise() {
   return Status::Ok();
 }
 
-void Bundle::Index() {
-  parameters_ = 0;
-  cam_index_.assign(cameras_.size(), {});
-  pose_index_.assign(poses_.size(), {});
-  std::vector<bool> cam_used(cameras_.size(), false), pose_used(poses_.size(), false);
-  for (const Observation& o : obs_) {
-    if (!o.inlier) continue;
-    cam_used[o.camera] = true;
-    pose_used[o.pose] = true;
-  }
-  for (size_t c = 0; c < cameras_.size(); ++c) {
-    for (int i = 0; i < 15; ++i) {
-      bool free = cam_used[c];
-      if (i < 6 && cameras_[c].fixed_pose) free = false;
-      if (i >= 6 && !options_.refine_intrinsics) free = false;
-      if (i == 14 && options_.fix_k3) free = false;
-      cam_index_[c][i] = free ? parameters_++ : -1;
-    }
-  }
-  for (size_t p = 0; p < poses_.size(); ++p) {
-    for (int i = 0; i < 6; ++i) pose_index_[p][i] = (pose_used[p] && !poses_[p].fixed) ? parameters_++ : -1;
-  }
-}
-
 Eigen::Matrix<double, 2, 1> Bundle::Residual(const Observation& o) const {
   const CameraState& cam = cameras_[o.camera];
   const BoardPoseState& pose = poses_[o.pose];
@@ -328,152 +343,149 @@ Eigen::Matrix<double, 2, 1> Bundle::Residual(const Observation& o) const {
   return ProjectWith<double>(cam.k, in_cam) - o.pixel;
 }
 
-double Bundle::Cost(std::vector<double>* norms) const {
-  double cost = 0.0;
-  const double h = options_.huber_px;
-  if (norms) norms->resize(obs_.size());
-  for (size_t i = 0; i < obs_.size(); ++i) {
-    const double n = Residual(obs_[i]).norm();
-    if (norms) (*norms)[i] = n;
-    if (!obs_[i].inlier) continue;
-    cost += n <= h ? 0.5 * n * n : h * (n - 0.5 * h);
+std::unique_ptr<ceres::Problem> Bundle::Run(ceres::Solver::Summary* summary) {
+  cam_blocks_.assign(cameras_.size(), {});
+  k_blocks_.assign(cameras_.size(), {});
+  pose_blocks_.assign(poses_.size(), {});
+  cam_solved_.assign(cameras_.size(), false);
+  std::vector<bool> pose_used(poses_.size(), false);
+  for (size_t c = 0; c < cameras_.size(); ++c) {
+    cam_blocks_[c] = PoseBlocks::From(cameras_[c].cam_from_ref);
+    std::copy_n(cameras_[c].k.data(), 9, k_blocks_[c].begin());
   }
-  return cost;
-}
+  for (size_t p = 0; p < poses_.size(); ++p) pose_blocks_[p] = PoseBlocks::From(poses_[p].ref_from_board);
 
-double Bundle::Iterate(double* lambda, bool* improved) {
-  const int n = parameters_;
-  Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
-  std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(obs_.size() * 2 * 21 * 21 / 4);
-  const double huber = options_.huber_px;
-  double cost = 0.0;
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // one loss, many blocks
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  auto problem = std::make_unique<ceres::Problem>(problem_options);
+  if (!loss_) loss_ = std::make_unique<ceres::HuberLoss>(options_.huber_px);
   for (const Observation& o : obs_) {
     if (!o.inlier) continue;
-    const CameraState& cam = cameras_[o.camera];
-    const BoardPoseState& pose = poses_[o.pose];
-    using Vec3J = Eigen::Matrix<Jet, 3, 1>;
-    using Mat3J = Eigen::Matrix<Jet, 3, 3>;
-    auto seed = [](double value, int index) {
-      Jet j(value);
-      j.derivatives().setZero();
-      j.derivatives()[index] = 1.0;
-      return j;
-    };
-    Jet d[kObsParams];
-    for (int i = 0; i < kObsParams; ++i) d[i] = seed(0.0, i);
-    // R (I + [w]x) with w the increment: exact first derivatives at w = 0.
-    auto rotate = [&](const Eigen::Matrix3d& r, int base) {
-      Mat3J skew;
-      skew << Jet(0.0), -d[base + 2], d[base + 1], d[base + 2], Jet(0.0), -d[base], -d[base + 1], d[base], Jet(0.0);
-      Mat3J out = r.cast<Jet>() + r.cast<Jet>() * skew;
-      return out;
-    };
-    const Mat3J r_pose = rotate(pose.ref_from_board.r, kBoardPose);
-    const Vec3J t_pose(Jet(pose.ref_from_board.t.x()) + d[kBoardPose + 3], Jet(pose.ref_from_board.t.y()) + d[kBoardPose + 4],
-                       Jet(pose.ref_from_board.t.z()) + d[kBoardPose + 5]);
-    const Mat3J r_cam = rotate(cam.cam_from_ref.r, kCamPose);
-    const Vec3J t_cam(Jet(cam.cam_from_ref.t.x()) + d[kCamPose + 3], Jet(cam.cam_from_ref.t.y()) + d[kCamPose + 4],
-                      Jet(cam.cam_from_ref.t.z()) + d[kCamPose + 5]);
-    Eigen::Matrix<Jet, 9, 1> k;
-    for (int i = 0; i < 9; ++i) k[i] = Jet(cam.k[i]) + d[kIntr + i];
-    const Vec3J in_ref = r_pose * o.in_board.cast<Jet>() + t_pose;
-    const Vec3J in_cam = r_cam * in_ref + t_cam;
-    if (in_cam.z().value() <= 1e-6) {
-      // Behind the camera: the same fixed penalty as Cost(), not linearised.
-      const double norm = std::sqrt(2.0) * 1e3;
-      cost += norm <= huber ? 0.5 * norm * norm : huber * (norm - 0.5 * huber);
-      continue;
+    PoseBlocks& cam = cam_blocks_[o.camera];
+    PoseBlocks& pose = pose_blocks_[o.pose];
+    problem->AddResidualBlock(ReprojectionError::Create(o.in_board, o.pixel), loss_.get(), cam.q.data(),
+                              cam.t.data(), pose.q.data(), pose.t.data(), k_blocks_[o.camera].data());
+    cam_solved_[o.camera] = true;
+    pose_used[o.pose] = true;
+  }
+  for (size_t c = 0; c < cameras_.size(); ++c) {
+    if (!cam_solved_[c]) continue;
+    problem->SetManifold(cam_blocks_[c].q.data(), &quaternion_);
+    if (cameras_[c].fixed_pose) {  // the gauge without a table: the reference camera
+      problem->SetParameterBlockConstant(cam_blocks_[c].q.data());
+      problem->SetParameterBlockConstant(cam_blocks_[c].t.data());
     }
-    const Eigen::Matrix<Jet, 2, 1> px = ProjectWith<Jet>(k, in_cam);
-    const Eigen::Vector2d r(px.x().value() - o.pixel.x(), px.y().value() - o.pixel.y());
-    Eigen::Matrix<double, 2, kObsParams> jac;
-    jac.row(0) = px.x().derivatives().transpose();
-    jac.row(1) = px.y().derivatives().transpose();
-    const double norm = r.norm();
-    const double w = norm <= huber ? 1.0 : huber / norm;
-    cost += norm <= huber ? 0.5 * norm * norm : huber * (norm - 0.5 * huber);
-
-    int index[kObsParams];
-    for (int i = 0; i < 15; ++i) index[i] = cam_index_[o.camera][i];
-    for (int i = 0; i < 6; ++i) index[kBoardPose + i] = pose_index_[o.pose][i];
-    for (int a = 0; a < kObsParams; ++a) {
-      if (index[a] < 0) continue;
-      g[index[a]] += w * jac.col(a).dot(r);
-      for (int b = 0; b < kObsParams; ++b) {
-        if (index[b] < 0 || index[b] > index[a]) continue;
-        triplets.emplace_back(index[a], index[b], w * jac.col(a).dot(jac.col(b)));
-      }
+    if (!options_.refine_intrinsics) {
+      problem->SetParameterBlockConstant(k_blocks_[c].data());
+    } else if (options_.fix_k3) {
+      problem->SetManifold(k_blocks_[c].data(), &without_k3_);
     }
   }
-  Eigen::SparseMatrix<double> h(n, n);
-  h.setFromTriplets(triplets.begin(), triplets.end());  // sums duplicates; lower triangle
-  Eigen::VectorXd diag = h.diagonal();
-
-  // Try steps with growing damping until the cost falls.
-  const std::vector<CameraState> cams_before = cameras_;
-  const std::vector<BoardPoseState> poses_before = poses_;
-  *improved = false;
-  for (int attempt = 0; attempt < 10; ++attempt) {
-    Eigen::SparseMatrix<double> damped = h;
-    for (int i = 0; i < n; ++i) damped.coeffRef(i, i) += *lambda * std::max(diag[i], 1e-9);
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> solver(damped);
-    if (solver.info() != Eigen::Success) {
-      *lambda *= 10;
-      continue;
+  for (size_t p = 0; p < poses_.size(); ++p) {
+    if (!pose_used[p]) continue;
+    problem->SetManifold(pose_blocks_[p].q.data(), &quaternion_);
+    if (poses_[p].fixed) {  // the gauge with a table: the boards laid at known places
+      problem->SetParameterBlockConstant(pose_blocks_[p].q.data());
+      problem->SetParameterBlockConstant(pose_blocks_[p].t.data());
     }
-    const Eigen::VectorXd step = solver.solve(-g);
-    for (size_t c = 0; c < cameras_.size(); ++c) {
-      double dp[6] = {0, 0, 0, 0, 0, 0};
-      for (int i = 0; i < 6; ++i) dp[i] = cam_index_[c][i] >= 0 ? step[cam_index_[c][i]] : 0.0;
-      cameras_[c].cam_from_ref.Update(dp);
-      for (int i = 0; i < 9; ++i) {
-        if (cam_index_[c][6 + i] >= 0) cameras_[c].k[i] += step[cam_index_[c][6 + i]];
-      }
-    }
-    for (size_t p = 0; p < poses_.size(); ++p) {
-      double dp[6] = {0, 0, 0, 0, 0, 0};
-      for (int i = 0; i < 6; ++i) dp[i] = pose_index_[p][i] >= 0 ? step[pose_index_[p][i]] : 0.0;
-      poses_[p].ref_from_board.Update(dp);
-    }
-    const double new_cost = Cost(nullptr);
-    if (new_cost < cost) {
-      *lambda = std::max(*lambda / 3, 1e-12);
-      *improved = true;
-      return cost - new_cost;
-    }
-    cameras_ = cams_before;
-    poses_ = poses_before;
-    *lambda *= 10;
   }
-  return 0.0;
+
+  ceres::Solver::Options solver_options;
+  solver_options.linear_solver_type = ceres::SPARSE_SCHUR;
+  if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(solver_options.sparse_linear_algebra_library_type)) {
+    solver_options.linear_solver_type = ceres::DENSE_SCHUR;
+  }
+  solver_options.max_num_iterations = options_.max_iterations;
+  solver_options.function_tolerance = 1e-12;
+  solver_options.gradient_tolerance = 1e-12;
+  solver_options.parameter_tolerance = 1e-12;
+  solver_options.num_threads = 1;
+  solver_options.logging_type = ceres::SILENT;
+  ceres::Solve(solver_options, problem.get(), summary);
+
+  for (size_t c = 0; c < cameras_.size(); ++c) {
+    if (!cam_solved_[c]) continue;
+    cameras_[c].cam_from_ref = cam_blocks_[c].ToPose();
+    std::copy_n(k_blocks_[c].begin(), 9, cameras_[c].k.data());
+  }
+  for (size_t p = 0; p < poses_.size(); ++p) {
+    if (pose_used[p]) poses_[p].ref_from_board = pose_blocks_[p].ToPose();
+  }
+  return problem;
+}
+
+void Bundle::Uncertainty(ceres::Problem* problem, const ceres::Solver::Summary& summary) {
+  uncertainty_.assign(cameras_.size(), {});
+  std::vector<std::pair<const double*, const double*>> blocks;
+  for (size_t c = 0; c < cameras_.size(); ++c) {
+    if (!cam_solved_[c]) continue;
+    for (const double* b : {static_cast<const double*>(k_blocks_[c].data()), static_cast<const double*>(cam_blocks_[c].q.data()),
+                            static_cast<const double*>(cam_blocks_[c].t.data())}) {
+      if (!problem->IsParameterBlockConstant(b)) blocks.emplace_back(b, b);
+    }
+  }
+  if (blocks.empty()) return;
+  ceres::Covariance::Options covariance_options;
+  covariance_options.algorithm_type = ceres::SPARSE_QR;
+  covariance_options.num_threads = 1;
+  ceres::Covariance covariance(covariance_options);
+  covariance_ok_ = covariance.Compute(blocks, problem);
+  if (!covariance_ok_) return;
+  // Ceres assumes unit residual variance: scale by the estimate from the fit's own residuals.
+  const int dof = summary.num_residuals_reduced - summary.num_effective_parameters_reduced;
+  const double sigma2 = dof > 0 ? 2.0 * summary.final_cost / dof : 0.0;
+  for (size_t c = 0; c < cameras_.size(); ++c) {
+    if (!cam_solved_[c]) continue;
+    CameraUncertainty& u = uncertainty_[c];
+    u.available = true;
+    if (!problem->IsParameterBlockConstant(k_blocks_[c].data())) {
+      double k[81];
+      covariance.GetCovarianceBlock(k_blocks_[c].data(), k_blocks_[c].data(), k);
+      for (int i = 0; i < 9; ++i) u.intrinsics_std[static_cast<size_t>(i)] = std::sqrt(std::max(0.0, sigma2 * k[i * 9 + i]));
+    }
+    if (!problem->IsParameterBlockConstant(cam_blocks_[c].q.data())) {
+      // The quaternion manifold's tangent: q' = [cos|d|, sin|d| d/|d|] * q, a rotation by 2|d|.
+      double q[9];
+      covariance.GetCovarianceBlockInTangentSpace(cam_blocks_[c].q.data(), cam_blocks_[c].q.data(), q);
+      u.rotation_std_deg = 2.0 * std::sqrt(std::max(0.0, sigma2 * (q[0] + q[4] + q[8]))) * 180.0 / M_PI;
+    }
+    if (!problem->IsParameterBlockConstant(cam_blocks_[c].t.data())) {
+      double t[9];
+      covariance.GetCovarianceBlock(cam_blocks_[c].t.data(), cam_blocks_[c].t.data(), t);
+      for (int i = 0; i < 3; ++i) u.translation_std_m[i] = std::sqrt(std::max(0.0, sigma2 * t[i * 3 + i]));
+    }
+  }
 }
 
 Result<BundleResult> Bundle::Solve() {
   TTV_RETURN_IF_ERROR(Initialise());
+  const auto start = std::chrono::steady_clock::now();
   // Two rounds: solve, drop outliers (beyond outlier_px), solve again.
+  std::unique_ptr<ceres::Problem> problem;
+  ceres::Solver::Summary summary;
   for (int round = 0; round < 2; ++round) {
-    Index();
-    double lambda = 1e-4;
-    for (int it = 0; it < options_.max_iterations; ++it) {
-      bool improved = false;
-      const double before = Cost(nullptr);
-      const double gain = Iterate(&lambda, &improved);
-      ++iterations_;
-      if (!improved || gain < 1e-10 * std::max(before, 1e-12)) break;
-    }
+    summary = ceres::Solver::Summary();
+    problem = Run(&summary);
+    iterations_ += std::max(0, static_cast<int>(summary.iterations.size()) - 1);  // [0] is the start
+    if (summary.termination_type == ceres::FAILURE) break;
     if (round == 1) break;
-    std::vector<double> norms;
-    Cost(&norms);
     int dropped = 0;
-    for (size_t i = 0; i < obs_.size(); ++i) {
-      if (norms[i] > options_.outlier_px) {
-        obs_[i].inlier = false;
+    for (Observation& o : obs_) {
+      if (o.inlier && Residual(o).norm() > options_.outlier_px) {
+        o.inlier = false;
         ++dropped;
       }
     }
     if (dropped == 0) break;
   }
+  termination_ = ceres::TerminationTypeToString(summary.termination_type);
+  solver_message_ = summary.message;
+  solve_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (summary.termination_type == ceres::FAILURE) {
+    return Status::Invalid("the bundle adjustment failed: " + summary.message);
+  }
+  Uncertainty(problem.get(), summary);
   return Report();
 }
 
@@ -481,6 +493,10 @@ BundleResult Bundle::Report() const {
   BundleResult out;
   out.rig = rig_;
   out.iterations = iterations_;
+  out.termination = termination_;
+  out.solver_message = solver_message_;
+  out.covariance_available = covariance_ok_;
+  out.solve_s = solve_s_;
   out.table_registered = table_gauge_;
   out.message = message_;
   // ref -> table: the table itself, or where the initial rig put the reference camera.
@@ -499,8 +515,8 @@ BundleResult Bundle::Report() const {
     SetIntrinsics(cameras_[c].k, &m);
   }
 
-  std::vector<double> norms;
-  Cost(&norms);
+  std::vector<double> norms(obs_.size());
+  for (size_t i = 0; i < obs_.size(); ++i) norms[i] = Residual(obs_[i]).norm();
   // Per view, per camera and in all.
   std::vector<double> view_sq(views_.size(), 0.0);
   std::vector<int> view_n(views_.size(), 0), view_out(views_.size(), 0);
@@ -527,6 +543,7 @@ BundleResult Bundle::Report() const {
   }
   for (size_t c = 0; c < cameras_.size(); ++c) {
     CameraError& ce = out.cameras[c];
+    if (c < uncertainty_.size()) ce.uncertainty = uncertainty_[c];
     ce.rms_px = ce.observations > 0 ? std::sqrt(cam_sq[c] / ce.observations) : 0.0;
   }
   out.rms_px = all_n > 0 ? std::sqrt(all_sq / all_n) : 0.0;

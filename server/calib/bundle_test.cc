@@ -154,6 +154,9 @@ TEST(Bundle, RecoversEveryCameraAndTheTableFromPlacements) {
   ASSERT_TRUE(result.ok()) << result.status().ToString();
   EXPECT_TRUE(result->table_registered);
   EXPECT_TRUE(result->message.empty()) << result->message;
+  EXPECT_EQ(result->termination, "CONVERGENCE") << result->solver_message;
+  EXPECT_TRUE(result->covariance_available);
+  EXPECT_GT(result->solve_s, 0.0);
   EXPECT_NEAR(result->rms_px, 0.1 * std::sqrt(2.0), 0.01);  // the noise (0.1 px per axis): nothing left
   ExpectNearTruth(scene.truth, result->rig, 0.001, 2.0, 0.1, 0.005);
   ASSERT_EQ(result->cameras.size(), 3u);
@@ -168,6 +171,39 @@ TEST(Bundle, RecoversEveryCameraAndTheTableFromPlacements) {
     EXPECT_LT(p.epipolar_px, 0.3);
     EXPECT_NEAR(p.rms_px, 0.1 * std::sqrt(2.0), 0.015);
   }
+}
+
+// The tolerances come from the solve's own standard deviations: over several noisy scenes, the
+// errors against the truth are within 5 sigma everywhere and within 2 sigma for most (about 95 %
+// for a Gaussian), so the reported uncertainty is neither wild nor flattering.
+TEST(Bundle, StandardDeviationsAccountForTheErrors) {
+  const BoardSpec board = SimCheckerboard();
+  int within_2 = 0, total = 0;
+  for (uint64_t seed : {11, 12, 13, 14}) {
+    const Scene scene = MakeScene(board, true, seed, 0.3);
+    Result<BundleResult> result = SolveBundle(board, BundleOptions(), Disturbed(scene.truth, false), scene.views);
+    ASSERT_TRUE(result.ok()) << result.status().ToString();
+    ASSERT_TRUE(result->covariance_available);
+    for (size_t c = 0; c < scene.truth.cameras.size(); ++c) {
+      const CameraModel& t = scene.truth.cameras[c].model;
+      const CameraModel& s = result->rig.cameras[c].model;
+      const CameraUncertainty& u = result->cameras[c].uncertainty;
+      SCOPED_TRACE(StrCat("seed ", seed, " ", t.name));
+      ASSERT_TRUE(u.available);
+      const double errors[5] = {s.fx - t.fx, s.fy - t.fy, s.cx - t.cx, s.cy - t.cy,
+                                AngleDeg(s.rotation_cam_from_table, t.rotation_cam_from_table)};
+      const double sigmas[5] = {u.intrinsics_std[0], u.intrinsics_std[1], u.intrinsics_std[2], u.intrinsics_std[3],
+                                u.rotation_std_deg};
+      for (int i = 0; i < 5; ++i) {
+        EXPECT_GT(sigmas[i], 0.0) << i;
+        EXPECT_LT(sigmas[i], i < 4 ? 2.0 : 0.1) << i;  // px, deg: a well-posed solve
+        EXPECT_LE(std::abs(errors[i]), 5.0 * sigmas[i]) << i;
+        within_2 += std::abs(errors[i]) <= 2.0 * sigmas[i];
+        ++total;
+      }
+    }
+  }
+  EXPECT_GE(within_2, total * 8 / 10) << within_2 << " of " << total << " within 2 sigma";
 }
 
 TEST(Bundle, ExactCornersGiveTheExactRig) {

@@ -99,6 +99,15 @@ struct PairError {
   double epipolar_px = 0.0;        // mean distance of corners to the other camera's epipolar line
 };
 
+// One standard deviation of a camera's solved parameters, from ceres::Covariance at the solution
+// with the residual variance estimated from the fit (0 for a parameter held fixed).
+struct CameraUncertainty {
+  bool available = false;
+  std::array<double, 9> intrinsics_std{};  // fx fy cx cy (pixels) k1 k2 p1 p2 k3
+  double rotation_std_deg = 0.0;           // of cam_from_table's rotation (all three axes together)
+  Eigen::Vector3d translation_std_m = Eigen::Vector3d::Zero();  // of cam_from_table's translation
+};
+
 struct CameraError {
   std::string name;
   int views = 0;
@@ -106,6 +115,7 @@ struct CameraError {
   int observations = 0;
   int outliers = 0;
   double rms_px = 0.0;
+  CameraUncertainty uncertainty;
 };
 
 struct BundleResult {
@@ -115,12 +125,17 @@ struct BundleResult {
   std::vector<PairError> pairs;
   std::vector<ViewError> views;
   int iterations = 0;
+  std::string termination;         // Ceres' termination type: CONVERGENCE, NO_CONVERGENCE, ...
+  std::string solver_message;      // and why it stopped, in Ceres' words
+  bool covariance_available = false;  // false: a gauge freedom left (uncertainty not computed)
+  double solve_s = 0.0;            // wall time of the solves (both rounds), seconds
   bool table_registered = false;
   std::string message;             // a warning (e.g. a camera not connected to the others)
 };
 
-// Every camera's pose (and, optionally, intrinsics) and every board pose jointly, by
-// Levenberg-Marquardt on the reprojection error with a Huber loss. `rig` gives the cameras and
+// Every camera's pose (and, optionally, intrinsics) and every board pose jointly: a ceres::Problem
+// on the reprojection error with a Huber loss (Levenberg-Marquardt, sparse Schur), solved, its
+// outliers dropped, solved again, then ceres::Covariance for each camera's uncertainty. `rig` gives the cameras and
 // initial intrinsics (e.g. from CalibrateIntrinsics). Cameras that share no board pose with the
 // first camera's group are left as they were and named in `message`.
 Result<BundleResult> SolveBundle(const BoardSpec& board, const BundleOptions& options,

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "calib/session.h"
+#include "core/enum_names.h"
 #include "core/logging.h"
 
 namespace ttv::calib {
@@ -100,47 +101,27 @@ double PlacementRms(const BoardSpec& board, const Rig& rig, const std::vector<Vi
 
 }  // namespace
 
-std::string_view SessionModeName(SessionMode mode) {
-  switch (mode) {
-    case SessionMode::kIntrinsics: return "intrinsics";
-    case SessionMode::kExtrinsics: return "extrinsics";
-    case SessionMode::kTable: return "table";
-    case SessionMode::kFull: return "full";
-  }
-  return "full";
-}
+namespace {
+constexpr auto kModes = MakeEnumNames<SessionMode>({{SessionMode::kIntrinsics, "intrinsics"},
+                                                    {SessionMode::kExtrinsics, "extrinsics"},
+                                                    {SessionMode::kTable, "table"},
+                                                    {SessionMode::kFull, "full"}});
+constexpr auto kSteps = MakeEnumNames<SessionStep>({{SessionStep::kIntrinsics, "intrinsics"},
+                                                    {SessionStep::kExtrinsics, "extrinsics"},
+                                                    {SessionStep::kTable, "table"},
+                                                    {SessionStep::kDone, "done"}});
+constexpr auto kStates = MakeEnumNames<SessionState>(
+    {{SessionState::kCollecting, "collecting"}, {SessionState::kSolving, "solving"}, {SessionState::kSolved, "solved"},
+     {SessionState::kApplied, "applied"}, {SessionState::kFailed, "failed"}, {SessionState::kCancelled, "cancelled"}});
+}  // namespace
 
-std::string_view SessionStepName(SessionStep step) {
-  switch (step) {
-    case SessionStep::kIntrinsics: return "intrinsics";
-    case SessionStep::kExtrinsics: return "extrinsics";
-    case SessionStep::kTable: return "table";
-    case SessionStep::kDone: return "done";
-  }
-  return "done";
-}
+std::string_view SessionModeName(SessionMode mode) { return kModes.Name(mode, "full"); }
 
-std::string_view SessionStateName(SessionState state) {
-  switch (state) {
-    case SessionState::kCollecting: return "collecting";
-    case SessionState::kSolving: return "solving";
-    case SessionState::kSolved: return "solved";
-    case SessionState::kApplied: return "applied";
-    case SessionState::kFailed: return "failed";
-    case SessionState::kCancelled: return "cancelled";
-  }
-  return "failed";
-}
+std::string_view SessionStepName(SessionStep step) { return kSteps.Name(step, "done"); }
 
-bool ParseSessionMode(std::string_view text, SessionMode* mode) {
-  for (SessionMode m : {SessionMode::kIntrinsics, SessionMode::kExtrinsics, SessionMode::kTable, SessionMode::kFull}) {
-    if (text == SessionModeName(m)) {
-      *mode = m;
-      return true;
-    }
-  }
-  return false;
-}
+std::string_view SessionStateName(SessionState state) { return kStates.Name(state, "failed"); }
+
+bool ParseSessionMode(std::string_view text, SessionMode* mode) { return kModes.Parse(text, mode); }
 
 Status SessionOptions::Check() const {
   TTV_RETURN_IF_ERROR(board.Check().WithPrefix("board"));
@@ -270,6 +251,13 @@ Result<SessionSolution> SolveViews(const SessionOptions& options, const Rig& rig
                            {"outliers", e.outliers}, {"fx", m.fx}, {"fy", m.fy}, {"cx", m.cx}, {"cy", m.cy},
                            {"distortion", m.distortion},
                            {"centre_in_table_m", {m.CenterInTable().x(), m.CenterInTable().y(), m.CenterInTable().z()}}});
+      if (e.uncertainty.available) {
+        const CameraUncertainty& u = e.uncertainty;
+        // One standard deviation (ceres::Covariance), the intrinsics in fx fy cx cy k1 k2 p1 p2 k3 order.
+        cams_json.back()["std_dev"] = {{"intrinsics", u.intrinsics_std},
+                                       {"rotation_deg", u.rotation_std_deg},
+                                       {"translation_m", {u.translation_std_m.x(), u.translation_std_m.y(), u.translation_std_m.z()}}};
+      }
     }
     json pairs = json::array();
     for (const PairError& p : b->pairs) {
@@ -277,6 +265,8 @@ Result<SessionSolution> SolveViews(const SessionOptions& options, const Rig& rig
                        {"views", p.views}, {"stereo_rms_px", p.rms_px}, {"epipolar_px", p.epipolar_px}});
     }
     report["bundle"] = {{"rms_px", b->rms_px}, {"iterations", b->iterations},
+                        {"termination", b->termination}, {"solver_message", b->solver_message},
+                        {"covariance", b->covariance_available}, {"solve_s", b->solve_s},
                         {"table_registered", b->table_registered}, {"cameras", cams_json},
                         {"pairs", pairs}, {"per_view", ViewsJson(b->views, rig)}};
     if (!b->message.empty()) report["bundle"]["message"] = b->message;

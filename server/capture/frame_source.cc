@@ -18,27 +18,13 @@
 
 namespace ttv {
 
-std::string_view SourceTypeName(SourceType type) {
-  switch (type) {
-    case SourceType::kSim: return "sim";
-    case SourceType::kDataset: return "dataset";
-    case SourceType::kAravis: return "aravis";
-    case SourceType::kVideo: return "video";
-    case SourceType::kImages: return "images";
-    case SourceType::kReplay: return "replay";
-  }
-  return "sim";
-}
+std::string_view SourceTypeName(SourceType type) { return kSourceTypes.Name(type, "sim"); }
 
 std::string_view CameraStateName(CameraState state) {
-  switch (state) {
-    case CameraState::kStarting: return "starting";
-    case CameraState::kStreaming: return "streaming";
-    case CameraState::kStalled: return "stalled";
-    case CameraState::kDisconnected: return "disconnected";
-    case CameraState::kError: return "error";
-  }
-  return "starting";
+  static constexpr auto kStates = MakeEnumNames<CameraState>(
+      {{CameraState::kStarting, "starting"}, {CameraState::kStreaming, "streaming"}, {CameraState::kStalled, "stalled"},
+       {CameraState::kDisconnected, "disconnected"}, {CameraState::kError, "error"}});
+  return kStates.Name(state, "starting");
 }
 
 Status SourceOptions::Check() const {

@@ -15,12 +15,16 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "core/enum_names.h"
 #include "core/rig.h"
 #include "core/status.h"
 
 namespace ttv {
 
 enum class SourceType { kSim, kDataset, kAravis, kVideo, kImages, kReplay };
+inline constexpr auto kSourceTypes = MakeEnumNames<SourceType>(
+    {{SourceType::kSim, "sim"}, {SourceType::kDataset, "dataset"}, {SourceType::kAravis, "aravis"},
+     {SourceType::kVideo, "video"}, {SourceType::kImages, "images"}, {SourceType::kReplay, "replay"}});
 std::string_view SourceTypeName(SourceType type);
 
 // One Aravis camera of the rig (source type aravis).

@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/status.h"
 
 namespace ttv {
@@ -38,6 +39,12 @@ class ConfigSection {
   void Get(std::string_view key, std::vector<std::string>* value);
 
   // Reads a string that must be one of `names`; stores the matching value.
+  template <typename Enum, size_t N>
+  void GetEnum(std::string_view key, const EnumNames<Enum, N>& names, Enum* value) {
+    std::string text;
+    if (!GetEnumText(key, &text)) return;
+    if (!names.Parse(text, value)) Fail(key, StrCat("unknown value \"", text, "\" (", names.List(), ")"));
+  }
   template <typename Enum>
   void GetEnum(std::string_view key,
                std::initializer_list<std::pair<std::string_view, Enum>> names,

@@ -13,10 +13,16 @@
 #include <set>
 #include <yaml-cpp/yaml.h>
 
+#include "core/enum_names.h"
 #include "core/file_util.h"
 
 namespace ttv {
 namespace {
+
+constexpr auto kCameraRoles = MakeEnumNames<CameraRole>(
+    {{CameraRole::kBall, "ball"}, {CameraRole::kRacket, "racket"}, {CameraRole::kBoth, "both"}});
+constexpr auto kPixelFormats = MakeEnumNames<PixelFormat>(
+    {{PixelFormat::kBgr8, "bgr8"}, {PixelFormat::kMono8, "mono8"}, {PixelFormat::kBayerRg8, "bayer_rg8"}});
 
 // A YAML node with the queries the reader needs, in the terms of OpenCV's FileStorage (rig.yaml
 // and OpenCV's stereo_calib output are FileStorage YAML). yaml-cpp parses them: OpenCV 4.6's own
@@ -328,7 +334,7 @@ Status ReadCamera(const Reader& reader, const Node& node, RigCamera* camera) {
   std::string text = "both";
   TTV_RETURN_IF_ERROR(reader.String(node, "role", &text, /*required=*/false));
   if (!ParseCameraRole(text, &camera->role)) {
-    return reader.Error("role", StrCat("unknown role \"", text, "\" (ball | racket | both)"));
+    return reader.Error("role", StrCat("unknown role \"", text, "\" (", kCameraRoles.List(), ")"));
   }
   TTV_RETURN_IF_ERROR(reader.String(node, "source", &camera->source, /*required=*/false));
   TTV_RETURN_IF_ERROR(reader.Number(node, "exposure_s", &camera->exposure_s, false));
@@ -336,7 +342,7 @@ Status ReadCamera(const Reader& reader, const Node& node, RigCamera* camera) {
   TTV_RETURN_IF_ERROR(reader.String(node, "pixel_format", &text, /*required=*/false));
   if (!ParsePixelFormat(text, &camera->pixel_format)) {
     return reader.Error("pixel_format",
-                        StrCat("unknown pixel format \"", text, "\" (bgr8 | mono8 | bayer_rg8)"));
+                        StrCat("unknown pixel format \"", text, "\" (", kPixelFormats.List(), ")"));
   }
   cv::Mat k, r, t;
   TTV_RETURN_IF_ERROR(reader.Matrix(node, "camera_matrix", 3, 3, &k));
@@ -370,43 +376,13 @@ void WriteCamera(cv::FileStorage& fs, const RigCamera& camera) {
 
 }  // namespace
 
-std::string_view CameraRoleName(CameraRole role) {
-  switch (role) {
-    case CameraRole::kBall: return "ball";
-    case CameraRole::kRacket: return "racket";
-    case CameraRole::kBoth: return "both";
-  }
-  return "both";
-}
+std::string_view CameraRoleName(CameraRole role) { return kCameraRoles.Name(role, "both"); }
 
-std::string_view PixelFormatName(PixelFormat format) {
-  switch (format) {
-    case PixelFormat::kBgr8: return "bgr8";
-    case PixelFormat::kMono8: return "mono8";
-    case PixelFormat::kBayerRg8: return "bayer_rg8";
-  }
-  return "bgr8";
-}
+std::string_view PixelFormatName(PixelFormat format) { return kPixelFormats.Name(format, "bgr8"); }
 
-bool ParseCameraRole(std::string_view text, CameraRole* role) {
-  for (CameraRole r : {CameraRole::kBall, CameraRole::kRacket, CameraRole::kBoth}) {
-    if (CameraRoleName(r) == text) {
-      *role = r;
-      return true;
-    }
-  }
-  return false;
-}
+bool ParseCameraRole(std::string_view text, CameraRole* role) { return kCameraRoles.Parse(text, role); }
 
-bool ParsePixelFormat(std::string_view text, PixelFormat* format) {
-  for (PixelFormat f : {PixelFormat::kBgr8, PixelFormat::kMono8, PixelFormat::kBayerRg8}) {
-    if (PixelFormatName(f) == text) {
-      *format = f;
-      return true;
-    }
-  }
-  return false;
-}
+bool ParsePixelFormat(std::string_view text, PixelFormat* format) { return kPixelFormats.Parse(text, format); }
 
 const RigCamera* Rig::Find(std::string_view name) const {
   for (const RigCamera& camera : cameras) {

@@ -1,17 +1,15 @@
 #include "core/status.h"
 
+#include "core/enum_names.h"
+
 namespace ttv {
 
 std::string_view StatusCodeName(StatusCode code) {
-  switch (code) {
-    case StatusCode::kOk: return "ok";
-    case StatusCode::kInvalidArgument: return "invalid_argument";
-    case StatusCode::kNotFound: return "not_found";
-    case StatusCode::kFailedPrecondition: return "failed_precondition";
-    case StatusCode::kUnavailable: return "unavailable";
-    case StatusCode::kInternal: return "internal";
-  }
-  return "unknown";
+  static constexpr auto kCodes = MakeEnumNames<StatusCode>(
+      {{StatusCode::kOk, "ok"}, {StatusCode::kInvalidArgument, "invalid_argument"}, {StatusCode::kNotFound, "not_found"},
+       {StatusCode::kFailedPrecondition, "failed_precondition"}, {StatusCode::kUnavailable, "unavailable"},
+       {StatusCode::kInternal, "internal"}});
+  return kCodes.Name(code);
 }
 
 std::string Status::ToString() const {

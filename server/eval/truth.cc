@@ -8,6 +8,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#include "core/enum_names.h"
 #include "core/file_util.h"
 #include "ttvision/v1/stroke.pb.h"
 
@@ -15,6 +16,9 @@ namespace ttv {
 namespace {
 
 using nlohmann::json;
+
+constexpr auto kEventTypes = MakeEnumNames<TruthEventType>(
+    {{TruthEventType::kBounce, "bounce"}, {TruthEventType::kNet, "net"}, {TruthEventType::kHit, "hit"}});
 
 // Where a value came from, for one-line errors: "truth.jsonl:7: ball.position: reason".
 struct Where {
@@ -201,14 +205,8 @@ Status ParseEvents(const json& value, const Where& where, std::vector<TruthEvent
     const json* type = Required(item, "type", where, key, &status);
     if (type == nullptr) return status;
     const std::string text = type->is_string() ? type->get<std::string>() : type->dump();
-    if (text == "bounce") {
-      event.type = TruthEventType::kBounce;
-    } else if (text == "net") {
-      event.type = TruthEventType::kNet;
-    } else if (text == "hit") {
-      event.type = TruthEventType::kHit;
-    } else {
-      return where.Fail(key + ".type", StrCat("expected bounce | net | hit, got \"", text, "\""));
+    if (!kEventTypes.Parse(text, &event.type)) {
+      return where.Fail(key + ".type", StrCat("expected ", kEventTypes.List(), ", got \"", text, "\""));
     }
     const json* timestamp = Required(item, "timestamp_ns", where, key, &status);
     if (timestamp == nullptr) return status;
@@ -307,17 +305,7 @@ Eigen::Vector3d Extrapolate(const TruthFrame& frame, int64_t timestamp_ns) {
 
 }  // namespace
 
-std::string_view TruthEventTypeName(TruthEventType type) {
-  switch (type) {
-    case TruthEventType::kBounce:
-      return "bounce";
-    case TruthEventType::kNet:
-      return "net";
-    case TruthEventType::kHit:
-      return "hit";
-  }
-  return "bounce";
-}
+std::string_view TruthEventTypeName(TruthEventType type) { return kEventTypes.Name(type, "bounce"); }
 
 Result<std::vector<TruthFrame>> ParseTruthFrames(std::string_view text,
                                                  const std::string& name,

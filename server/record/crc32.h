@@ -1,5 +1,5 @@
 // CRC-32 as MCAP uses it (the zlib / ISO-HDLC polynomial 0xEDB88320, reflected, initial value and
-// final xor 0xFFFFFFFF): Crc32("123456789") == 0xCBF43926.
+// final xor 0xFFFFFFFF): Crc32("123456789") == 0xCBF43926. zlib's crc32 computes it.
 #pragma once
 
 #include <cstddef>

@@ -5,50 +5,26 @@
 #include <map>
 #include <set>
 
+#include "core/enum_names.h"
 #include "record/mcap_reader.h"
 #include "record/recorder.h"
 #include "ttvision/v1/status.pb.h"
 
 namespace ttv {
 
-std::string_view RecordImagesName(RecordImages images) {
-  switch (images) {
-    case RecordImages::kNone:
-      return "none";
-    case RecordImages::kPreview:
-      return "preview";
-    case RecordImages::kLossless:
-      return "lossless";
-  }
-  return "none";
-}
+namespace {
+constexpr auto kImages = MakeEnumNames<RecordImages>(
+    {{RecordImages::kNone, "none"}, {RecordImages::kPreview, "preview"}, {RecordImages::kLossless, "lossless"}});
+constexpr auto kRecorderStates = MakeEnumNames<RecorderState>(
+    {{RecorderState::kRecording, "recording"}, {RecorderState::kStopped, "stopped"}, {RecorderState::kFailed, "failed"},
+     {RecorderState::kStopping, "stopping"}, {RecorderState::kRecovered, "recovered"}});
+}  // namespace
 
-bool ParseRecordImages(std::string_view text, RecordImages* images) {
-  for (RecordImages candidate :
-       {RecordImages::kNone, RecordImages::kPreview, RecordImages::kLossless}) {
-    if (text == RecordImagesName(candidate)) {
-      *images = candidate;
-      return true;
-    }
-  }
-  return false;
-}
+std::string_view RecordImagesName(RecordImages images) { return kImages.Name(images, "none"); }
 
-std::string_view RecorderStateName(RecorderState state) {
-  switch (state) {
-    case RecorderState::kRecording:
-      return "recording";
-    case RecorderState::kStopped:
-      return "stopped";
-    case RecorderState::kFailed:
-      return "failed";
-    case RecorderState::kStopping:
-      return "stopping";
-    case RecorderState::kRecovered:
-      return "recovered";
-  }
-  return "failed";
-}
+bool ParseRecordImages(std::string_view text, RecordImages* images) { return kImages.Parse(text, images); }
+
+std::string_view RecorderStateName(RecorderState state) { return kRecorderStates.Name(state, "failed"); }
 
 Status RecordingRequest::Check() const {
   TTV_OPTION_GE(image_rate_hz, 0.0);

@@ -76,14 +76,7 @@ std::vector<StrokeType> BalancedTypes(const std::vector<StrokeType>& allowed,
 }  // namespace
 
 const char* ScenarioTypeName(ScenarioType type) {
-  switch (type) {
-    case ScenarioType::kRally: return "rally";
-    case ScenarioType::kStrokes: return "strokes";
-    case ScenarioType::kBallFlights: return "ball_flights";
-    case ScenarioType::kRacketPoses: return "racket_poses";
-    case ScenarioType::kCalibrationBoard: return "calibration_board";
-  }
-  return "rally";
+  return kScenarioTypes.Name(type, "rally").data();  // the names are literals: NUL-terminated
 }
 
 Status SceneOptions::Check() const {

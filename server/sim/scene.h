@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/camera.h"
+#include "core/enum_names.h"
 #include "core/status.h"
 #include "sim/ball_world.h"
 #include "sim/racket_look.h"
@@ -20,6 +21,9 @@
 namespace ttv::sim {
 
 enum class ScenarioType { kRally, kStrokes, kBallFlights, kRacketPoses, kCalibrationBoard };
+inline constexpr auto kScenarioTypes = MakeEnumNames<ScenarioType>(
+    {{ScenarioType::kRally, "rally"}, {ScenarioType::kStrokes, "strokes"}, {ScenarioType::kBallFlights, "ball_flights"},
+     {ScenarioType::kRacketPoses, "racket_poses"}, {ScenarioType::kCalibrationBoard, "calibration_board"}});
 const char* ScenarioTypeName(ScenarioType type);
 
 enum class BoardType { kCheckerboard, kCharuco };

@@ -133,13 +133,7 @@ Result<SimulatorOptions> LoadScenario(const std::string& name_or_file,
   options.name = fs::path(path).stem().string();
   ConfigSection root = reader->Root();
   SceneOptions& scene = options.scene;
-  root.GetEnum("type",
-               {{"rally", ScenarioType::kRally},
-                {"strokes", ScenarioType::kStrokes},
-                {"ball_flights", ScenarioType::kBallFlights},
-                {"racket_poses", ScenarioType::kRacketPoses},
-                {"calibration_board", ScenarioType::kCalibrationBoard}},
-               &scene.type);
+  root.GetEnum("type", kScenarioTypes, &scene.type);
   scene.duration_s = -1.0;  // not given: below
   root.Get("duration_s", &scene.duration_s);
   int64_t seed = static_cast<int64_t>(scene.seed);

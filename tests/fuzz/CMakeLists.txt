@@ -3,7 +3,7 @@
 #   FUZZ_ENABLED (clang): one executable fuzz_NAME per harness (target `fuzzers` builds all).
 #   otherwise: fuzz_replay with every harness, and one ctest per harness that replays its corpus.
 set(TTV_FUZZ_HARNESSES
-  "fuzz_config.cc:app_config,rig_yaml,tracker_options"
+  "fuzz_config.cc:app_config,rig_yaml,kalibr_camchain,tracker_options"
   "fuzz_datasets.cc:dataset,truth_jsonl,results_jsonl,flight_set,stereo_calib"
   "fuzz_files.cc:predict_csv,pose_csv,stroke_model,mcap"
   "fuzz_network.cc:http_server,ws_subscribe,request_names")

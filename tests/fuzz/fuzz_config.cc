@@ -1,8 +1,10 @@
-// Configuration files: the server's config YAML (config/ttvision.yaml), rig.yaml, the tracker
+// Configuration files: the server's config YAML (config/ttvision.yaml), rig.yaml, Kalibr's
+// camchain.yaml, the tracker
 // options of `predict --config` and the linear bounce file of `fit-bounce --out`.
 #include "app/app_config.h"
 #include "ball/flight_model.h"
 #include "ball/tracker_config.h"
+#include "core/kalibr.h"
 #include "core/rig.h"
 #include "fuzz_target.h"
 
@@ -30,6 +32,25 @@ TTV_FUZZ_TARGET(rig_yaml) {
     const Result<Rig> again = ParseRig(FormatRig(*rig), "again.yaml");
     TTV_FUZZ_CHECK(again.ok());
     TTV_FUZZ_CHECK(again->cameras.size() == rig->cameras.size());
+  }
+  return 0;
+}
+
+TTV_FUZZ_TARGET(kalibr_camchain) {
+  const Result<Rig> rig = ParseKalibrCamchain(std::string(fuzz::AsText(data, size)), "camchain.yaml");
+  TTV_FUZZ_CHECK(rig.ok() || !rig.status().message().empty());
+  if (rig.ok()) {
+    // What reads is a valid rig; written back (k3 is 0: nothing to refit) it reads the same.
+    TTV_FUZZ_CHECK(rig->Check().ok());
+    const Result<std::string> text = FormatKalibrCamchain(*rig);
+    TTV_FUZZ_CHECK(text.ok());
+    const Result<Rig> again = ParseKalibrCamchain(*text, "again.yaml");
+    TTV_FUZZ_CHECK(again.ok());
+    TTV_FUZZ_CHECK(again->cameras.size() == rig->cameras.size());
+    for (size_t i = 0; i < rig->cameras.size(); ++i) {
+      TTV_FUZZ_CHECK(again->cameras[i].model.fx == rig->cameras[i].model.fx);
+      TTV_FUZZ_CHECK(again->cameras[i].model.distortion == rig->cameras[i].model.distortion);
+    }
   }
   return 0;
 }

@@ -8,6 +8,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
@@ -66,10 +67,19 @@ bool Exchange(uint16_t port, std::string_view request, std::string* response,
   address.sin_family = AF_INET;
   address.sin_port = htons(port);
   address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  TTV_FUZZ_CHECK(::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) == 0);
+  // libFuzzer's timeout check is a SIGALRM every (-timeout / 2 + 1) s: any of these calls can
+  // return EINTR, and poll() is never restarted. Taking that for the server's silence was the
+  // "stall" of earlier campaigns (open-stall-1 to -4).
+  int connected;
+  do {
+    connected = ::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address);
+  } while (connected != 0 && (errno == EINTR || errno == EALREADY));
+  if (connected != 0 && errno == EISCONN) connected = 0;  // an interrupted connect went on
+  TTV_FUZZ_CHECK(connected == 0);
   size_t sent = 0;
   while (sent < request.size()) {
     const ssize_t n = ::send(fd, request.data() + sent, request.size() - sent, MSG_NOSIGNAL);
+    if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;  // the server closed early (an error answered, a limit hit)
     sent += static_cast<size_t>(n);
   }
@@ -81,8 +91,11 @@ bool Exchange(uint16_t port, std::string_view request, std::string* response,
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) break;
     pollfd p{fd, POLLIN, 0};
-    if (::poll(&p, 1, static_cast<int>(left.count())) <= 0) break;
+    const int ready = ::poll(&p, 1, static_cast<int>(left.count()));
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready <= 0) break;
     const ssize_t n = ::recv(fd, buffer, sizeof buffer, 0);
+    if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
       closed = true;
     } else if (response->size() < (1u << 20)) {
@@ -114,6 +127,7 @@ TTV_FUZZ_TARGET(http_server) {
     at += last_id.size();
   }
   std::string response;
+  const auto started = std::chrono::steady_clock::now();
   // 60 s: the network thread runs at nice 4 behind the pipeline, and a sanitizer build on a busy
   // two-core machine is slow; a server that neither answers nor closes in a minute hangs.
   const bool closed = Exchange(server.port(), request, &response, std::chrono::seconds(60));
@@ -123,6 +137,7 @@ TTV_FUZZ_TARGET(http_server) {
     const size_t close = open == std::string::npos ? open : response.find('"', open + 1);
     if (close != std::string::npos && close - open <= 65) last_id = response.substr(open + 1, close - open - 1);
   }
+  const double exchange_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   if (!closed) {
     // Which part hangs: the whole network thread (then /healthz does not answer either) or
     // this request's route (a slow route waits for a REST worker).
@@ -131,8 +146,8 @@ TTV_FUZZ_TARGET(http_server) {
     const bool answered = Exchange(server.port(), "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n", &health,
                                    std::chrono::seconds(30));
     const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::fprintf(stderr, "stalled request: %.80s\nits response so far: %zu bytes\n/healthz after it: %s in %.1f s (%.40s)\n",
-                 request.c_str(), response.size(), answered ? "answered" : "no answer", took,
+    std::fprintf(stderr, "stalled request: %.80s\nits response so far: %zu bytes in %.1f s\n/healthz after it: %s in %.1f s (%.40s)\n",
+                 request.c_str(), response.size(), exchange_s, answered ? "answered" : "no answer", took,
                  health.c_str());
   }
   TTV_FUZZ_CHECK(closed);

@@ -102,6 +102,13 @@ def main():
         for path in sorted(glob.glob(os.path.join(ROOT, "tests/fixtures/config/*.yaml"))):
             put("app_config", os.path.basename(path), read(path))
         put("rig_yaml", "two_cameras", read(os.path.join(ROOT, "tests/fixtures/rig/two_cameras.yaml")))
+        for path in sorted(glob.glob(os.path.join(ROOT, "tests/fixtures/kalibr/*.yaml"))):
+            put("kalibr_camchain", os.path.basename(path), read(path))
+        put("kalibr_camchain", "flow-two",
+            "cam0: {camera_model: pinhole, distortion_model: none, intrinsics: [800, 810, 320, 240], resolution: [640, 480]}\n"
+            "cam1: {camera_model: pinhole, distortion_model: radtan, distortion_coeffs: [0.1, -0.01, 0.001, 0], "
+            "intrinsics: [800, 800, 320, 240], resolution: [640, 480], "
+            "T_cn_cnm1: [[1, 0, 0, -0.2], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}\n")
 
         # A tiny simulated dataset.
         dataset = os.path.join(work, "ds")

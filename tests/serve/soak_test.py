@@ -57,7 +57,8 @@ def _readers_main(url, count, proto_python, conn, ready, stop):
     recording_states = {v.number: v.name for v in fields["recording"].message_type.fields_by_name["state"].enum_type.values}
     calibration_states = {v.number: v.name for v in fields["calibration"].message_type.fields_by_name["state"].enum_type.values}
     results = [{"messages": 0, "kinds": {}, "strokes": [], "recordings": [], "calibrations": [],
-                "seq_gaps": 0, "disconnects": 0, "errors": []} for _ in range(count)]
+                "seq_gaps": 0, "disconnects": 0, "errors": [], "disconnected_at": [],
+                "longest_gap_s": 0.0} for _ in range(count)]
     connected = [False] * count
 
     async def one(i):
@@ -69,11 +70,15 @@ def _readers_main(url, count, proto_python, conn, ready, stop):
                     connected[i] = True
                     if all(connected):
                         ready.set()
+                    last_at = time.monotonic()
                     while not stop.is_set():
                         try:
                             frame = await asyncio.wait_for(ws.recv(), 0.5)
                         except asyncio.TimeoutError:
                             continue
+                        now = time.monotonic()
+                        r["longest_gap_s"] = max(r["longest_gap_s"], now - last_at)
+                        last_at = now
                         e = envelope_pb2.Envelope()
                         e.ParseFromString(frame)
                         r["messages"] += 1
@@ -91,6 +96,7 @@ def _readers_main(url, count, proto_python, conn, ready, stop):
             except Exception as error:  # a lost connection is a finding: count it, reconnect
                 if not stop.is_set():
                     r["disconnects"] += 1
+                    r["disconnected_at"].append(time.time())  # wall clock: main() makes it relative
                     r["errors"].append("%s: %s" % (type(error).__name__, str(error)[:200]))
                     last_seq = None
                     await asyncio.sleep(1.0)
@@ -262,6 +268,7 @@ def main():
                for n in (per_process, args.readers - per_process) if n > 0]
     failures, events, samples, recordings, calibrations, outages = [], [], [], [], [], []
     t0 = time.monotonic()
+    t0_wall = time.time()
     duration = args.minutes * 60.0
     next_sample = 0.0
     next_record = 0.0
@@ -290,6 +297,7 @@ def main():
                             "frame_sets_processed": int(s.get("frameSetsProcessed", 0)),
                             "frame_sets_dropped": int(s.get("frameSetsDropped", 0)),
                             "messages_dropped": int(s.get("messagesDropped", 0)),
+                            "network": s.get("network", {}),
                             "states": {c["name"]: c["state"].replace("CAMERA_STATE_", "") for c in s.get("cameras", [])}})
             if outage is not None and samples[-1]["states"].get(outage[0]) == "DISCONNECTED":
                 outage[2] = True
@@ -392,7 +400,9 @@ def main():
                            "recordings_stopped_missing": sorted(stopped_ids - seen_stopped),
                            "calibrations_missing": sorted(applied_ids - seen_applied),
                            "strokes_missing": len(all_strokes - set(map(tuple, r["strokes"]))),
-                           "seq_gaps": r["seq_gaps"], "disconnects": r["disconnects"], "errors": r["errors"][:3]})
+                           "seq_gaps": r["seq_gaps"], "disconnects": r["disconnects"], "errors": r["errors"][:3],
+                           "disconnected_at_s": [round(t - t0_wall, 1) for t in r["disconnected_at"]],
+                           "longest_gap_s": round(r["longest_gap_s"], 2)})
     # Every stroke of each recording (between its first and last) reached the readers.
     stroke_times = sorted(t for _, t in all_strokes)
     recording_strokes = []
@@ -415,6 +425,9 @@ def main():
         "calibrations": calibrations, "outages": outages, "strokes_seen": len(all_strokes),
         "per_reader": per_reader, "events": events, "samples": samples,
     }
+    # The server's own account (warnings and errors, e.g. a reader closed for not reading).
+    with open(os.path.join(args.out, "server.log"), "w") as f:
+        f.writelines(server.errors)
     with open(os.path.join(args.out, "soak.json"), "w") as f:
         json.dump(figures, f, indent=1)
     try:

@@ -1,0 +1,23 @@
+# A real Kalibr result: kalibr_calibrate_cameras --models pinhole-radtan pinhole-radtan on a
+# 1920x1080 stereo module, as published in that module's documentation (unchanged below).
+cam0:
+  cam_overlaps: [1]
+  camera_model: pinhole
+  distortion_coeffs: [-0.30512368344314034, 0.06869074995752597, -0.0007768971335288749, -0.0018077365618742228]
+  distortion_model: radtan
+  intrinsics: [874.7756769752957, 876.9016366753913, 988.9147013767086, 574.9147170323885]
+  resolution: [1920, 1080]
+  rostopic: /camera/left/image_raw
+cam1:
+  T_cn_cnm1:
+  - [0.9998783828690954, -0.0007967376839525958, 0.015575130180209843, -0.06826569753821157]
+  - [0.0008025928358794327, 0.9999996095896897, -0.0003696825565397285, 8.695548926243514e-05]
+  - [-0.01557482955949466, 0.0003821380847083855, 0.9998786319622305, 0.0011080079883866683]
+  - [0.0, 0.0, 0.0, 1.0]
+  cam_overlaps: [0]
+  camera_model: pinhole
+  distortion_coeffs: [-0.30647450034075296, 0.06904546877578269, -0.0015178028297652521, -0.00016199661118514476]
+  distortion_model: radtan
+  intrinsics: [875.6405166670517, 877.1839943792446, 963.0392879775055, 519.3086364230766]
+  resolution: [1920, 1080]
+  rostopic: /camera/right/image_raw
