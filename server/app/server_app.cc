@@ -169,6 +169,7 @@ Result<std::unique_ptr<ServerApp>> ServerApp::Start(const AppConfig& config) {
   net_options.max_body_bytes = static_cast<size_t>(config.server.max_body_bytes);
   net_options.max_ws_message_bytes = static_cast<size_t>(config.server.max_ws_message_bytes);
   net_options.client_queue_bytes = static_cast<size_t>(config.server.client_queue_bytes);
+  net_options.client_max_lag_s = config.server.client_max_lag_s;
   net_options.max_connections = config.server.max_connections;
   net_options.read_timeout_s = config.server.read_timeout_s;
   Result<std::unique_ptr<net::Server>> server =

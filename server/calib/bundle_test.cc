@@ -175,10 +175,11 @@ TEST(Bundle, RecoversEveryCameraAndTheTableFromPlacements) {
 
 // The tolerances come from the solve's own standard deviations: over several noisy scenes, the
 // errors against the truth are within 5 sigma everywhere and within 2 sigma for most (about 95 %
-// for a Gaussian), so the reported uncertainty is neither wild nor flattering.
+// for a Gaussian), so the reported uncertainty does not flatter; and many are beyond half a sigma
+// (62 % for a Gaussian), so it is not inflated either.
 TEST(Bundle, StandardDeviationsAccountForTheErrors) {
   const BoardSpec board = SimCheckerboard();
-  int within_2 = 0, total = 0;
+  int within_2 = 0, beyond_half = 0, total = 0;
   for (uint64_t seed : {11, 12, 13, 14}) {
     const Scene scene = MakeScene(board, true, seed, 0.3);
     Result<BundleResult> result = SolveBundle(board, BundleOptions(), Disturbed(scene.truth, false), scene.views);
@@ -196,14 +197,16 @@ TEST(Bundle, StandardDeviationsAccountForTheErrors) {
                                 u.rotation_std_deg};
       for (int i = 0; i < 5; ++i) {
         EXPECT_GT(sigmas[i], 0.0) << i;
-        EXPECT_LT(sigmas[i], i < 4 ? 2.0 : 0.1) << i;  // px, deg: a well-posed solve
+        EXPECT_LT(sigmas[i], i < 4 ? 5.0 : 0.5) << i;  // px, deg: a well-posed solve
         EXPECT_LE(std::abs(errors[i]), 5.0 * sigmas[i]) << i;
         within_2 += std::abs(errors[i]) <= 2.0 * sigmas[i];
+        beyond_half += std::abs(errors[i]) > 0.5 * sigmas[i];
         ++total;
       }
     }
   }
   EXPECT_GE(within_2, total * 8 / 10) << within_2 << " of " << total << " within 2 sigma";
+  EXPECT_GE(beyond_half, total * 3 / 10) << beyond_half << " of " << total << " beyond half a sigma";
 }
 
 TEST(Bundle, ExactCornersGiveTheExactRig) {

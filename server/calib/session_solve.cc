@@ -186,9 +186,9 @@ Result<SessionSolution> SolveViews(const SessionOptions& options, const Rig& rig
         if (v.camera == c) mine.push_back(v);
       }
       // The step is complete at intrinsics_views: the solver takes that many (4 at the least).
-      IntrinsicsOptions intrinsics = options.intrinsics;
-      intrinsics.min_views = std::min(intrinsics.min_views, std::max(4, options.intrinsics_views));
-      Result<IntrinsicsResult> r = CalibrateIntrinsics(options.board, intrinsics, rig.cameras[c].model, mine);
+      IntrinsicsOptions per_camera = options.intrinsics;
+      per_camera.min_views = std::min(per_camera.min_views, std::max(4, options.intrinsics_views));
+      Result<IntrinsicsResult> r = CalibrateIntrinsics(options.board, per_camera, rig.cameras[c].model, mine);
       if (!r.ok()) return r.status().WithPrefix(rig.cameras[c].model.name);
       CameraModel& m = out.rig.cameras[c].model;
       m.fx = r->model.fx;

@@ -22,6 +22,10 @@ struct NetOptions {
   size_t max_body_bytes = 64 * 1024;
   size_t max_ws_message_bytes = 4096;
   size_t client_queue_bytes = 1 << 20;  // per client and stream topic
+  // A stream message (ball, prediction, racket, preview, observations) that has waited longer
+  // than this in a client's queue is dropped: a slow client gets fresh data late rather than old
+  // data later and later, and its pings' answers are not held up behind it.
+  double client_max_lag_s = 2.0;
   // Open connections (HTTP and WebSocket) at most. A connection beyond it closes the HTTP
   // connection that has waited longest for its request (a slow or idle client), or is closed at
   // once when every connection is busy or a WebSocket.

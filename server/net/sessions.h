@@ -118,6 +118,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
  private:
   struct Item {
     Topic topic;
+    int64_t enqueued_ns = 0;  // monotonic
     std::shared_ptr<const std::string> body;
     std::array<unsigned char, 11> prefix;  // the per-connection seq field
     size_t prefix_size = 0;

@@ -1,5 +1,7 @@
 #include "net/sessions.h"
 
+#include "core/time.h"
+
 namespace ttv::net {
 namespace {
 
@@ -124,8 +126,10 @@ void WebSocketSession::Enqueue(Topic topic, std::shared_ptr<const std::string> b
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (closing_) return;
+    const int64_t now_ns = NowMonotonicNs();
     Item item;
     item.topic = topic;
+    item.enqueued_ns = now_ns;
     item.prefix_size = EncodeSeq(next_seq_++, &item.prefix);
     item.body = std::move(body);
     const size_t size = item.body->size() + item.prefix_size;
@@ -145,6 +149,18 @@ void WebSocketSession::Enqueue(Topic topic, std::shared_ptr<const std::string> b
       }
     } else {
       control_bytes_ += size;
+    }
+    // Stream messages older than client_max_lag_s are stale: dropped, oldest first (the queue is
+    // in time order), never the one just queued; control messages wait their turn.
+    const int64_t stale_ns = now_ns - static_cast<int64_t>(context_->options.client_max_lag_s * 1e9);
+    for (size_t i = 0; i + 1 < queue_.size() && queue_[i].enqueued_ns < stale_ns;) {
+      if (IsDroppable(queue_[i].topic)) {
+        bytes_[static_cast<int>(queue_[i].topic)] -= queue_[i].body->size() + queue_[i].prefix_size;
+        queue_.erase(queue_.begin() + static_cast<std::ptrdiff_t>(i));
+        ++dropped_;
+      } else {
+        ++i;
+      }
     }
     if (!writing_) {
       writing_ = true;

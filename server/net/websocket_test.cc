@@ -43,7 +43,8 @@ class WebSocketTest : public ::testing::Test {
   void SetUp() override {
     NetOptions options;
     options.port = 0;
-    options.client_queue_bytes = 64 * 1024;
+    options.client_queue_bytes = queue_bytes_;
+    options.client_max_lag_s = max_lag_s_;
     ttvision::v1::Envelope info;
     info.mutable_server_info()->set_schema_version(1);
     hub_.SetServerInfo(std::make_shared<std::string>(info.SerializeAsString()));
@@ -56,6 +57,8 @@ class WebSocketTest : public ::testing::Test {
     ASSERT_EQ(hub_.stats().clients, n);
   }
 
+  size_t queue_bytes_ = 64 * 1024;
+  double max_lag_s_ = 600.0;  // the byte limit alone, unless a test says otherwise
   Router router_;
   Hub hub_;
   Authenticator auth_{"token", true, std::chrono::seconds(60)};
@@ -108,6 +111,55 @@ TEST_F(WebSocketTest, AStalledClientLosesOldStreamMessagesNeverControlOnes) {
   EXPECT_EQ(last_frame, 1499u);  // the newest survive
   EXPECT_GT(gaps, 0u);
   EXPECT_EQ(got.back().seq(), 1500u + 5u + 1u);  // seq counts what was queued, dropped or not
+}
+
+class WebSocketLagTest : public WebSocketTest {
+ protected:
+  void SetUp() override {
+    queue_bytes_ = 16 << 20;  // the byte limit out of the way: the age limit alone
+    max_lag_s_ = 0.3;
+    WebSocketTest::SetUp();
+  }
+};
+
+TEST_F(WebSocketLagTest, StreamMessagesThatWaitedTooLongAreDroppedControlOnesNever) {
+  Client client(server_->port());
+  EXPECT_TRUE(client.Read().has_server_info());
+  WaitForClients(1);
+  // 6 MB of stream messages at once: the socket buffers fill (a few hundred kB), the rest waits
+  // in the queue.
+  auto publish_ball = [this](int k) {
+    ttvision::v1::Envelope ball;
+    ball.mutable_ball()->set_frame(static_cast<uint64_t>(k));
+    ball.mutable_ball()->mutable_position_covariance()->Resize(500, 1.0);
+    hub_.Publish(std::make_shared<const ttvision::v1::Envelope>(ball));
+  };
+  for (int k = 0; k < 1500; ++k) publish_ball(k);
+  auto stroke = std::make_shared<ttvision::v1::Envelope>();
+  stroke->mutable_stroke()->set_frame(7);
+  hub_.Publish(stroke);
+  const uint64_t dropped_before = hub_.stats().messages_dropped;
+  // Later than the lag limit, one more: every ball still queued is stale now.
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  publish_ball(1500);
+  auto status = std::make_shared<ttvision::v1::Envelope>();
+  status->mutable_status()->set_fps(150.0);
+  hub_.Publish(status);
+  EXPECT_GT(hub_.stats().messages_dropped, dropped_before + 500);
+  std::vector<ttvision::v1::Envelope> got;
+  while (got.empty() || !got.back().has_status()) got.push_back(client.Read());
+  std::vector<uint64_t> frames;
+  int strokes = 0;
+  for (const auto& e : got) {
+    if (e.has_ball()) frames.push_back(e.ball().frame());
+    if (e.has_stroke()) ++strokes;
+  }
+  EXPECT_EQ(strokes, 1);  // waited, was not dropped
+  ASSERT_GE(frames.size(), 2u);
+  EXPECT_EQ(frames.back(), 1500u);  // the fresh one
+  // The newest of the first burst were still queued at the second: dropped for their age (the
+  // byte limit alone keeps the newest, up to 1499).
+  EXPECT_LT(frames[frames.size() - 2], 1499u);
 }
 
 TEST_F(WebSocketTest, GarbageClosesThatClientOnly) {
