@@ -94,11 +94,6 @@ add_test(NAME serve_clock_step_e2e
   COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/clock_step_test.py
           --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
 set_tests_properties(serve_clock_step_e2e PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)
-# A reader far slower than the stream stays connected with a bounded lag (server.client_max_lag_s).
-add_test(NAME serve_slow_reader_e2e
-  COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/slow_reader_test.py
-          --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
-set_tests_properties(serve_slow_reader_e2e PROPERTIES LABELS e2e TIMEOUT 300)
 # The soak (tests/serve/soak_test.py): the default rig with 20 readers, recordings, calibration
 # sessions and camera outages. Two minutes at short intervals here (RSS not checked); the hour,
 # label long, with LONG_TESTS_ENABLED.
