@@ -6,7 +6,7 @@ A WebSocket client that reads the default topics far slower than the server publ
 (one message per 20 ms: 50 a second against about 280) stays connected and keeps a bounded lag.
 
 A stream topic's queue per client is capped in bytes (server.client_queue_bytes, 1 MiB), and 1 MiB
-of 150 Hz ball messages is about 45 s of them: by bytes alone, such a reader fell 31 s behind in
+of 150 Hz ball messages is about 45 s of them: by bytes alone, a reader at about 56 % of the rate fell 31 s behind in
 77 s, its answers to the server's keep-alive pings waited behind that backlog, and the server
 closed it for silence. Stream messages that waited longer than server.client_max_lag_s (2 s
 here, the default) in the server's queue are now dropped, but such a reader's backlog sits in the
