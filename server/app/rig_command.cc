@@ -86,17 +86,6 @@ int ImportStereoCalibCommand(const std::vector<std::string>& args) {
   return kExitOk;
 }
 
-std::vector<std::string> SplitNames(const std::string& text) {
-  std::vector<std::string> names;
-  size_t start = 0;
-  for (size_t comma = text.find(','); ; comma = text.find(',', start)) {
-    names.push_back(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
-    if (comma == std::string::npos) break;
-    start = comma + 1;
-  }
-  return names;
-}
-
 int ImportKalibrCommand(const std::vector<std::string>& args) {
   ArgParser parser("rig import-kalibr",
                    "Convert a Kalibr camchain.yaml (kalibr_calibrate_cameras with pinhole-radtan "
@@ -111,7 +100,7 @@ int ImportKalibrCommand(const std::vector<std::string>& args) {
   if (!ParsePositive(parser.Get("frame-rate"), &options.frame_rate)) {
     return parser.BadInput("--frame-rate: expected a positive number");
   }
-  if (parser.Has("names")) options.names = SplitNames(parser.Get("names"));
+  if (parser.Has("names")) options.names = SplitCsvLine(parser.Get("names"));
   if (!parser.Has("out")) return parser.BadInput("--out FILE is required");
   const Result<Rig> rig = ReadKalibrCamchain(parser.Get("CAMCHAIN"), options);
   if (!rig.ok()) return parser.BadInput(rig.status().message());

@@ -241,37 +241,19 @@ Result<Rig> ReadKalibrCamchain(const std::string& path, const KalibrImportOption
 
 double RefitWithoutK3(const CameraModel& camera, std::array<double, 5>* refitted) {
   constexpr int kGrid = 24;
-  Eigen::MatrixXd a(2 * (kGrid + 1) * (kGrid + 1), 4);
-  Eigen::VectorXd b(a.rows());
   std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> kept;  // (ideal, pixel)
-  Eigen::Index rows = 0;
   for (int u = 0; u <= kGrid; ++u) {
     for (int v = 0; v <= kGrid; ++v) {
       const Eigen::Vector2d pixel((camera.image_width - 1) * u / double(kGrid),
                                   (camera.image_height - 1) * v / double(kGrid));
       const std::optional<Eigen::Vector2d> ideal = camera.Undistort(pixel);
       if (!ideal || (camera.NormalizedToPixel(camera.Distort(*ideal)) - pixel).norm() > 1e-6) continue;
-      const double x = ideal->x(), y = ideal->y(), r2 = x * x + y * y;
-      const double xd = (pixel.x() - camera.cx) / camera.fx, yd = (pixel.y() - camera.cy) / camera.fy;
-      // xd - x = x (k1 r2 + k2 r4) + 2 p1 x y + p2 (r2 + 2 x^2), and likewise for y.
-      a.row(rows) << x * r2, x * r2 * r2, 2 * x * y, r2 + 2 * x * x;
-      b(rows++) = xd - x;
-      a.row(rows) << y * r2, y * r2 * r2, r2 + 2 * y * y, 2 * x * y;
-      b(rows++) = yd - y;
       kept.emplace_back(*ideal, pixel);
     }
   }
   if (kept.size() < size_t{(kGrid + 1) * (kGrid + 1)} * 95 / 100) return std::numeric_limits<double>::infinity();
-  const Eigen::MatrixXd used = a.topRows(rows);
-  const Eigen::VectorXd scale = used.colwise().norm().cwiseMax(1e-300).cwiseInverse().transpose();
-  const Eigen::VectorXd k = scale.asDiagonal() * (used * scale.asDiagonal()).colPivHouseholderQr().solve(b.head(rows));
   CameraModel fitted = camera;
-  fitted.distortion = {k(0), k(1), k(2), k(3), 0.0};
-  double worst = 0.0;
-  for (const auto& [ideal, pixel] : kept) {
-    const double error = (fitted.NormalizedToPixel(fitted.Distort(ideal)) - pixel).norm();
-    if (!(error <= worst)) worst = error;  // NaN propagates
-  }
+  const double worst = FitDistortion(kept, 4, &fitted);
   *refitted = fitted.distortion;
   return worst;
 }

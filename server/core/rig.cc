@@ -266,40 +266,16 @@ double RefitFiveCoefficients(const std::vector<double>& all, CameraModel* camera
   for (const cv::Point2d& p : ideal) rays.emplace_back(p.x, p.y, 1.0);
   std::vector<cv::Point2d> reprojected;
   cv::projectPoints(rays, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, d, reprojected);
-  Eigen::MatrixXd a(2 * static_cast<Eigen::Index>(pixels.size()), 5);
-  Eigen::VectorXd b(a.rows());
-  Eigen::Index rows = 0;
-  std::vector<size_t> kept;
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> kept;  // (ideal, pixel)
   for (size_t i = 0; i < pixels.size(); ++i) {
     const double inversion_px =
         std::hypot(reprojected[i].x - pixels[i].x, reprojected[i].y - pixels[i].y);
     if (!(inversion_px <= 1e-6)) continue;  // also skips NaN
-    const double x = ideal[i].x, y = ideal[i].y, r2 = x * x + y * y;
-    const double xd = (pixels[i].x - camera->cx) / camera->fx;
-    const double yd = (pixels[i].y - camera->cy) / camera->fy;
-    // xd - x = x (k1 r2 + k2 r4 + k3 r6) + 2 p1 x y + p2 (r2 + 2 x^2), and likewise for y.
-    a.row(rows) << x * r2, x * r2 * r2, 2 * x * y, r2 + 2 * x * x, x * r2 * r2 * r2;
-    b(rows++) = xd - x;
-    a.row(rows) << y * r2, y * r2 * r2, r2 + 2 * y * y, 2 * x * y, y * r2 * r2 * r2;
-    b(rows++) = yd - y;
-    kept.push_back(i);
+    kept.emplace_back(Eigen::Vector2d(ideal[i].x, ideal[i].y), Eigen::Vector2d(pixels[i].x, pixels[i].y));
   }
   // A model that cannot be inverted over most of the image is not a lens model to keep.
   if (kept.size() < pixels.size() * 95 / 100) return std::numeric_limits<double>::infinity();
-  // Scale columns for conditioning, solve, unscale.
-  Eigen::MatrixXd used = a.topRows(rows);
-  const Eigen::VectorXd scale = used.colwise().norm().cwiseMax(1e-300).cwiseInverse().transpose();
-  const Eigen::VectorXd solution =
-      scale.asDiagonal() * (used * scale.asDiagonal()).colPivHouseholderQr().solve(b.head(rows));
-  camera->distortion = {solution(0), solution(1), solution(2), solution(3), solution(4)};
-  double worst = 0.0;
-  for (size_t i : kept) {
-    const Eigen::Vector2d pixel =
-        camera->NormalizedToPixel(camera->Distort(Eigen::Vector2d(ideal[i].x, ideal[i].y)));
-    const double error = std::hypot(pixel.x() - pixels[i].x, pixel.y() - pixels[i].y);
-    if (!(error <= worst)) worst = error;  // NaN propagates
-  }
-  return worst;
+  return FitDistortion(kept, 5, camera);
 }
 
 Status ReadIntrinsics(const Reader& reader, const cv::Mat& k, CameraModel* camera,
@@ -576,6 +552,38 @@ static Result<Rig> ImportStereoCalibUnguarded(const std::string& intrinsics_path
       cam2_from_cam1 * cam1.translation_cam_from_table + t_cam2_from_cam1;
   TTV_RETURN_IF_ERROR(rig.Check());
   return rig;
+}
+
+double FitDistortion(const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>& ideal_and_pixel,
+                     int coefficients, CameraModel* camera) {
+  Eigen::MatrixXd a(2 * static_cast<Eigen::Index>(ideal_and_pixel.size()), coefficients);
+  Eigen::VectorXd b(a.rows());
+  Eigen::Index rows = 0;
+  for (const auto& [ideal, pixel] : ideal_and_pixel) {
+    const double x = ideal.x(), y = ideal.y(), r2 = x * x + y * y;
+    const double xd = (pixel.x() - camera->cx) / camera->fx;
+    const double yd = (pixel.y() - camera->cy) / camera->fy;
+    // xd - x = x (k1 r2 + k2 r4 + k3 r6) + 2 p1 x y + p2 (r2 + 2 x^2), and likewise for y.
+    const double row_x[5] = {x * r2, x * r2 * r2, 2 * x * y, r2 + 2 * x * x, x * r2 * r2 * r2};
+    const double row_y[5] = {y * r2, y * r2 * r2, r2 + 2 * y * y, 2 * x * y, y * r2 * r2 * r2};
+    for (int c = 0; c < coefficients; ++c) {
+      a(rows, c) = row_x[c];
+      a(rows + 1, c) = row_y[c];
+    }
+    b(rows++) = xd - x;
+    b(rows++) = yd - y;
+  }
+  // Scale columns for conditioning, solve, unscale.
+  const Eigen::VectorXd scale = a.colwise().norm().cwiseMax(1e-300).cwiseInverse().transpose();
+  const Eigen::VectorXd solution = scale.asDiagonal() * (a * scale.asDiagonal()).colPivHouseholderQr().solve(b);
+  camera->distortion = {};
+  for (int c = 0; c < coefficients; ++c) camera->distortion[static_cast<size_t>(c)] = solution(c);
+  double worst = 0.0;
+  for (const auto& [ideal, pixel] : ideal_and_pixel) {
+    const double error = (camera->NormalizedToPixel(camera->Distort(ideal)) - pixel).norm();
+    if (!(error <= worst)) worst = error;  // NaN propagates
+  }
+  return worst;
 }
 
 std::string FormatRosCameraInfo(const CameraModel& camera) {

@@ -5,6 +5,7 @@
 
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "core/camera.h"
@@ -75,6 +76,12 @@ struct StereoCalibImportOptions {
 Result<Rig> ImportStereoCalib(const std::string& intrinsics_path,
                               const std::string& extrinsics_path,
                               const StereoCalibImportOptions& options);
+
+// Fits the first `coefficients` (4: k1 k2 p1 p2; 5: and k3) of `camera`'s distortion, the rest 0,
+// by linear least squares to (ideal normalised point, pixel) pairs, with its intrinsics held.
+// Returns the largest pixel error of the fit (NaN propagates).
+double FitDistortion(const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>& ideal_and_pixel,
+                     int coefficients, CameraModel* camera);
 
 // ROS sensor_msgs/CameraInfo YAML (camera_calibration_parsers format, plumb_bob model).
 std::string FormatRosCameraInfo(const CameraModel& camera);

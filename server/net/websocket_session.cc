@@ -135,14 +135,18 @@ void WebSocketSession::Enqueue(Topic topic, std::shared_ptr<const std::string> b
     const size_t size = item.body->size() + item.prefix_size;
     queue_.push_back(std::move(item));
     const size_t limit = context_->options.client_queue_bytes;
+    // Drops queue_[i], a stream message.
+    auto drop = [this](size_t i) {
+      bytes_[static_cast<int>(queue_[i].topic)] -= queue_[i].body->size() + queue_[i].prefix_size;
+      queue_.erase(queue_.begin() + static_cast<std::ptrdiff_t>(i));
+      ++dropped_;
+    };
     if (IsDroppable(topic)) {
       bytes_[static_cast<int>(topic)] += size;
       // Drop this topic's oldest messages, never the one being written.
       for (size_t i = 0; bytes_[static_cast<int>(topic)] > limit && i + 1 < queue_.size();) {
         if (queue_[i].topic == topic) {
-          bytes_[static_cast<int>(topic)] -= queue_[i].body->size() + queue_[i].prefix_size;
-          queue_.erase(queue_.begin() + static_cast<std::ptrdiff_t>(i));
-          ++dropped_;
+          drop(i);
         } else {
           ++i;
         }
@@ -155,9 +159,7 @@ void WebSocketSession::Enqueue(Topic topic, std::shared_ptr<const std::string> b
     const int64_t stale_ns = now_ns - static_cast<int64_t>(context_->options.client_max_lag_s * 1e9);
     for (size_t i = 0; i + 1 < queue_.size() && queue_[i].enqueued_ns < stale_ns;) {
       if (IsDroppable(queue_[i].topic)) {
-        bytes_[static_cast<int>(queue_[i].topic)] -= queue_[i].body->size() + queue_[i].prefix_size;
-        queue_.erase(queue_.begin() + static_cast<std::ptrdiff_t>(i));
-        ++dropped_;
+        drop(i);
       } else {
         ++i;
       }
