@@ -17,7 +17,9 @@ server:
   max_body_bytes: 65536    # REST bodies; larger: 413
   max_ws_message_bytes: 4096  # a larger inbound WebSocket message closes that client (1009)
   client_queue_bytes: 1048576  # per client and stream topic; older ball/prediction/racket/preview messages are dropped
-  client_max_lag_s: 2.0        # and stream messages that waited longer than this for a slow client
+  client_max_lag_s: 2.0        # and stream messages that waited longer than this for a slow client,
+                               # or sent while its answer to the server's ping is this overdue
+  client_ping_interval_s: 0.1  # the server pings each client this often to measure its lag (0: off)
   max_connections: 256     # beyond it the longest-waiting idle or slow HTTP connection is closed to make room
   read_timeout_s: 30       # a request must arrive whole within this (slow clients are closed)
   preview_rate_hz: 5       # JPEG camera previews (topic preview), per camera

@@ -22,6 +22,8 @@ Status ServerOptions::Check() const {
   TTV_OPTION_GE(client_queue_bytes, 64 * 1024);
   TTV_OPTION_GT(client_max_lag_s, 0.0);
   TTV_OPTION_LE(client_max_lag_s, 3600.0);
+  TTV_OPTION_GE(client_ping_interval_s, 0.0);
+  TTV_OPTION_LE(client_ping_interval_s, 60.0);
   TTV_OPTION_GE(max_connections, 4);
   TTV_OPTION_LE(max_connections, 100000);
   TTV_OPTION_GT(read_timeout_s, 0.0);
@@ -72,6 +74,7 @@ Result<AppConfig> LoadAppConfigFromText(const std::string& text, const std::stri
   server.Get("max_ws_message_bytes", &config.server.max_ws_message_bytes);
   server.Get("client_queue_bytes", &config.server.client_queue_bytes);
   server.Get("client_max_lag_s", &config.server.client_max_lag_s);
+  server.Get("client_ping_interval_s", &config.server.client_ping_interval_s);
   server.Get("max_connections", &config.server.max_connections);
   server.Get("read_timeout_s", &config.server.read_timeout_s);
   server.Get("preview_rate_hz", &config.server.preview_rate_hz);
@@ -183,6 +186,7 @@ std::string FormatAppConfig(const AppConfig& config) {
   out << YAML::Key << "max_ws_message_bytes" << YAML::Value << config.server.max_ws_message_bytes;
   out << YAML::Key << "client_queue_bytes" << YAML::Value << config.server.client_queue_bytes;
   out << YAML::Key << "client_max_lag_s" << YAML::Value << config.server.client_max_lag_s;
+  out << YAML::Key << "client_ping_interval_s" << YAML::Value << config.server.client_ping_interval_s;
   out << YAML::Key << "max_connections" << YAML::Value << config.server.max_connections;
   out << YAML::Key << "read_timeout_s" << YAML::Value << config.server.read_timeout_s;
   out << YAML::Key << "preview_rate_hz" << YAML::Value << config.server.preview_rate_hz;

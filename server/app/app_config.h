@@ -28,6 +28,7 @@ struct ServerOptions {
   int max_ws_message_bytes = 4096;    // inbound WebSocket messages; larger closes that client
   int client_queue_bytes = 1 << 20;   // per client and topic; older stream messages are dropped
   double client_max_lag_s = 2.0;      // stream messages waiting longer for a slow client are dropped
+  double client_ping_interval_s = 0.1;  // the server's pings measuring each client's lag (0: off)
   // Open connections at most: beyond it the longest-waiting idle or slow HTTP connection is
   // closed to make room (or the new one, when all are busy); status network.* counts them.
   int max_connections = 256;

@@ -170,6 +170,7 @@ Result<std::unique_ptr<ServerApp>> ServerApp::Start(const AppConfig& config) {
   net_options.max_ws_message_bytes = static_cast<size_t>(config.server.max_ws_message_bytes);
   net_options.client_queue_bytes = static_cast<size_t>(config.server.client_queue_bytes);
   net_options.client_max_lag_s = config.server.client_max_lag_s;
+  net_options.client_ping_interval_s = config.server.client_ping_interval_s;
   net_options.max_connections = config.server.max_connections;
   net_options.read_timeout_s = config.server.read_timeout_s;
   Result<std::unique_ptr<net::Server>> server =

@@ -129,6 +129,7 @@ struct StatusPublisher::Impl {
     s.set_frame_sets_dropped(stats.frame_sets_dropped);
     s.set_clients(hub_stats.clients);
     s.set_messages_dropped(hub_stats.messages_dropped);
+    s.set_clients_lagging(hub_stats.clients_lagging);
     const ClockSteps steps = HostClockSteps();
     ttvision::v1::HostClockStatus* clock = s.mutable_host_clock();
     clock->set_steps(steps.count);

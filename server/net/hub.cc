@@ -184,7 +184,10 @@ HubStats Hub::stats() const {
   s.clients = static_cast<uint32_t>(clients_.size());
   s.messages_published = published_.load();
   s.messages_dropped = dropped_by_departed_;
-  for (const auto& c : clients_) s.messages_dropped += c->dropped();
+  for (const auto& c : clients_) {
+    s.messages_dropped += c->dropped();
+    if (c->lagging()) ++s.clients_lagging;
+  }
   return s;
 }
 

@@ -54,6 +54,8 @@ class ClientSink {
   // Must not block: queue, drop the oldest if over the limit, start a write.
   virtual void Enqueue(Topic topic, std::shared_ptr<const std::string> body) = 0;
   virtual uint64_t dropped() const = 0;
+  // Its stream topics are held back: it answers the server's pings too late (a slow reader).
+  virtual bool lagging() const { return false; }
   // Closes the connection (1001 going away) after what is queued.
   virtual void Shutdown() = 0;
 };
@@ -62,6 +64,7 @@ struct HubStats {
   uint32_t clients = 0;
   uint64_t messages_published = 0;
   uint64_t messages_dropped = 0;  // over all clients, past and present
+  uint32_t clients_lagging = 0;   // now: stream topics held back (ClientSink::lagging)
 };
 
 class Hub final : public Publisher {

@@ -16,6 +16,7 @@ Status NetOptions::Check() const {
   TTV_OPTION_GE(max_ws_message_bytes, size_t{256});
   TTV_OPTION_GE(client_queue_bytes, size_t{4096});
   TTV_OPTION_GT(client_max_lag_s, 0.0);
+  TTV_OPTION_GE(client_ping_interval_s, 0.0);
   TTV_OPTION_GE(max_connections, 4);
   TTV_OPTION_GT(read_timeout_s, 0.0);
   return Status::Ok();

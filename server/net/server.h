@@ -26,6 +26,13 @@ struct NetOptions {
   // than this in a client's queue is dropped: a slow client gets fresh data late rather than old
   // data later and later, and its pings' answers are not held up behind it.
   double client_max_lag_s = 2.0;
+  // The server pings every client this often (0: never) and measures how long each answer takes:
+  // an answer waits behind everything sent before the ping, in the socket buffers and the
+  // client's own, so its delay is the client's lag. While an answer is overdue by more than
+  // client_max_lag_s, that client's stream messages are dropped before queueing (its control
+  // messages still come), so a slow reader's lag stays bounded instead of growing until the
+  // keep-alive closes it.
+  double client_ping_interval_s = 0.1;
   // Open connections (HTTP and WebSocket) at most. A connection beyond it closes the HTTP
   // connection that has waited longest for its request (a slow or idle client), or is closed at
   // once when every connection is busy or a WebSocket.

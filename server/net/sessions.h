@@ -15,6 +15,7 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include "net/flow_control.h"
 #include "net/server.h"
 
 namespace ttv::net {
@@ -113,6 +114,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   TopicMask topics() const override { return topics_.load(); }
   void Enqueue(Topic topic, std::shared_ptr<const std::string> body) override;
   uint64_t dropped() const override { return dropped_.load(); }
+  bool lagging() const override;
   void Shutdown() override;
 
  private:
@@ -131,15 +133,27 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   void CloseWith(websocket::close_code code, std::string reason);
   void DoClose();
   void Leave();
+  // Flow control (strand): a ping every client_ping_interval_s; the answers feed flow_.
+  void SchedulePing();
+  void OnPingTimer(beast::error_code ec);
+  void OnControl(websocket::frame_type kind, beast::string_view payload);
+  size_t QueuedBytes() const;  // mutex_ held
 
   websocket::stream<beast::tcp_stream> ws_;
+  asio::steady_timer ping_timer_;
+  websocket::ping_data ping_payload_;  // of the ping being sent (strand)
+  uint64_t pings_sent_ = 0;            // strand
+  bool pinging_ = false;               // an async_ping under way (strand)
   beast::flat_buffer buffer_;
   const ServerContext* context_;
   std::atomic<TopicMask> topics_;
   std::atomic<uint64_t> dropped_{0};
   std::atomic<bool> joined_{false};
 
-  std::mutex mutex_;
+  mutable std::mutex mutex_;
+  ClientFlow flow_;                  // what the client has read, from its answers to our pings
+  uint64_t held_ = 0;                // stream messages held back since the last log line
+  int64_t held_logged_ns_ = 0;
   std::deque<Item> queue_;
   std::array<size_t, kTopicCount> bytes_{};
   size_t control_bytes_ = 0;

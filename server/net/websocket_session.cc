@@ -1,5 +1,7 @@
 #include "net/sessions.h"
 
+#include <iomanip>
+
 #include "core/time.h"
 
 namespace ttv::net {
@@ -23,7 +25,11 @@ size_t EncodeSeq(uint64_t seq, std::array<unsigned char, 11>* out) {
 }  // namespace
 
 WebSocketSession::WebSocketSession(tcp::socket&& socket, const ServerContext* context, TopicMask topics)
-    : ws_(std::move(socket)), context_(context), topics_(topics) {
+    : ws_(std::move(socket)),
+      ping_timer_(ws_.get_executor()),
+      context_(context),
+      topics_(topics),
+      flow_(context->options.client_max_lag_s) {
   ++context_->counters.open_connections;
 }
 
@@ -43,6 +49,7 @@ void WebSocketSession::Run(http::request<http::string_body> request) {
   }));
   ws_.read_message_max(context_->options.max_ws_message_bytes);
   ws_.binary(true);
+  ws_.control_callback([this](websocket::frame_type kind, beast::string_view payload) { OnControl(kind, payload); });
   auto shared_request = std::make_shared<http::request<http::string_body>>(std::move(request));
   ws_.async_accept(*shared_request, [self = shared_from_this(), shared_request](beast::error_code e) {
     self->OnAccept(e);
@@ -60,6 +67,55 @@ void WebSocketSession::OnAccept(beast::error_code ec) {
   joined_ = true;
   context_->hub->Join(shared_from_this());
   DoRead();
+  SchedulePing();
+}
+
+bool WebSocketSession::lagging() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return !closing_ && !flow_.WouldAdmit(QueuedBytes(), NowMonotonicNs());
+}
+
+size_t WebSocketSession::QueuedBytes() const {
+  size_t n = control_bytes_;
+  for (size_t b : bytes_) n += b;
+  return n;
+}
+
+void WebSocketSession::SchedulePing() {
+  if (context_->options.client_ping_interval_s <= 0.0 || !joined_) return;
+  ping_timer_.expires_after(std::chrono::nanoseconds(static_cast<int64_t>(context_->options.client_ping_interval_s * 1e9)));
+  ping_timer_.async_wait(beast::bind_front_handler(&WebSocketSession::OnPingTimer, shared_from_this()));
+}
+
+void WebSocketSession::OnPingTimer(beast::error_code ec) {
+  if (ec || !joined_) return;
+  bool send = false;
+  if (!pinging_) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!closing_ && flow_.CanPing()) {
+      flow_.PingSent(++pings_sent_, NowMonotonicNs());
+      send = true;
+    }
+  }
+  if (send) {
+    ping_payload_ = websocket::ping_data(StrCat("ttv", pings_sent_));
+    pinging_ = true;
+    // Beast sends it after the message being written, so it marks a place in the stream.
+    ws_.async_ping(ping_payload_, [self = shared_from_this()](beast::error_code) { self->pinging_ = false; });
+  }
+  SchedulePing();
+}
+
+void WebSocketSession::OnControl(websocket::frame_type kind, beast::string_view payload) {
+  // Beast's own keep-alive pings carry no payload; ours are "ttv<id>".
+  if (kind != websocket::frame_type::pong || payload.size() < 4 || payload.substr(0, 3) != "ttv") return;
+  uint64_t id = 0;
+  for (char c : payload.substr(3)) {
+    if (c < '0' || c > '9') return;
+    id = id * 10 + static_cast<uint64_t>(c - '0');
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  flow_.Pong(id, NowMonotonicNs());
 }
 
 void WebSocketSession::DoRead() {
@@ -111,8 +167,9 @@ void WebSocketSession::DoClose() {
   ws_.async_close(close_reason_, [self = shared_from_this()](beast::error_code) {});
 }
 
-void WebSocketSession::Leave() {
+void WebSocketSession::Leave() {  // strand
   if (joined_.exchange(false)) context_->hub->Leave(this);
+  ping_timer_.cancel();
 }
 
 void WebSocketSession::Shutdown() {
@@ -127,6 +184,20 @@ void WebSocketSession::Enqueue(Topic topic, std::shared_ptr<const std::string> b
     std::lock_guard<std::mutex> lock(mutex_);
     if (closing_) return;
     const int64_t now_ns = NowMonotonicNs();
+    if (IsDroppable(topic) && !flow_.Admit(QueuedBytes(), now_ns)) {
+      // What the client has not read yet would keep it busy for about client_max_lag_s already.
+      ++next_seq_;  // the gap shows
+      ++dropped_;
+      ++held_;
+      if (now_ns - held_logged_ns_ > 30'000'000'000) {
+        TTV_LOG(INFO) << "websocket client reads slower than the stream (" << std::fixed << std::setprecision(1)
+                      << flow_.read_rate_bps() / 1024.0 << " KiB/s, last ping answered after "
+                      << flow_.last_answer_s() << " s): " << held_ << " stream messages held back";
+        held_logged_ns_ = now_ns;
+        held_ = 0;
+      }
+      return;
+    }
     Item item;
     item.topic = topic;
     item.enqueued_ns = now_ns;
@@ -199,6 +270,7 @@ void WebSocketSession::DoWrite() {
       in_flight_ = std::move(queue_.front());
       queue_.pop_front();
       const size_t size = in_flight_.body->size() + in_flight_.prefix_size;
+      flow_.Written(size);
       if (IsDroppable(in_flight_.topic)) {
         bytes_[static_cast<int>(in_flight_.topic)] -= size;
       } else {

@@ -45,6 +45,7 @@ class WebSocketTest : public ::testing::Test {
     options.port = 0;
     options.client_queue_bytes = queue_bytes_;
     options.client_max_lag_s = max_lag_s_;
+    options.client_ping_interval_s = ping_interval_s_;
     ttvision::v1::Envelope info;
     info.mutable_server_info()->set_schema_version(1);
     hub_.SetServerInfo(std::make_shared<std::string>(info.SerializeAsString()));
@@ -59,6 +60,7 @@ class WebSocketTest : public ::testing::Test {
 
   size_t queue_bytes_ = 64 * 1024;
   double max_lag_s_ = 600.0;  // the byte limit alone, unless a test says otherwise
+  double ping_interval_s_ = 0.5;
   Router router_;
   Hub hub_;
   Authenticator auth_{"token", true, std::chrono::seconds(60)};
@@ -118,6 +120,7 @@ class WebSocketLagTest : public WebSocketTest {
   void SetUp() override {
     queue_bytes_ = 16 << 20;  // the byte limit out of the way: the age limit alone
     max_lag_s_ = 0.3;
+    ping_interval_s_ = 0.0;  // the queue's age limit alone, without the pings' flow control
     WebSocketTest::SetUp();
   }
 };
@@ -160,6 +163,78 @@ TEST_F(WebSocketLagTest, StreamMessagesThatWaitedTooLongAreDroppedControlOnesNev
   // The newest of the first burst were still queued at the second: dropped for their age (the
   // byte limit alone keeps the newest, up to 1499).
   EXPECT_LT(frames[frames.size() - 2], 1499u);
+}
+
+class WebSocketFlowTest : public WebSocketTest {
+ protected:
+  void SetUp() override {
+    queue_bytes_ = 16 << 20;  // neither queue limit matters: the messages are small and few
+    max_lag_s_ = 1.0;
+    ping_interval_s_ = 0.2;
+    WebSocketTest::SetUp();
+  }
+  void PublishBall(uint64_t frame) {
+    auto ball = std::make_shared<ttvision::v1::Envelope>();
+    ball->mutable_ball()->set_frame(frame);
+    hub_.Publish(ball);
+  }
+  void PublishStatus() {
+    auto status = std::make_shared<ttvision::v1::Envelope>();
+    status->mutable_status()->set_fps(150.0);
+    hub_.Publish(status);
+  }
+};
+
+// The client reads nothing for 4 s: its answer to the server's ping is overdue, so what was
+// published after about ping interval + lag limit never reaches it (it all fits the socket buffers,
+// which the queue limits cannot reach), control messages still do, and once it has read its
+// backlog and answered, the stream comes again.
+TEST_F(WebSocketFlowTest, AClientBehindByMoreThanTheLagLimitGetsOnlyControlTopicsUntilItAnswers) {
+  Client client(server_->port());
+  EXPECT_TRUE(client.Read().has_server_info());
+  WaitForClients(1);
+  const auto start = std::chrono::steady_clock::now();
+  auto since_start = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+  std::vector<double> published_at;  // by frame
+  bool seen_lagging = false;
+  while (since_start() < 4.0) {
+    published_at.push_back(since_start());
+    PublishBall(published_at.size() - 1);
+    seen_lagging = seen_lagging || hub_.stats().clients_lagging == 1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_TRUE(seen_lagging);
+  auto stroke = std::make_shared<ttvision::v1::Envelope>();
+  stroke->mutable_stroke()->set_frame(7);
+  hub_.Publish(stroke);
+  PublishStatus();
+  std::vector<ttvision::v1::Envelope> got;
+  while (got.empty() || !got.back().has_status()) got.push_back(client.Read());
+  double newest_ball_s = -1.0;
+  int strokes = 0;
+  for (const auto& e : got) {
+    if (e.has_ball()) newest_ball_s = published_at.at(e.ball().frame());
+    if (e.has_stroke()) ++strokes;
+  }
+  EXPECT_EQ(strokes, 1);
+  EXPECT_GE(newest_ball_s, 0.0);  // the first of them came
+  // First ping within 0.2 s, overdue 1 s later: 1 s of slack for a busy machine.
+  EXPECT_LT(newest_ball_s, 2.2);
+  EXPECT_EQ(got.back().seq(), published_at.size() + 2u);  // seq counts the held ones too
+  EXPECT_LT(got.size(), published_at.size());
+
+  // Reading its backlog answered the ping: the stream comes again.
+  for (int k = 0; k < 300 && hub_.stats().clients_lagging != 0; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(hub_.stats().clients_lagging, 0u);
+  for (uint64_t k = 0; k < 20; ++k) PublishBall(100000 + k);
+  PublishStatus();
+  got.clear();
+  while (got.empty() || !got.back().has_status()) got.push_back(client.Read());
+  int balls = 0;
+  for (const auto& e : got) balls += e.has_ball() ? 1 : 0;
+  EXPECT_EQ(balls, 20);
 }
 
 TEST_F(WebSocketTest, GarbageClosesThatClientOnly) {

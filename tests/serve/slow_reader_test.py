@@ -1,25 +1,21 @@
-"""NOT IN CTEST YET: it fails today (the reader falls 19 s behind and is closed after 36 s); it is
-the check for the per-client flow control planned in issue 21's note (the server's own pings
-measuring each client's lag, stream topics held back while it exceeds server.client_max_lag_s).
-
-A WebSocket client that reads the default topics far slower than the server publishes them
+"""A WebSocket client that reads the default topics far slower than the server publishes them
 (one message per 20 ms: 50 a second against about 280) stays connected and keeps a bounded lag.
 
-A stream topic's queue per client is capped in bytes (server.client_queue_bytes, 1 MiB), and 1 MiB
-of 150 Hz ball messages is about 45 s of them: by bytes alone, a reader at about 56 % of the rate fell 31 s behind in
-77 s, its answers to the server's keep-alive pings waited behind that backlog, and the server
-closed it for silence. Stream messages that waited longer than server.client_max_lag_s (2 s
-here, the default) in the server's queue are now dropped, but such a reader's backlog sits in the
-socket buffers and the client library's own, out of the queue's reach.
+Why it needs the server's flow control: a slow reader's backlog sits mostly in the socket buffers
+(Linux autotunes a receive buffer up to 6 MB) and in the client library's own queue, out of reach
+of anything the server drops from its own queue. Before the flow control, such a reader fell 19 s
+behind in 30 s, its answers to the keep-alive pings waited behind the backlog, and the server
+closed it for silence after 36 s. Now the server pings every client every 0.1 s, learns from the
+answers what it has read and how fast it reads, and holds its stream topics back while what it
+has not read would take more than half of server.client_max_lag_s (2 s) to read
+(net/flow_control.h).
 
-The reader keeps its socket's receive buffer small (64 KiB, as a real-time client should: Linux
-autotunes an unset one up to 6 MB, where a slow application's backlog would sit beyond anything
-the server can drop).
+The reader uses a default socket (its receive buffer autotuned), as most clients do.
 
 Checks (properties): the connection stays open for the whole run; after the first 10 s, every
-status message the reader gets (status is never dropped, it waits its turn) is less than 8 s old
-by the host clock (today: 19 s and growing); the seq numbers show the drops;
-SIGTERM ends the server with 0.
+status message the reader gets (status is never dropped, it waits its turn) is less than 4 s old
+by the host clock (twice the lag limit); the seq numbers show the drops; SIGTERM ends the server
+with 0.
 
     python3 tests/serve/slow_reader_test.py --binary build/bin/ttvision --proto-python build/python
 """
@@ -27,7 +23,6 @@ SIGTERM ends the server with 0.
 import argparse
 import asyncio
 import os
-import socket
 import sys
 import time
 
@@ -38,7 +33,7 @@ from server_process import SIM_CONFIG, ServerProcess  # noqa: E402
 
 RUN_S = 60.0
 SETTLE_S = 10.0
-MAX_LAG_S = 8.0
+MAX_LAG_S = 4.0
 
 
 def main():
@@ -52,7 +47,7 @@ def main():
     import websockets
     from ttvision.v1 import envelope_pb2
 
-    server = ServerProcess(args.binary, SIM_CONFIG)
+    server = ServerProcess(args.binary, SIM_CONFIG.replace("log_level: warning", "log_level: info"))
     failures = []
     lags = []  # (t since connect, lag of a status message)
     counts = {"messages": 0, "seq_gaps": 0, "closed": None}
@@ -60,11 +55,8 @@ def main():
     async def read():
         t0 = time.monotonic()
         last_seq = None
-        sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 64 * 1024)  # before connect: the window
-        sock.connect(("127.0.0.1", server.port))
         try:
-            async with websockets.connect(server.ws, sock=sock, max_size=16 << 20, ping_interval=None) as ws:
+            async with websockets.connect(server.ws, max_size=16 << 20, ping_interval=None) as ws:
                 while time.monotonic() - t0 < args.seconds:
                     frame = await asyncio.wait_for(ws.recv(), 10)
                     e = envelope_pb2.Envelope()
@@ -101,6 +93,8 @@ def main():
         failures.append("crash lines: %s" % crashes[:3])
     for f in failures:
         print("FAIL:", f)
+    if failures:
+        print("server log (last lines):\n" + "".join((server.lines + server.errors)[-30:]))
     print("slow_reader_test: %s" % ("FAIL" if failures else "ok"))
     return 1 if failures else 0
 
