@@ -1,5 +1,6 @@
 add_subdirectory(core)
 add_subdirectory(msg)
+add_subdirectory(foxglove)
 add_subdirectory(eval)
 add_subdirectory(sim)
 add_subdirectory(record)

@@ -16,7 +16,7 @@
 #include "core/time.h"
 #include "msg/json.h"
 #include "record/mcap_reader.h"
-#include "record/proto_schema.h"
+#include "msg/proto_schema.h"
 #include "ttvision/v1/camera.pb.h"
 #include "ttvision/v1/envelope.pb.h"
 

@@ -1,4 +1,4 @@
-#include "record/proto_schema.h"
+#include "msg/proto_schema.h"
 
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/descriptor.pb.h>
