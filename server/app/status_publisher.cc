@@ -201,6 +201,7 @@ struct StatusPublisher::Impl {
     hub->Publish(e);
     // A new rig (another scenario) gets a new server_info for the clients that join.
     const Rig rig = live->source().rig();
+    hub->SetRig(rig);  // the Foxglove side: re-advertised if the cameras changed, /tf and calibrations
     bool changed = rig.cameras.size() != rig_names.size();
     for (size_t i = 0; !changed && i < rig.cameras.size(); ++i) changed = rig.cameras[i].model.name != rig_names[i];
     if (changed) SetServerInfo();
@@ -249,6 +250,7 @@ StatusPublisher::StatusPublisher(LivePipeline* live, net::Hub* hub, StatusSource
   impl_->interval_s = interval_s;
   impl_->start_ns = start_ns;
   impl_->SetServerInfo();
+  hub->SetRig(live->source().rig());
   Impl* p = impl_.get();
   impl_->thread = std::thread([p] { p->Loop(); });
 }

@@ -242,16 +242,29 @@ void HttpSession::Handle(http::request<http::string_body>&& request) {
   in.authenticated = context_->auth->Authenticate(authorization, cookie);
   const bool needs_auth = !context_->auth->open_reads() || IsMutating(request.method());
 
-  // The stream.
-  if (in.path == "/ws") {
+  // The stream: ours on /ws, Foxglove's on /foxglove.
+  if (in.path == "/ws" || in.path == "/foxglove") {
     if (!websocket::is_upgrade(request)) {
-      return SendError(426, "upgrade_required", "/ws is a WebSocket endpoint", keep_alive);
+      return SendError(426, "upgrade_required", in.path + " is a WebSocket endpoint", keep_alive);
     }
     if (!context_->auth->open_reads() && !in.authenticated) {
       return SendError(401, "unauthorized",
                        "this server needs authentication: send Authorization: Bearer <token> or "
                        "trade the token for a session cookie at POST /api/session",
                        false);
+    }
+    if (in.path == "/foxglove") {
+      const std::string_view offered(request[http::field::sec_websocket_protocol].data(),
+                                     request[http::field::sec_websocket_protocol].size());
+      if (offered.find(kFoxgloveSubprotocol) == std::string_view::npos) {
+        return SendError(400, "bad_subprotocol",
+                         StrCat("/foxglove speaks the WebSocket subprotocol ", kFoxgloveSubprotocol,
+                                " (Sec-WebSocket-Protocol)"),
+                         false);
+      }
+      std::make_shared<WebSocketSession>(stream_.release_socket(), context_, 0, WsProtocol::kFoxglove)
+          ->Run(std::move(request));
+      return;
     }
     TopicMask topics = DefaultTopics();
     std::string error;

@@ -1,8 +1,12 @@
 #include "net/hub.h"
 
 #include <algorithm>
+#include <boost/beast/core/detail/base64.hpp>
+#include <map>
 #include <nlohmann/json.hpp>
 
+#include "core/time.h"
+#include "foxglove/foxglove.h"
 #include "ttvision/v1/envelope.pb.h"
 
 namespace ttv::net {
@@ -12,7 +16,87 @@ constexpr std::string_view kNames[] = {"ball",   "prediction", "racket",  "strok
                                        "status", "calibration", "recording", "bounce",   "preview",
                                        "observations", "server_info"};
 
+std::string Base64(const std::string& bytes) {
+  namespace b64 = boost::beast::detail::base64;
+  std::string out(b64::encoded_size(bytes.size()), '\0');
+  out.resize(b64::encode(out.data(), bytes.data(), bytes.size()));
+  return out;
+}
+
+// Which of our topics a Foxglove channel is made from (what the pipeline must produce for it).
+TopicMask NeedsOf(const std::string& topic) {
+  if (topic == foxglove::kSceneTopic) {
+    return Bit(Topic::kBall) | Bit(Topic::kPrediction) | Bit(Topic::kRacket) | Bit(Topic::kBounce);
+  }
+  if (topic.ends_with("/image/compressed") || topic.ends_with("/image")) return Bit(Topic::kPreview);
+  if (topic.ends_with("/observations")) return Bit(Topic::kObservations);
+  if (const std::optional<Topic> t = TopicFromName(std::string_view(topic).substr(1))) return Bit(*t);
+  return 0;  // /tf, /<camera>/calibration: the rig's, sent by SetRig
+}
+
 }  // namespace
+
+// The channels of the Foxglove endpoint and the conversion of our messages (foxglove/foxglove.h).
+struct Hub::Foxglove {
+  struct Channel {
+    uint32_t id = 0;
+    foxglove::ChannelSpec spec;
+    TopicMask needs = 0;
+  };
+  mutable std::mutex mutex;
+  foxglove::SceneConverter converter{Rig{}};
+  std::vector<std::string> camera_names;
+  std::vector<Channel> channels;
+  std::map<std::string, uint32_t> ids;  // topic -> channel id; an id is never reused
+  uint32_t next_id = 1;
+  std::shared_ptr<const std::string> advertise;
+  std::vector<foxglove::Message> rig_messages;  // the latest
+
+  Foxglove() { Advertise(Rig{}); }
+
+  const Channel* Find(const std::string& topic) const {
+    const auto it = ids.find(topic);
+    if (it == ids.end()) return nullptr;
+    for (const Channel& c : channels) {
+      if (c.id == it->second) return &c;
+    }
+    return nullptr;
+  }
+
+  // New channels for `rig`; returns the ids no longer advertised.
+  std::vector<uint32_t> Advertise(const Rig& rig) {
+    std::vector<uint32_t> gone;
+    for (const Channel& c : channels) gone.push_back(c.id);
+    channels.clear();
+    nlohmann::json list = nlohmann::json::array();
+    for (foxglove::ChannelSpec& spec : foxglove::Channels(rig)) {
+      auto [it, added] = ids.try_emplace(spec.topic, next_id);
+      if (added) ++next_id;
+      Channel c{it->second, std::move(spec), 0};
+      c.needs = NeedsOf(c.spec.topic);
+      list.push_back({{"id", c.id}, {"topic", c.spec.topic}, {"encoding", "protobuf"},
+                      {"schemaName", c.spec.schema_name}, {"schema", Base64(c.spec.schema_data)},
+                      {"schemaEncoding", "protobuf"}});
+      gone.erase(std::remove(gone.begin(), gone.end(), c.id), gone.end());
+      channels.push_back(std::move(c));
+    }
+    advertise = std::make_shared<const std::string>(nlohmann::json{{"op", "advertise"}, {"channels", list}}.dump());
+    camera_names.clear();
+    for (const RigCamera& c : rig.cameras) camera_names.push_back(c.model.name);
+    return gone;
+  }
+
+  TopicMask Needs(const std::vector<uint32_t>& subscribed) const {
+    TopicMask mask = 0;
+    for (const Channel& c : channels) {
+      if (std::find(subscribed.begin(), subscribed.end(), c.id) != subscribed.end()) mask |= c.needs;
+    }
+    return mask;
+  }
+};
+
+Hub::Hub() : foxglove_(std::make_unique<Foxglove>()) {}
+Hub::~Hub() = default;
 
 std::string_view TopicName(Topic topic) { return kNames[static_cast<int>(topic)]; }
 
@@ -121,14 +205,27 @@ std::shared_ptr<const std::string> Hub::server_info() const {
 void Hub::Publish(std::shared_ptr<const ttvision::v1::Envelope> envelope) {
   const Topic topic = TopicOfEnvelope(*envelope);
   if (topic == Topic::kCount) return;
-  std::vector<std::shared_ptr<ClientSink>> targets;
+  std::vector<std::shared_ptr<ClientSink>> targets, foxglove_targets;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     for (const auto& c : clients_) {
       if (c->topics() & Bit(topic)) targets.push_back(c);
+      if (c->foxglove()) foxglove_targets.push_back(c);
     }
   }
   ++published_;
+  if (!foxglove_targets.empty()) {
+    // Our message on its own channel, and what Foxglove's schemas make of it.
+    std::lock_guard<std::mutex> lock(foxglove_->mutex);
+    foxglove::Message own = foxglove::OwnMessage(*envelope);
+    std::vector<foxglove::Message> converted = foxglove_->converter.Convert(*envelope);
+    if (own.data != nullptr) converted.push_back(std::move(own));
+    for (foxglove::Message& m : converted) {
+      const Foxglove::Channel* channel = foxglove_->Find(m.topic);
+      if (channel == nullptr) continue;  // a camera not in the rig
+      for (const auto& c : foxglove_targets) c->EnqueueChannel(channel->id, m.time_ns, m.data, channel->spec.stream);
+    }
+  }
   if (targets.empty()) return;
   // Serialised once, seq 0 (absent on the wire): each client prepends its own seq field.
   auto body = std::make_shared<std::string>();
@@ -142,12 +239,22 @@ bool Hub::Wants(std::string_view topic) const {
   return t && (wanted_.load() & Bit(*t));
 }
 
+TopicMask Hub::WantedLocked() const {
+  TopicMask mask = 0;
+  for (const auto& c : clients_) {
+    mask |= c->topics();
+    if (c->foxglove()) {
+      std::lock_guard<std::mutex> lock(foxglove_->mutex);
+      mask |= foxglove_->Needs(c->channels());
+    }
+  }
+  return mask;
+}
+
 void Hub::Join(const std::shared_ptr<ClientSink>& client) {
   std::lock_guard<std::mutex> lock(mutex_);
   clients_.push_back(client);
-  TopicMask mask = 0;
-  for (const auto& c : clients_) mask |= c->topics();
-  wanted_.store(mask);
+  wanted_.store(WantedLocked());
 }
 
 void Hub::Leave(const ClientSink* client) {
@@ -157,16 +264,75 @@ void Hub::Leave(const ClientSink* client) {
   if (it == clients_.end()) return;
   dropped_by_departed_ += (*it)->dropped();
   clients_.erase(it);
-  TopicMask mask = 0;
-  for (const auto& c : clients_) mask |= c->topics();
-  wanted_.store(mask);
+  wanted_.store(WantedLocked());
 }
 
 void Hub::TopicsChanged() {
   std::lock_guard<std::mutex> lock(mutex_);
-  TopicMask mask = 0;
-  for (const auto& c : clients_) mask |= c->topics();
-  wanted_.store(mask);
+  wanted_.store(WantedLocked());
+}
+
+void Hub::SetRig(const Rig& rig) {
+  std::shared_ptr<const std::string> advertise, unadvertise;
+  std::vector<foxglove::Message> messages;
+  {
+    std::lock_guard<std::mutex> lock(foxglove_->mutex);
+    std::vector<std::string> names;
+    for (const RigCamera& c : rig.cameras) names.push_back(c.model.name);
+    if (names != foxglove_->camera_names) {
+      const std::vector<uint32_t> gone = foxglove_->Advertise(rig);
+      advertise = foxglove_->advertise;
+      if (!gone.empty()) {
+        unadvertise = std::make_shared<const std::string>(
+            nlohmann::json{{"op", "unadvertise"}, {"channelIds", gone}}.dump());
+      }
+    }
+    foxglove_->converter.SetRig(rig);
+    foxglove_->rig_messages = foxglove_->converter.RigMessages(static_cast<uint64_t>(NowRealtimeNs()));
+    messages = foxglove_->rig_messages;
+  }
+  std::vector<std::shared_ptr<ClientSink>> targets;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& c : clients_) {
+      if (c->foxglove()) targets.push_back(c);
+    }
+    if (advertise != nullptr) wanted_.store(WantedLocked());
+  }
+  for (const auto& c : targets) {
+    if (unadvertise != nullptr) c->EnqueueText(unadvertise);
+    if (advertise != nullptr) c->EnqueueText(advertise);
+  }
+  std::lock_guard<std::mutex> lock(foxglove_->mutex);
+  for (const foxglove::Message& m : messages) {
+    const Foxglove::Channel* channel = foxglove_->Find(m.topic);
+    if (channel == nullptr) continue;
+    for (const auto& c : targets) c->EnqueueChannel(channel->id, m.time_ns, m.data, channel->spec.stream);
+  }
+}
+
+std::vector<std::shared_ptr<const std::string>> Hub::FoxgloveHello() const {
+  const nlohmann::json info = {{"op", "serverInfo"},
+                               {"name", "ttvision"},
+                               {"capabilities", nlohmann::json::array()},
+                               {"supportedEncodings", nlohmann::json::array()},
+                               {"metadata", {{"frame", "table"}}}};
+  std::lock_guard<std::mutex> lock(foxglove_->mutex);
+  return {std::make_shared<const std::string>(info.dump()), foxglove_->advertise};
+}
+
+bool Hub::HasChannel(uint32_t channel) const {
+  std::lock_guard<std::mutex> lock(foxglove_->mutex);
+  return std::any_of(foxglove_->channels.begin(), foxglove_->channels.end(),
+                     [channel](const Foxglove::Channel& c) { return c.id == channel; });
+}
+
+void Hub::FoxgloveSubscribed(ClientSink* client) {
+  std::lock_guard<std::mutex> lock(foxglove_->mutex);
+  for (const foxglove::Message& m : foxglove_->rig_messages) {
+    const Foxglove::Channel* channel = foxglove_->Find(m.topic);
+    if (channel != nullptr) client->EnqueueChannel(channel->id, m.time_ns, m.data, channel->spec.stream);
+  }
 }
 
 void Hub::ShutdownAll() {

@@ -12,6 +12,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/rig.h"
 #include "pipeline/live_pipeline.h"
 
 namespace ttv::net {
@@ -58,6 +59,16 @@ class ClientSink {
   virtual bool lagging() const { return false; }
   // Closes the connection (1001 going away) after what is queued.
   virtual void Shutdown() = 0;
+
+  // A Foxglove client (the /foxglove endpoint, foxglove.websocket.v1): its topics() are 0, it
+  // takes the messages of the channels it subscribed to instead.
+  virtual bool foxglove() const { return false; }
+  virtual std::vector<uint32_t> channels() const { return {}; }
+  // A message on `channel` (each subscription to it gets one); `stream`: may be dropped.
+  virtual void EnqueueChannel(uint32_t /*channel*/, uint64_t /*time_ns*/,
+                              std::shared_ptr<const std::string> /*data*/, bool /*stream*/) {}
+  // A JSON text message (advertise, unadvertise, status); never dropped.
+  virtual void EnqueueText(std::shared_ptr<const std::string> /*json*/) {}
 };
 
 struct HubStats {
@@ -69,6 +80,9 @@ struct HubStats {
 
 class Hub final : public Publisher {
  public:
+  Hub();
+  ~Hub() override;
+
   // The first message of every connection (its seq and publish time are set per client).
   void SetServerInfo(std::shared_ptr<const std::string> server_info_body);
   std::shared_ptr<const std::string> server_info() const;
@@ -83,7 +97,21 @@ class Hub final : public Publisher {
   void ShutdownAll();
   HubStats stats() const;
 
+  // The Foxglove side (foxglove/foxglove.h): the rig its channels describe. Advertises the
+  // cameras' channels anew when the cameras change, and sends the rig's messages (the table,
+  // /tf, each camera's calibration) to the Foxglove clients. Call at start and about once a second.
+  void SetRig(const Rig& rig);
+  // A new Foxglove client's first messages: serverInfo and advertise (JSON).
+  std::vector<std::shared_ptr<const std::string>> FoxgloveHello() const;
+  // Whether `channel` is advertised now.
+  bool HasChannel(uint32_t channel) const;
+  // A Foxglove client subscribed: it gets the rig's latest messages at once.
+  void FoxgloveSubscribed(ClientSink* client);
+
  private:
+  struct Foxglove;
+  TopicMask WantedLocked() const;  // mutex_ held
+  std::unique_ptr<Foxglove> foxglove_;
   mutable std::mutex mutex_;
   std::vector<std::shared_ptr<ClientSink>> clients_;
   std::shared_ptr<const std::string> server_info_;

@@ -5,8 +5,10 @@
 #include <array>
 #include <atomic>
 #include <deque>
+#include <map>
 #include <memory>
 #include <mutex>
+#include <unordered_map>
 #include <unordered_set>
 
 #include <boost/asio/steady_timer.hpp>
@@ -105,29 +107,51 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   std::atomic<bool> evicted_{false};
 };
 
+// What a WebSocket connection speaks: our stream (/ws: Envelopes with a per-connection seq, the
+// topics chosen by the client) or Foxglove's (/foxglove: foxglove.websocket.v1, channels the
+// client subscribes to, each message as opcode 0x01 + subscription id + time + payload).
+enum class WsProtocol { kTtvision, kFoxglove };
+inline constexpr const char* kFoxgloveSubprotocol = "foxglove.websocket.v1";
+
 class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, public ClientSink {
  public:
-  WebSocketSession(tcp::socket&& socket, const ServerContext* context, TopicMask topics);
+  WebSocketSession(tcp::socket&& socket, const ServerContext* context, TopicMask topics,
+                   WsProtocol protocol = WsProtocol::kTtvision);
   ~WebSocketSession() override;
   void Run(http::request<http::string_body> request);
 
-  TopicMask topics() const override { return topics_.load(); }
+  TopicMask topics() const override { return protocol_ == WsProtocol::kFoxglove ? 0 : topics_.load(); }
   void Enqueue(Topic topic, std::shared_ptr<const std::string> body) override;
   uint64_t dropped() const override { return dropped_.load(); }
   bool lagging() const override;
   void Shutdown() override;
+  bool foxglove() const override { return protocol_ == WsProtocol::kFoxglove; }
+  std::vector<uint32_t> channels() const override;
+  void EnqueueChannel(uint32_t channel, uint64_t time_ns, std::shared_ptr<const std::string> data,
+                      bool stream) override;
+  void EnqueueText(std::shared_ptr<const std::string> json) override;
 
  private:
   struct Item {
-    Topic topic;
+    uint32_t key = 0;        // for the per-stream byte limit: a Topic, or kChannelKey + channel
+    bool droppable = false;  // a stream message
+    bool text = false;       // a text frame (Foxglove's JSON messages)
     int64_t enqueued_ns = 0;  // monotonic
     std::shared_ptr<const std::string> body;
-    std::array<unsigned char, 11> prefix;  // the per-connection seq field
+    std::array<unsigned char, 13> prefix;  // our seq field, or Foxglove's message-data header
     size_t prefix_size = 0;
   };
+  static constexpr uint32_t kChannelKey = 1u << 16;
+  // Queues `item` (mutex_ held): flow control, the byte and age limits, the control backlog.
+  // True when a write must be started.
+  bool PushLocked(Item item, int64_t now_ns);
+  void StartWrite();
   void OnAccept(beast::error_code ec);
   void DoRead();
   void OnRead(beast::error_code ec, size_t bytes);
+  // A Foxglove client's message (subscribe, unsubscribe); anything else gets a status answer.
+  void OnFoxgloveMessage(const std::string& text, bool is_text);
+  void SendStatus(int level, const std::string& message);
   void DoWrite();
   void OnWrite(beast::error_code ec, size_t bytes);
   void CloseWith(websocket::close_code code, std::string reason);
@@ -137,7 +161,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   void SchedulePing();
   void OnPingTimer(beast::error_code ec);
   void OnControl(websocket::frame_type kind, beast::string_view payload);
-  size_t QueuedBytes() const;  // mutex_ held
+  size_t QueuedBytes() const { return control_bytes_ + stream_bytes_total_; }  // mutex_ held
 
   websocket::stream<beast::tcp_stream> ws_;
   asio::steady_timer ping_timer_;
@@ -146,6 +170,7 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   bool pinging_ = false;               // an async_ping under way (strand)
   beast::flat_buffer buffer_;
   const ServerContext* context_;
+  const WsProtocol protocol_;
   std::atomic<TopicMask> topics_;
   std::atomic<uint64_t> dropped_{0};
   std::atomic<bool> joined_{false};
@@ -155,8 +180,10 @@ class WebSocketSession : public std::enable_shared_from_this<WebSocketSession>, 
   uint64_t held_ = 0;                // stream messages held back since the last log line
   int64_t held_logged_ns_ = 0;
   std::deque<Item> queue_;
-  std::array<size_t, kTopicCount> bytes_{};
+  std::unordered_map<uint32_t, size_t> stream_bytes_;  // queued, per Item::key
+  size_t stream_bytes_total_ = 0;
   size_t control_bytes_ = 0;
+  std::map<uint32_t, uint32_t> subscriptions_;  // Foxglove: subscription id -> channel
   bool writing_ = false;  // a write (or the close) is under way on the strand
   Item in_flight_;        // the message being written (strand only)
   websocket::close_reason close_reason_;

@@ -1,6 +1,7 @@
 #include "net/sessions.h"
 
 #include <iomanip>
+#include <nlohmann/json.hpp>
 
 #include "core/time.h"
 
@@ -10,7 +11,7 @@ namespace {
 // A client whose never-dropped messages pile up this far past its queue limit is gone.
 constexpr size_t kControlBacklogFactor = 8;
 
-size_t EncodeSeq(uint64_t seq, std::array<unsigned char, 11>* out) {
+size_t EncodeSeq(uint64_t seq, std::array<unsigned char, 13>* out) {
   size_t n = 0;
   (*out)[n++] = 0x08;  // Envelope.seq: field 1, varint
   do {
@@ -24,10 +25,12 @@ size_t EncodeSeq(uint64_t seq, std::array<unsigned char, 11>* out) {
 
 }  // namespace
 
-WebSocketSession::WebSocketSession(tcp::socket&& socket, const ServerContext* context, TopicMask topics)
+WebSocketSession::WebSocketSession(tcp::socket&& socket, const ServerContext* context, TopicMask topics,
+                                   WsProtocol protocol)
     : ws_(std::move(socket)),
       ping_timer_(ws_.get_executor()),
       context_(context),
+      protocol_(protocol),
       topics_(topics),
       flow_(context->options.client_max_lag_s) {
   ++context_->counters.open_connections;
@@ -44,10 +47,14 @@ void WebSocketSession::Run(http::request<http::string_body> request) {
   timeout.idle_timeout = std::chrono::seconds(30);
   timeout.keep_alive_pings = true;
   ws_.set_option(timeout);
-  ws_.set_option(websocket::stream_base::decorator([](websocket::response_type& response) {
+  const bool foxglove = protocol_ == WsProtocol::kFoxglove;
+  ws_.set_option(websocket::stream_base::decorator([foxglove](websocket::response_type& response) {
     response.set(http::field::server, "ttvision");
+    if (foxglove) response.set(http::field::sec_websocket_protocol, kFoxgloveSubprotocol);
   }));
-  ws_.read_message_max(context_->options.max_ws_message_bytes);
+  // A Foxglove client subscribes to many channels in one message.
+  ws_.read_message_max(foxglove ? std::max<size_t>(context_->options.max_ws_message_bytes, 64 * 1024)
+                                : context_->options.max_ws_message_bytes);
   ws_.binary(true);
   ws_.control_callback([this](websocket::frame_type kind, beast::string_view payload) { OnControl(kind, payload); });
   auto shared_request = std::make_shared<http::request<http::string_body>>(std::move(request));
@@ -61,7 +68,9 @@ void WebSocketSession::OnAccept(beast::error_code ec) {
     TTV_LOG(DEBUG) << "websocket accept: " << ec.message();
     return;
   }
-  if (std::shared_ptr<const std::string> info = context_->hub->server_info()) {
+  if (protocol_ == WsProtocol::kFoxglove) {
+    for (std::shared_ptr<const std::string> hello : context_->hub->FoxgloveHello()) EnqueueText(std::move(hello));
+  } else if (std::shared_ptr<const std::string> info = context_->hub->server_info()) {
     Enqueue(Topic::kServerInfo, std::move(info));
   }
   joined_ = true;
@@ -73,12 +82,6 @@ void WebSocketSession::OnAccept(beast::error_code ec) {
 bool WebSocketSession::lagging() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return !closing_ && !flow_.WouldAdmit(QueuedBytes(), NowMonotonicNs());
-}
-
-size_t WebSocketSession::QueuedBytes() const {
-  size_t n = control_bytes_;
-  for (size_t b : bytes_) n += b;
-  return n;
 }
 
 void WebSocketSession::SchedulePing() {
@@ -131,6 +134,10 @@ void WebSocketSession::OnRead(beast::error_code ec, size_t) {
   if (ec) return Leave();
   const std::string text = beast::buffers_to_string(buffer_.data());
   buffer_.consume(buffer_.size());
+  if (protocol_ == WsProtocol::kFoxglove) {
+    OnFoxgloveMessage(text, ws_.got_text());
+    return DoRead();
+  }
   std::string error;
   TopicMask mask = 0;
   if (ParseSubscription(text, ws_.got_text(), &mask, &error)) {
@@ -151,7 +158,8 @@ void WebSocketSession::CloseWith(websocket::close_code code, std::string reason)
     if (closing_) return;
     closing_ = true;
     queue_.clear();
-    bytes_.fill(0);
+    stream_bytes_.clear();
+    stream_bytes_total_ = 0;
     control_bytes_ = 0;
     close_reason_ = websocket::close_reason(code, reason);
     if (!writing_) {
@@ -182,77 +190,176 @@ void WebSocketSession::Enqueue(Topic topic, std::shared_ptr<const std::string> b
   bool start = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (closing_) return;
-    const int64_t now_ns = NowMonotonicNs();
-    if (IsDroppable(topic) && !flow_.Admit(QueuedBytes(), now_ns)) {
-      // What the client has not read yet would keep it busy for about client_max_lag_s already.
-      ++next_seq_;  // the gap shows
-      ++dropped_;
-      ++held_;
-      if (now_ns - held_logged_ns_ > 30'000'000'000) {
-        TTV_LOG(INFO) << "websocket client reads slower than the stream (" << std::fixed << std::setprecision(1)
-                      << flow_.read_rate_bps() / 1024.0 << " KiB/s, last ping answered after "
-                      << flow_.last_answer_s() << " s): " << held_ << " stream messages held back";
-        held_logged_ns_ = now_ns;
-        held_ = 0;
-      }
-      return;
-    }
     Item item;
-    item.topic = topic;
-    item.enqueued_ns = now_ns;
-    item.prefix_size = EncodeSeq(next_seq_++, &item.prefix);
+    item.key = static_cast<uint32_t>(topic);
+    item.droppable = IsDroppable(topic);
+    item.prefix_size = EncodeSeq(next_seq_++, &item.prefix);  // held or dropped, the gap shows
     item.body = std::move(body);
-    const size_t size = item.body->size() + item.prefix_size;
-    queue_.push_back(std::move(item));
-    const size_t limit = context_->options.client_queue_bytes;
-    // Drops queue_[i], a stream message.
-    auto drop = [this](size_t i) {
-      bytes_[static_cast<int>(queue_[i].topic)] -= queue_[i].body->size() + queue_[i].prefix_size;
-      queue_.erase(queue_.begin() + static_cast<std::ptrdiff_t>(i));
-      ++dropped_;
-    };
-    if (IsDroppable(topic)) {
-      bytes_[static_cast<int>(topic)] += size;
-      // Drop this topic's oldest messages, never the one being written.
-      for (size_t i = 0; bytes_[static_cast<int>(topic)] > limit && i + 1 < queue_.size();) {
-        if (queue_[i].topic == topic) {
-          drop(i);
-        } else {
-          ++i;
-        }
-      }
-    } else {
-      control_bytes_ += size;
+    start = PushLocked(std::move(item), NowMonotonicNs());
+  }
+  if (start) StartWrite();
+}
+
+std::vector<uint32_t> WebSocketSession::channels() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<uint32_t> out;
+  for (const auto& [id, channel] : subscriptions_) out.push_back(channel);
+  return out;
+}
+
+void WebSocketSession::EnqueueChannel(uint32_t channel, uint64_t time_ns, std::shared_ptr<const std::string> data,
+                                      bool stream) {
+  bool start = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const int64_t now_ns = NowMonotonicNs();
+    for (const auto& [id, subscribed] : subscriptions_) {
+      if (subscribed != channel) continue;
+      Item item;
+      item.key = kChannelKey + channel;
+      item.droppable = stream;
+      // Foxglove's message data: opcode 0x01, subscription id (u32 LE), log time (u64 LE, ns).
+      item.prefix[0] = 0x01;
+      for (int b = 0; b < 4; ++b) item.prefix[1 + b] = static_cast<unsigned char>(id >> (8 * b));
+      for (int b = 0; b < 8; ++b) item.prefix[5 + b] = static_cast<unsigned char>(time_ns >> (8 * b));
+      item.prefix_size = 13;
+      item.body = data;
+      start = PushLocked(std::move(item), now_ns) || start;
     }
-    // Stream messages older than client_max_lag_s are stale: dropped, oldest first (the queue is
-    // in time order), never the one just queued; control messages wait their turn.
-    const int64_t stale_ns = now_ns - static_cast<int64_t>(context_->options.client_max_lag_s * 1e9);
-    for (size_t i = 0; i + 1 < queue_.size() && queue_[i].enqueued_ns < stale_ns;) {
-      if (IsDroppable(queue_[i].topic)) {
+  }
+  if (start) StartWrite();
+}
+
+void WebSocketSession::EnqueueText(std::shared_ptr<const std::string> json) {
+  bool start = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    Item item;
+    item.key = static_cast<uint32_t>(Topic::kServerInfo);
+    item.text = true;
+    item.body = std::move(json);
+    start = PushLocked(std::move(item), NowMonotonicNs());
+  }
+  if (start) StartWrite();
+}
+
+void WebSocketSession::StartWrite() {
+  asio::post(ws_.get_executor(), beast::bind_front_handler(&WebSocketSession::DoWrite, shared_from_this()));
+}
+
+bool WebSocketSession::PushLocked(Item item, int64_t now_ns) {
+  if (closing_) return false;
+  if (item.droppable && !flow_.Admit(QueuedBytes(), now_ns)) {
+    // What the client has not read yet would keep it busy for about client_max_lag_s already.
+    ++dropped_;
+    ++held_;
+    if (now_ns - held_logged_ns_ > 30'000'000'000) {
+      TTV_LOG(INFO) << "websocket client reads slower than the stream (" << std::fixed << std::setprecision(1)
+                    << flow_.read_rate_bps() / 1024.0 << " KiB/s, last ping answered after "
+                    << flow_.last_answer_s() << " s): " << held_ << " stream messages held back";
+      held_logged_ns_ = now_ns;
+      held_ = 0;
+    }
+    return false;
+  }
+  const uint32_t key = item.key;
+  const bool droppable = item.droppable;
+  item.enqueued_ns = now_ns;
+  const size_t size = item.body->size() + item.prefix_size;
+  queue_.push_back(std::move(item));
+  const size_t limit = context_->options.client_queue_bytes;
+  // Drops queue_[i], a stream message.
+  auto drop = [this](size_t i) {
+    const size_t bytes = queue_[i].body->size() + queue_[i].prefix_size;
+    stream_bytes_[queue_[i].key] -= bytes;
+    stream_bytes_total_ -= bytes;
+    queue_.erase(queue_.begin() + static_cast<std::ptrdiff_t>(i));
+    ++dropped_;
+  };
+  if (droppable) {
+    size_t& bytes = stream_bytes_[key];
+    bytes += size;
+    stream_bytes_total_ += size;
+    // Drop this stream's oldest messages, never the one just queued.
+    for (size_t i = 0; stream_bytes_[key] > limit && i + 1 < queue_.size();) {
+      if (queue_[i].droppable && queue_[i].key == key) {
         drop(i);
       } else {
         ++i;
       }
     }
-    if (!writing_) {
-      writing_ = true;
-      start = true;
-    }
-    if (control_bytes_ > kControlBacklogFactor * limit) {
-      closing_ = true;
-      TTV_LOG(WARNING) << "websocket client stopped reading: closing it";
-      asio::post(ws_.get_executor(), [self = shared_from_this()] {
-        self->Leave();
-        beast::error_code ec;
-        beast::get_lowest_layer(self->ws_).socket().close(ec);
-      });
-      return;
+  } else {
+    control_bytes_ += size;
+  }
+  // Stream messages older than client_max_lag_s are stale: dropped, oldest first (the queue is
+  // in time order), never the one just queued; control messages wait their turn.
+  const int64_t stale_ns = now_ns - static_cast<int64_t>(context_->options.client_max_lag_s * 1e9);
+  for (size_t i = 0; i + 1 < queue_.size() && queue_[i].enqueued_ns < stale_ns;) {
+    if (queue_[i].droppable) {
+      drop(i);
+    } else {
+      ++i;
     }
   }
-  if (start) {
-    asio::post(ws_.get_executor(), beast::bind_front_handler(&WebSocketSession::DoWrite, shared_from_this()));
+  if (control_bytes_ > kControlBacklogFactor * limit) {
+    closing_ = true;
+    TTV_LOG(WARNING) << "websocket client stopped reading: closing it";
+    asio::post(ws_.get_executor(), [self = shared_from_this()] {
+      self->Leave();
+      beast::error_code ec;
+      beast::get_lowest_layer(self->ws_).socket().close(ec);
+    });
+    return false;
   }
+  if (writing_) return false;
+  writing_ = true;
+  return true;
+}
+
+void WebSocketSession::OnFoxgloveMessage(const std::string& text, bool is_text) {
+  const nlohmann::json message = is_text ? nlohmann::json::parse(text, nullptr, false) : nlohmann::json();
+  if (!message.is_object() || !message.contains("op") || !message["op"].is_string()) {
+    return SendStatus(2, "expected a JSON text message with an \"op\" (subscribe, unsubscribe)");
+  }
+  const std::string op = message["op"].get<std::string>();
+  bool changed = false;
+  if (op == "subscribe" && message.contains("subscriptions") && message["subscriptions"].is_array()) {
+    for (const nlohmann::json& s : message["subscriptions"]) {
+      if (!s.is_object() || !s.contains("id") || !s.contains("channelId") || !s["id"].is_number_unsigned() ||
+          !s["channelId"].is_number_unsigned()) {
+        SendStatus(2, "a subscription is {\"id\": <uint32>, \"channelId\": <uint32>}");
+        continue;
+      }
+      const uint64_t id = s["id"].get<uint64_t>(), channel = s["channelId"].get<uint64_t>();
+      if (id > UINT32_MAX || channel > UINT32_MAX || !context_->hub->HasChannel(static_cast<uint32_t>(channel))) {
+        SendStatus(2, StrCat("no channel ", channel, " is advertised"));
+        continue;
+      }
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (subscriptions_.size() >= 1024 && !subscriptions_.count(static_cast<uint32_t>(id))) {
+        SendStatus(2, "at most 1024 subscriptions per client");
+        continue;
+      }
+      subscriptions_[static_cast<uint32_t>(id)] = static_cast<uint32_t>(channel);
+      changed = true;
+    }
+    if (changed) context_->hub->FoxgloveSubscribed(this);
+  } else if (op == "unsubscribe" && message.contains("subscriptionIds") && message["subscriptionIds"].is_array()) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const nlohmann::json& id : message["subscriptionIds"]) {
+      if (id.is_number_unsigned() && id.get<uint64_t>() <= UINT32_MAX) {
+        changed = subscriptions_.erase(static_cast<uint32_t>(id.get<uint64_t>())) > 0 || changed;
+      }
+    }
+  } else {
+    return SendStatus(1, StrCat("\"", op.substr(0, 40), "\" is not supported (subscribe and unsubscribe are)"));
+  }
+  if (changed) context_->hub->TopicsChanged();
+}
+
+void WebSocketSession::SendStatus(int level, const std::string& message) {
+  EnqueueText(std::make_shared<const std::string>(
+      nlohmann::json{{"op", "status"}, {"level", level}, {"message", message}}.dump()));
 }
 
 void WebSocketSession::DoWrite() {
@@ -271,14 +378,16 @@ void WebSocketSession::DoWrite() {
       queue_.pop_front();
       const size_t size = in_flight_.body->size() + in_flight_.prefix_size;
       flow_.Written(size);
-      if (IsDroppable(in_flight_.topic)) {
-        bytes_[static_cast<int>(in_flight_.topic)] -= size;
+      if (in_flight_.droppable) {
+        stream_bytes_[in_flight_.key] -= size;
+        stream_bytes_total_ -= size;
       } else {
         control_bytes_ -= size;
       }
     }
   }
   if (close) return DoClose();
+  ws_.text(in_flight_.text);
   const std::array<asio::const_buffer, 2> buffers = {
       asio::const_buffer(in_flight_.prefix.data(), in_flight_.prefix_size),
       asio::const_buffer(in_flight_.body->data(), in_flight_.body->size())};

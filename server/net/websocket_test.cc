@@ -7,6 +7,8 @@
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
+#include <map>
+#include <nlohmann/json.hpp>
 #include <thread>
 
 #include "net/server.h"
@@ -235,6 +237,97 @@ TEST_F(WebSocketFlowTest, AClientBehindByMoreThanTheLagLimitGetsOnlyControlTopic
   int balls = 0;
   for (const auto& e : got) balls += e.has_ball() ? 1 : 0;
   EXPECT_EQ(balls, 20);
+}
+
+// Foxglove's protocol on /foxglove: serverInfo and advertise first, then the subscribed channels
+// as binary message data (opcode 0x01, subscription id, time, the payload); a bad message gets a
+// status answer, not a closed connection.
+TEST_F(WebSocketTest, FoxgloveClientsSubscribeToChannels) {
+  Rig rig;
+  RigCamera cam;
+  cam.model.name = "cam0";
+  rig.cameras.push_back(cam);
+  hub_.SetRig(rig);
+  boost::asio::io_context ioc;
+  websocket::stream<tcp::socket> ws{ioc};
+  tcp::resolver resolver(ioc);
+  boost::asio::connect(ws.next_layer(), resolver.resolve("127.0.0.1", std::to_string(server_->port())));
+  ws.set_option(websocket::stream_base::decorator([](websocket::request_type& request) {
+    request.set(beast::http::field::sec_websocket_protocol, "foxglove.websocket.v1");
+  }));
+  websocket::response_type response;
+  ws.handshake(response, "127.0.0.1", "/foxglove");
+  EXPECT_EQ(response[beast::http::field::sec_websocket_protocol], "foxglove.websocket.v1");
+  auto read_text = [&ws] {
+    beast::flat_buffer buffer;
+    ws.read(buffer);
+    EXPECT_TRUE(ws.got_text());
+    return nlohmann::json::parse(beast::buffers_to_string(buffer.data()));
+  };
+  EXPECT_EQ(read_text()["op"], "serverInfo");
+  const nlohmann::json advertise = read_text();
+  ASSERT_EQ(advertise["op"], "advertise");
+  std::map<std::string, uint32_t> ids;
+  for (const auto& c : advertise["channels"]) {
+    ids[c["topic"].get<std::string>()] = c["id"].get<uint32_t>();
+    EXPECT_EQ(c["encoding"], "protobuf");
+    EXPECT_FALSE(c["schema"].get<std::string>().empty());
+  }
+  ASSERT_TRUE(ids.count("/ball") && ids.count("/foxglove/scene") && ids.count("/cam0/calibration"));
+  EXPECT_FALSE(hub_.Wants("ball"));  // nothing subscribed yet
+  ws.text(true);
+  ws.write(boost::asio::buffer(nlohmann::json{{"op", "subscribe"},
+                                              {"subscriptions",
+                                               {{{"id", 7}, {"channelId", ids["/ball"]}},
+                                                {{"id", 8}, {"channelId", ids["/foxglove/scene"]}}}}}
+                                   .dump()));
+  for (int k = 0; k < 200 && !hub_.Wants("ball"); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_TRUE(hub_.Wants("ball"));
+  EXPECT_FALSE(hub_.Wants("preview"));
+  auto ball = std::make_shared<ttvision::v1::Envelope>();
+  ball->mutable_ball()->set_timestamp_ns(1'234'567'890'123);
+  ball->mutable_ball()->mutable_position()->set_x(0.5);
+  hub_.Publish(ball);
+  std::map<uint32_t, std::string> got;  // subscription id -> payload
+  while (got.size() < 2) {
+    beast::flat_buffer buffer;
+    ws.read(buffer);
+    const std::string data = beast::buffers_to_string(buffer.data());
+    if (ws.got_text()) continue;
+    ASSERT_GE(data.size(), 13u);
+    ASSERT_EQ(data[0], 0x01);
+    uint32_t sub = 0;
+    uint64_t time = 0;
+    for (int b = 0; b < 4; ++b) sub |= static_cast<uint32_t>(static_cast<unsigned char>(data[1 + b])) << (8 * b);
+    for (int b = 0; b < 8; ++b) time |= static_cast<uint64_t>(static_cast<unsigned char>(data[5 + b])) << (8 * b);
+    if (sub == 7) EXPECT_EQ(time, 1'234'567'890'123u);
+    got[sub] = data.substr(13);
+  }
+  ttvision::v1::BallState state;
+  ASSERT_TRUE(state.ParseFromString(got[7]));
+  EXPECT_DOUBLE_EQ(state.position().x(), 0.5);
+  EXPECT_FALSE(got[8].empty());  // a SceneUpdate (foxglove/foxglove_test.cc checks its content)
+  // A bad message: a status answer, the connection stays.
+  ws.write(boost::asio::buffer(std::string("{\"op\": \"subscribe\", \"subscriptions\": [{\"id\": 1, \"channelId\": 999}]}")));
+  nlohmann::json status;
+  do status = read_text();
+  while (status["op"] != "status");
+  EXPECT_EQ(status["level"], 2);
+  EXPECT_NE(status["message"].get<std::string>().find("999"), std::string::npos);
+  ws.write(boost::asio::buffer(nlohmann::json{{"op", "unsubscribe"}, {"subscriptionIds", {7, 8}}}.dump()));
+  for (int k = 0; k < 200 && hub_.Wants("ball"); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_FALSE(hub_.Wants("ball"));
+}
+
+TEST_F(WebSocketTest, TheFoxgloveEndpointNeedsItsSubprotocol) {
+  boost::asio::io_context ioc;
+  websocket::stream<tcp::socket> ws{ioc};
+  tcp::resolver resolver(ioc);
+  boost::asio::connect(ws.next_layer(), resolver.resolve("127.0.0.1", std::to_string(server_->port())));
+  beast::error_code ec;
+  websocket::response_type response;
+  ws.handshake(response, "127.0.0.1", "/foxglove", ec);
+  EXPECT_EQ(ec, websocket::error::upgrade_declined);  // a 400 that names the subprotocol
 }
 
 TEST_F(WebSocketTest, GarbageClosesThatClientOnly) {
