@@ -94,6 +94,13 @@ add_test(NAME serve_clock_step_e2e
   COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/clock_step_test.py
           --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
 set_tests_properties(serve_clock_step_e2e PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)
+# Foxglove: the /foxglove endpoint with Foxglove's own client (every channel decoded with its
+# advertised schema by protobufjs, the scene's entities checked) and a recording's Foxglove
+# channels read by @mcap/core.
+add_test(NAME serve_foxglove_e2e
+  COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/foxglove/foxglove_test.py
+          --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python)
+set_tests_properties(serve_foxglove_e2e PROPERTIES LABELS e2e TIMEOUT 300)
 # A reader at a sixth of the stream's rate: it stays connected, its lag stays bounded (the
 # server's per-client flow control, server.client_max_lag_s), the seq numbers show what it missed.
 add_test(NAME serve_slow_reader_e2e

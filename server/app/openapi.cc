@@ -92,7 +92,8 @@ std::string OpenApiDocument(const std::string& version) {
        {"properties",
         {{"images", {{"type", "string"}, {"enum", {"none", "preview", "lossless"}}}},
          {"cameras", {{"type", "array"}, {"items", {{"type", "string"}}}}},
-         {"image_rate_hz", {{"type", "number"}, {"minimum", 0}}}}}});
+         {"image_rate_hz", {{"type", "number"}, {"minimum", 0}}},
+         {"foxglove", {{"type", "boolean"}, {"default", true}}}}}});
   paths["/api/recordings/{id}"]["get"] = Operation(
       "Download a recording (application/octet-stream; Range requests give 206)",
       {{"200", {{"description", "the MCAP file"}}}, {"206", {{"description", "a byte range"}}},

@@ -76,6 +76,7 @@ Status ReadStartBody(const HttpRequest& request, RecordingRequest* r) {
   }
   r->cameras.assign(body.cameras().begin(), body.cameras().end());
   if (body.has_image_rate_hz()) r->image_rate_hz = body.image_rate_hz();
+  if (body.has_foxglove()) r->foxglove = body.foxglove();
   return r->Check();
 }
 

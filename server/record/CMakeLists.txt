@@ -1,6 +1,6 @@
 ttv_add_library(NAME record
   SRCS crc32.cc mcap_reader.cc mcap_writer.cc recorder.cc recording_info.cc
-  DEPS ttv_core ttv_msg opencv_core
+  DEPS ttv_core ttv_msg ttv_foxglove opencv_core
   PRIVATE_DEPS PkgConfig::ZSTD ZLIB::ZLIB)
 target_compile_definitions(ttv_record PRIVATE TTV_VERSION="${PROJECT_VERSION}")
 

@@ -16,6 +16,7 @@
 #include "core/time.h"
 #include "msg/json.h"
 #include "record/mcap_reader.h"
+#include "foxglove/foxglove.h"
 #include "msg/proto_schema.h"
 #include "ttvision/v1/camera.pb.h"
 #include "ttvision/v1/envelope.pb.h"
@@ -128,6 +129,9 @@ struct Recorder::Impl {
   std::map<uint16_t, uint32_t> sequences;
   std::string buffer;
   uint64_t frame_sets = 0;
+  std::unique_ptr<foxglove::SceneConverter> scene;  // Foxglove's channels; null when not asked for
+  std::vector<foxglove::ChannelSpec> foxglove_channels;
+  uint64_t rig_written_ns = 0;
 
   // Stats.
   std::atomic<uint64_t> bytes{0};
@@ -180,16 +184,38 @@ struct Recorder::Impl {
   uint16_t Channel(const std::string& topic, const Descriptor* descriptor) {
     const auto it = channel_by_topic.find(topic);
     if (it != channel_by_topic.end()) return it->second;
-    const std::string name(descriptor->full_name());
-    auto schema = schema_by_name.find(name);
+    return Channel(topic, std::string(descriptor->full_name()), ProtobufSchemaData(descriptor));
+  }
+
+  uint16_t Channel(const std::string& topic, const std::string& schema_name, const std::string& schema_data) {
+    const auto it = channel_by_topic.find(topic);
+    if (it != channel_by_topic.end()) return it->second;
+    auto schema = schema_by_name.find(schema_name);
     if (schema == schema_by_name.end()) {
-      schema =
-          schema_by_name.emplace(name, writer->AddSchema(name, "protobuf", ProtobufSchemaData(descriptor)))
-              .first;
+      schema = schema_by_name.emplace(schema_name, writer->AddSchema(schema_name, "protobuf", schema_data)).first;
     }
     const uint16_t channel = writer->AddChannel(topic, schema->second, "protobuf");
     channel_by_topic.emplace(topic, channel);
     return channel;
+  }
+
+  // Foxglove's messages on their channels; log_time: when ours was received.
+  Status WriteFoxglove(const std::vector<foxglove::Message>& out, uint64_t log_time) {
+    for (const foxglove::Message& m : out) {
+      const foxglove::ChannelSpec spec = foxglove::ChannelOf(foxglove_channels, m.topic);
+      if (spec.schema_name.empty()) continue;  // a camera not in the rig
+      const uint16_t channel = Channel(m.topic, spec.schema_name, spec.schema_data);
+      TTV_RETURN_IF_ERROR(writer->Write(channel, sequences[channel]++, log_time, m.time_ns != 0 ? m.time_ns : log_time, *m.data));
+      ++messages;  // as the file's statistics count them
+    }
+    return Status::Ok();
+  }
+
+  // The rig's Foxglove messages (table, /tf, calibrations), at most once a second by log time.
+  Status WriteRig(uint64_t log_time) {
+    if (scene == nullptr || (rig_written_ns != 0 && log_time < rig_written_ns + 1'000'000'000)) return Status::Ok();
+    rig_written_ns = log_time;
+    return WriteFoxglove(scene->RigMessages(log_time), log_time);
   }
 
   Status WriteEnvelope(const Item& item) {
@@ -217,7 +243,10 @@ struct Recorder::Impl {
     }
     const uint16_t channel = Channel(topic, descriptor);
     if (envelope.has_image()) ++images;
-    return writer->Write(channel, sequences[channel]++, item.log_time, publish_time, buffer);
+    TTV_RETURN_IF_ERROR(writer->Write(channel, sequences[channel]++, item.log_time, publish_time, buffer));
+    if (scene == nullptr) return Status::Ok();
+    TTV_RETURN_IF_ERROR(WriteRig(item.log_time));
+    return WriteFoxglove(scene->Convert(envelope), item.log_time);
   }
 
   // A RAW CameraImage: the message's other fields serialised, then field 5 (data) appended by
@@ -443,10 +472,16 @@ Result<std::unique_ptr<Recorder>> Recorder::Start(const std::string& dir,
       {"images_mode", std::string(RecordImagesName(request.images))},
       {"image_cameras", JoinNames(r.image_cameras)},
       {"image_rate_hz", StrCat(rate)},
+      {"foxglove", request.foxglove ? "true" : "false"},
   };
   Status status = r.writer->AddAttachment("rig.yaml", "application/yaml",
                                           static_cast<uint64_t>(r.start_ns), FormatRig(rig));
   if (status.ok()) status = r.writer->AddMetadata("recording", metadata);
+  if (status.ok() && request.foxglove) {
+    r.scene = std::make_unique<foxglove::SceneConverter>(rig);
+    r.foxglove_channels = foxglove::FoxgloveChannels(rig);
+    status = r.WriteRig(static_cast<uint64_t>(r.start_ns));
+  }
   if (status.ok()) status = r.writer->Flush();
   if (!status.ok()) {
     (void)r.writer->Close();

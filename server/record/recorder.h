@@ -3,7 +3,10 @@
 // Envelope), log_time = receipt, publish_time = the payload's timestamp_ns; every processed frame
 // set as a ttvision.v1.FrameSetRecord on /frame_sets; optionally camera images (previews as the
 // stream sends them, or lossless RAW frames that `ttvision serve` can replay); the rig as the
-// attachment "rig.yaml" and the recording's facts as the metadata record "recording".
+// attachment "rig.yaml" and the recording's facts as the metadata record "recording"; unless
+// asked not to, Foxglove's channels beside ours (foxglove/foxglove.h), so that the file opens in
+// Foxglove's 3D panel: the scene from each ball, prediction, racket and bounce message, the rig's
+// /tf, calibrations and table about once a second, previews as CompressedImage.
 //
 // Threads: Write and WriteFrameSet come from the pipeline thread and never block on the disk:
 // they queue (images by reference, no copy) for a writer thread that serialises, compresses and
@@ -44,6 +47,9 @@ struct RecordingRequest {
   std::vector<std::string> cameras;  // whose images to record; empty: all rig cameras
   // Images per second and camera. Lossless: 0 = every frame set; preview: 0 = 5 Hz.
   double image_rate_hz = 0.0;
+  // Also Foxglove's channels (foxglove/foxglove.h): the 3D scene, /tf and each camera's
+  // calibration, and with previews /<camera>/image/compressed.
+  bool foxglove = true;
 
   Status Check() const;
 };

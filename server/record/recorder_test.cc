@@ -101,7 +101,9 @@ std::vector<Read> ReadMessages(const McapReader& reader) {
 TEST(Recorder, StreamMessagesLandOnTheirTopicsWithLogAndPublishTimes) {
   const std::string dir = TempDir("stream");
   const Rig rig = TestRig();
-  auto recorder = Recorder::Start(dir, "rec-1", {}, rig);
+  RecordingRequest request;
+  request.foxglove = false;  // our channels alone here; Foxglove's below
+  auto recorder = Recorder::Start(dir, "rec-1", request, rig);
   ASSERT_TRUE(recorder.ok()) << recorder.status().ToString();
   EXPECT_EQ((*recorder)->path(), dir + "/rec-1.mcap");
 
@@ -210,6 +212,57 @@ TEST(Recorder, StreamMessagesLandOnTheirTopicsWithLogAndPublishTimes) {
   EXPECT_EQ(proto.images_mode(), "none");
 }
 
+// Foxglove's channels beside ours (on by default): the scene from each ball message, the rig's
+// table, /tf and calibrations at the start and about once a second, previews as CompressedImage;
+// every schema builds its message from its FileDescriptorSet alone.
+TEST(Recorder, FoxgloveChannelsBesideOurs) {
+  const std::string dir = TempDir("foxglove");
+  RecordingRequest request;
+  request.images = RecordImages::kPreview;
+  auto recorder = Recorder::Start(dir, "fox", request, TestRig());
+  ASSERT_TRUE(recorder.ok()) << recorder.status().ToString();
+  for (int i = 0; i < 50; ++i) (*recorder)->Write(Ball(1'000'000'000ull + i * 6'666'667ull, 0.01 * i));
+  (*recorder)->Write(Preview("cam1", 1'000'000'000ull));
+  ASSERT_TRUE((*recorder)->Stop().ok());
+  auto reader = McapReader::Open((*recorder)->path());
+  ASSERT_TRUE(reader.ok());
+  EXPECT_EQ((*reader)->MessageCount("/ball"), 50u);
+  EXPECT_EQ((*reader)->MessageCount("/foxglove/scene"), 50u + 1u);  // each ball, and the table
+  EXPECT_GE((*reader)->MessageCount("/tf"), 1u);
+  for (const char* camera : {"cam0", "cam1", "cam2"}) {
+    EXPECT_GE((*reader)->MessageCount(std::string("/") + camera + "/calibration"), 1u) << camera;
+  }
+  EXPECT_EQ((*reader)->MessageCount("/cam1/image"), 1u);
+  EXPECT_EQ((*reader)->MessageCount("/cam1/image/compressed"), 1u);
+  for (const auto& [topic, schema_name] : std::vector<std::pair<std::string, std::string>>{
+           {"/foxglove/scene", "foxglove.SceneUpdate"}, {"/tf", "foxglove.FrameTransforms"},
+           {"/cam2/calibration", "foxglove.CameraCalibration"}, {"/cam1/image/compressed", "foxglove.CompressedImage"}}) {
+    SCOPED_TRACE(topic);
+    const McapChannel* channel = (*reader)->FindChannel(topic);
+    ASSERT_NE(channel, nullptr);
+    const McapSchema* schema = (*reader)->FindSchema(channel->schema_id);
+    ASSERT_NE(schema, nullptr);
+    EXPECT_EQ(schema->name, schema_name);
+    google::protobuf::FileDescriptorSet set;
+    ASSERT_TRUE(set.ParseFromString(schema->data));
+    google::protobuf::DescriptorPool pool;
+    for (const auto& file : set.file()) ASSERT_NE(pool.BuildFile(file), nullptr) << file.name();
+    EXPECT_NE(pool.FindMessageTypeByName(schema_name), nullptr);
+  }
+  EXPECT_EQ((*reader)->FindMetadata("recording")->metadata.at("foxglove"), "true");
+
+  // Asked not to: ours alone.
+  request.foxglove = false;
+  auto plain = Recorder::Start(dir, "plain", request, TestRig());
+  ASSERT_TRUE(plain.ok());
+  (*plain)->Write(Ball(1'000'000'000ull, 0.0));
+  ASSERT_TRUE((*plain)->Stop().ok());
+  auto plain_reader = McapReader::Open((*plain)->path());
+  ASSERT_TRUE(plain_reader.ok());
+  EXPECT_EQ((*plain_reader)->FindChannel("/foxglove/scene"), nullptr);
+  EXPECT_EQ((*plain_reader)->FindChannel("/tf"), nullptr);
+}
+
 TEST(Recorder, PreviewImagesOfTheChosenCamerasAtTheirRate) {
   const std::string dir = TempDir("preview");
   RecordingRequest request;
@@ -242,6 +295,7 @@ TEST(Recorder, LosslessImagesAreRawAndExact) {
   const Rig rig = TestRig();
   RecordingRequest request;
   request.images = RecordImages::kLossless;
+  request.foxglove = false;  // every message read below is ours
   auto recorder = Recorder::Start(dir, "lossless", request, rig);
   ASSERT_TRUE(recorder.ok()) << recorder.status().ToString();
   cv::RNG rng(9);
@@ -342,7 +396,7 @@ TEST(Recorder, ATooSmallQueueDropsImagesAndSaysSo) {
   ASSERT_TRUE((*recorder)->Stop().ok());  // dropping images is not a failure
   stats = (*recorder)->stats();
   EXPECT_EQ(stats.images, 0u);
-  EXPECT_EQ(stats.messages, 20u);  // the frame-set records
+  EXPECT_EQ(stats.messages, 20u + 5u);  // the frame-set records, the rig's Foxglove messages
   const Result<RecorderStats> on_disk = ReadRecordingStats(stats.path);
   ASSERT_TRUE(on_disk.ok()) << on_disk.status().ToString();
   EXPECT_EQ(on_disk->id, "small");
@@ -350,7 +404,7 @@ TEST(Recorder, ATooSmallQueueDropsImagesAndSaysSo) {
   EXPECT_EQ(on_disk->start_ns, stats.start_ns);
   EXPECT_GE(on_disk->stop_ns, stats.start_ns);
   EXPECT_EQ(on_disk->bytes, stats.bytes);
-  EXPECT_EQ(on_disk->messages, 20u);
+  EXPECT_EQ(on_disk->messages, 20u + 5u);  // the table, /tf, 3 calibrations
   EXPECT_EQ(on_disk->images_dropped, 20u);
   EXPECT_EQ(on_disk->images_mode, RecordImages::kLossless);
   EXPECT_EQ(on_disk->cameras, (std::vector<std::string>{"cam0", "cam1", "cam2"}));
