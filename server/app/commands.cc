@@ -103,6 +103,7 @@ int RunServe(const std::vector<std::string>& args) {
   const std::string url = StrCat("http://", config->server.host, ":", (*app)->port());
   std::cout << "ttvision serve: listening on " << url << " (dashboard), "
             << "ws://" << config->server.host << ":" << (*app)->port() << "/ws (stream), "
+            << "ws://" << config->server.host << ":" << (*app)->port() << "/foxglove (Foxglove), "
             << url << "/api/openapi.json (REST)" << std::endl;
   if ((*app)->token_generated()) {
     std::cout << "ttvision serve: control token (generated; set server.token or TTVISION_TOKEN): "

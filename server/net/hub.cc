@@ -150,6 +150,56 @@ bool ParseSubscription(std::string_view message, bool is_text, TopicMask* mask, 
   return ParseTopics(list, mask, error);
 }
 
+FoxgloveRequest ParseFoxgloveRequest(std::string_view text, bool is_text) {
+  using Op = FoxgloveRequest::Op;
+  FoxgloveRequest r;
+  const nlohmann::json message = is_text ? nlohmann::json::parse(text, nullptr, false) : nlohmann::json();
+  if (!message.is_object() || !message.contains("op") || !message["op"].is_string()) {
+    r.error = "expected a JSON text message with an \"op\" (subscribe, unsubscribe)";
+    return r;
+  }
+  const std::string op = message["op"].get<std::string>();
+  auto u32 = [](const nlohmann::json& v) { return v.is_number_unsigned() && v.get<uint64_t>() <= UINT32_MAX; };
+  if (op == "subscribe") {
+    if (!message.contains("subscriptions") || !message["subscriptions"].is_array()) {
+      r.error = "subscribe needs \"subscriptions\": [{\"id\": <uint32>, \"channelId\": <uint32>}, ...]";
+      return r;
+    }
+    r.op = Op::kSubscribe;
+    for (const nlohmann::json& s : message["subscriptions"]) {
+      if (!s.is_object() || !s.contains("id") || !s.contains("channelId") || !u32(s["id"]) || !u32(s["channelId"])) {
+        r.error = "a subscription is {\"id\": <uint32>, \"channelId\": <uint32>}";
+        continue;
+      }
+      r.subscribe.emplace_back(s["id"].get<uint32_t>(), s["channelId"].get<uint32_t>());
+    }
+    return r;
+  }
+  if (op == "unsubscribe") {
+    if (!message.contains("subscriptionIds") || !message["subscriptionIds"].is_array()) {
+      r.error = "unsubscribe needs \"subscriptionIds\": [<uint32>, ...]";
+      return r;
+    }
+    r.op = Op::kUnsubscribe;
+    for (const nlohmann::json& id : message["subscriptionIds"]) {
+      if (u32(id)) {
+        r.unsubscribe.push_back(id.get<uint32_t>());
+      } else {
+        r.error = "a subscription id is a uint32";
+      }
+    }
+    return r;
+  }
+  r.op = Op::kUnsupported;
+  r.error = "\"" + op.substr(0, 40) + "\" is not supported (subscribe and unsubscribe are)";
+  return r;
+}
+
+std::string FoxgloveStatusJson(int level, const std::string& message) {
+  return nlohmann::json{{"op", "status"}, {"level", level}, {"message", message}}.dump(
+      -1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 bool ParseTopics(std::string_view list, TopicMask* mask, std::string* error) {
   TopicMask out = Bit(Topic::kServerInfo);
   size_t start = 0;

@@ -47,6 +47,19 @@ bool ParseTopics(std::string_view list, TopicMask* mask, std::string* error);
 // {"topics": ["ball", ...]}. False with the reason (sent in the close frame) otherwise.
 bool ParseSubscription(std::string_view message, bool is_text, TopicMask* mask, std::string* error);
 
+// A Foxglove client's message (foxglove.websocket.v1): subscribe or unsubscribe. Anything else
+// is answered with a status message (`error` says why), not by closing the connection.
+struct FoxgloveRequest {
+  enum class Op { kSubscribe, kUnsubscribe, kInvalid, kUnsupported };
+  Op op = Op::kInvalid;
+  std::vector<std::pair<uint32_t, uint32_t>> subscribe;  // (subscription id, channel id)
+  std::vector<uint32_t> unsubscribe;                      // subscription ids
+  std::string error;  // the invalid entries or the unsupported op; empty when all was fine
+};
+FoxgloveRequest ParseFoxgloveRequest(std::string_view message, bool is_text);
+// Foxglove's status message: {"op": "status", "level": 0 info | 1 warning | 2 error, "message"}.
+std::string FoxgloveStatusJson(int level, const std::string& message);
+
 // One connected client, as the hub sees it.
 class ClientSink {
  public:

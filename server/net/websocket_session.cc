@@ -1,7 +1,6 @@
 #include "net/sessions.h"
 
 #include <iomanip>
-#include <nlohmann/json.hpp>
 
 #include "core/time.h"
 
@@ -317,49 +316,33 @@ bool WebSocketSession::PushLocked(Item item, int64_t now_ns) {
 }
 
 void WebSocketSession::OnFoxgloveMessage(const std::string& text, bool is_text) {
-  const nlohmann::json message = is_text ? nlohmann::json::parse(text, nullptr, false) : nlohmann::json();
-  if (!message.is_object() || !message.contains("op") || !message["op"].is_string()) {
-    return SendStatus(2, "expected a JSON text message with an \"op\" (subscribe, unsubscribe)");
-  }
-  const std::string op = message["op"].get<std::string>();
-  bool changed = false;
-  if (op == "subscribe" && message.contains("subscriptions") && message["subscriptions"].is_array()) {
-    for (const nlohmann::json& s : message["subscriptions"]) {
-      if (!s.is_object() || !s.contains("id") || !s.contains("channelId") || !s["id"].is_number_unsigned() ||
-          !s["channelId"].is_number_unsigned()) {
-        SendStatus(2, "a subscription is {\"id\": <uint32>, \"channelId\": <uint32>}");
-        continue;
-      }
-      const uint64_t id = s["id"].get<uint64_t>(), channel = s["channelId"].get<uint64_t>();
-      if (id > UINT32_MAX || channel > UINT32_MAX || !context_->hub->HasChannel(static_cast<uint32_t>(channel))) {
-        SendStatus(2, StrCat("no channel ", channel, " is advertised"));
-        continue;
-      }
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (subscriptions_.size() >= 1024 && !subscriptions_.count(static_cast<uint32_t>(id))) {
-        SendStatus(2, "at most 1024 subscriptions per client");
-        continue;
-      }
-      subscriptions_[static_cast<uint32_t>(id)] = static_cast<uint32_t>(channel);
-      changed = true;
+  const FoxgloveRequest request = ParseFoxgloveRequest(text, is_text);
+  using Op = FoxgloveRequest::Op;
+  if (!request.error.empty()) SendStatus(request.op == Op::kUnsupported ? 1 : 2, request.error);
+  bool changed = false, subscribed = false;
+  for (const auto& [id, channel] : request.subscribe) {
+    if (!context_->hub->HasChannel(channel)) {
+      SendStatus(2, StrCat("no channel ", channel, " is advertised"));
+      continue;
     }
-    if (changed) context_->hub->FoxgloveSubscribed(this);
-  } else if (op == "unsubscribe" && message.contains("subscriptionIds") && message["subscriptionIds"].is_array()) {
     std::lock_guard<std::mutex> lock(mutex_);
-    for (const nlohmann::json& id : message["subscriptionIds"]) {
-      if (id.is_number_unsigned() && id.get<uint64_t>() <= UINT32_MAX) {
-        changed = subscriptions_.erase(static_cast<uint32_t>(id.get<uint64_t>())) > 0 || changed;
-      }
+    if (subscriptions_.size() >= 1024 && !subscriptions_.count(id)) {
+      SendStatus(2, "at most 1024 subscriptions per client");
+      continue;
     }
-  } else {
-    return SendStatus(1, StrCat("\"", op.substr(0, 40), "\" is not supported (subscribe and unsubscribe are)"));
+    subscriptions_[id] = channel;
+    changed = subscribed = true;
   }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (uint32_t id : request.unsubscribe) changed = subscriptions_.erase(id) > 0 || changed;
+  }
+  if (subscribed) context_->hub->FoxgloveSubscribed(this);
   if (changed) context_->hub->TopicsChanged();
 }
 
 void WebSocketSession::SendStatus(int level, const std::string& message) {
-  EnqueueText(std::make_shared<const std::string>(
-      nlohmann::json{{"op", "status"}, {"level", level}, {"message", message}}.dump()));
+  EnqueueText(std::make_shared<const std::string>(FoxgloveStatusJson(level, message)));
 }
 
 void WebSocketSession::DoWrite() {

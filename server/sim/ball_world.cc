@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/enum_names.h"
+
 namespace ttv::sim {
 
 Status BallWorldOptions::Check() const {
@@ -15,14 +17,12 @@ Status BallWorldOptions::Check() const {
   return Status::Ok();
 }
 
-const char* FlightEventName(FlightEventType type) {
-  switch (type) {
-    case FlightEventType::kBounce: return "bounce";
-    case FlightEventType::kNet: return "net";
-    case FlightEventType::kFloor: return "floor";
-  }
-  return "bounce";
-}
+namespace {
+constexpr auto kFlightEvents = MakeEnumNames<FlightEventType>(
+    {{FlightEventType::kBounce, "bounce"}, {FlightEventType::kNet, "net"}, {FlightEventType::kFloor, "floor"}});
+}  // namespace
+
+const char* FlightEventName(FlightEventType type) { return kFlightEvents.Name(type, "bounce").data(); }
 
 BallWorld::BallWorld(BallWorldOptions options) : options_(std::move(options)) {
   TTV_CHECK(options_.Check().ok()) << options_.Check().ToString();

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "core/enum_names.h"
 #include "stroke/contact.h"
 
 namespace ttv::sim {
@@ -37,28 +38,24 @@ Eigen::Quaterniond FromTipAndNormal(const Eigen::Vector3d& tip, const Eigen::Vec
 
 }  // namespace
 
-const char* StrokeTypeName(StrokeType type) {
-  switch (type) {
-    case StrokeType::kCounterHit: return "STROKE_TYPE_COUNTER_HIT";
-    case StrokeType::kLeftSpin: return "STROKE_TYPE_LEFT_SPIN";
-    case StrokeType::kRightSpin: return "STROKE_TYPE_RIGHT_SPIN";
-    case StrokeType::kTopSpin: return "STROKE_TYPE_TOP_SPIN";
-    case StrokeType::kBackSpin: return "STROKE_TYPE_BACK_SPIN";
-  }
-  return "STROKE_TYPE_UNSPECIFIED";
-}
+namespace {
+// The proto's names, and the short ones the CLI also takes.
+constexpr auto kStrokeTypes = MakeEnumNames<StrokeType>({{StrokeType::kCounterHit, "STROKE_TYPE_COUNTER_HIT"},
+                                                         {StrokeType::kLeftSpin, "STROKE_TYPE_LEFT_SPIN"},
+                                                         {StrokeType::kRightSpin, "STROKE_TYPE_RIGHT_SPIN"},
+                                                         {StrokeType::kTopSpin, "STROKE_TYPE_TOP_SPIN"},
+                                                         {StrokeType::kBackSpin, "STROKE_TYPE_BACK_SPIN"}});
+constexpr auto kStrokeShortNames = MakeEnumNames<StrokeType>({{StrokeType::kCounterHit, "counter_hit"},
+                                                              {StrokeType::kLeftSpin, "left_spin"},
+                                                              {StrokeType::kRightSpin, "right_spin"},
+                                                              {StrokeType::kTopSpin, "top_spin"},
+                                                              {StrokeType::kBackSpin, "back_spin"}});
+}  // namespace
+
+const char* StrokeTypeName(StrokeType type) { return kStrokeTypes.Name(type, "STROKE_TYPE_UNSPECIFIED").data(); }
 
 bool ParseStrokeType(const std::string& text, StrokeType* type) {
-  static const char* kShort[] = {"counter_hit", "left_spin", "right_spin", "top_spin",
-                                 "back_spin"};
-  for (int i = 1; i <= kNumStrokeTypes; ++i) {
-    const auto candidate = static_cast<StrokeType>(i);
-    if (text == StrokeTypeName(candidate) || text == kShort[i - 1]) {
-      *type = candidate;
-      return true;
-    }
-  }
-  return false;
+  return kStrokeTypes.Parse(text, type) || kStrokeShortNames.Parse(text, type);
 }
 
 Result<PlayerProfile> MakePlayerProfile(const std::string& name) {

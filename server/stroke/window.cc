@@ -3,31 +3,24 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/enum_names.h"
 #include "stroke/contact.h"
 
 namespace ttv::stroke {
 
+namespace {
+constexpr auto kWindowFeatures = MakeEnumNames<WindowFeatures>({{WindowFeatures::kPose, "pose"},
+                                                                {WindowFeatures::kPosition, "position"},
+                                                                {WindowFeatures::kOrientation, "orientation"},
+                                                                {WindowFeatures::kPoseContact, "pose+contact"},
+                                                                {WindowFeatures::kContact, "contact"}});
+}  // namespace
+
 bool ParseWindowFeatures(std::string_view text, WindowFeatures* features) {
-  for (const WindowFeatures f : {WindowFeatures::kPose, WindowFeatures::kPosition, WindowFeatures::kOrientation,
-                                 WindowFeatures::kPoseContact, WindowFeatures::kContact}) {
-    if (text == WindowFeaturesName(f)) {
-      *features = f;
-      return true;
-    }
-  }
-  return false;
+  return kWindowFeatures.Parse(text, features);
 }
 
-const char* WindowFeaturesName(WindowFeatures features) {
-  switch (features) {
-    case WindowFeatures::kPose: return "pose";
-    case WindowFeatures::kPosition: return "position";
-    case WindowFeatures::kOrientation: return "orientation";
-    case WindowFeatures::kPoseContact: return "pose+contact";
-    case WindowFeatures::kContact: return "contact";
-  }
-  return "pose";
-}
+const char* WindowFeaturesName(WindowFeatures features) { return kWindowFeatures.Name(features, "pose").data(); }
 
 int ValuesPerSample(WindowFeatures features) {
   switch (features) {

@@ -176,6 +176,13 @@ TTV_FUZZ_TARGET(ws_subscribe) {
   const bool ok = net::ParseSubscription(fuzz::AsText(data + 1, size - 1), (data[0] & 1) != 0, &mask, &error);
   TTV_FUZZ_CHECK(ok || !error.empty());
   if (ok) TTV_FUZZ_CHECK(mask != 0);
+  // The same bytes as a Foxglove client's message (/foxglove).
+  const net::FoxgloveRequest request = net::ParseFoxgloveRequest(fuzz::AsText(data + 1, size - 1), (data[0] & 1) != 0);
+  using Op = net::FoxgloveRequest::Op;
+  TTV_FUZZ_CHECK(request.op != Op::kInvalid || !request.error.empty());
+  TTV_FUZZ_CHECK(request.op == Op::kSubscribe || request.subscribe.empty());
+  TTV_FUZZ_CHECK(request.op == Op::kUnsubscribe || request.unsubscribe.empty());
+  if (!request.error.empty()) TTV_FUZZ_CHECK(!net::FoxgloveStatusJson(2, request.error).empty());
   return 0;
 }
 

@@ -198,7 +198,10 @@ def main():
             put("http_server", "%02d" % i, request)
 
         for i, message in enumerate([b'\x01{"topics": ["ball", "racket"]}', b'\x01{"topics": "ball,stroke"}',
-                                     b'\x01{"topics": ["nope"]}', b'\x00{"topics": "ball"}']):
+                                     b'\x01{"topics": ["nope"]}', b'\x00{"topics": "ball"}',
+                                     b'\x01{"op": "subscribe", "subscriptions": [{"id": 1, "channelId": 3}]}',
+                                     b'\x01{"op": "unsubscribe", "subscriptionIds": [1, 2]}',
+                                     b'\x01{"op": "getParameters", "parameterNames": []}']):
             put("ws_subscribe", "%02d" % i, message)
         for i, name in enumerate([b"20261221-101500", b"../etc/passwd", b"a%2Fb", b"x=1&y=%20z", b"calib_slot-1"]):
             put("request_names", "%02d" % i, name)
