@@ -112,6 +112,24 @@ def ws_section():
     for topic, field, content, droppable, default in TOPICS:
         out.append("| `%s` | `%s` | %s | %s | %s |" % (topic, field, content, "yes" if droppable else "no",
                                                      "yes" if default else "on request"))
+    out += ["",
+            "A slow reader is held back rather than let fall behind: the server pings every client every",
+            "`server.client_ping_interval_s` (0.1 s), and while what the client has not read would take more than half",
+            "of `server.client_max_lag_s` (2 s) to read at its measured rate, its droppable topics are dropped before",
+            "queueing (seq gaps; `PipelineStatus.clientsLagging` counts such clients). Answer pings (every WebSocket",
+            "library does) and read promptly.",
+            "", "## Foxglove `/foxglove`", "",
+            "Foxglove's WebSocket protocol (subprotocol `foxglove.websocket.v1`, the same authentication as `/ws`):",
+            "`serverInfo`, then `advertise` with every channel (encoding and schema encoding `protobuf`, the schema a",
+            "base64 FileDescriptorSet); `subscribe` / `unsubscribe`; each message as binary message data (opcode 1, u32",
+            "subscription id, u64 time in ns, the payload). Channels: our topics with their payload types (`/ball`:",
+            "`ttvision.v1.BallState`, ..., `/<camera>/image`, `/<camera>/observations`), and `/foxglove/scene`",
+            "(`foxglove.SceneUpdate` in frame `table`: entities `table`, `ball`, `ball_trail`, `prediction`,",
+            "`predicted_bounce`, `racket`, `bounce`), `/tf` (`foxglove.FrameTransforms`: each camera under `table`),",
+            "`/<camera>/image/compressed` (`foxglove.CompressedImage`, the JPEG previews) and `/<camera>/calibration`",
+            "(`foxglove.CameraCalibration`). A malformed or unsupported client message is answered with a `status`",
+            "message naming the problem. Recordings carry the same Foxglove channels unless started with",
+            "`\"foxglove\": false`."]
     return out
 
 
