@@ -87,6 +87,7 @@ class RecordCli : public ::testing::Test {
 std::string MakeRecording(const fs::path& dir, const McapWriterOptions& options = {}) {
   RecordingRequest request;
   request.images = RecordImages::kLossless;
+  request.foxglove = false;  // our channels, counted below (serve_foxglove_e2e reads Foxglove's)
   auto recorder = Recorder::Start(dir.string(), "e2e", request, TwoCameras(), options);
   EXPECT_TRUE(recorder.ok()) << recorder.status().ToString();
   cv::Mat bgr(24, 32, CV_8UC3), grey(24, 32, CV_8UC1);

@@ -175,7 +175,22 @@ class SimSource final : public FrameSource {
   SourceType type() const override { return SourceType::kSim; }
   Rig rig() const override { return live_->rig(); }
   bool live() const override { return true; }
-  std::vector<CameraHealth> Health() const override { return health_.Get(); }
+  std::vector<CameraHealth> Health() const override {
+    std::vector<CameraHealth> health = health_.Get();
+    // An outage that has ended is over now, even before the next frame set says so (a scene
+    // being built for a calibration step delivers none for a while).
+    const int64_t now = NowMonotonicNs();
+    std::lock_guard<std::mutex> lock(outage_mutex_);
+    for (CameraHealth& h : health) {
+      if (h.state != CameraState::kDisconnected) continue;
+      const auto it = outages_.find(h.name);
+      if (it == outages_.end() || now >= it->second) {
+        h.state = CameraState::kStreaming;
+        h.message.clear();
+      }
+    }
+    return health;
+  }
 
   Next Read(int64_t timeout_ns, SourceFrameSet* out) override {
     if (stopped_) return Next::kEnd;
@@ -321,7 +336,7 @@ class SimSource final : public FrameSource {
   static constexpr int64_t kRenderSlackNs = 1'000'000;
   int64_t render_ns_ = 0;
   std::atomic<bool> stopped_{false};
-  std::mutex outage_mutex_;
+  mutable std::mutex outage_mutex_;
   std::map<std::string, int64_t> outages_;  // camera -> end of its outage, monotonic
 };
 

@@ -4,31 +4,18 @@
 #include <cmath>
 #include <utility>
 
+#include "core/enum_names.h"
+
 namespace ttv::racket {
 
-bool ParseEllipseFit(std::string_view text, EllipseFit* fit) {
-  if (text == "ls")
-    *fit = EllipseFit::kLs;
-  else if (text == "ams")
-    *fit = EllipseFit::kAms;
-  else if (text == "direct")
-    *fit = EllipseFit::kDirect;
-  else
-    return false;
-  return true;
-}
+namespace {
+constexpr auto kEllipseFits = MakeEnumNames<EllipseFit>(
+    {{EllipseFit::kLs, "ls"}, {EllipseFit::kAms, "ams"}, {EllipseFit::kDirect, "direct"}});
+}  // namespace
 
-std::string_view EllipseFitName(EllipseFit fit) {
-  switch (fit) {
-    case EllipseFit::kLs:
-      return "ls";
-    case EllipseFit::kAms:
-      return "ams";
-    case EllipseFit::kDirect:
-      return "direct";
-  }
-  return "direct";
-}
+bool ParseEllipseFit(std::string_view text, EllipseFit* fit) { return kEllipseFits.Parse(text, fit); }
+
+std::string_view EllipseFitName(EllipseFit fit) { return kEllipseFits.Name(fit, "direct"); }
 
 namespace {
 constexpr std::pair<std::string_view, double> kColours[kRubberColours] = {

@@ -336,17 +336,13 @@ std::vector<BoardPlacement> DefaultBoardPlacements() {
   return {{-0.685, 0.0, 0.0}};
 }
 
-const char* CalibrationStepName(CalibrationStep step) {
-  switch (step) {
-    case CalibrationStep::kIntrinsics:
-      return "intrinsics";
-    case CalibrationStep::kExtrinsics:
-      return "extrinsics";
-    case CalibrationStep::kTable:
-      return "table";
-  }
-  return "intrinsics";
-}
+namespace {
+constexpr auto kCalibrationSteps = MakeEnumNames<CalibrationStep>({{CalibrationStep::kIntrinsics, "intrinsics"},
+                                                                   {CalibrationStep::kExtrinsics, "extrinsics"},
+                                                                   {CalibrationStep::kTable, "table"}});
+}  // namespace
+
+const char* CalibrationStepName(CalibrationStep step) { return kCalibrationSteps.Name(step, "intrinsics").data(); }
 
 BoardPose MakeBoard(BoardType type, double thickness_m) {
   BoardPose board;
