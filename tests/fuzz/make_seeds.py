@@ -194,7 +194,10 @@ def main():
                      "Sec-WebSocket-Version: 13\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ=="),
                 http("GET", "/index.html?x=%41%42", token=False),
                 http("GET", "/healthz", token=False) + http("GET", "/api/rig", token=False),
-                http("POST", "/api/sim/outage", '{"camera": "cam1", "seconds": 0.5}')]):
+                http("POST", "/api/sim/outage", '{"camera": "cam1", "seconds": 0.5}'),
+                http("GET", "/foxglove", token=False, extra="Upgrade: websocket\r\nConnection: Upgrade\r\n"
+                     "Sec-WebSocket-Version: 13\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+                     "Sec-WebSocket-Protocol: foxglove.websocket.v1")]):
             put("http_server", "%02d" % i, request)
 
         for i, message in enumerate([b'\x01{"topics": ["ball", "racket"]}', b'\x01{"topics": "ball,stroke"}',
