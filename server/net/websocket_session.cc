@@ -7,6 +7,9 @@
 namespace ttv::net {
 namespace {
 
+// A Foxglove client's subscriptions at most.
+constexpr size_t kMaxSubscriptions = 1024;
+
 // A client whose never-dropped messages pile up this far past its queue limit is gone.
 constexpr size_t kControlBacklogFactor = 8;
 
@@ -325,12 +328,16 @@ void WebSocketSession::OnFoxgloveMessage(const std::string& text, bool is_text) 
       SendStatus(2, StrCat("no channel ", channel, " is advertised"));
       continue;
     }
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (subscriptions_.size() >= 1024 && !subscriptions_.count(id)) {
-      SendStatus(2, "at most 1024 subscriptions per client");
+    bool full = false;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      full = subscriptions_.size() >= kMaxSubscriptions && !subscriptions_.count(id);
+      if (!full) subscriptions_[id] = channel;
+    }
+    if (full) {
+      SendStatus(2, StrCat("at most ", kMaxSubscriptions, " subscriptions per client"));
       continue;
     }
-    subscriptions_[id] = channel;
     changed = subscribed = true;
   }
   {

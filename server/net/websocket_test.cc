@@ -314,6 +314,13 @@ TEST_F(WebSocketTest, FoxgloveClientsSubscribeToChannels) {
   while (status["op"] != "status");
   EXPECT_EQ(status["level"], 2);
   EXPECT_NE(status["message"].get<std::string>().find("999"), std::string::npos);
+  // More subscriptions than a client may hold: the rest refused with a status.
+  nlohmann::json many = nlohmann::json::array();
+  for (uint32_t id = 100; id < 100 + 1030; ++id) many.push_back({{"id", id}, {"channelId", ids["/stroke"]}});
+  ws.write(boost::asio::buffer(nlohmann::json{{"op", "subscribe"}, {"subscriptions", many}}.dump()));
+  do status = read_text();
+  while (status["op"] != "status");
+  EXPECT_NE(status["message"].get<std::string>().find("at most 1024"), std::string::npos);
   ws.write(boost::asio::buffer(nlohmann::json{{"op", "unsubscribe"}, {"subscriptionIds", {7, 8}}}.dump()));
   for (int k = 0; k < 200 && hub_.Wants("ball"); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   EXPECT_FALSE(hub_.Wants("ball"));
