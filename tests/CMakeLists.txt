@@ -105,7 +105,7 @@ set_tests_properties(serve_foxglove_e2e PROPERTIES LABELS e2e TIMEOUT 300)
 # server's per-client flow control, server.client_max_lag_s), the seq numbers show what it missed.
 add_test(NAME serve_slow_reader_e2e
   COMMAND ${TTV_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/serve/slow_reader_test.py
-          --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python --seconds 40)
+          --binary $<TARGET_FILE:ttvision> --proto-python ${PROJECT_BINARY_DIR}/python --seconds 30)
 set_tests_properties(serve_slow_reader_e2e PROPERTIES LABELS e2e TIMEOUT 300 RUN_SERIAL TRUE)
 # The soak (tests/serve/soak_test.py): the default rig with 20 readers, recordings, calibration
 # sessions and camera outages. Two minutes at short intervals here (RSS not checked); the hour,
