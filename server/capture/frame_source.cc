@@ -122,12 +122,6 @@ class HealthBook {
         continue;
       }
       h.frames_dropped += skipped;
-      if (h.state == CameraState::kDisconnected) {
-        // The outage is over, whether or not this set has its frame (a calibration scene
-        // renders only the cameras its step needs).
-        h.state = CameraState::kStreaming;
-        h.message.clear();
-      }
       if (timestamps_ns[i] < 0) {
         ++h.frames_dropped;
         continue;

@@ -83,6 +83,16 @@ void AddPoint(double x, double y, double z, fg::LinePrimitive* line) {
   p->set_z(z);
 }
 
+// A line in the entity's frame: its points are added by the caller.
+fg::LinePrimitive* AddLine(fg::SceneEntity* e, fg::LinePrimitive::Type type, double thickness, const Rgba& color) {
+  fg::LinePrimitive* line = e->add_lines();
+  line->set_type(type);
+  SetPose(Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity(), line->mutable_pose());
+  line->set_thickness(thickness);
+  SetColor(color, line->mutable_color());
+  return line;
+}
+
 fg::SceneEntity* NewEntity(fg::SceneUpdate* update, const std::string& id, uint64_t time_ns,
                            double lifetime_s) {
   fg::SceneEntity* e = update->add_entities();
@@ -119,19 +129,11 @@ void AddTable(fg::SceneUpdate* update, uint64_t time_ns) {
   SetPose({0.0, 0.0, -0.015}, Eigen::Quaterniond::Identity(), top->mutable_pose());
   SetVector(kTableLength, kTableWidth, 0.03, top->mutable_size());
   SetColor(kTableBlue, top->mutable_color());
-  fg::LinePrimitive* edge = e->add_lines();
-  edge->set_type(fg::LinePrimitive::LINE_LOOP);
-  SetPose(Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity(), edge->mutable_pose());
-  edge->set_thickness(0.02);
+  fg::LinePrimitive* edge = AddLine(e, fg::LinePrimitive::LINE_LOOP, 0.02, kWhite);
   for (const auto& [x, y] : {std::pair{-hx, -hy}, {hx, -hy}, {hx, hy}, {-hx, hy}}) AddPoint(x, y, 0.001, edge);
-  SetColor(kWhite, edge->mutable_color());
-  fg::LinePrimitive* centre = e->add_lines();
-  centre->set_type(fg::LinePrimitive::LINE_STRIP);
-  SetPose(Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity(), centre->mutable_pose());
-  centre->set_thickness(0.003);
+  fg::LinePrimitive* centre = AddLine(e, fg::LinePrimitive::LINE_STRIP, 0.003, kWhite);
   AddPoint(-hx, 0.0, 0.001, centre);
   AddPoint(hx, 0.0, 0.001, centre);
-  SetColor(kWhite, centre->mutable_color());
   fg::CubePrimitive* net = e->add_cubes();
   SetPose({0.0, 0.0, 0.5 * kNetHeight}, Eigen::Quaterniond::Identity(), net->mutable_pose());
   SetVector(0.005, kTableWidth + 0.305, kNetHeight, net->mutable_size());
@@ -178,28 +180,21 @@ std::vector<ChannelSpec> Channels(const Rig& rig) {
   return out;
 }
 
-ChannelSpec ChannelOf(const std::vector<ChannelSpec>& channels, const std::string& topic) {
+const ChannelSpec* ChannelOf(const std::vector<ChannelSpec>& channels, const std::string& topic) {
   for (const ChannelSpec& c : channels) {
-    if (c.topic == topic) return c;
+    if (c.topic == topic) return &c;
   }
-  return {};
+  return nullptr;
 }
 
 Message OwnMessage(const Envelope& envelope) {
   Message out;
   if (envelope.payload_case() == Envelope::PAYLOAD_NOT_SET || envelope.has_server_info()) return out;
-  const pb::Reflection* reflection = envelope.GetReflection();
-  const pb::FieldDescriptor* field =
-      reflection->GetOneofFieldDescriptor(envelope, Envelope::descriptor()->FindOneofByName("payload"));
-  if (field == nullptr) return out;
-  const pb::Message& payload = reflection->GetMessage(envelope, field);
   uint64_t time_ns = 0;
-  if (const pb::FieldDescriptor* stamp = payload.GetDescriptor()->FindFieldByName("timestamp_ns");
-      stamp != nullptr && stamp->cpp_type() == pb::FieldDescriptor::CPPTYPE_UINT64 && !stamp->is_repeated()) {
-    time_ns = payload.GetReflection()->GetUInt64(payload, stamp);
-  }
+  const pb::Message* payload = PayloadOf(envelope, &time_ns);
+  if (payload == nullptr) return out;
   if (time_ns == 0) time_ns = envelope.publish_time_ns();
-  return Serialized(TopicOf(envelope), time_ns, payload);
+  return Serialized(TopicOf(envelope), time_ns, *payload);
 }
 
 SceneConverter::SceneConverter(const Rig& rig, const SceneOptions& options) : rig_(rig), options_(options) {}
@@ -236,12 +231,8 @@ std::vector<Message> SceneConverter::Convert(const Envelope& envelope) {
       SetColor(kBallOrange, s->mutable_color());
       if (trail_.size() >= 2) {
         fg::SceneEntity* trail = NewEntity(&update, "ball_trail", time_ns, options_.ball_lifetime_s);
-        fg::LinePrimitive* line = trail->add_lines();
-        line->set_type(fg::LinePrimitive::LINE_STRIP);
-        SetPose(Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity(), line->mutable_pose());
-        line->set_thickness(0.008);
+        fg::LinePrimitive* line = AddLine(trail, fg::LinePrimitive::LINE_STRIP, 0.008, kTrailOrange);
         for (const auto& [t, p] : trail_) AddPoint(p[0], p[1], p[2], line);
-        SetColor(kTrailOrange, line->mutable_color());
       }
       break;
     }
@@ -249,12 +240,8 @@ std::vector<Message> SceneConverter::Convert(const Envelope& envelope) {
       const ttvision::v1::BallPrediction& p = envelope.prediction();
       time_ns = p.timestamp_ns();
       fg::SceneEntity* path = NewEntity(&update, "prediction", time_ns, options_.ball_lifetime_s);
-      fg::LinePrimitive* line = path->add_lines();
-      line->set_type(fg::LinePrimitive::LINE_STRIP);
-      SetPose(Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity(), line->mutable_pose());
-      line->set_thickness(0.006);
+      fg::LinePrimitive* line = AddLine(path, fg::LinePrimitive::LINE_STRIP, 0.006, kPathGreen);
       for (const auto& point : p.path()) AddPoint(point.position().x(), point.position().y(), point.position().z(), line);
-      SetColor(kPathGreen, line->mutable_color());
       if (p.has_next_bounce()) {
         fg::SceneEntity* bounce = NewEntity(&update, "predicted_bounce", time_ns, options_.ball_lifetime_s);
         Eigen::Vector3d at = ToEigen(p.next_bounce().position());

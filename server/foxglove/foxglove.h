@@ -47,8 +47,8 @@ struct ChannelSpec {
 std::vector<ChannelSpec> Channels(const Rig& rig);
 // Only Foxglove's (what a recording adds to its own channels).
 std::vector<ChannelSpec> FoxgloveChannels(const Rig& rig);
-// One channel's spec by topic; empty schema_name when no channel has that topic.
-ChannelSpec ChannelOf(const std::vector<ChannelSpec>& channels, const std::string& topic);
+// One channel's spec by topic; null when no channel has that topic.
+const ChannelSpec* ChannelOf(const std::vector<ChannelSpec>& channels, const std::string& topic);
 
 // A message on one channel, serialized.
 struct Message {

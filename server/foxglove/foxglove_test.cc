@@ -71,7 +71,8 @@ TEST(FoxgloveChannels, EveryTopicHasASchemaThatStandsAlone) {
                             "/bounce", "/cam0/image", "/cam1/observations", "/foxglove/scene", "/tf",
                             "/cam0/image/compressed", "/cam1/calibration"}) {
     SCOPED_TRACE(topic);
-    const ChannelSpec c = ChannelOf(channels, topic);
+    ASSERT_NE(ChannelOf(channels, topic), nullptr);
+    const ChannelSpec& c = *ChannelOf(channels, topic);
     ASSERT_FALSE(c.schema_name.empty());
     // The FileDescriptorSet alone builds the message type (dependencies included).
     google::protobuf::FileDescriptorSet set;
@@ -80,12 +81,12 @@ TEST(FoxgloveChannels, EveryTopicHasASchemaThatStandsAlone) {
     for (const auto& file : set.file()) ASSERT_NE(pool.BuildFile(file), nullptr) << file.name();
     EXPECT_NE(pool.FindMessageTypeByName(c.schema_name), nullptr);
   }
-  EXPECT_EQ(ChannelOf(channels, "/foxglove/scene").schema_name, "foxglove.SceneUpdate");
-  EXPECT_EQ(ChannelOf(channels, "/ball").schema_name, "ttvision.v1.BallState");
-  EXPECT_EQ(ChannelOf(channels, "/cam1/image/compressed").schema_name, "foxglove.CompressedImage");
-  EXPECT_TRUE(ChannelOf(channels, "/ball").stream);
-  EXPECT_FALSE(ChannelOf(channels, "/stroke").stream);
-  EXPECT_TRUE(ChannelOf(channels, "/server_info").schema_name.empty());
+  EXPECT_EQ(ChannelOf(channels, "/foxglove/scene")->schema_name, "foxglove.SceneUpdate");
+  EXPECT_EQ(ChannelOf(channels, "/ball")->schema_name, "ttvision.v1.BallState");
+  EXPECT_EQ(ChannelOf(channels, "/cam1/image/compressed")->schema_name, "foxglove.CompressedImage");
+  EXPECT_TRUE(ChannelOf(channels, "/ball")->stream);
+  EXPECT_FALSE(ChannelOf(channels, "/stroke")->stream);
+  EXPECT_EQ(ChannelOf(channels, "/server_info"), nullptr);
 }
 
 TEST(FoxgloveChannels, OurMessageTravelsAsItsPayload) {

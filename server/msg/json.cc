@@ -48,4 +48,19 @@ std::string TopicOf(const ttvision::v1::Envelope& envelope) {
   return {};
 }
 
+const google::protobuf::Message* PayloadOf(const ttvision::v1::Envelope& envelope, uint64_t* timestamp_ns) {
+  namespace pb = google::protobuf;
+  *timestamp_ns = 0;
+  const pb::Reflection* reflection = envelope.GetReflection();
+  const pb::FieldDescriptor* field = reflection->GetOneofFieldDescriptor(
+      envelope, ttvision::v1::Envelope::descriptor()->FindOneofByName("payload"));
+  if (field == nullptr) return nullptr;
+  const pb::Message& payload = reflection->GetMessage(envelope, field);
+  if (const pb::FieldDescriptor* stamp = payload.GetDescriptor()->FindFieldByName("timestamp_ns");
+      stamp != nullptr && stamp->cpp_type() == pb::FieldDescriptor::CPPTYPE_UINT64 && !stamp->is_repeated()) {
+    *timestamp_ns = payload.GetReflection()->GetUInt64(payload, stamp);
+  }
+  return &payload;
+}
+
 }  // namespace ttv

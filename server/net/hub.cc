@@ -50,7 +50,27 @@ struct Hub::Foxglove {
   std::map<std::string, uint32_t> ids;  // topic -> channel id; an id is never reused
   uint32_t next_id = 1;
   std::shared_ptr<const std::string> advertise;
-  std::vector<foxglove::Message> rig_messages;  // the latest
+  std::vector<foxglove::Message> rig_messages;  // made when a Foxglove client needs them
+  bool rig_messages_stale = true;               // the rig changed since
+
+  // Each message to every sink (shared or plain pointers) on its channel (mutex held).
+  template <typename Sinks>
+  void Send(const std::vector<foxglove::Message>& messages, const Sinks& sinks) const {
+    for (const foxglove::Message& m : messages) {
+      const Channel* channel = Find(m.topic);
+      if (channel == nullptr) continue;  // a camera not in the rig
+      for (const auto& c : sinks) c->EnqueueChannel(channel->id, m.time_ns, m.data, channel->spec.stream);
+    }
+  }
+
+  // The rig's messages, made anew after a change (mutex held).
+  const std::vector<foxglove::Message>& RigMessages() {
+    if (rig_messages_stale) {
+      rig_messages = converter.RigMessages(static_cast<uint64_t>(NowRealtimeNs()));
+      rig_messages_stale = false;
+    }
+    return rig_messages;
+  }
 
   Foxglove() { Advertise(Rig{}); }
 
@@ -270,11 +290,7 @@ void Hub::Publish(std::shared_ptr<const ttvision::v1::Envelope> envelope) {
     foxglove::Message own = foxglove::OwnMessage(*envelope);
     std::vector<foxglove::Message> converted = foxglove_->converter.Convert(*envelope);
     if (own.data != nullptr) converted.push_back(std::move(own));
-    for (foxglove::Message& m : converted) {
-      const Foxglove::Channel* channel = foxglove_->Find(m.topic);
-      if (channel == nullptr) continue;  // a camera not in the rig
-      for (const auto& c : foxglove_targets) c->EnqueueChannel(channel->id, m.time_ns, m.data, channel->spec.stream);
-    }
+    foxglove_->Send(converted, foxglove_targets);
   }
   if (targets.empty()) return;
   // Serialised once, seq 0 (absent on the wire): each client prepends its own seq field.
@@ -324,7 +340,6 @@ void Hub::TopicsChanged() {
 
 void Hub::SetRig(const Rig& rig) {
   std::shared_ptr<const std::string> advertise, unadvertise;
-  std::vector<foxglove::Message> messages;
   {
     std::lock_guard<std::mutex> lock(foxglove_->mutex);
     std::vector<std::string> names;
@@ -338,8 +353,7 @@ void Hub::SetRig(const Rig& rig) {
       }
     }
     foxglove_->converter.SetRig(rig);
-    foxglove_->rig_messages = foxglove_->converter.RigMessages(static_cast<uint64_t>(NowRealtimeNs()));
-    messages = foxglove_->rig_messages;
+    foxglove_->rig_messages_stale = true;  // also their time: sent about once a second
   }
   std::vector<std::shared_ptr<ClientSink>> targets;
   {
@@ -353,12 +367,9 @@ void Hub::SetRig(const Rig& rig) {
     if (unadvertise != nullptr) c->EnqueueText(unadvertise);
     if (advertise != nullptr) c->EnqueueText(advertise);
   }
+  if (targets.empty()) return;
   std::lock_guard<std::mutex> lock(foxglove_->mutex);
-  for (const foxglove::Message& m : messages) {
-    const Foxglove::Channel* channel = foxglove_->Find(m.topic);
-    if (channel == nullptr) continue;
-    for (const auto& c : targets) c->EnqueueChannel(channel->id, m.time_ns, m.data, channel->spec.stream);
-  }
+  foxglove_->Send(foxglove_->RigMessages(), targets);
 }
 
 std::vector<std::shared_ptr<const std::string>> Hub::FoxgloveHello() const {
@@ -379,10 +390,7 @@ bool Hub::HasChannel(uint32_t channel) const {
 
 void Hub::FoxgloveSubscribed(ClientSink* client) {
   std::lock_guard<std::mutex> lock(foxglove_->mutex);
-  for (const foxglove::Message& m : foxglove_->rig_messages) {
-    const Foxglove::Channel* channel = foxglove_->Find(m.topic);
-    if (channel != nullptr) client->EnqueueChannel(channel->id, m.time_ns, m.data, channel->spec.stream);
-  }
+  foxglove_->Send(foxglove_->RigMessages(), std::vector<ClientSink*>{client});
 }
 
 void Hub::ShutdownAll() {

@@ -30,7 +30,6 @@ namespace ttv {
 namespace {
 
 using google::protobuf::Descriptor;
-using google::protobuf::FieldDescriptor;
 using google::protobuf::Message;
 
 constexpr int64_t kRateWindowNs = kNanosPerSecond;
@@ -202,9 +201,14 @@ struct Recorder::Impl {
   // Foxglove's messages on their channels; log_time: when ours was received.
   Status WriteFoxglove(const std::vector<foxglove::Message>& out, uint64_t log_time) {
     for (const foxglove::Message& m : out) {
-      const foxglove::ChannelSpec spec = foxglove::ChannelOf(foxglove_channels, m.topic);
-      if (spec.schema_name.empty()) continue;  // a camera not in the rig
-      const uint16_t channel = Channel(m.topic, spec.schema_name, spec.schema_data);
+      uint16_t channel = 0;
+      if (const auto it = channel_by_topic.find(m.topic); it != channel_by_topic.end()) {
+        channel = it->second;
+      } else if (const foxglove::ChannelSpec* spec = foxglove::ChannelOf(foxglove_channels, m.topic)) {
+        channel = Channel(m.topic, spec->schema_name, spec->schema_data);
+      } else {
+        continue;  // a camera not in the rig
+      }
       TTV_RETURN_IF_ERROR(writer->Write(channel, sequences[channel]++, log_time, m.time_ns != 0 ? m.time_ns : log_time, *m.data));
       ++messages;  // as the file's statistics count them
     }
@@ -222,18 +226,11 @@ struct Recorder::Impl {
     const ttvision::v1::Envelope& envelope = *item.envelope;
     const std::string topic = TopicOf(envelope);
     if (topic.empty()) return Status::Ok();
-    const auto* reflection = envelope.GetReflection();
-    const FieldDescriptor* field = reflection->GetOneofFieldDescriptor(
-        envelope, ttvision::v1::Envelope::descriptor()->FindOneofByName("payload"));
-    if (field == nullptr) return Status::Ok();
-    const Message& payload = reflection->GetMessage(envelope, field);
-    const Descriptor* descriptor = payload.GetDescriptor();
     uint64_t publish_time = 0;
-    if (const FieldDescriptor* stamp = descriptor->FindFieldByName("timestamp_ns");
-        stamp != nullptr && stamp->cpp_type() == FieldDescriptor::CPPTYPE_UINT64 &&
-        !stamp->is_repeated()) {
-      publish_time = payload.GetReflection()->GetUInt64(payload, stamp);
-    }
+    const Message* found = PayloadOf(envelope, &publish_time);
+    if (found == nullptr) return Status::Ok();
+    const Message& payload = *found;
+    const Descriptor* descriptor = payload.GetDescriptor();
     if (publish_time == 0) publish_time = envelope.publish_time_ns();
     if (publish_time == 0) publish_time = item.log_time;
     buffer.clear();
