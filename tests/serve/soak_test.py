@@ -44,6 +44,8 @@ from liveness_test import crash_lines  # noqa: E402
 from server_process import ServerProcess  # noqa: E402
 
 CONTROL = ("stroke", "recording", "calibration")
+# A camera whose outage ended must stream again within this (a status poll or two, a busy machine).
+OUTAGE_RECOVERY_S = 10.0
 
 
 # --- readers: WebSocket clients of the default topics, several per process ----------------------
@@ -276,7 +278,7 @@ def main():
     next_outage = min(args.outage_every_s, 150.0)
     recording = None      # (id, started at)
     calibration = None    # thread, result holder
-    outage = None         # (camera, started at, seen dark)
+    outage = None         # the outage under way
     status_failures = 0
     progress = sys.stderr.isatty()
     while True:
@@ -299,8 +301,8 @@ def main():
                             "messages_dropped": int(s.get("messagesDropped", 0)),
                             "network": s.get("network", {}),
                             "states": {c["name"]: c["state"].replace("CAMERA_STATE_", "") for c in s.get("cameras", [])}})
-            if outage is not None and samples[-1]["states"].get(outage[0]) == "DISCONNECTED":
-                outage[2] = True
+            if outage is not None and samples[-1]["states"].get(outage["camera"]) == "DISCONNECTED":
+                outage["seen_disconnected"] = True
             if progress:
                 last = samples[-1]
                 print("\r%5.1f / %.0f min  RSS %.1f MiB  %.0f fps  recordings %d  calibrations %d  outages %d   " % (
@@ -351,26 +353,34 @@ def main():
                                  "took_s": round(now - calibration[2], 1)})
             events.append({"kind": "calibration", "t_s": round(calibration[2], 1), "id": sid})
             calibration = None
-        # A camera dark for 15 s every 5 minutes.
+        # A camera dark for 15 s every 5 minutes. Its end is reckoned from the moment the POST
+        # answered (the server sets it then); it must be seen gone while it lasts and streaming
+        # again within kRecoveryS of its end.
         if outage is None and now >= next_outage and now < duration:
             camera = cameras[len(outages) % len(cameras)]
             code, r = api.call("POST", "/api/sim/outage", {"camera": camera, "seconds": args.outage_s})
+            answered = time.monotonic() - t0
             if code != 202:
                 failures.append("outage of %s refused: %s %s" % (camera, code, r))
-            outage = [camera, now, False]
+            outage = {"camera": camera, "t_s": round(now, 1), "post_s": round(answered - now, 3),
+                      "ends_s": answered + args.outage_s, "seen_disconnected": False}
             events.append({"kind": "outage", "t_s": round(now, 1), "camera": camera})
             next_outage += args.outage_every_s
-        if outage is not None and not outage[2] and now <= outage[1] + args.outage_s:
-            # Polled while it lasts: status must show the camera gone.
+        if outage is not None:
             _, s = api.call("GET", "/api/status", timeout=10)
-            state = next((c["state"] for c in s.get("cameras", []) if c["name"] == outage[0]), None)
-            outage[2] = state == "CAMERA_STATE_DISCONNECTED"
-        if outage is not None and now >= outage[1] + args.outage_s + 5.0:
-            _, s = api.call("GET", "/api/status")
-            state = next((c["state"] for c in s.get("cameras", []) if c["name"] == outage[0]), None)
-            outages.append({"camera": outage[0], "t_s": round(outage[1], 1), "seen_disconnected": outage[2],
-                            "state_after": state})
-            outage = None
+            c = next((c for c in s.get("cameras", []) if c["name"] == outage["camera"]), {})
+            now = time.monotonic() - t0
+            if now < outage["ends_s"] - 0.5:
+                # Polled while it lasts: status must show the camera gone.
+                outage["seen_disconnected"] |= c.get("state") == "CAMERA_STATE_DISCONNECTED"
+            elif now >= outage["ends_s"] + 1.0 and (c.get("state") == "CAMERA_STATE_STREAMING"
+                                                   or now >= outage["ends_s"] + OUTAGE_RECOVERY_S):
+                outage.update({"state_after": c.get("state"), "message_after": c.get("message", ""),
+                               "recovered_after_s": round(now - outage["ends_s"], 1),
+                               "activity_after": s.get("activityDetail", "")})
+                del outage["ends_s"]
+                outages.append(outage)
+                outage = None
         time.sleep(0.2)
     if progress:
         print(file=sys.stderr)
