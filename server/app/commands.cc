@@ -1,8 +1,14 @@
 // serve, config and version.
+#include <algorithm>
 #include <csignal>
+#include <cstdlib>
 #include <filesystem>
 #include <pthread.h>
 #include <iostream>
+#include <thread>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "app/app_config.h"
 #include "app/cli.h"
@@ -25,6 +31,19 @@ Result<AppConfig> ResolveConfig(const ArgParser& parser) {
   if (parser.Has("config")) return LoadAppConfig(parser.Get("config"));
   if (std::filesystem::exists(kDefaultConfig)) return LoadAppConfig(kDefaultConfig);
   return AppConfig{};
+}
+
+// A server runs for days. glibc gives each thread that allocates an arena of its own, up to 8
+// per core; what a burst on one thread (a calibration session, a scene switch, a recording)
+// leaves there is kept by that arena, so the RSS of a long run rises with every kind of burst.
+// One arena per core (at least two) keeps the heap compact at no measured cost (the soak,
+// tests/serve/soak_test.py; MALLOC_ARENA_MAX, when set, is left to decide).
+void LimitHeapArenas() {
+#if defined(__GLIBC__)
+  if (std::getenv("MALLOC_ARENA_MAX") != nullptr) return;
+  const int cores = static_cast<int>(std::thread::hardware_concurrency());
+  mallopt(M_ARENA_MAX, std::max(2, cores));
+#endif
 }
 
 }  // namespace
@@ -86,6 +105,7 @@ int RunServe(const std::vector<std::string>& args) {
     if (!checked.ok()) return parser.BadInput("--host: " + checked.message());
   }
   SetLogLevel(config->log_level);
+  LimitHeapArenas();
   // Signals go to the thread that waits for them, not to the worker threads started below.
   sigset_t signals;
   sigemptyset(&signals);

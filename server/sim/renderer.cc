@@ -4,6 +4,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <opencv2/aruco/charuco.hpp>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -23,6 +26,7 @@ namespace {
 constexpr size_t kNoiseField = 256 * 1024;  // bytes of precomputed Gaussian noise
 constexpr float kInf = std::numeric_limits<float>::infinity();
 using Vec3 = Eigen::Vector3d;
+using Rays = std::vector<Eigen::Vector3f>;
 
 // Deterministic value noise in [-1, 1] for texturing (no flat colours anywhere).
 float Hash(int x, int y, int z = 0) {
@@ -196,6 +200,84 @@ Eigen::Vector3f StaticColour(const Vec3& o, const Vec3& d, bool distractors, flo
   return colour;
 }
 
+// The per-pixel rays of a camera model (unit, table frame), shared by the renderers of every
+// scene that has the camera: a scene switch builds the new scene's renderers while the old ones
+// still render, and a calibration session switches scenes three times (2.2 MB per 480x384
+// camera each).
+class RayCache {
+ public:
+  static std::shared_ptr<const Rays> Find(const CameraModel& m) {
+    std::lock_guard<std::mutex> lock(mutex());
+    const auto it = entries().find(Key(m));
+    return it == entries().end() ? nullptr : it->second.lock();
+  }
+  static void Keep(const CameraModel& m, const std::shared_ptr<const Rays>& rays) {
+    std::lock_guard<std::mutex> lock(mutex());
+    std::map<std::string, std::weak_ptr<const Rays>>& all = entries();
+    for (auto it = all.begin(); it != all.end();) it = it->second.expired() ? all.erase(it) : std::next(it);
+    all[Key(m)] = rays;
+  }
+
+ private:
+  // What the rays depend on, as bytes (the name does not count).
+  static std::string Key(const CameraModel& m) {
+    std::string key;
+    auto add = [&key](const auto& value) {
+      key.append(reinterpret_cast<const char*>(&value), sizeof(value));
+    };
+    add(m.image_width);
+    add(m.image_height);
+    for (double v : {m.fx, m.fy, m.cx, m.cy}) add(v);
+    for (double v : m.distortion) add(v);
+    for (int i = 0; i < 9; ++i) add(m.rotation_cam_from_table.data()[i]);
+    for (int i = 0; i < 3; ++i) add(m.translation_cam_from_table.data()[i]);
+    return key;
+  }
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  static std::map<std::string, std::weak_ptr<const Rays>>& entries() {
+    static std::map<std::string, std::weak_ptr<const Rays>> e;
+    return e;
+  }
+};
+
+// The ChArUco board's print at 4 px per mm (7x5 squares of 50 mm, 37 mm markers), and which of
+// its squares are plain (no marker: one grey level over the square). One for the process, made
+// at the first board drawn: every camera of every scene reads the same (1.4 MB each before, and
+// a scene switch holds two scenes while the new one is built).
+struct CharucoPrint {
+  cv::Mat texture;           // CV_8U
+  std::vector<char> uniform; // per square
+};
+
+CharucoPrint MakeCharucoPrint() {
+  CharucoPrint print;
+  const BoardPose board = MakeBoard(BoardType::kCharuco);
+  const int texels = 4000;  // per metre
+  const cv::Ptr<cv::aruco::Dictionary> dictionary =
+      cv::aruco::getPredefinedDictionary(cv::aruco::DICT_4X4_50);
+  const cv::Ptr<cv::aruco::CharucoBoard> charuco = cv::aruco::CharucoBoard::create(
+      board.cols, board.rows, static_cast<float>(board.square_m), static_cast<float>(board.marker_m), dictionary);
+  const int square_px = static_cast<int>(std::lround(board.square_m * texels));
+  charuco->draw(cv::Size(board.cols * square_px, board.rows * square_px), print.texture, 0, 1);
+  print.uniform.assign(static_cast<size_t>(board.cols * board.rows), 0);
+  for (int r = 0; r < board.rows; ++r) {
+    for (int c = 0; c < board.cols; ++c) {
+      double lo = 0.0, hi = 0.0;
+      cv::minMaxLoc(print.texture(cv::Rect(c * square_px, r * square_px, square_px, square_px)), &lo, &hi);
+      print.uniform[static_cast<size_t>(r * board.cols + c)] = (hi - lo) < 128.0;
+    }
+  }
+  return print;
+}
+
+const CharucoPrint& TheCharucoPrint() {
+  static const CharucoPrint print = MakeCharucoPrint();
+  return print;
+}
+
 }  // namespace
 
 // The racket's axes, computed once per sample.
@@ -300,7 +382,9 @@ CameraRenderer::CameraRenderer(const RigCamera& camera, const RenderOptions& opt
   const CameraModel& m = camera_.model;
   const int w = m.image_width, h = m.image_height;
   center_ = m.CenterInTable().cast<float>();
-  rays_.resize(static_cast<size_t>(w) * h);
+  std::shared_ptr<const Rays> shared_rays = RayCache::Find(m);
+  std::shared_ptr<Rays> new_rays;
+  if (!shared_rays) new_rays = std::make_shared<Rays>(static_cast<size_t>(w) * h);
   background_.create(h, w, CV_8UC3);
   depth_.create(h, w, CV_32F);
   const Vec3 o = m.CenterInTable();
@@ -309,7 +393,7 @@ CameraRenderer::CameraRenderer(const RigCamera& camera, const RenderOptions& opt
       for (int u = 0; u < w; ++u) {
         const std::optional<Eigen::Vector3d> ray = m.RayInTable(Eigen::Vector2d(u, v));
         const Vec3 d = ray ? *ray : Vec3(m.rotation_cam_from_table.row(2).transpose());
-        rays_[static_cast<size_t>(v) * w + u] = d.cast<float>();
+        if (new_rays) (*new_rays)[static_cast<size_t>(v) * w + u] = d.cast<float>();
         float depth = kInf;
         Eigen::Vector3f c = StaticColour(o, d, options_.distractors, &depth);
         // Lens vignetting.
@@ -332,27 +416,12 @@ CameraRenderer::CameraRenderer(const RigCamera& camera, const RenderOptions& opt
     noise_up_[i] = static_cast<uint8_t>(std::max(0L, n));
     noise_down_[i] = static_cast<uint8_t>(std::max(0L, -n));
   }
-  // The ChArUco board at 4 px per mm (7x5 squares of 50 mm, 37 mm markers), and which of its
-  // squares are plain (no marker: one grey level over the square).
-  const BoardPose charuco_board = MakeBoard(BoardType::kCharuco);
-  const int texels = 4000;  // per metre
-  const cv::Ptr<cv::aruco::Dictionary> dictionary =
-      cv::aruco::getPredefinedDictionary(cv::aruco::DICT_4X4_50);
-  const cv::Ptr<cv::aruco::CharucoBoard> charuco = cv::aruco::CharucoBoard::create(
-      charuco_board.cols, charuco_board.rows, static_cast<float>(charuco_board.square_m),
-      static_cast<float>(charuco_board.marker_m), dictionary);
-  const int square_px = static_cast<int>(std::lround(charuco_board.square_m * texels));
-  charuco->draw(cv::Size(charuco_board.cols * square_px, charuco_board.rows * square_px),
-                charuco_texture_, 0, 1);
-  charuco_uniform_.assign(static_cast<size_t>(charuco_board.cols * charuco_board.rows), 0);
-  for (int r = 0; r < charuco_board.rows; ++r) {
-    for (int c = 0; c < charuco_board.cols; ++c) {
-      double lo = 0.0, hi = 0.0;
-      cv::minMaxLoc(charuco_texture_(cv::Rect(c * square_px, r * square_px, square_px, square_px)),
-                    &lo, &hi);
-      charuco_uniform_[static_cast<size_t>(r * charuco_board.cols + c)] = (hi - lo) < 128.0;
-    }
+  if (new_rays) {
+    RayCache::Keep(m, new_rays);
+    shared_rays = std::move(new_rays);
   }
+  rays_owner_ = std::move(shared_rays);
+  rays_ = rays_owner_->data();
 }
 
 bool CameraRenderer::Sees(const Eigen::Vector3d& point) const {
@@ -809,12 +878,13 @@ float CameraRenderer::BoardPrint(const BoardPose& board, double x, double y, int
     *region = cell;
     return (cx + cy) % 2 == 0 ? 22.f : 232.f;  // the top-left square black
   }
-  const cv::Mat& texture = charuco_texture_;
+  const CharucoPrint& print = TheCharucoPrint();
+  const cv::Mat& texture = print.texture;
   const int c = std::min(texture.cols - 1, static_cast<int>(x / width * texture.cols));
   const int r = std::min(texture.rows - 1, static_cast<int>(y / height * texture.rows));
   // A plain square is one region; in a marker's square each texel is its own.
-  const bool plain = board.cols * board.rows == static_cast<int>(charuco_uniform_.size()) &&
-                     charuco_uniform_[static_cast<size_t>(cell)];
+  const bool plain = board.cols * board.rows == static_cast<int>(print.uniform.size()) &&
+                     print.uniform[static_cast<size_t>(cell)];
   *region = plain ? cell : -3 - (r * texture.cols + c);
   return texture.at<uint8_t>(r, c) < 128 ? 22.f : 232.f;
 }

@@ -10,6 +10,7 @@
 #include <array>
 #include <cstdint>
 #include <mutex>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <vector>
 
@@ -95,13 +96,13 @@ class CameraRenderer {
   RenderOptions options_;
   uint64_t seed_;
   Eigen::Vector3f center_;            // optical centre, table frame
-  std::vector<Eigen::Vector3f> rays_; // unit ray per pixel, table frame
+  // Unit ray per pixel, table frame: shared with the renderers of other scenes of the same camera.
+  std::shared_ptr<const std::vector<Eigen::Vector3f>> rays_owner_;
+  const Eigen::Vector3f* rays_ = nullptr;
   cv::Mat background_;                // CV_8UC3
   cv::Mat depth_;                     // CV_32F
   // Gaussian noise as its positive and negative parts, read at a per-frame offset.
   std::vector<uint8_t> noise_up_, noise_down_;
-  cv::Mat charuco_texture_;            // CV_8U, 4 px per mm (the checkerboard is analytic)
-  std::vector<char> charuco_uniform_;  // per square of the ChArUco board: no marker in it
   // The background with the current exposure/white-balance gains (they change slowly).
   mutable std::mutex cache_mutex_;
   mutable std::array<int16_t, 3> cached_scale_{};

@@ -300,7 +300,8 @@ def main():
                             "frame_sets_dropped": int(s.get("frameSetsDropped", 0)),
                             "messages_dropped": int(s.get("messagesDropped", 0)),
                             "network": s.get("network", {}),
-                            "states": {c["name"]: c["state"].replace("CAMERA_STATE_", "") for c in s.get("cameras", [])}})
+                            "states": {c["name"]: c["state"].replace("CAMERA_STATE_", "") for c in s.get("cameras", [])},
+                            "in_calibration": calibration is not None})
             if outage is not None and samples[-1]["states"].get(outage["camera"]) == "DISCONNECTED":
                 outage["seen_disconnected"] = True
             if progress:
@@ -396,6 +397,11 @@ def main():
            "min_after_mib": min((s["rss_mib"] for s in after), default=None),
            "max_after_mib": max((s["rss_mib"] for s in after), default=None),
            "last_mib": samples[-1]["rss_mib"] if samples else None}
+    # The same outside calibration sessions (a session holds a second simulated scene while each
+    # step's is built, and its board detections).
+    outside = [s["rss_mib"] for s in after if not s.get("in_calibration")]
+    rss["min_after_outside_sessions_mib"] = min(outside, default=None)
+    rss["max_after_outside_sessions_mib"] = max(outside, default=None)
     # Control messages per reader.
     stopped_ids = {r["id"] for r in recordings if r["state"] == "RECORDING_STATE_STOPPED"}
     applied_ids = {c["id"] for c in calibrations if c["state"] == "CALIBRATION_STATE_APPLIED"}
