@@ -206,41 +206,37 @@ Eigen::Vector3f StaticColour(const Vec3& o, const Vec3& d, bool distractors, flo
 // camera each).
 class RayCache {
  public:
-  static std::shared_ptr<const Rays> Find(const CameraModel& m) {
-    std::lock_guard<std::mutex> lock(mutex());
-    const auto it = entries().find(Key(m));
-    return it == entries().end() ? nullptr : it->second.lock();
+  static RayCache& Instance() {
+    static RayCache cache;
+    return cache;
   }
-  static void Keep(const CameraModel& m, const std::shared_ptr<const Rays>& rays) {
-    std::lock_guard<std::mutex> lock(mutex());
-    std::map<std::string, std::weak_ptr<const Rays>>& all = entries();
-    for (auto it = all.begin(); it != all.end();) it = it->second.expired() ? all.erase(it) : std::next(it);
-    all[Key(m)] = rays;
+  std::shared_ptr<const Rays> Find(const CameraModel& m) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = entries_.find(Key(m));
+    return it == entries_.end() ? nullptr : it->second.lock();
+  }
+  void Keep(const CameraModel& m, const std::shared_ptr<const Rays>& rays) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (auto it = entries_.begin(); it != entries_.end();) it = it->second.expired() ? entries_.erase(it) : std::next(it);
+    entries_[Key(m)] = rays;
   }
 
  private:
   // What the rays depend on, as bytes (the name does not count).
   static std::string Key(const CameraModel& m) {
     std::string key;
-    auto add = [&key](const auto& value) {
-      key.append(reinterpret_cast<const char*>(&value), sizeof(value));
-    };
+    auto add = [&key](const auto& value) { key.append(reinterpret_cast<const char*>(&value), sizeof(value)); };
     add(m.image_width);
     add(m.image_height);
     for (double v : {m.fx, m.fy, m.cx, m.cy}) add(v);
-    for (double v : m.distortion) add(v);
-    for (int i = 0; i < 9; ++i) add(m.rotation_cam_from_table.data()[i]);
-    for (int i = 0; i < 3; ++i) add(m.translation_cam_from_table.data()[i]);
+    add(m.distortion);
+    add(m.rotation_cam_from_table);
+    add(m.translation_cam_from_table);
     return key;
   }
-  static std::mutex& mutex() {
-    static std::mutex m;
-    return m;
-  }
-  static std::map<std::string, std::weak_ptr<const Rays>>& entries() {
-    static std::map<std::string, std::weak_ptr<const Rays>> e;
-    return e;
-  }
+
+  std::mutex mutex_;
+  std::map<std::string, std::weak_ptr<const Rays>> entries_;
 };
 
 // The ChArUco board's print at 4 px per mm (7x5 squares of 50 mm, 37 mm markers), and which of
@@ -382,7 +378,7 @@ CameraRenderer::CameraRenderer(const RigCamera& camera, const RenderOptions& opt
   const CameraModel& m = camera_.model;
   const int w = m.image_width, h = m.image_height;
   center_ = m.CenterInTable().cast<float>();
-  std::shared_ptr<const Rays> shared_rays = RayCache::Find(m);
+  std::shared_ptr<const Rays> shared_rays = RayCache::Instance().Find(m);
   std::shared_ptr<Rays> new_rays;
   if (!shared_rays) new_rays = std::make_shared<Rays>(static_cast<size_t>(w) * h);
   background_.create(h, w, CV_8UC3);
@@ -417,7 +413,7 @@ CameraRenderer::CameraRenderer(const RigCamera& camera, const RenderOptions& opt
     noise_down_[i] = static_cast<uint8_t>(std::max(0L, -n));
   }
   if (new_rays) {
-    RayCache::Keep(m, new_rays);
+    RayCache::Instance().Keep(m, new_rays);
     shared_rays = std::move(new_rays);
   }
   rays_owner_ = std::move(shared_rays);

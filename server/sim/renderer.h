@@ -9,8 +9,8 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
-#include <mutex>
 #include <memory>
+#include <mutex>
 #include <opencv2/core.hpp>
 #include <vector>
 

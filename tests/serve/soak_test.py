@@ -356,7 +356,7 @@ def main():
             calibration = None
         # A camera dark for 15 s every 5 minutes. Its end is reckoned from the moment the POST
         # answered (the server sets it then); it must be seen gone while it lasts and streaming
-        # again within kRecoveryS of its end.
+        # again within OUTAGE_RECOVERY_S of its end.
         if outage is None and now >= next_outage and now < duration:
             camera = cameras[len(outages) % len(cameras)]
             code, r = api.call("POST", "/api/sim/outage", {"camera": camera, "seconds": args.outage_s})
@@ -370,14 +370,14 @@ def main():
         if outage is not None:
             _, s = api.call("GET", "/api/status", timeout=10)
             c = next((c for c in s.get("cameras", []) if c["name"] == outage["camera"]), {})
-            now = time.monotonic() - t0
-            if now < outage["ends_s"] - 0.5:
+            polled = time.monotonic() - t0
+            if polled < outage["ends_s"] - 0.5:
                 # Polled while it lasts: status must show the camera gone.
                 outage["seen_disconnected"] |= c.get("state") == "CAMERA_STATE_DISCONNECTED"
-            elif now >= outage["ends_s"] + 1.0 and (c.get("state") == "CAMERA_STATE_STREAMING"
-                                                   or now >= outage["ends_s"] + OUTAGE_RECOVERY_S):
+            elif polled >= outage["ends_s"] + 1.0 and (c.get("state") == "CAMERA_STATE_STREAMING"
+                                                      or polled >= outage["ends_s"] + OUTAGE_RECOVERY_S):
                 outage.update({"state_after": c.get("state"), "message_after": c.get("message", ""),
-                               "recovered_after_s": round(now - outage["ends_s"], 1),
+                               "recovered_after_s": round(polled - outage["ends_s"], 1),
                                "activity_after": s.get("activityDetail", "")})
                 del outage["ends_s"]
                 outages.append(outage)
